@@ -1,0 +1,96 @@
+cmake_minimum_required(VERSION 3.16...3.25)
+project(undergrowth VERSION 0.1.0 LANGUAGES CXX)
+
+# Top-level build, or pulled in by add_subdirectory/FetchContent?
+if(NOT DEFINED UNDERGROWTH_MASTER_PROJECT)
+  set(UNDERGROWTH_MASTER_PROJECT OFF)
+  if(CMAKE_CURRENT_SOURCE_DIR STREQUAL CMAKE_SOURCE_DIR)
+    set(UNDERGROWTH_MASTER_PROJECT ON)
+  endif()
+endif()
+
+option(UNDERGROWTH_BUILD_TESTS "Build the unit tests" ${UNDERGROWTH_MASTER_PROJECT})
+option(UNDERGROWTH_BUILD_APPS "Build the CLI, simulator and stereo/VO adapters (OpenCV, fmt, CLI11, yaml-cpp)" ${UNDERGROWTH_MASTER_PROJECT})
+option(UNDERGROWTH_BUILD_BENCHMARKS "Build the Google Benchmark micro-benchmarks" ${UNDERGROWTH_MASTER_PROJECT})
+option(UNDERGROWTH_INSTALL "Generate install rules" ${UNDERGROWTH_MASTER_PROJECT})
+option(UNDERGROWTH_WERROR "Treat compiler warnings as errors" OFF)
+set(UNDERGROWTH_SANITIZE "" CACHE STRING "Sanitizers for our own targets, e.g. 'address,undefined'")
+
+if(UNDERGROWTH_MASTER_PROJECT AND NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+if(UNDERGROWTH_MASTER_PROJECT)
+  # Explicit -std=c++17 (not gnu++17): clang-tidy-14 would otherwise parse as C++14.
+  set(CMAKE_CXX_STANDARD 17 CACHE STRING "C++ standard for our own targets (17 or 20)")
+  set(CMAKE_CXX_STANDARD_REQUIRED ON)
+  set(CMAKE_CXX_EXTENSIONS OFF)
+  set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+endif()
+
+include(GNUInstallDirs)
+include(cmake/UndergrowthCompileOptions.cmake)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(Threads REQUIRED)
+
+configure_file(cmake/version.hpp.in "${PROJECT_BINARY_DIR}/include/undergrowth/version.hpp" @ONLY)
+
+# ---- undergrowth::undergrowth: the header-only core (Eigen + the C++ thread library) ------
+add_library(undergrowth INTERFACE)
+add_library(undergrowth::undergrowth ALIAS undergrowth)
+target_compile_features(undergrowth INTERFACE cxx_std_17)
+target_include_directories(undergrowth INTERFACE
+  "$<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>"
+  "$<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>"
+  "$<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>")
+target_link_libraries(undergrowth INTERFACE Eigen3::Eigen Threads::Threads)
+
+# ---- undergrowth::io: the few non-template parts (point-file readers/writers) -------------
+add_library(undergrowth_io
+  src/io/point_file.cpp)
+add_library(undergrowth::io ALIAS undergrowth_io)
+set_target_properties(undergrowth_io PROPERTIES
+  EXPORT_NAME io
+  VERSION ${PROJECT_VERSION}
+  SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR}
+  POSITION_INDEPENDENT_CODE ON)
+target_link_libraries(undergrowth_io PUBLIC undergrowth::undergrowth)
+undergrowth_target_defaults(undergrowth_io)
+
+if(UNDERGROWTH_BUILD_APPS)
+  add_subdirectory(apps)
+endif()
+if(UNDERGROWTH_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+
+# ---- packaging ------------------------------------------------------------------------------
+# Build-tree export: a sibling project can use undergrowth without installing.
+export(TARGETS undergrowth undergrowth_io NAMESPACE undergrowth::
+       FILE "${PROJECT_BINARY_DIR}/undergrowthTargets.cmake")
+include(CMakePackageConfigHelpers)
+set(UNDERGROWTH_INSTALL_CMAKEDIR "${CMAKE_INSTALL_LIBDIR}/cmake/undergrowth"
+    CACHE STRING "Install directory for undergrowthConfig.cmake")
+configure_package_config_file(cmake/undergrowthConfig.cmake.in
+  "${PROJECT_BINARY_DIR}/undergrowthConfig.cmake"
+  INSTALL_DESTINATION ${UNDERGROWTH_INSTALL_CMAKEDIR})
+# 0.x: minor bumps may break the API, so only same-minor is compatible.
+write_basic_package_version_file("${PROJECT_BINARY_DIR}/undergrowthConfigVersion.cmake"
+  VERSION ${PROJECT_VERSION}
+  COMPATIBILITY SameMinorVersion)
+
+if(UNDERGROWTH_INSTALL)
+  install(TARGETS undergrowth undergrowth_io EXPORT undergrowthTargets
+    ARCHIVE  DESTINATION ${CMAKE_INSTALL_LIBDIR}
+    LIBRARY  DESTINATION ${CMAKE_INSTALL_LIBDIR}
+    RUNTIME  DESTINATION ${CMAKE_INSTALL_BINDIR}
+    INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  install(DIRECTORY include/ "${PROJECT_BINARY_DIR}/include/"
+          DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
+          FILES_MATCHING PATTERN "*.hpp")
+  install(EXPORT undergrowthTargets NAMESPACE undergrowth:: DESTINATION ${UNDERGROWTH_INSTALL_CMAKEDIR})
+  install(FILES "${PROJECT_BINARY_DIR}/undergrowthConfig.cmake"
+                "${PROJECT_BINARY_DIR}/undergrowthConfigVersion.cmake"
+          DESTINATION ${UNDERGROWTH_INSTALL_CMAKEDIR})
+endif()

@@ -1,0 +1,18 @@
+# The `undergrowth` command. Each subcommand lives in its own file and registers itself through
+# commands.hpp; main.cpp only parses and maps errors to exit codes.
+add_executable(undergrowth_cli
+  main.cpp
+  run_command.cpp
+  simulate_command.cpp
+  demo_command.cpp
+  drive_command.cpp
+  bench_command.cpp)
+set_target_properties(undergrowth_cli PROPERTIES OUTPUT_NAME undergrowth)
+target_include_directories(undergrowth_cli PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
+target_link_libraries(undergrowth_cli PRIVATE
+  undergrowth::undergrowth undergrowth::io undergrowth_dataset undergrowth_sim undergrowth_adapters
+  fmt::fmt CLI11::CLI11 yaml-cpp opencv_core opencv_imgproc opencv_imgcodecs)
+undergrowth_target_defaults(undergrowth_cli)
+if(UNDERGROWTH_INSTALL)
+  install(TARGETS undergrowth_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+endif()

@@ -1,0 +1,34 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// The `undergrowth` command: parses the command line and maps failures to exit codes
+// (0 success, 1 runtime error with one message on stderr, CLI11's codes for bad flags).
+
+#include <cstdlib>
+#include <exception>
+
+#include <CLI/CLI.hpp>
+#include <fmt/core.h>
+
+#include "commands.hpp"
+#include "undergrowth/version.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "undergrowth: the ground height hidden under vegetation, and safe speeds over it\n"
+      "(Ross et al., 'Finding the ground hidden in the grass', ACRA 2015)"};
+  app.set_version_flag("--version", UNDERGROWTH_VERSION_STRING);
+  app.require_subcommand(1);
+  undergrowth::cli::add_run_command(app);
+  undergrowth::cli::add_simulate_command(app);
+  undergrowth::cli::add_demo_command(app);
+  undergrowth::cli::add_drive_command(app);
+  undergrowth::cli::add_bench_command(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "undergrowth: error: {}\n", e.what());
+    return EXIT_FAILURE;
+  }
+  return EXIT_SUCCESS;
+}

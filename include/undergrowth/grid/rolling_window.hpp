@@ -1,0 +1,156 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+
+/// @file
+/// A fixed-size window of world-aligned cells that scrolls with the vehicle without copying cell
+/// state (a circular buffer, as grid_map's GridMap::move()).
+///
+/// The world is tiled by a global lattice of cells of side `resolution` anchored at `anchor`:
+/// global cell (gc, gr) covers x in [anchor.x + gc * res, ...), y in [anchor.y + gr * res, ...).
+/// The window covers global columns [col0, col0 + cols) and rows [row0, row0 + rows). A global cell
+/// lives in storage slot (gr mod rows) * cols + (gc mod cols), whatever the window's position, so
+/// moving the window moves no data: cells that stay keep their slot, and each cell that enters
+/// takes the slot of one that left. move_to() reports those slots so the owner can reset them.
+
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <cstdlib>
+#include <limits>
+#include <optional>
+#include <stdexcept>
+#include <vector>
+
+#include "undergrowth/grid/grid_geometry.hpp"
+
+namespace undergrowth {
+
+/// A cell of the global lattice.
+struct GlobalCell {
+  std::int64_t col = 0;
+  std::int64_t row = 0;
+  friend bool operator==(const GlobalCell& a, const GlobalCell& b) noexcept {
+    return a.col == b.col && a.row == b.row;
+  }
+};
+
+class RollingWindow {
+ public:
+  /// @throws std::invalid_argument for a non-positive resolution or size.
+  RollingWindow(double resolution, int cols, int rows, const Position2& anchor = Position2::Zero())
+      : resolution_(resolution), cols_(cols), rows_(rows), anchor_(anchor) {
+    if (!(resolution > 0.0) || !std::isfinite(resolution)) {
+      throw std::invalid_argument("RollingWindow: resolution must be finite and > 0");
+    }
+    if (cols <= 0 || rows <= 0) throw std::invalid_argument("RollingWindow: size must be > 0");
+    if (!anchor.allFinite()) throw std::invalid_argument("RollingWindow: anchor must be finite");
+  }
+
+  [[nodiscard]] int cols() const noexcept { return cols_; }
+  [[nodiscard]] int rows() const noexcept { return rows_; }
+  [[nodiscard]] std::size_t size() const noexcept {
+    return static_cast<std::size_t>(cols_) * static_cast<std::size_t>(rows_);
+  }
+  [[nodiscard]] double resolution() const noexcept { return resolution_; }
+  /// False until the first move_to() / center_on().
+  [[nodiscard]] bool placed() const noexcept { return placed_; }
+  [[nodiscard]] GlobalCell first_cell() const noexcept { return first_; }
+
+  /// The window's current geometry in the world frame (cell (0, 0) = global cell first_cell()).
+  [[nodiscard]] GridGeometry geometry() const noexcept {
+    GridGeometry g;
+    g.origin = anchor_ + resolution_ * Position2(static_cast<double>(first_.col),
+                                                 static_cast<double>(first_.row));
+    g.resolution = resolution_;
+    g.cols = cols_;
+    g.rows = rows_;
+    return g;
+  }
+
+  /// Global lattice cell containing world position `p` (p must be finite).
+  [[nodiscard]] GlobalCell global_cell_of(const Position2& p) const noexcept {
+    return {static_cast<std::int64_t>(std::floor((p.x() - anchor_.x()) / resolution_)),
+            static_cast<std::int64_t>(std::floor((p.y() - anchor_.y()) / resolution_))};
+  }
+
+  [[nodiscard]] bool contains(const GlobalCell& g) const noexcept {
+    return placed_ && g.col >= first_.col && g.col < first_.col + cols_ && g.row >= first_.row &&
+           g.row < first_.row + rows_;
+  }
+
+  /// Storage slot of a global cell (meaningful for any cell; the cell is in the window only if
+  /// contains() says so).
+  [[nodiscard]] std::size_t slot_of(const GlobalCell& g) const noexcept {
+    const std::int64_t c = positive_mod(g.col, cols_);
+    const std::int64_t r = positive_mod(g.row, rows_);
+    return static_cast<std::size_t>(r * cols_ + c);
+  }
+
+  /// Storage slot of the window cell at world position `p`, or nullopt outside the window.
+  [[nodiscard]] std::optional<std::size_t> slot_at(const Position2& p) const noexcept {
+    if (!p.allFinite()) return std::nullopt;
+    const GlobalCell g = global_cell_of(p);
+    if (!contains(g)) return std::nullopt;
+    return slot_of(g);
+  }
+
+  /// Storage slot of window-local cell `c` (c.col in [0, cols), c.row in [0, rows)).
+  [[nodiscard]] std::size_t slot_of_local(const CellIndex& c) const noexcept {
+    return slot_of({first_.col + c.col, first_.row + c.row});
+  }
+
+  /// Global cell held in storage slot `slot` at the window's current position.
+  [[nodiscard]] GlobalCell cell_in_slot(std::size_t slot) const noexcept {
+    const auto sc = static_cast<std::int64_t>(slot % static_cast<std::size_t>(cols_));
+    const auto sr = static_cast<std::int64_t>(slot / static_cast<std::size_t>(cols_));
+    return {first_.col + positive_mod(sc - first_.col, cols_),
+            first_.row + positive_mod(sr - first_.row, rows_)};
+  }
+
+  /// Moves the window so that its first cell is `first`. Returns the storage slots of the cells
+  /// that entered the window (every slot on the first call), in increasing slot order.
+  std::vector<std::size_t> move_to(const GlobalCell& first) {
+    std::vector<std::size_t> entered;
+    const bool all_new = !placed_ || std::llabs(first.col - first_.col) >= cols_ ||
+                         std::llabs(first.row - first_.row) >= rows_;
+    const GlobalCell old = first_;
+    first_ = first;
+    const bool was_placed = placed_;
+    placed_ = true;
+    if (all_new) {
+      entered.resize(size());
+      for (std::size_t s = 0; s < entered.size(); ++s) entered[s] = s;
+      return entered;
+    }
+    if (!was_placed || old == first) return entered;
+    for (std::size_t s = 0; s < size(); ++s) {
+      const GlobalCell g = cell_in_slot(s);
+      const bool was_inside = g.col >= old.col && g.col < old.col + cols_ && g.row >= old.row &&
+                              g.row < old.row + rows_;
+      if (!was_inside) entered.push_back(s);
+    }
+    return entered;
+  }
+
+  /// Moves the window so that world position `p` falls in its central cell. Returns the entered
+  /// slots as move_to() does.
+  std::vector<std::size_t> center_on(const Position2& p) {
+    const GlobalCell g = global_cell_of(p);
+    return move_to({g.col - cols_ / 2, g.row - rows_ / 2});
+  }
+
+ private:
+  static std::int64_t positive_mod(std::int64_t a, std::int64_t n) noexcept {
+    const std::int64_t m = a % n;
+    return m < 0 ? m + n : m;
+  }
+
+  double resolution_;
+  int cols_;
+  int rows_;
+  Position2 anchor_;
+  GlobalCell first_{};
+  bool placed_ = false;
+};
+
+}  // namespace undergrowth

@@ -1,0 +1,91 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+
+/// @file
+/// Height-map error metrics (design.md section 5, paper Table 1): errors are estimate - truth over
+/// a common set of cells, reported in the units of the inputs (the CLI reports mm).
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <limits>
+#include <stdexcept>
+#include <vector>
+
+#include "undergrowth/grid/grid.hpp"
+
+namespace undergrowth {
+
+struct ErrorMetrics {
+  double mean_error = std::numeric_limits<double>::quiet_NaN();  ///< ME: mean of (est - truth).
+  double rmse = std::numeric_limits<double>::quiet_NaN();        ///< Root mean square error.
+  double p95_abs_error = std::numeric_limits<double>::quiet_NaN();  ///< 95th pct of |est - truth|.
+  std::size_t cells = 0;  ///< Cells the figures are computed over.
+};
+
+/// Percentile q in [0, 100] of `values` by linear interpolation between order statistics
+/// (NumPy's default). NaN for an empty input. @throws std::invalid_argument for q outside [0, 100].
+inline double percentile(std::vector<double> values, double q) {
+  if (!(q >= 0.0 && q <= 100.0)) throw std::invalid_argument("percentile: q must be in [0, 100]");
+  if (values.empty()) return std::numeric_limits<double>::quiet_NaN();
+  std::sort(values.begin(), values.end());
+  const double rank = q / 100.0 * static_cast<double>(values.size() - 1);
+  const auto lo = static_cast<std::size_t>(std::floor(rank));
+  const std::size_t hi = std::min(lo + 1, values.size() - 1);
+  const double f = rank - static_cast<double>(lo);
+  return values[lo] + f * (values[hi] - values[lo]);
+}
+
+/// Metrics over the cells where `mask` is true (mask.size() == estimate.size() == truth.size()).
+/// A masked cell whose estimate or truth is not finite is an error: the caller chooses the
+/// common cell set, so a method that leaves a chosen cell unknown must be noticed, not skipped.
+/// @throws std::invalid_argument on size mismatch or a non-finite value in a masked cell.
+template <typename A, typename B>
+ErrorMetrics error_metrics(const std::vector<A>& estimate,
+                           const std::vector<B>& truth,
+                           const std::vector<bool>& mask) {
+  if (estimate.size() != truth.size() || mask.size() != truth.size()) {
+    throw std::invalid_argument("error_metrics: estimate, truth and mask differ in size");
+  }
+  std::vector<double> abs_errors;
+  double sum = 0.0;
+  double sum_sq = 0.0;
+  for (std::size_t i = 0; i < truth.size(); ++i) {
+    if (!mask[i]) continue;
+    const double e = static_cast<double>(estimate[i]) - static_cast<double>(truth[i]);
+    if (!std::isfinite(e)) {
+      throw std::invalid_argument("error_metrics: non-finite estimate or truth in cell " +
+                                  std::to_string(i) + " of the common cell set");
+    }
+    sum += e;
+    sum_sq += e * e;
+    abs_errors.push_back(std::abs(e));
+  }
+  ErrorMetrics m;
+  m.cells = abs_errors.size();
+  if (m.cells == 0) return m;
+  const auto n = static_cast<double>(m.cells);
+  m.mean_error = sum / n;
+  m.rmse = std::sqrt(sum_sq / n);
+  m.p95_abs_error = percentile(std::move(abs_errors), 95.0);
+  return m;
+}
+
+/// The common cell set: cells where truth and every given map are finite.
+template <typename T>
+std::vector<bool> common_cells(const Grid<T>& truth, const std::vector<const Grid<float>*>& maps) {
+  std::vector<bool> mask(truth.data.size(), false);
+  for (std::size_t i = 0; i < mask.size(); ++i) {
+    bool ok = std::isfinite(static_cast<double>(truth.data[i]));
+    for (const Grid<float>* m : maps) {
+      if (m->data.size() != truth.data.size()) {
+        throw std::invalid_argument("common_cells: a map's size differs from the truth's");
+      }
+      ok = ok && std::isfinite(m->data[i]);
+    }
+    mask[i] = ok;
+  }
+  return mask;
+}
+
+}  // namespace undergrowth

@@ -1,0 +1,63 @@
+find_package(Catch2 2.13 REQUIRED)
+include(Catch)
+
+# Catch2 v2's implementation is compiled exactly once, here. Debian's prebuilt
+# Catch2WithMain lacks benchmarking support, so we build our own main.
+add_library(undergrowth_test_main STATIC main.cpp)
+target_link_libraries(undergrowth_test_main PUBLIC Catch2::Catch2)
+target_compile_definitions(undergrowth_test_main PUBLIC CATCH_CONFIG_ENABLE_BENCHMARKING)
+target_compile_features(undergrowth_test_main PUBLIC cxx_std_17)
+
+# undergrowth_add_test(<name> <sources>...): one executable per area; each TEST_CASE becomes its
+# own ctest entry "<name>.<test case name>". Tests run from the source root (to open data/...).
+function(undergrowth_add_test name)
+  add_executable(${name} ${ARGN})
+  target_include_directories(${name} PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
+  target_link_libraries(${name} PRIVATE undergrowth::undergrowth undergrowth_test_main)
+  undergrowth_target_defaults(${name})
+  catch_discover_tests(${name}
+    TEST_PREFIX "${name}."
+    WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}"
+    PROPERTIES ENVIRONMENT "UNDERGROWTH_BUILD_DIR=${PROJECT_BINARY_DIR}")
+endfunction()
+
+# One fragment per area, each owned by whoever works on that area.
+include(cmake/core.cmake)
+include(cmake/io.cmake)
+include(cmake/estimator.cmake)
+include(cmake/limiter.cmake)
+if(UNDERGROWTH_BUILD_APPS)
+  include(cmake/apps.cmake)
+endif()
+
+# Every public header must compile on its own, and twice in one binary (a header function
+# missing `inline` then fails to link with "multiple definition").
+file(GLOB_RECURSE UNDERGROWTH_PUBLIC_HEADERS CONFIGURE_DEPENDS
+     RELATIVE "${PROJECT_SOURCE_DIR}/include" "${PROJECT_SOURCE_DIR}/include/undergrowth/*.hpp")
+list(FILTER UNDERGROWTH_PUBLIC_HEADERS EXCLUDE REGEX "traits/opencv\\.hpp$")  # needs OpenCV
+set(header_tus "")
+foreach(header IN LISTS UNDERGROWTH_PUBLIC_HEADERS)
+  string(MAKE_C_IDENTIFIER "${header}" tu_name)
+  foreach(copy a b)
+    set(tu "${CMAKE_CURRENT_BINARY_DIR}/headers/${tu_name}_${copy}.cpp")
+    file(CONFIGURE OUTPUT "${tu}" CONTENT "#include \"${header}\"\n#include \"${header}\"\n")
+    list(APPEND header_tus "${tu}")
+  endforeach()
+endforeach()
+file(CONFIGURE OUTPUT "${CMAKE_CURRENT_BINARY_DIR}/headers/main.cpp"
+     CONTENT "int main() { return 0; }\n")
+add_executable(undergrowth_header_check ${header_tus} "${CMAKE_CURRENT_BINARY_DIR}/headers/main.cpp")
+target_link_libraries(undergrowth_header_check PRIVATE undergrowth::undergrowth undergrowth::io)
+undergrowth_target_defaults(undergrowth_header_check)
+add_test(NAME headers.self_contained COMMAND undergrowth_header_check)
+
+# Consumer test: configure, build and run a small outside project against the build tree's
+# undergrowthConfig.cmake.
+add_test(NAME package.find_package
+  COMMAND "${CMAKE_CTEST_COMMAND}" --build-and-test
+          "${CMAKE_CURRENT_SOURCE_DIR}/package" "${CMAKE_CURRENT_BINARY_DIR}/package"
+          --build-generator "${CMAKE_GENERATOR}"
+          --build-options "-DCMAKE_CXX_COMPILER=${CMAKE_CXX_COMPILER}"
+                          "-Dundergrowth_DIR=${PROJECT_BINARY_DIR}"
+                          "-DCMAKE_BUILD_TYPE=${CMAKE_BUILD_TYPE}"
+          --test-command consumer)

@@ -1,0 +1,1 @@
+# apps tests: registered here by the owner of this area.

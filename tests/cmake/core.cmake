@@ -1,0 +1,5 @@
+# Core: traits, grid geometry, rolling window, height model, baselines, metrics.
+undergrowth_add_test(core_test
+  unit/point_source_test.cpp
+  unit/grid_geometry_test.cpp
+  unit/rolling_window_test.cpp)

@@ -1,0 +1,1 @@
+# estimator tests: registered here by the owner of this area.

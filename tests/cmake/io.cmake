@@ -1,0 +1,1 @@
+# io tests: registered here by the owner of this area.

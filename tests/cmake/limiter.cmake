@@ -1,0 +1,1 @@
+# limiter tests: registered here by the owner of this area.

@@ -1,0 +1,5 @@
+cmake_minimum_required(VERSION 3.16)
+project(undergrowth_consumer LANGUAGES CXX)
+find_package(undergrowth 0.1 REQUIRED)
+add_executable(consumer consumer.cpp)
+target_link_libraries(consumer PRIVATE undergrowth::undergrowth undergrowth::io)

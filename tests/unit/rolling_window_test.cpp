@@ -1,0 +1,93 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "undergrowth/grid/rolling_window.hpp"
+
+#include <algorithm>
+#include <cstddef>
+#include <cstdint>
+#include <map>
+#include <set>
+#include <utility>
+#include <vector>
+
+#include <catch2/catch.hpp>
+
+using undergrowth::GlobalCell;
+using undergrowth::RollingWindow;
+
+namespace {
+std::set<std::pair<std::int64_t, std::int64_t>> cells_of(const RollingWindow& w) {
+  std::set<std::pair<std::int64_t, std::int64_t>> out;
+  for (std::size_t s = 0; s < w.size(); ++s) {
+    const GlobalCell g = w.cell_in_slot(s);
+    out.insert({g.col, g.row});
+  }
+  return out;
+}
+}  // namespace
+
+TEST_CASE("The first placement reports every slot as new", "[grid][rolling]") {
+  RollingWindow w(0.1, 5, 4);
+  CHECK_FALSE(w.placed());
+  const auto entered = w.move_to({-7, 3});
+  CHECK(entered.size() == 20);
+  CHECK(w.placed());
+}
+
+TEST_CASE("Each slot holds exactly the window's cells, wherever the window is", "[grid][rolling]") {
+  RollingWindow w(0.1, 5, 4);
+  for (const GlobalCell first : {GlobalCell{0, 0}, GlobalCell{-3, 2}, GlobalCell{101, -57}}) {
+    w.move_to(first);
+    const auto cells = cells_of(w);
+    CHECK(cells.size() == 20);
+    for (const auto& [c, r] : cells) {
+      CHECK(c >= first.col);
+      CHECK(c < first.col + 5);
+      CHECK(r >= first.row);
+      CHECK(r < first.row + 4);
+      CHECK(w.slot_of({c, r}) == w.slot_of_local({static_cast<int>(c - first.col),
+                                                  static_cast<int>(r - first.row)}));
+    }
+  }
+}
+
+TEST_CASE("Moving keeps surviving cells in their slots and reports exactly the entered ones",
+          "[grid][rolling]") {
+  RollingWindow w(0.25, 6, 5);
+  w.move_to({0, 0});
+  std::map<std::pair<std::int64_t, std::int64_t>, std::size_t> before;
+  for (std::size_t s = 0; s < w.size(); ++s) {
+    const GlobalCell g = w.cell_in_slot(s);
+    before[{g.col, g.row}] = s;
+  }
+  const auto entered = w.move_to({2, -1});  // two columns right, one row down
+  // Entered = cells now inside that were not inside before: 2 * 5 + 1 * 6 - 2 * 1 = 14.
+  CHECK(entered.size() == 14);
+  for (std::size_t s = 0; s < w.size(); ++s) {
+    const GlobalCell g = w.cell_in_slot(s);
+    const auto it = before.find({g.col, g.row});
+    const bool is_entered = std::find(entered.begin(), entered.end(), s) != entered.end();
+    if (it != before.end()) {
+      CHECK(it->second == s);  // survived: same slot
+      CHECK_FALSE(is_entered);
+    } else {
+      CHECK(is_entered);
+    }
+  }
+  CHECK(w.move_to({2, -1}).empty());          // not moving enters nothing
+  CHECK(w.move_to({100, 100}).size() == 30);  // a jump renews everything
+}
+
+TEST_CASE("Geometry and positions agree with the global lattice", "[grid][rolling]") {
+  RollingWindow w(0.1, 10, 10, undergrowth::Position2(0.05, 0.0));
+  w.center_on(undergrowth::Position2(3.0, -2.0));
+  const undergrowth::GridGeometry g = w.geometry();
+  CHECK(g.cols == 10);
+  const auto slot = w.slot_at(undergrowth::Position2(3.0, -2.0));
+  REQUIRE(slot);
+  const GlobalCell cell = w.cell_in_slot(*slot);
+  CHECK(cell == w.global_cell_of(undergrowth::Position2(3.0, -2.0)));
+  const auto local = g.cell_of(undergrowth::Position2(3.0, -2.0));
+  REQUIRE(local);
+  CHECK(w.slot_of_local(*local) == *slot);
+  CHECK_FALSE(w.slot_at(undergrowth::Position2(30.0, -2.0)));
+}
