@@ -27,7 +27,11 @@ include(cmake/io.cmake)
 include(cmake/estimator.cmake)
 include(cmake/limiter.cmake)
 if(UNDERGROWTH_BUILD_APPS)
-  include(cmake/apps.cmake)
+  foreach(area apps sim render adapters)
+    if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/cmake/${area}.cmake")
+      include(cmake/${area}.cmake)
+    endif()
+  endforeach()
 endif()
 
 # Every public header must compile on its own, and twice in one binary (a header function
