@@ -1,1 +1,5 @@
 # estimator tests: registered here by the owner of this area.
+# Model construction and the online estimator (owner: model): height model, wheel-contact model
+# builder, OnlineGroundEstimator.
+undergrowth_add_test(model_test
+  unit/height_model_test.cpp)
