@@ -47,6 +47,9 @@ target_link_libraries(undergrowth INTERFACE Eigen3::Eigen Threads::Threads)
 
 # ---- undergrowth::io: the few non-template parts (point-file readers/writers) -------------
 add_library(undergrowth_io
+  src/io/io_support.cpp
+  src/io/pcd_reader.cpp
+  src/io/ply_reader.cpp
   src/io/point_file.cpp)
 add_library(undergrowth::io ALIAS undergrowth_io)
 set_target_properties(undergrowth_io PROPERTIES

@@ -1,3 +1,126 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Placeholder translation unit; the I/O area fills undergrowth::io.
-namespace undergrowth::io {}
+#include "undergrowth/io/point_file.hpp"
+
+#include <algorithm>
+#include <cctype>
+#include <cstdint>
+#include <cstring>
+#include <fstream>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "io_support.hpp"
+
+namespace undergrowth::io {
+
+namespace {
+
+std::string lower_extension(const std::filesystem::path& file) {
+  std::string ext = file.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return ext;
+}
+
+}  // namespace
+
+bool is_point_file(const std::filesystem::path& file) {
+  const std::string ext = lower_extension(file);
+  return ext == ".ply" || ext == ".pcd" || ext == ".bin" || ext == ".xyz";
+}
+
+PointCloudData read_points(const std::filesystem::path& file) {
+  const std::string ext = lower_extension(file);
+  if (ext == ".ply") return read_ply(file);
+  if (ext == ".pcd") return read_pcd(file);
+  if (ext == ".bin") return read_kitti_bin(file);
+  if (ext == ".xyz") return read_xyz(file);
+  internal::fail(file, "unsupported point-file extension '" + file.extension().string() +
+                           "' (expected .ply, .pcd, .bin or .xyz)");
+}
+
+PointCloudData read_kitti_bin(const std::filesystem::path& file) {
+  constexpr std::size_t kRecordBytes = 4 * sizeof(float);  // x y z intensity
+  const std::string bytes = internal::read_whole_file(file);
+  if (bytes.size() % kRecordBytes != 0) {
+    internal::fail(file, "size " + std::to_string(bytes.size()) +
+                             " bytes is not a multiple of 16 (KITTI .bin holds float32 x y z "
+                             "intensity records); the file is truncated or not a KITTI scan");
+  }
+  const std::size_t n = bytes.size() / kRecordBytes;
+  const bool swap = !internal::host_is_little_endian();
+  PointCloudData cloud;
+  cloud.points.reserve(n);
+  const char* record = bytes.data();
+  for (std::size_t i = 0; i < n; ++i, record += kRecordBytes) {
+    internal::add_point(cloud, internal::load_little_endian<float>(record, swap),
+                        internal::load_little_endian<float>(record + 4, swap),
+                        internal::load_little_endian<float>(record + 8, swap));
+  }
+  return cloud;
+}
+
+PointCloudData read_xyz(const std::filesystem::path& file) {
+  const std::string bytes = internal::read_whole_file(file);
+  PointCloudData cloud;
+  internal::LineReader lines(bytes);
+  std::string_view line;
+  std::vector<std::string_view> tokens;
+  while (lines.next(line)) {
+    const std::size_t hash = line.find('#');
+    if (hash != std::string_view::npos) line = line.substr(0, hash);
+    // Commas separate like blanks ("x, y, z" and CSV-style exports).
+    internal::split_blanks(line, tokens, /*commas=*/true);
+    if (tokens.empty()) continue;
+    const std::string at_line = " at line " + std::to_string(lines.line_number());
+    if (tokens.size() < 3) {
+      internal::fail(file, "expected at least 3 numbers (x y z)" + at_line + ", got " +
+                               std::to_string(tokens.size()));
+    }
+    double xyz[3] = {0.0, 0.0, 0.0};
+    for (int k = 0; k < 3; ++k) {
+      if (!internal::parse_double(tokens[static_cast<std::size_t>(k)], xyz[k])) {
+        internal::fail(file, "non-numeric token " +
+                                 internal::quote_token(tokens[static_cast<std::size_t>(k)]) +
+                                 at_line);
+      }
+    }
+    internal::add_point(cloud, xyz[0], xyz[1], xyz[2]);
+  }
+  return cloud;
+}
+
+void write_ply(const std::filesystem::path& file, const std::vector<Eigen::Vector3f>& points) {
+  const std::string header =
+      "ply\n"
+      "format binary_little_endian 1.0\n"
+      "comment written by undergrowth\n"
+      "element vertex " +
+      std::to_string(points.size()) +
+      "\n"
+      "property float x\n"
+      "property float y\n"
+      "property float z\n"
+      "end_header\n";
+  std::string payload(points.size() * 3 * sizeof(float), '\0');
+  const bool swap = !internal::host_is_little_endian();
+  char* out = payload.data();
+  for (const Eigen::Vector3f& p : points) {
+    for (int k = 0; k < 3; ++k, out += sizeof(float)) {
+      const float v = p[k];
+      char raw[sizeof(float)];
+      std::memcpy(raw, &v, sizeof(float));
+      if (swap) std::reverse(raw, raw + sizeof(float));
+      std::memcpy(out, raw, sizeof(float));
+    }
+  }
+  std::ofstream stream(file, std::ios::binary | std::ios::trunc);
+  if (!stream) internal::fail(file, "cannot open for writing");
+  stream.write(header.data(), static_cast<std::streamsize>(header.size()));
+  stream.write(payload.data(), static_cast<std::streamsize>(payload.size()));
+  stream.close();
+  if (!stream) internal::fail(file, "write error (disk full?)");
+}
+
+}  // namespace undergrowth::io

@@ -1,0 +1,65 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+
+/// @file
+/// Point-cloud file readers and a PLY writer (compiled: link undergrowth::io).
+///
+/// Supported formats (design.md section 3, "Point files"):
+/// - PLY: `ascii` and `binary_little_endian`; the `vertex` element's `x y z` properties as
+///   `float`/`float32` or `double`/`float64`. Other vertex properties and other elements
+///   (faces with list properties, ...) are skipped, whatever their types.
+/// - PCD v0.7: `DATA ascii` and `DATA binary`; fields `x y z` of TYPE F, SIZE 4 or 8, COUNT 1, in
+///   any position among other fields. `binary_compressed` is rejected as unsupported.
+/// - KITTI `.bin`: packed little-endian float32 records `x y z intensity` (16 bytes each).
+/// - `.xyz`: text, one point per line, `x y z` then optional extra columns (ignored); separators
+///   are blanks or commas; `#` starts a comment; blank lines are skipped.
+///
+/// Coordinates are returned exactly as stored (the file's frame, metres by convention). Points
+/// with a NaN or infinite coordinate are dropped and counted, never returned.
+///
+/// Every failure throws std::runtime_error whose message starts with the file path followed by
+/// ": " and names the problem (cannot open, empty file, bad header, truncated payload, missing or
+/// unsupported property, unsupported format, non-numeric token at a line). A reader never returns
+/// a partial cloud. Binary payloads are read in one bulk read.
+
+#include <cstddef>
+#include <filesystem>
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace undergrowth::io {
+
+/// The finite points of a file, plus how many non-finite ones were dropped.
+struct PointCloudData {
+  std::vector<Eigen::Vector3f> points;  ///< Finite points only, in file order.
+  std::size_t dropped_non_finite = 0;   ///< Points with a NaN/inf coordinate (dropped).
+};
+
+/// True when `file`'s extension names a format read_points() reads: .ply .pcd .bin .xyz
+/// (case-insensitive).
+[[nodiscard]] bool is_point_file(const std::filesystem::path& file);
+
+/// Reads `file`, choosing the reader by extension (.ply .pcd .bin .xyz, case-insensitive).
+/// @throws std::runtime_error for another extension or any reader failure.
+PointCloudData read_points(const std::filesystem::path& file);
+
+/// PLY, `ascii` or `binary_little_endian` (`binary_big_endian` is rejected).
+PointCloudData read_ply(const std::filesystem::path& file);
+
+/// PCD v0.7, `DATA ascii` or `DATA binary` (`binary_compressed` is rejected).
+PointCloudData read_pcd(const std::filesystem::path& file);
+
+/// KITTI velodyne scan: float32 `x y z intensity` records; intensity is ignored.
+/// @throws std::runtime_error when the size is not a positive multiple of 16 bytes.
+PointCloudData read_kitti_bin(const std::filesystem::path& file);
+
+/// Text `x y z [extra columns...]` per line.
+PointCloudData read_xyz(const std::filesystem::path& file);
+
+/// Writes a binary little-endian PLY with one `vertex` element of `float x y z` (non-finite
+/// points are written as they are). Overwrites `file`.
+/// @throws std::runtime_error naming `file` when it cannot be written.
+void write_ply(const std::filesystem::path& file, const std::vector<Eigen::Vector3f>& points);
+
+}  // namespace undergrowth::io
