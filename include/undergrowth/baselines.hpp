@@ -75,8 +75,8 @@ class BaselineAccumulator {
                        scratch.end());
       double median = static_cast<double>(scratch[mid]);
       if (scratch.size() % 2 == 0) {
-        const float below = *std::max_element(
-            scratch.begin(), scratch.begin() + static_cast<std::ptrdiff_t>(mid));
+        const float below =
+            *std::max_element(scratch.begin(), scratch.begin() + static_cast<std::ptrdiff_t>(mid));
         median = 0.5 * (median + static_cast<double>(below));
       }
       out.median.data[i] = static_cast<float>(median);

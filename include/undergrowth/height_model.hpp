@@ -23,9 +23,9 @@ namespace undergrowth {
 
 /// Parameters of HeightModel. Plain aggregate; heights are relative to the true ground [m].
 struct HeightModelParams {
-  double bin_size = 0.01;     ///< Histogram bin width [m]. > 0.
-  double min_offset = -0.5;   ///< Lower edge of the first bin [m] (below-ground stereo errors).
-  double max_offset = 1.0;    ///< Upper edge of the last bin [m] (tallest vegetation). > min_offset.
+  double bin_size = 0.01;    ///< Histogram bin width [m]. > 0.
+  double min_offset = -0.5;  ///< Lower edge of the first bin [m] (below-ground stereo errors).
+  double max_offset = 1.0;   ///< Upper edge of the last bin [m] (tallest vegetation). > min_offset.
   /// Fraction of the probability mass spread uniformly over the bins (the floor), (0, 1). Beyond
   /// the range the density is this floor too, so log M is finite everywhere.
   double floor_fraction = 1e-3;
@@ -62,7 +62,8 @@ inline double default_prior_density(double dz) {
   constexpr double kNoise = 0.03;
   constexpr double kCanopyMean = 0.1;
   constexpr double kPi = 3.14159265358979323846;
-  const double ground = std::exp(-0.5 * dz * dz / (kNoise * kNoise)) / (kNoise * std::sqrt(2 * kPi));
+  const double ground =
+      std::exp(-0.5 * dz * dz / (kNoise * kNoise)) / (kNoise * std::sqrt(2 * kPi));
   const double canopy = dz >= 0.0 ? std::exp(-dz / kCanopyMean) / kCanopyMean : 0.0;
   return 0.5 * ground + 0.5 * canopy;
 }
@@ -211,10 +212,9 @@ class HeightModel {
       out.precision(17);
       out << "undergrowth-height-model 1\n"
           << "bin_size " << params_.bin_size << "\nmin_offset " << params_.min_offset
-          << "\nmax_offset " << params_.max_offset << "\nfloor_fraction "
-          << params_.floor_fraction << "\nprior_strength " << params_.prior_strength
-          << "\nsample_weight " << sample_weight_ << "\nnum_bins " << counts_.size()
-          << "\ncounts\n";
+          << "\nmax_offset " << params_.max_offset << "\nfloor_fraction " << params_.floor_fraction
+          << "\nprior_strength " << params_.prior_strength << "\nsample_weight " << sample_weight_
+          << "\nnum_bins " << counts_.size() << "\ncounts\n";
       for (const Scalar c : counts_) out << static_cast<double>(c) << '\n';
       if (!out.flush()) throw std::runtime_error(file.string() + ": write failed");
     }

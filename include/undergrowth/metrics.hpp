@@ -10,6 +10,8 @@
 #include <cstddef>
 #include <limits>
 #include <stdexcept>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "undergrowth/grid/grid.hpp"
@@ -17,8 +19,8 @@
 namespace undergrowth {
 
 struct ErrorMetrics {
-  double mean_error = std::numeric_limits<double>::quiet_NaN();  ///< ME: mean of (est - truth).
-  double rmse = std::numeric_limits<double>::quiet_NaN();        ///< Root mean square error.
+  double mean_error = std::numeric_limits<double>::quiet_NaN();     ///< ME: mean of (est - truth).
+  double rmse = std::numeric_limits<double>::quiet_NaN();           ///< Root mean square error.
   double p95_abs_error = std::numeric_limits<double>::quiet_NaN();  ///< 95th pct of |est - truth|.
   std::size_t cells = 0;  ///< Cells the figures are computed over.
 };

@@ -10,8 +10,8 @@
 
 namespace undergrowth {
 
-using Position2 = Eigen::Vector2d;   ///< World-frame x, y [m].
-using Position3 = Eigen::Vector3d;   ///< World-frame x, y, z [m].
-using Pose3 = Eigen::Isometry3d;     ///< Rigid transform, named T_<to>_<from>.
+using Position2 = Eigen::Vector2d;  ///< World-frame x, y [m].
+using Position3 = Eigen::Vector3d;  ///< World-frame x, y, z [m].
+using Pose3 = Eigen::Isometry3d;    ///< Rigid transform, named T_<to>_<from>.
 
 }  // namespace undergrowth

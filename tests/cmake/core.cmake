@@ -2,4 +2,6 @@
 undergrowth_add_test(core_test
   unit/point_source_test.cpp
   unit/grid_geometry_test.cpp
-  unit/rolling_window_test.cpp)
+  unit/rolling_window_test.cpp
+  unit/baselines_test.cpp
+  unit/metrics_test.cpp)

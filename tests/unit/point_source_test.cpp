@@ -96,8 +96,12 @@ struct InterleavedRecord {  // like a PointCloud2 with x y z, a gap, intensity a
 TEST_CASE("The strided view reads an interleaved buffer in place", "[traits]") {
   std::vector<InterleavedRecord> records(3);
   for (std::size_t i = 0; i < records.size(); ++i) {
-    records[i] = {static_cast<float>(i), static_cast<float>(2 * i), static_cast<float>(3 * i),
-                  {0, 0, 0, 0}, 99.F, 7};
+    records[i] = {static_cast<float>(i),
+                  static_cast<float>(2 * i),
+                  static_cast<float>(3 * i),
+                  {0, 0, 0, 0},
+                  99.F,
+                  7};
   }
   const auto view = undergrowth::make_strided_view(
       records.data(), records.size(), sizeof(InterleavedRecord), offsetof(InterleavedRecord, x),

@@ -44,8 +44,8 @@ TEST_CASE("Each slot holds exactly the window's cells, wherever the window is", 
       CHECK(c < first.col + 5);
       CHECK(r >= first.row);
       CHECK(r < first.row + 4);
-      CHECK(w.slot_of({c, r}) == w.slot_of_local({static_cast<int>(c - first.col),
-                                                  static_cast<int>(r - first.row)}));
+      CHECK(w.slot_of({c, r}) ==
+            w.slot_of_local({static_cast<int>(c - first.col), static_cast<int>(r - first.row)}));
     }
   }
 }

@@ -52,9 +52,7 @@ double height(const T& field, const Position2& p) {
 
 template <typename Value>
 struct HeightField<Grid<Value>> {
-  static double height(const Grid<Value>& grid, const Position2& p) {
-    return bilinear(grid, p);
-  }
+  static double height(const Grid<Value>& grid, const Position2& p) { return bilinear(grid, p); }
 };
 
 }  // namespace undergrowth::traits

@@ -27,8 +27,7 @@ namespace undergrowth {
 class OpenCvPointImage {
  public:
   /// @throws std::invalid_argument unless the image is CV_32FC3 or CV_64FC3.
-  explicit OpenCvPointImage(const cv::Mat& image, double max_depth = 9999.0)
-      : image_(image) {
+  explicit OpenCvPointImage(const cv::Mat& image, double max_depth = 9999.0) : image_(image) {
     if (image.type() != CV_32FC3 && image.type() != CV_64FC3) {
       throw std::invalid_argument("OpenCvPointImage: expected a CV_32FC3 or CV_64FC3 image");
     }

@@ -72,8 +72,8 @@ inline StridedPointView make_strided_view(const void* data,
                                           std::size_t offset_y,
                                           std::size_t offset_z,
                                           FieldType type = FieldType::kFloat32) {
-  StridedPointView view{static_cast<const std::uint8_t*>(data), count, stride, offset_x,
-                        offset_y,                               offset_z, type};
+  StridedPointView view{
+      static_cast<const std::uint8_t*>(data), count, stride, offset_x, offset_y, offset_z, type};
   view.validate();
   return view;
 }
