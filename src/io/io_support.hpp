@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -20,11 +21,6 @@ namespace undergrowth::io::internal {
 
 /// Throws std::runtime_error("<file>: <problem>").
 [[noreturn]] void fail(const std::filesystem::path& file, const std::string& problem);
-
-/// The whole file in memory, read with one bulk read.
-/// @throws std::runtime_error "cannot open" (missing, not a regular file, unreadable) or
-/// "empty file".
-std::string read_whole_file(const std::filesystem::path& file);
 
 /// Parses a complete token as a floating-point number ("nan", "inf" and a leading '+' accepted;
 /// out-of-range magnitudes become +-inf or 0). False when the token is not entirely a number.
@@ -39,23 +35,54 @@ void split_blanks(std::string_view line,
                   std::vector<std::string_view>& tokens,
                   bool commas = false);
 
-/// Reads lines of a text buffer one at a time, counting them (1-based). The returned view
-/// excludes the '\n' and a trailing '\r'.
-class LineReader {
+/// Sequential reader over a file through one reused buffer (about 1 MiB), so that big files are
+/// read in large bulk reads without first copying them whole into fresh memory. Text is read a
+/// line at a time, binary payloads a block of records at a time.
+class FileReader {
  public:
-  explicit LineReader(std::string_view text, std::size_t start = 0, std::size_t first_line = 1)
-      : text_(text), pos_(start), next_line_(first_line) {}
-  /// False at the end of the text.
-  bool next(std::string_view& line);
-  /// Number of the line last returned by next().
-  [[nodiscard]] std::size_t line_number() const noexcept { return next_line_ - 1; }
-  /// Offset of the first byte after the line last returned (after its '\n').
-  [[nodiscard]] std::size_t position() const noexcept { return pos_; }
+  /// Opens `file`. @throws std::runtime_error "cannot open" (missing, not a regular file,
+  /// unreadable) or "empty file".
+  explicit FileReader(const std::filesystem::path& file);
+
+  [[nodiscard]] const std::filesystem::path& path() const noexcept { return file_; }
+  /// Size of the file when it was opened [bytes].
+  [[nodiscard]] std::uint64_t size() const noexcept { return size_; }
+  /// Offset of the next unconsumed byte.
+  [[nodiscard]] std::uint64_t position() const noexcept { return file_pos_ - (end_ - begin_); }
+  /// Bytes from position() to the end of the file.
+  [[nodiscard]] std::uint64_t remaining() const noexcept {
+    return size_ > position() ? size_ - position() : 0;
+  }
+
+  /// Next line without its '\n' and a trailing '\r'; false at the end of the file. The view is
+  /// valid until the next call on this reader.
+  /// @throws std::runtime_error for a line longer than `max_length` bytes (not a text file).
+  bool next_line(std::string_view& line, std::size_t max_length = std::size_t{1} << 20);
+  /// Number of the line last returned by next_line() (1-based).
+  [[nodiscard]] std::size_t line_number() const noexcept { return line_number_; }
+
+  /// Makes up to `n` bytes available at the returned pointer; `available` says how many there
+  /// are (fewer than `n` only at the end of the file). Valid until the next call on this reader.
+  const char* peek(std::size_t n, std::size_t& available);
+  /// Consumes `n` bytes (at most what peek() made available).
+  void consume(std::size_t n) noexcept { begin_ += n; }
+  /// Skips `n` bytes (n <= remaining()).
+  void skip(std::uint64_t n);
 
  private:
-  std::string_view text_;
-  std::size_t pos_;
-  std::size_t next_line_;
+  // Moves the unconsumed bytes to the front and reads until `wanted` are buffered or the file
+  // ends.
+  void refill(std::size_t wanted);
+
+  std::filesystem::path file_;
+  std::ifstream in_;
+  std::uint64_t size_ = 0;
+  std::uint64_t file_pos_ = 0;  // offset of the byte after the buffered ones
+  std::vector<char> buffer_;
+  std::size_t begin_ = 0;  // first unconsumed buffered byte
+  std::size_t end_ = 0;    // one past the last buffered byte
+  bool eof_ = false;
+  std::size_t line_number_ = 0;
 };
 
 /// True on little-endian hosts.

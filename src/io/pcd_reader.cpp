@@ -31,8 +31,6 @@ struct PcdHeader {
   std::vector<PcdField> fields;
   std::uint64_t points = 0;
   PcdData data = PcdData::kAscii;
-  std::size_t payload_offset = 0;  // first byte after the DATA line
-  std::size_t header_lines = 0;    // number of the DATA line
 };
 
 std::uint64_t parse_positive_or_zero(const std::filesystem::path& file,
@@ -47,16 +45,17 @@ std::uint64_t parse_positive_or_zero(const std::filesystem::path& file,
   return value;
 }
 
-PcdHeader parse_header(const std::filesystem::path& file, std::string_view bytes) {
-  internal::LineReader lines(bytes);
+// Reads the header lines up to and including DATA; the reader is left at the payload.
+PcdHeader parse_header(internal::FileReader& reader) {
+  const std::filesystem::path& file = reader.path();
   std::string_view line;
   std::vector<std::string_view> tokens;
   PcdHeader header;
   std::vector<std::string_view> names, sizes, types, counts;
   bool have_fields = false, have_size = false, have_type = false, have_count = false;
   std::optional<std::uint64_t> width, height, points;
-  while (lines.next(line)) {
-    const std::string at = "bad header at line " + std::to_string(lines.line_number()) + ": ";
+  while (reader.next_line(line, 65536)) {
+    const std::string at = "bad header at line " + std::to_string(reader.line_number()) + ": ";
     internal::split_blanks(line, tokens);
     if (tokens.empty() || tokens[0].front() == '#') continue;
     const std::string_view keyword = tokens[0];
@@ -97,8 +96,6 @@ PcdHeader parse_header(const std::filesystem::path& file, std::string_view bytes
       } else {
         fail(file, at + "unknown DATA format " + internal::quote_token(values[0]));
       }
-      header.payload_offset = lines.position();
-      header.header_lines = lines.line_number();
 
       // Everything is known: check the header is consistent.
       if (!have_fields || names.empty()) fail(file, "bad header: no FIELDS line");
@@ -192,15 +189,15 @@ std::string truncated_message(const PcdHeader& header, std::uint64_t at) {
          " points but the file is truncated at point " + std::to_string(at);
 }
 
-void read_binary(const std::filesystem::path& file,
-                 std::string_view bytes,
+void read_binary(internal::FileReader& reader,
                  const PcdHeader& header,
                  const PcdLayout& layout,
                  PointCloudData& cloud) {
-  const std::size_t remaining = bytes.size() - header.payload_offset;
   const std::size_t stride = layout.point_bytes;
-  if (header.points > remaining / stride) fail(file, truncated_message(header, remaining / stride));
-  const std::size_t n = static_cast<std::size_t>(header.points);
+  const std::uint64_t remaining = reader.remaining();
+  if (header.points > remaining / stride) {
+    fail(reader.path(), truncated_message(header, remaining / stride));
+  }
   const bool swap = !internal::host_is_little_endian();
   const bool all_float = header.fields[layout.field[0]].size == 4 &&
                          header.fields[layout.field[1]].size == 4 &&
@@ -211,48 +208,60 @@ void read_binary(const std::filesystem::path& file,
                ? internal::load_little_endian<double>(at, swap)
                : static_cast<double>(internal::load_little_endian<float>(at, swap));
   };
-  cloud.points.reserve(n);
-  const char* record = bytes.data() + header.payload_offset;
-  if (all_float) {
-    for (std::size_t i = 0; i < n; ++i, record += stride) {
-      internal::add_point(
-          cloud, internal::load_little_endian<float>(record + layout.byte_offset[0], swap),
-          internal::load_little_endian<float>(record + layout.byte_offset[1], swap),
-          internal::load_little_endian<float>(record + layout.byte_offset[2], swap));
+  cloud.points.reserve(static_cast<std::size_t>(header.points));
+  // Blocks of whole records, one tight loop each.
+  const std::size_t block = std::max<std::size_t>(stride, std::size_t{1} << 20);
+  std::uint64_t done = 0;
+  while (done < header.points) {
+    std::size_t available = 0;
+    const char* record = reader.peek(block, available);
+    const auto n =
+        static_cast<std::size_t>(std::min<std::uint64_t>(header.points - done, available / stride));
+    if (n == 0) fail(reader.path(), truncated_message(header, done));
+    if (all_float) {
+      for (std::size_t i = 0; i < n; ++i, record += stride) {
+        internal::add_point(
+            cloud, internal::load_little_endian<float>(record + layout.byte_offset[0], swap),
+            internal::load_little_endian<float>(record + layout.byte_offset[1], swap),
+            internal::load_little_endian<float>(record + layout.byte_offset[2], swap));
+      }
+    } else {
+      for (std::size_t i = 0; i < n; ++i, record += stride) {
+        internal::add_point(cloud, load(record, 0), load(record, 1), load(record, 2));
+      }
     }
-  } else {
-    for (std::size_t i = 0; i < n; ++i, record += stride) {
-      internal::add_point(cloud, load(record, 0), load(record, 1), load(record, 2));
-    }
+    reader.consume(n * stride);
+    done += n;
   }
 }
 
-void read_ascii(const std::filesystem::path& file,
-                std::string_view bytes,
+void read_ascii(internal::FileReader& reader,
                 const PcdHeader& header,
                 const PcdLayout& layout,
                 PointCloudData& cloud) {
-  internal::LineReader lines(bytes, header.payload_offset, header.header_lines + 1);
+  const std::filesystem::path& file = reader.path();
   std::string_view line;
   std::vector<std::string_view> tokens;
-  cloud.points.reserve(static_cast<std::size_t>(
-      std::min<std::uint64_t>(header.points, (bytes.size() - header.payload_offset) / 6)));
+  cloud.points.reserve(
+      static_cast<std::size_t>(std::min<std::uint64_t>(header.points, reader.remaining() / 6)));
   for (std::uint64_t i = 0; i < header.points; ++i) {
     tokens.clear();
     while (tokens.empty()) {  // one point per line; blank lines skipped
-      if (!lines.next(line)) fail(file, truncated_message(header, i));
+      if (!reader.next_line(line)) fail(file, truncated_message(header, i));
       internal::split_blanks(line, tokens);
     }
-    const std::string at_line = " at line " + std::to_string(lines.line_number());
+    const auto at_line = [&] {
+      return " at line " + std::to_string(reader.line_number());
+    };
     if (tokens.size() != layout.point_values) {
-      fail(file, "expected " + std::to_string(layout.point_values) + " values" + at_line +
+      fail(file, "expected " + std::to_string(layout.point_values) + " values" + at_line() +
                      " (point " + std::to_string(i) + "), got " + std::to_string(tokens.size()));
     }
     double xyz[3] = {0.0, 0.0, 0.0};
     for (int axis = 0; axis < 3; ++axis) {
       const std::string_view token = tokens[layout.value_offset[axis]];
       if (!internal::parse_double(token, xyz[axis])) {
-        fail(file, "non-numeric token " + internal::quote_token(token) + at_line);
+        fail(file, "non-numeric token " + internal::quote_token(token) + at_line());
       }
     }
     internal::add_point(cloud, xyz[0], xyz[1], xyz[2]);
@@ -262,14 +271,14 @@ void read_ascii(const std::filesystem::path& file,
 }  // namespace
 
 PointCloudData read_pcd(const std::filesystem::path& file) {
-  const std::string bytes = internal::read_whole_file(file);
-  const PcdHeader header = parse_header(file, bytes);
+  internal::FileReader reader(file);
+  const PcdHeader header = parse_header(reader);
   const PcdLayout layout = find_layout(file, header);
   PointCloudData cloud;
   if (header.data == PcdData::kBinary) {
-    read_binary(file, bytes, header, layout, cloud);
+    read_binary(reader, header, layout, cloud);
   } else {
-    read_ascii(file, bytes, header, layout, cloud);
+    read_ascii(reader, header, layout, cloud);
   }
   return cloud;
 }

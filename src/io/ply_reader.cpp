@@ -82,23 +82,22 @@ enum class PlyFormat { kAscii, kBinaryLittleEndian };
 struct PlyHeader {
   PlyFormat format = PlyFormat::kAscii;
   std::vector<Element> elements;
-  std::size_t payload_offset = 0;  // first byte after "end_header\n"
-  std::size_t header_lines = 0;    // number of the end_header line
 };
 
-PlyHeader parse_header(const std::filesystem::path& file, std::string_view bytes) {
-  internal::LineReader lines(bytes);
+// Reads the header lines up to and including end_header; the reader is left at the payload.
+PlyHeader parse_header(internal::FileReader& reader) {
+  const std::filesystem::path& file = reader.path();
   std::string_view line;
   std::vector<std::string_view> tokens;
-  if (!lines.next(line)) fail(file, "empty file");
+  if (!reader.next_line(line, 4096)) fail(file, "empty file");
   internal::split_blanks(line, tokens);
   if (tokens.size() != 1 || tokens[0] != "ply") {
     fail(file, "bad magic: not a PLY file (the first line is not 'ply')");
   }
   PlyHeader header;
   bool have_format = false;
-  while (lines.next(line)) {
-    const std::string at = "bad header at line " + std::to_string(lines.line_number()) + ": ";
+  while (reader.next_line(line, 65536)) {
+    const std::string at = "bad header at line " + std::to_string(reader.line_number()) + ": ";
     internal::split_blanks(line, tokens);
     if (tokens.empty()) continue;
     const std::string_view keyword = tokens[0];
@@ -155,8 +154,6 @@ PlyHeader parse_header(const std::filesystem::path& file, std::string_view bytes
       header.elements.back().properties.push_back(std::move(property));
     } else if (keyword == "end_header") {
       if (!have_format) fail(file, "bad header: no 'format' line");
-      header.payload_offset = lines.position();
-      header.header_lines = lines.line_number();
       return header;
     } else {
       fail(file, at + "unknown keyword " + internal::quote_token(keyword));
@@ -243,21 +240,58 @@ bool load_count(const char* bytes, PlyType type, bool swap, std::uint64_t& count
   return true;
 }
 
-void read_binary(const std::filesystem::path& file,
-                 std::string_view bytes,
+// Fixed-size records: a tight loop over blocks of whole records.
+void read_fixed_vertices(internal::FileReader& reader,
+                         const Element& element,
+                         const VertexLayout& layout,
+                         std::size_t stride,
+                         const std::size_t (&offset)[3],
+                         PointCloudData& cloud) {
+  const bool swap = !internal::host_is_little_endian();
+  const PlyType types[3] = {element.properties[layout.property[0]].type,
+                            element.properties[layout.property[1]].type,
+                            element.properties[layout.property[2]].type};
+  const bool all_float = types[0] == PlyType::kFloat32 && types[1] == PlyType::kFloat32 &&
+                         types[2] == PlyType::kFloat32;
+  const std::size_t block = std::max<std::size_t>(stride, std::size_t{1} << 20);
+  std::uint64_t done = 0;
+  while (done < element.count) {
+    std::size_t available = 0;
+    const char* record = reader.peek(block, available);
+    const auto n =
+        static_cast<std::size_t>(std::min<std::uint64_t>(element.count - done, available / stride));
+    if (n == 0) fail(reader.path(), truncated_message(element, done));
+    if (all_float) {
+      for (std::size_t i = 0; i < n; ++i, record += stride) {
+        internal::add_point(cloud, internal::load_little_endian<float>(record + offset[0], swap),
+                            internal::load_little_endian<float>(record + offset[1], swap),
+                            internal::load_little_endian<float>(record + offset[2], swap));
+      }
+    } else {
+      for (std::size_t i = 0; i < n; ++i, record += stride) {
+        internal::add_point(cloud, load_real(record + offset[0], types[0], swap),
+                            load_real(record + offset[1], types[1], swap),
+                            load_real(record + offset[2], types[2], swap));
+      }
+    }
+    reader.consume(n * stride);
+    done += n;
+  }
+}
+
+void read_binary(internal::FileReader& reader,
                  const PlyHeader& header,
                  const VertexLayout& layout,
                  PointCloudData& cloud) {
+  const std::filesystem::path& file = reader.path();
   const bool swap = !internal::host_is_little_endian();
-  std::size_t pos = header.payload_offset;
   for (std::size_t e = 0; e < header.elements.size(); ++e) {
     const Element& element = header.elements[e];
     const bool is_vertex = e == layout.element;
     const bool has_list = std::any_of(element.properties.begin(), element.properties.end(),
                                       [](const Property& p) { return p.is_list; });
-    const std::size_t remaining = bytes.size() - pos;
     if (!has_list) {
-      // Fixed-size records: one bounds check, then a tight loop over the payload.
+      // Fixed-size records: one bounds check, then skip or read them in blocks.
       std::size_t stride = 0;
       std::size_t offset[3] = {0, 0, 0};
       for (std::size_t p = 0; p < element.properties.size(); ++p) {
@@ -266,33 +300,16 @@ void read_binary(const std::filesystem::path& file,
         }
         stride += type_size(element.properties[p].type);
       }
+      const std::uint64_t remaining = reader.remaining();
       if (stride > 0 && element.count > remaining / stride) {
         fail(file, truncated_message(element, remaining / stride));
       }
-      const std::size_t n = static_cast<std::size_t>(element.count);
       if (is_vertex) {
-        const PlyType types[3] = {element.properties[layout.property[0]].type,
-                                  element.properties[layout.property[1]].type,
-                                  element.properties[layout.property[2]].type};
-        cloud.points.reserve(n);
-        const char* record = bytes.data() + pos;
-        if (types[0] == PlyType::kFloat32 && types[1] == PlyType::kFloat32 &&
-            types[2] == PlyType::kFloat32) {
-          for (std::size_t i = 0; i < n; ++i, record += stride) {
-            internal::add_point(cloud,
-                                internal::load_little_endian<float>(record + offset[0], swap),
-                                internal::load_little_endian<float>(record + offset[1], swap),
-                                internal::load_little_endian<float>(record + offset[2], swap));
-          }
-        } else {
-          for (std::size_t i = 0; i < n; ++i, record += stride) {
-            internal::add_point(cloud, load_real(record + offset[0], types[0], swap),
-                                load_real(record + offset[1], types[1], swap),
-                                load_real(record + offset[2], types[2], swap));
-          }
-        }
+        cloud.points.reserve(static_cast<std::size_t>(element.count));
+        read_fixed_vertices(reader, element, layout, stride, offset, cloud);
+      } else {
+        reader.skip(element.count * stride);
       }
-      pos += n * stride;
       continue;
     }
     // Variable-size records (list properties): walk each one.
@@ -300,28 +317,30 @@ void read_binary(const std::filesystem::path& file,
       double xyz[3] = {0.0, 0.0, 0.0};
       for (std::size_t p = 0; p < element.properties.size(); ++p) {
         const Property& property = element.properties[p];
-        const std::size_t left = bytes.size() - pos;
+        std::size_t available = 0;
         if (property.is_list) {
           const std::size_t count_size = type_size(property.count_type);
-          if (left < count_size) fail(file, truncated_message(element, i));
+          const char* bytes = reader.peek(count_size, available);
+          if (available < count_size) fail(file, truncated_message(element, i));
           std::uint64_t items = 0;
-          if (!load_count(bytes.data() + pos, property.count_type, swap, items)) {
+          if (!load_count(bytes, property.count_type, swap, items)) {
             fail(file, "negative list length in property '" + property.name + "' of '" +
                            element.name + "' element " + std::to_string(i));
           }
+          reader.consume(count_size);
           const std::size_t item_size = type_size(property.type);
-          if (items > (left - count_size) / item_size) fail(file, truncated_message(element, i));
-          pos += count_size + static_cast<std::size_t>(items) * item_size;
+          if (items > reader.remaining() / item_size) fail(file, truncated_message(element, i));
+          reader.skip(items * item_size);
         } else {
           const std::size_t size = type_size(property.type);
-          if (left < size) fail(file, truncated_message(element, i));
+          const char* bytes = reader.peek(size, available);
+          if (available < size) fail(file, truncated_message(element, i));
           if (is_vertex) {
             for (int axis = 0; axis < 3; ++axis) {
-              if (layout.property[axis] == p)
-                xyz[axis] = load_real(bytes.data() + pos, property.type, swap);
+              if (layout.property[axis] == p) xyz[axis] = load_real(bytes, property.type, swap);
             }
           }
-          pos += size;
+          reader.consume(size);
         }
       }
       if (is_vertex) internal::add_point(cloud, xyz[0], xyz[1], xyz[2]);
@@ -329,12 +348,11 @@ void read_binary(const std::filesystem::path& file,
   }
 }
 
-void read_ascii(const std::filesystem::path& file,
-                std::string_view bytes,
+void read_ascii(internal::FileReader& reader,
                 const PlyHeader& header,
                 const VertexLayout& layout,
                 PointCloudData& cloud) {
-  internal::LineReader lines(bytes, header.payload_offset, header.header_lines + 1);
+  const std::filesystem::path& file = reader.path();
   std::string_view line;
   std::vector<std::string_view> tokens;
   for (std::size_t e = 0; e < header.elements.size(); ++e) {
@@ -342,36 +360,38 @@ void read_ascii(const std::filesystem::path& file,
     const bool is_vertex = e == layout.element;
     if (is_vertex) {
       // At least "0 0 0\n" (6 bytes) per vertex: never reserve more than the file can hold.
-      cloud.points.reserve(static_cast<std::size_t>(
-          std::min<std::uint64_t>(element.count, (bytes.size() - lines.position()) / 6)));
+      cloud.points.reserve(
+          static_cast<std::size_t>(std::min<std::uint64_t>(element.count, reader.remaining() / 6)));
     }
     for (std::uint64_t i = 0; i < element.count; ++i) {
       // One instance per line; blank lines are skipped.
       tokens.clear();
       while (tokens.empty()) {
-        if (!lines.next(line)) fail(file, truncated_message(element, i));
+        if (!reader.next_line(line)) fail(file, truncated_message(element, i));
         internal::split_blanks(line, tokens);
       }
-      const std::string where = " at line " + std::to_string(lines.line_number()) + " ('" +
-                                element.name + "' element " + std::to_string(i) + ")";
+      const auto where = [&] {  // only built for a message
+        return " at line " + std::to_string(reader.line_number()) + " ('" + element.name +
+               "' element " + std::to_string(i) + ")";
+      };
       std::size_t t = 0;
       double xyz[3] = {0.0, 0.0, 0.0};
       for (std::size_t p = 0; p < element.properties.size(); ++p) {
         const Property& property = element.properties[p];
         if (t >= tokens.size()) {
-          fail(file, "too few values" + where + ": expected at least " +
+          fail(file, "too few values" + where() + ": expected at least " +
                          std::to_string(element.properties.size()) + ", got " +
                          std::to_string(tokens.size()));
         }
         if (property.is_list) {
           std::uint64_t items = 0;
           if (!internal::parse_count(tokens[t], items)) {
-            fail(file, "bad list length " + internal::quote_token(tokens[t]) + where);
+            fail(file, "bad list length " + internal::quote_token(tokens[t]) + where());
           }
           ++t;
           if (items > tokens.size() - t) {
             fail(file, "list '" + property.name + "' declares " + std::to_string(items) +
-                           " items but the line has fewer" + where);
+                           " items but the line has fewer" + where());
           }
           t += static_cast<std::size_t>(items);
           continue;
@@ -379,14 +399,14 @@ void read_ascii(const std::filesystem::path& file,
         if (is_vertex) {
           for (int axis = 0; axis < 3; ++axis) {
             if (layout.property[axis] == p && !internal::parse_double(tokens[t], xyz[axis])) {
-              fail(file, "non-numeric token " + internal::quote_token(tokens[t]) + where);
+              fail(file, "non-numeric token " + internal::quote_token(tokens[t]) + where());
             }
           }
         }
         ++t;
       }
       if (t != tokens.size()) {
-        fail(file, "too many values" + where + ": expected " + std::to_string(t) + ", got " +
+        fail(file, "too many values" + where() + ": expected " + std::to_string(t) + ", got " +
                        std::to_string(tokens.size()));
       }
       if (is_vertex) internal::add_point(cloud, xyz[0], xyz[1], xyz[2]);
@@ -397,14 +417,14 @@ void read_ascii(const std::filesystem::path& file,
 }  // namespace
 
 PointCloudData read_ply(const std::filesystem::path& file) {
-  const std::string bytes = internal::read_whole_file(file);
-  const PlyHeader header = parse_header(file, bytes);
+  internal::FileReader reader(file);
+  const PlyHeader header = parse_header(reader);
   const VertexLayout layout = find_vertex_layout(file, header);
   PointCloudData cloud;
   if (header.format == PlyFormat::kBinaryLittleEndian) {
-    read_binary(file, bytes, header, layout, cloud);
+    read_binary(reader, header, layout, cloud);
   } else {
-    read_ascii(file, bytes, header, layout, cloud);
+    read_ascii(reader, header, layout, cloud);
   }
   return cloud;
 }

@@ -42,48 +42,59 @@ PointCloudData read_points(const std::filesystem::path& file) {
 
 PointCloudData read_kitti_bin(const std::filesystem::path& file) {
   constexpr std::size_t kRecordBytes = 4 * sizeof(float);  // x y z intensity
-  const std::string bytes = internal::read_whole_file(file);
-  if (bytes.size() % kRecordBytes != 0) {
-    internal::fail(file, "size " + std::to_string(bytes.size()) +
+  internal::FileReader reader(file);
+  if (reader.size() % kRecordBytes != 0) {
+    internal::fail(file, "size " + std::to_string(reader.size()) +
                              " bytes is not a multiple of 16 (KITTI .bin holds float32 x y z "
                              "intensity records); the file is truncated or not a KITTI scan");
   }
-  const std::size_t n = bytes.size() / kRecordBytes;
+  const std::uint64_t n = reader.size() / kRecordBytes;
   const bool swap = !internal::host_is_little_endian();
   PointCloudData cloud;
-  cloud.points.reserve(n);
-  const char* record = bytes.data();
-  for (std::size_t i = 0; i < n; ++i, record += kRecordBytes) {
-    internal::add_point(cloud, internal::load_little_endian<float>(record, swap),
-                        internal::load_little_endian<float>(record + 4, swap),
-                        internal::load_little_endian<float>(record + 8, swap));
+  cloud.points.reserve(static_cast<std::size_t>(n));
+  std::uint64_t done = 0;
+  while (done < n) {
+    std::size_t available = 0;
+    const char* record = reader.peek(std::size_t{1} << 20, available);
+    const auto block =
+        static_cast<std::size_t>(std::min<std::uint64_t>(n - done, available / kRecordBytes));
+    if (block == 0) {
+      internal::fail(file, "the file is truncated at record " + std::to_string(done) +
+                               " (it shrank while being read)");
+    }
+    for (std::size_t i = 0; i < block; ++i, record += kRecordBytes) {
+      internal::add_point(cloud, internal::load_little_endian<float>(record, swap),
+                          internal::load_little_endian<float>(record + 4, swap),
+                          internal::load_little_endian<float>(record + 8, swap));
+    }
+    reader.consume(block * kRecordBytes);
+    done += block;
   }
   return cloud;
 }
 
 PointCloudData read_xyz(const std::filesystem::path& file) {
-  const std::string bytes = internal::read_whole_file(file);
+  internal::FileReader reader(file);
   PointCloudData cloud;
-  internal::LineReader lines(bytes);
   std::string_view line;
   std::vector<std::string_view> tokens;
-  while (lines.next(line)) {
+  while (reader.next_line(line)) {
     const std::size_t hash = line.find('#');
     if (hash != std::string_view::npos) line = line.substr(0, hash);
     // Commas separate like blanks ("x, y, z" and CSV-style exports).
     internal::split_blanks(line, tokens, /*commas=*/true);
     if (tokens.empty()) continue;
-    const std::string at_line = " at line " + std::to_string(lines.line_number());
+    const auto at_line = [&] {
+      return " at line " + std::to_string(reader.line_number());
+    };
     if (tokens.size() < 3) {
-      internal::fail(file, "expected at least 3 numbers (x y z)" + at_line + ", got " +
+      internal::fail(file, "expected at least 3 numbers (x y z)" + at_line() + ", got " +
                                std::to_string(tokens.size()));
     }
     double xyz[3] = {0.0, 0.0, 0.0};
-    for (int k = 0; k < 3; ++k) {
-      if (!internal::parse_double(tokens[static_cast<std::size_t>(k)], xyz[k])) {
-        internal::fail(file, "non-numeric token " +
-                                 internal::quote_token(tokens[static_cast<std::size_t>(k)]) +
-                                 at_line);
+    for (std::size_t k = 0; k < 3; ++k) {
+      if (!internal::parse_double(tokens[k], xyz[k])) {
+        internal::fail(file, "non-numeric token " + internal::quote_token(tokens[k]) + at_line());
       }
     }
     internal::add_point(cloud, xyz[0], xyz[1], xyz[2]);
