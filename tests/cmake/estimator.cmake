@@ -3,3 +3,6 @@
 # builder, OnlineGroundEstimator.
 undergrowth_add_test(model_test
   unit/height_model_test.cpp)
+# GroundGrid and its Metropolis-within-Gibbs sampler (owner: sampler).
+undergrowth_add_test(ground_grid_test
+  unit/ground_grid_test.cpp)

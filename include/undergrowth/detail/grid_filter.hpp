@@ -1,0 +1,70 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+
+/// @file
+/// Separable box min / max filters over a row-major cols x rows array, truncated at the edges
+/// (out[r][c] = op over in[r'][c'] with |r' - r| <= R, |c' - c| <= R inside the array). Each
+/// 1-D pass uses the van Herk / Gil-Werman block scheme: O(1) comparisons per cell for any R.
+
+#include <algorithm>
+#include <cstddef>
+#include <vector>
+
+namespace undergrowth::detail {
+
+/// 1-D filter of n values read at in[i * in_stride], written at out[i * out_stride] (in and out
+/// must not alias). `identity` is op's neutral element; g and h are scratch.
+template <typename T, typename Op>
+void line_filter(const T* in,
+                 std::size_t in_stride,
+                 T* out,
+                 std::size_t out_stride,
+                 std::size_t n,
+                 std::size_t radius,
+                 T identity,
+                 Op op,
+                 std::vector<T>& g,
+                 std::vector<T>& h) {
+  if (n == 0) return;
+  if (radius == 0) {
+    for (std::size_t i = 0; i < n; ++i) out[i * out_stride] = in[i * in_stride];
+    return;
+  }
+  // Padded sequence P[k] = in[k - R] for k in [R, R + n), identity elsewhere; window i covers
+  // P[i .. i + 2R], the union of the suffix of i's block and the prefix of (i + 2R)'s block.
+  const std::size_t w = 2 * radius + 1;
+  const std::size_t len = ((n + 2 * radius + w - 1) / w) * w;
+  g.resize(len);
+  h.resize(len);
+  const auto p = [&](std::size_t k) {
+    return k >= radius && k < radius + n ? in[(k - radius) * in_stride] : identity;
+  };
+  for (std::size_t k = 0; k < len; ++k) g[k] = k % w == 0 ? p(k) : op(g[k - 1], p(k));
+  for (std::size_t k = len; k-- > 0;) h[k] = (k + 1) % w == 0 ? p(k) : op(h[k + 1], p(k));
+  for (std::size_t i = 0; i < n; ++i) out[i * out_stride] = op(h[i], g[i + 2 * radius]);
+}
+
+/// 2-D box filter of radius R (rows pass, then columns). `out` is resized; `tmp` is scratch.
+template <typename T, typename Op>
+void box_filter(const std::vector<T>& in,
+                std::size_t cols,
+                std::size_t rows,
+                std::size_t radius,
+                T identity,
+                Op op,
+                std::vector<T>& out,
+                std::vector<T>& tmp,
+                std::vector<T>& g,
+                std::vector<T>& h) {
+  out.resize(in.size());
+  tmp.resize(in.size());
+  for (std::size_t r = 0; r < rows; ++r) {
+    line_filter(in.data() + r * cols, 1, tmp.data() + r * cols, 1, cols, radius, identity, op, g,
+                h);
+  }
+  for (std::size_t c = 0; c < cols; ++c) {
+    line_filter(tmp.data() + c, cols, out.data() + c, cols, rows, radius, identity, op, g, h);
+  }
+}
+
+}  // namespace undergrowth::detail

@@ -1,0 +1,104 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+
+/// @file
+/// Fast evaluation of the cross-entropy sum of Eq. (3) for a sparse histogram of ABSOLUTE
+/// heights binned on the lattice z = k * bin, shifted by a continuous ground height h.
+///
+/// With bin centres z_k = (k + 1/2) bin, the model's interpolation coordinate of z_k - h is
+/// u = k - s with s = (h + min_offset) / bin (see HeightModel::log_density). Write
+/// s = S + f (S integer, f in [0, 1)); then every bin of the cell interpolates between the same
+/// two neighbouring table entries j = k - S and j - 1 with the same weight f:
+///     log M(z_k - h) = (1 - f) L[j] + f L[j - 1] = a_j + f * b_j        (interior j)
+/// At the table's edges log_density() is a step (edge bin within half a bin, floor beyond), so
+/// three tables are kept, for f < 1/2, f == 1/2 and f > 1/2; j is clamped to [-1, B + 1], whose
+/// end entries hold the floor. Evaluation is then two loads and a multiply-add per bin: no
+/// exp/log, and the result equals HeightModel::log_density() up to rounding.
+
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+namespace undergrowth::detail {
+
+/// One non-empty bin of a cell's observation histogram.
+struct HistogramEntry {
+  std::int32_t bin = 0;     ///< Absolute bin k: heights in [k * bin, (k + 1) * bin).
+  std::uint32_t count = 0;  ///< Points contributing (the entry is removed at 0).
+  double weight = 0.0;      ///< Sum of their weights.
+};
+
+struct ShiftTableEntry {
+  double a = 0.0;
+  double b = 0.0;
+};
+
+/// log M of a model prepared for shifted lookups (see the file comment).
+class ShiftTables {
+ public:
+  /// Copies the model's table. Returns true when anything differs from the previous copy
+  /// (so cached data terms must be recomputed). Model: bin_size(), min_offset(), log_table(),
+  /// log_floor().
+  template <typename Model>
+  bool assign(const Model& model) {
+    const std::vector<double>& table = model.log_table();
+    const double floor = model.log_floor();
+    if (!table_.empty() && table == table_ && floor == floor_ &&
+        model.min_offset() == min_offset_ && model.bin_size() == bin_size_) {
+      return false;
+    }
+    table_ = table;
+    floor_ = floor;
+    min_offset_ = model.min_offset();
+    bin_size_ = model.bin_size();
+    build();
+    return true;
+  }
+
+  [[nodiscard]] bool empty() const noexcept { return table_.empty(); }
+  [[nodiscard]] double min_offset() const noexcept { return min_offset_; }
+  [[nodiscard]] double bin_size() const noexcept { return bin_size_; }
+
+  /// sum_e w_e * log M(z_e - h) over the entries (z_e the bin centres) [nats * weight].
+  [[nodiscard]] double cross_sum(const HistogramEntry* entries, std::size_t n, double h) const {
+    const double s = (h + min_offset_) / bin_size_;
+    const double sf = std::floor(s);
+    const double f = s - sf;
+    const auto shift = static_cast<std::int64_t>(sf);
+    const ShiftTableEntry* t = tables_.data() + (f < 0.5 ? 0 : (f > 0.5 ? 2 : 1)) * stride_;
+    const std::int64_t jmax = static_cast<std::int64_t>(table_.size()) + 1;
+    double sum = 0.0;
+    for (std::size_t i = 0; i < n; ++i) {
+      std::int64_t j = static_cast<std::int64_t>(entries[i].bin) - shift;
+      j = j < -1 ? -1 : (j > jmax ? jmax : j);
+      const ShiftTableEntry& e = t[j + 1];
+      sum += entries[i].weight * (e.a + f * e.b);
+    }
+    return sum;
+  }
+
+ private:
+  void build() {
+    const std::size_t bins = table_.size();
+    stride_ = bins + 3;
+    tables_.assign(3 * stride_, ShiftTableEntry{floor_, 0.0});
+    for (int which = 0; which < 3; ++which) {  // 0: f < 1/2, 1: f == 1/2, 2: f > 1/2
+      ShiftTableEntry* t = tables_.data() + static_cast<std::size_t>(which) * stride_ + 1;
+      // j = 0: u = -f in (-1, 0]: edge bin for u >= -1/2 (f <= 1/2), floor below.
+      t[0] = which <= 1 ? ShiftTableEntry{table_[0], 0.0} : ShiftTableEntry{floor_, 0.0};
+      for (std::size_t j = 1; j < bins; ++j) t[j] = {table_[j], table_[j - 1] - table_[j]};
+      // j = B: u = B - f in (B - 1, B]: edge bin for u <= B - 1/2 (f >= 1/2), floor above.
+      t[bins] = which >= 1 ? ShiftTableEntry{table_[bins - 1], 0.0} : ShiftTableEntry{floor_, 0.0};
+    }
+  }
+
+  std::vector<double> table_;
+  double floor_ = 0.0;
+  double min_offset_ = 0.0;
+  double bin_size_ = 1.0;
+  std::size_t stride_ = 0;
+  std::vector<ShiftTableEntry> tables_;
+};
+
+}  // namespace undergrowth::detail

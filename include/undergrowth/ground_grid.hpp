@@ -1,0 +1,863 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+
+/// @file
+/// GroundGrid: the ground height map of paper section 3.2, inferred by Metropolis-within-Gibbs.
+///
+/// Each cell i has a height h_i (world z [m]) sampled from its conditional (Eq. 1):
+///     log P(h_i | h_Ni, O_i) = -lambda_g h_i                                  Eq. (2), prior
+///                              + c(n_i) sum_b O_ib log M(z_b - h_i)           Eq. (3), data
+///                              - (h_i - mean_8(h_N))^2 / (2 sigma_g^2)        Eq. (4), smoothing
+/// up to an h-independent constant, for h_i in [lo_i, hi_i] (-infinity outside), where O_i is
+/// the cell's histogram of ABSOLUTE point heights on the lattice z = k * bin_size (bin centres
+/// z_b), n_i its total weight and c(n) = 1/n for the paper's normalised form (the cross-entropy
+/// part of -KL(O_i || M(. - h_i)); see DataWeighting for the others).
+///
+/// mean_8 is the mean over the 8-connected neighbours that have a state (inside the window);
+/// a cell with none has no smoothing term. Cells of one colour of the 2x2 colouring of the
+/// GLOBAL lattice are conditionally independent, so each colour is swept in parallel; every
+/// random draw comes from a counter-based stream keyed by (seed, global cell, sweep index), so
+/// maps are bit-identical for any thread count and any visiting order.
+///
+/// Cell states (see CellState):
+/// - observed: the cell has observations; bounds from the observations within bound_radius.
+/// - bridged: no observations of its own (never, since it entered the window) but observations
+///   within bridge_radius: sampled from prior + smoothing only, bounded by the data in that
+///   radius, so fully obscured patches are bridged from the surrounding ground.
+/// - frozen: all of its data (own, or within the radius for a bridged cell) expired or left the
+///   window: keeps its last estimate and stays a neighbour, but is not resampled.
+/// - unknown: no data within bridge_radius and no state: NaN.
+/// New cells (entering the window, or a cell's first own observations) are pending until
+/// initialise_new_cells() sets them by brute force (argmax of the conditional on a grid).
+///
+/// The estimate is the average of periodic samples (GroundGridParams::sample_period,
+/// average_window), its uncertainty their standard deviation.
+///
+/// Typical update: center_on(vehicle_xy); add_frame(points); initialise_new_cells(model);
+/// resample(model); then height() / height_std().
+///
+/// Thread-safety: const queries may run concurrently; everything else needs exclusive access.
+/// The grid owns its worker threads (params.threads - 1 of them); it is movable, not copyable.
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "undergrowth/detail/grid_filter.hpp"
+#include "undergrowth/detail/histogram_shift.hpp"
+#include "undergrowth/detail/random.hpp"
+#include "undergrowth/detail/thread_pool.hpp"
+#include "undergrowth/grid/grid.hpp"
+#include "undergrowth/grid/grid_geometry.hpp"
+#include "undergrowth/grid/rolling_window.hpp"
+#include "undergrowth/ground_grid_params.hpp"
+#include "undergrowth/height_model.hpp"
+#include "undergrowth/traits/point_source.hpp"
+#include "undergrowth/types.hpp"
+
+namespace undergrowth {
+
+/// State of one cell (see the file comment).
+enum class CellState : std::uint8_t { kUnknown, kPending, kObserved, kBridged, kFrozen };
+
+/// One non-empty bin of a cell's observation histogram, for inspection and tests.
+struct ObservationBin {
+  std::int64_t bin = 0;  ///< Heights in [bin * bin_size, (bin + 1) * bin_size) [m].
+  double weight = 0.0;   ///< Sum of point weights.
+};
+
+/// Height bounds of a cell [m].
+struct HeightBounds {
+  double lo = std::numeric_limits<double>::quiet_NaN();
+  double hi = std::numeric_limits<double>::quiet_NaN();
+};
+
+/// The sampled ground height map. Model: HeightModel<double> or HeightModel<float> (anything
+/// with bin_size(), min_offset(), log_table(), log_floor()).
+template <typename Model = HeightModel<double>>
+class GroundGrid {
+ public:
+  /// The window starts at global cell (0, 0) of the lattice anchored at `anchor` (world x, y
+  /// [m]); call center_on() to place it.
+  /// @throws std::invalid_argument for invalid params or anchor.
+  explicit GroundGrid(const GroundGridParams& params, const Position2& anchor = Position2::Zero());
+  GroundGrid(GroundGrid&&) noexcept = default;
+  GroundGrid& operator=(GroundGrid&&) noexcept = default;
+  GroundGrid(const GroundGrid&) = delete;
+  GroundGrid& operator=(const GroundGrid&) = delete;
+  ~GroundGrid() = default;
+
+  [[nodiscard]] const GroundGridParams& params() const noexcept { return params_; }
+  [[nodiscard]] const RollingWindow& window() const noexcept { return window_; }
+  /// Geometry of the current window (world frame); the maps below use it.
+  [[nodiscard]] GridGeometry geometry() const noexcept { return window_.geometry(); }
+
+  /// Scrolls the window so that world position `xy` [m] is in its central cell. Cells that stay
+  /// keep their state (no copying); cells that enter are reset (unknown, no observations).
+  void center_on(const Position2& xy);
+
+  /// Adds one frame of WORLD-frame points (any traits::PointSource; weights honoured, stored in
+  /// single precision) to the histograms of the window's cells, then expires the frame that
+  /// falls out of the horizon and updates bounds and cell states. Points outside the window or
+  /// non-finite are ignored. Returns the number of points binned. O(points + cells).
+  template <typename Source>
+  std::size_t add_frame(const Source& world_points);
+
+  /// Initialises every pending cell by brute force: the argmax of its conditional over the
+  /// lattice grid of heights within its bounds (GroundGridParams::init_subdivisions). Cells
+  /// with observations go first (smoothing over neighbours that already had a state), then
+  /// bridged cells, ring by ring outwards from initialised ones. Returns cells initialised.
+  /// @throws std::invalid_argument when model.bin_size() != params().bin_size.
+  std::size_t initialise_new_cells(const Model& model);
+
+  /// Metropolis-within-Gibbs sweeps (params: sweeps_per_update or budget_ms), initialising any
+  /// pending cells first. Returns the number of sweeps done.
+  /// @throws std::invalid_argument when model.bin_size() != params().bin_size.
+  std::size_t resample(const Model& model);
+
+  /// Estimated ground height [m] (window geometry); NaN where unknown.
+  [[nodiscard]] Grid<float> height() const;
+  /// Std of the averaged samples [m]; NaN where unknown or with fewer than 2 samples.
+  [[nodiscard]] Grid<float> height_std() const;
+  /// Sum of the point weights in each cell's histogram (0 where none).
+  [[nodiscard]] Grid<float> observation_count() const;
+
+  /// The unnormalised log conditional of storage slot `slot` at height h [m] given the current
+  /// neighbour states (see the file comment): -infinity outside the cell's bounds, NaN for a
+  /// cell without bounds (unknown). Uses the same fast path as the sampler. For tests.
+  [[nodiscard]] double conditional_log_prob(std::size_t slot, double h, const Model& model) const;
+
+  // ---- inspection (tests, diagnostics) ---------------------------------------------------
+  [[nodiscard]] CellState cell_state(std::size_t slot) const { return state_[slot]; }
+  /// Current MH state of the cell [m] (NaN without a state).
+  [[nodiscard]] double sample(std::size_t slot) const { return h_[slot]; }
+  [[nodiscard]] HeightBounds bounds(std::size_t slot) const { return {lo_[slot], hi_[slot]}; }
+  /// Number of averaged samples of the cell (since its initialisation).
+  [[nodiscard]] std::size_t num_samples(std::size_t slot) const { return nsamp_[slot]; }
+  [[nodiscard]] std::vector<ObservationBin> histogram(std::size_t slot) const;
+  /// Sweeps done since construction (the sweep index of the random streams).
+  [[nodiscard]] std::uint64_t sweeps() const noexcept { return sweeps_; }
+  /// Frames added since construction.
+  [[nodiscard]] std::uint64_t frames() const noexcept { return frames_added_; }
+  /// Bytes held by the grid's state (arrays, histograms, frame ring), capacities included.
+  [[nodiscard]] std::size_t memory_bytes() const noexcept;
+
+ private:
+  enum Flag : std::uint8_t { kEverObserved = 1U, kBaseValid = 2U, kDirty = 4U };
+  struct FrameRecord {
+    std::uint32_t slot;
+    std::uint32_t generation;
+    std::int32_t bin;
+    float weight;
+  };
+
+  [[nodiscard]] bool has_state(std::size_t s) const noexcept {
+    const CellState st = state_[s];
+    return st == CellState::kObserved || st == CellState::kBridged || st == CellState::kFrozen;
+  }
+  [[nodiscard]] bool sampled(std::size_t s) const noexcept {
+    const CellState st = state_[s];
+    return st == CellState::kObserved || st == CellState::kBridged;
+  }
+  [[nodiscard]] std::size_t slot_local(int r, int c) const noexcept {
+    return row_base_[static_cast<std::size_t>(r)] + col_slot_[static_cast<std::size_t>(c)];
+  }
+  [[nodiscard]] CellIndex local_of_slot(std::size_t slot) const noexcept {
+    const GlobalCell g = window_.cell_in_slot(slot);
+    const GlobalCell f = window_.first_cell();
+    return {static_cast<int>(g.col - f.col), static_cast<int>(g.row - f.row)};
+  }
+
+  void update_maps();
+  void reset_slot(std::size_t s);
+  void add_point(std::size_t s, std::int32_t bin, float weight);
+  void remove_point(std::size_t s, std::int32_t bin, float weight);
+  void mark_dirty(std::size_t s);
+  void update_dirty_cells();
+  void refresh_structure();
+  void prepare_model(const Model& model);
+  void compute_bases();
+  void sweep_once();
+  void accumulate_samples();
+  std::size_t initialise_pending();
+
+  /// Mean of the neighbours with a state; false when there is none.
+  bool neighbour_mean(int r, int c, double& mean) const noexcept;
+  /// Prior + data term at h (Eq. 2 + 3).
+  [[nodiscard]] double prior_data(std::size_t s, double h, const detail::ShiftTables& t) const {
+    const std::vector<detail::HistogramEntry>& e = hist_[s];
+    const double data = e.empty() ? 0.0 : factor_[s] * t.cross_sum(e.data(), e.size(), h);
+    return -params_.lambda_g * h + data;
+  }
+  /// Brute-force argmax over the lattice grid in the cell's bounds.
+  [[nodiscard]] double brute_force(std::size_t s, int r, int c) const;
+  void mh_step(std::size_t s, int r, int c, std::uint64_t sweep);
+
+  template <typename F>
+  void parallel(F&& fn) {
+    if (pool_) {
+      pool_->run(std::forward<F>(fn));
+    } else {
+      fn(0);
+    }
+  }
+  [[nodiscard]] int participants() const noexcept { return pool_ ? pool_->size() : 1; }
+
+  GroundGridParams params_;
+  RollingWindow window_;
+  std::unique_ptr<detail::ThreadPool> pool_;
+  detail::ShiftTables tables_;
+  double inv_two_sigma2_ = 0.0;
+
+  // Per storage slot (structure of arrays).
+  std::vector<double> h_;   ///< Current MH state [m]; NaN without a state.
+  std::vector<double> lo_;  ///< Bounds [m].
+  std::vector<double> hi_;
+  std::vector<double> base_;    ///< prior_data(h_) when kBaseValid.
+  std::vector<double> factor_;  ///< Data weighting c(n).
+  std::vector<double> weight_;  ///< n: sum of histogram weights.
+  std::vector<double> mean_;    ///< Averaged samples.
+  std::vector<double> var_;
+  std::vector<std::uint32_t> nsamp_;
+  std::vector<std::uint32_t> generation_;  ///< Bumped on reset (invalidates frame records).
+  std::vector<std::int32_t> own_min_;      ///< Lowest / highest non-empty bin (if any).
+  std::vector<std::int32_t> own_max_;
+  std::vector<CellState> state_;
+  std::vector<std::uint8_t> flags_;
+  std::vector<std::vector<detail::HistogramEntry>> hist_;
+
+  // Window position -> slots.
+  std::vector<std::size_t> row_base_;  ///< Local row -> slot of its column 0 offset.
+  std::vector<std::size_t> col_slot_;  ///< Local column -> slot offset.
+
+  std::vector<std::uint32_t> dirty_;    ///< Slots whose histogram changed.
+  std::vector<std::uint32_t> pending_;  ///< Pending slots, local row-major order.
+  bool structure_dirty_ = true;
+
+  std::vector<std::vector<FrameRecord>> ring_;  ///< horizon_frames frames (if > 0).
+  std::size_t ring_head_ = 0;                   ///< Oldest frame.
+  std::size_t ring_count_ = 0;
+
+  // Scratch for refresh_structure() (local order).
+  std::vector<std::int32_t> local_min_, local_max_, min_a_, max_a_, min_b_, max_b_, tmp_, g_, hh_;
+  std::vector<double> init_result_;
+
+  std::uint64_t sweeps_ = 0;
+  std::uint64_t frames_added_ = 0;
+  double sweep_ms_estimate_ = 0.0;
+};
+
+// ---- definitions ------------------------------------------------------------------------
+
+template <typename Model>
+GroundGrid<Model>::GroundGrid(const GroundGridParams& params, const Position2& anchor)
+    : params_((params.validate(), params)),
+      window_(params.resolution, params.cols, params.rows, anchor) {
+  const std::size_t n = window_.size();
+  constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  h_.assign(n, kNaN);
+  lo_.assign(n, kNaN);
+  hi_.assign(n, kNaN);
+  base_.assign(n, 0.0);
+  factor_.assign(n, 0.0);
+  weight_.assign(n, 0.0);
+  mean_.assign(n, 0.0);
+  var_.assign(n, 0.0);
+  nsamp_.assign(n, 0U);
+  generation_.assign(n, 0U);
+  own_min_.assign(n, std::numeric_limits<std::int32_t>::max());
+  own_max_.assign(n, std::numeric_limits<std::int32_t>::min());
+  state_.assign(n, CellState::kUnknown);
+  flags_.assign(n, 0U);
+  hist_.resize(n);
+  if (params_.threads > 1) pool_ = std::make_unique<detail::ThreadPool>(params_.threads);
+  if (params_.horizon_frames > 0) ring_.resize(static_cast<std::size_t>(params_.horizon_frames));
+  inv_two_sigma2_ = 1.0 / (2.0 * params_.sigma_g * params_.sigma_g);
+  window_.move_to({0, 0});
+  update_maps();
+}
+
+template <typename Model>
+void GroundGrid<Model>::update_maps() {
+  const GlobalCell f = window_.first_cell();
+  const std::int64_t cols = params_.cols;
+  const std::int64_t rows = params_.rows;
+  const auto pmod = [](std::int64_t a, std::int64_t m) {
+    return ((a % m) + m) % m;
+  };
+  row_base_.resize(static_cast<std::size_t>(rows));
+  col_slot_.resize(static_cast<std::size_t>(cols));
+  for (std::int64_t r = 0; r < rows; ++r) {
+    row_base_[static_cast<std::size_t>(r)] = static_cast<std::size_t>(pmod(f.row + r, rows) * cols);
+  }
+  for (std::int64_t c = 0; c < cols; ++c) {
+    col_slot_[static_cast<std::size_t>(c)] = static_cast<std::size_t>(pmod(f.col + c, cols));
+  }
+}
+
+template <typename Model>
+void GroundGrid<Model>::center_on(const Position2& xy) {
+  if (!xy.allFinite()) throw std::invalid_argument("GroundGrid::center_on: non-finite position");
+  const std::vector<std::size_t> entered = window_.center_on(xy);
+  for (const std::size_t s : entered) reset_slot(s);
+  if (!entered.empty()) structure_dirty_ = true;
+  update_maps();
+}
+
+template <typename Model>
+void GroundGrid<Model>::reset_slot(std::size_t s) {
+  hist_[s].clear();  // keeps its capacity: no reallocation when the slot fills again
+  weight_[s] = 0.0;
+  factor_[s] = 0.0;
+  own_min_[s] = std::numeric_limits<std::int32_t>::max();
+  own_max_[s] = std::numeric_limits<std::int32_t>::min();
+  h_[s] = std::numeric_limits<double>::quiet_NaN();
+  lo_[s] = std::numeric_limits<double>::quiet_NaN();
+  hi_[s] = std::numeric_limits<double>::quiet_NaN();
+  mean_[s] = 0.0;
+  var_[s] = 0.0;
+  nsamp_[s] = 0U;
+  state_[s] = CellState::kUnknown;
+  flags_[s] = static_cast<std::uint8_t>(flags_[s] & kDirty);  // may still be listed in dirty_
+  ++generation_[s];
+}
+
+template <typename Model>
+void GroundGrid<Model>::mark_dirty(std::size_t s) {
+  if ((flags_[s] & kDirty) == 0) {
+    flags_[s] = static_cast<std::uint8_t>(flags_[s] | kDirty);
+    dirty_.push_back(static_cast<std::uint32_t>(s));
+  }
+}
+
+template <typename Model>
+void GroundGrid<Model>::add_point(std::size_t s, std::int32_t bin, float weight) {
+  std::vector<detail::HistogramEntry>& entries = hist_[s];
+  for (detail::HistogramEntry& e : entries) {
+    if (e.bin == bin) {
+      ++e.count;
+      e.weight += static_cast<double>(weight);
+      mark_dirty(s);
+      return;
+    }
+  }
+  entries.push_back({bin, 1U, static_cast<double>(weight)});
+  mark_dirty(s);
+}
+
+template <typename Model>
+void GroundGrid<Model>::remove_point(std::size_t s, std::int32_t bin, float weight) {
+  std::vector<detail::HistogramEntry>& entries = hist_[s];
+  for (std::size_t i = 0; i < entries.size(); ++i) {
+    if (entries[i].bin != bin) continue;
+    if (--entries[i].count == 0U) {
+      entries[i] = entries.back();
+      entries.pop_back();
+    } else {
+      entries[i].weight -= static_cast<double>(weight);
+    }
+    mark_dirty(s);
+    return;
+  }
+}
+
+template <typename Model>
+template <typename Source>
+std::size_t GroundGrid<Model>::add_frame(const Source& world_points) {
+  traits::require_point_source<Source>();
+  std::vector<FrameRecord>* records = nullptr;
+  if (!ring_.empty()) {
+    if (ring_count_ == ring_.size()) {  // expire the oldest frame
+      for (const FrameRecord& r : ring_[ring_head_]) {
+        if (generation_[r.slot] == r.generation) remove_point(r.slot, r.bin, r.weight);
+      }
+      ring_head_ = (ring_head_ + 1) % ring_.size();
+      --ring_count_;
+    }
+    records = &ring_[(ring_head_ + ring_count_) % ring_.size()];
+    records->clear();
+    ++ring_count_;
+  }
+  const double bin = params_.bin_size;
+  constexpr double kMaxBin = 1073741824.0;  // 2^30: heights beyond +-2^30 bins are dropped
+  std::size_t binned = 0;
+  const std::size_t n = traits::size(world_points);
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3d p = traits::point(world_points, i);
+    if (!p.allFinite()) continue;
+    const double w = traits::weight(world_points, i);
+    if (!(w > 0.0) || !std::isfinite(w)) continue;
+    const std::optional<std::size_t> slot = window_.slot_at(Position2(p.x(), p.y()));
+    if (!slot) continue;
+    const double zb = std::floor(p.z() / bin);
+    if (!(std::abs(zb) < kMaxBin)) continue;
+    const auto b = static_cast<std::int32_t>(zb);
+    const auto wf = static_cast<float>(w);
+    add_point(*slot, b, wf);
+    if (records != nullptr) {
+      records->push_back({static_cast<std::uint32_t>(*slot), generation_[*slot], b, wf});
+    }
+    ++binned;
+  }
+  ++frames_added_;
+  update_dirty_cells();
+  refresh_structure();
+  return binned;
+}
+
+template <typename Model>
+void GroundGrid<Model>::update_dirty_cells() {
+  for (const std::uint32_t s : dirty_) {
+    const std::vector<detail::HistogramEntry>& entries = hist_[s];
+    double w = 0.0;
+    std::int32_t lo = std::numeric_limits<std::int32_t>::max();
+    std::int32_t hi = std::numeric_limits<std::int32_t>::min();
+    for (const detail::HistogramEntry& e : entries) {
+      w += e.weight;
+      lo = std::min(lo, e.bin);
+      hi = std::max(hi, e.bin);
+    }
+    weight_[s] = w;
+    own_min_[s] = lo;
+    own_max_[s] = hi;
+    double factor = 0.0;
+    if (!entries.empty() && w > 0.0) {
+      switch (params_.weighting) {
+        case DataWeighting::kNormalised:
+          factor = 1.0 / w;
+          break;
+        case DataWeighting::kCountWeighted:
+          factor = 1.0;
+          break;
+        case DataWeighting::kTempered:
+          factor = std::min(w, params_.tempering_count) / w;
+          break;
+      }
+    }
+    factor_[s] = factor;
+    flags_[s] = static_cast<std::uint8_t>(flags_[s] & ~(kDirty | kBaseValid));
+  }
+  if (!dirty_.empty()) structure_dirty_ = true;
+  dirty_.clear();
+}
+
+template <typename Model>
+void GroundGrid<Model>::refresh_structure() {
+  if (!structure_dirty_) return;
+  const auto cols = static_cast<std::size_t>(params_.cols);
+  const auto rows = static_cast<std::size_t>(params_.rows);
+  const std::size_t n = cols * rows;
+  constexpr std::int32_t kMax = std::numeric_limits<std::int32_t>::max();
+  constexpr std::int32_t kMin = std::numeric_limits<std::int32_t>::min();
+  local_min_.resize(n);
+  local_max_.resize(n);
+  for (std::size_t r = 0; r < rows; ++r) {
+    for (std::size_t c = 0; c < cols; ++c) {
+      const std::size_t s = row_base_[r] + col_slot_[c];
+      local_min_[r * cols + c] = own_min_[s];
+      local_max_[r * cols + c] = own_max_[s];
+    }
+  }
+  const auto min_op = [](std::int32_t a, std::int32_t b) {
+    return a < b ? a : b;
+  };
+  const auto max_op = [](std::int32_t a, std::int32_t b) {
+    return a > b ? a : b;
+  };
+  const auto ra = static_cast<std::size_t>(params_.bound_radius);
+  const auto rb = static_cast<std::size_t>(params_.bridge_radius);
+  detail::box_filter(local_min_, cols, rows, ra, kMax, min_op, min_a_, tmp_, g_, hh_);
+  detail::box_filter(local_max_, cols, rows, ra, kMin, max_op, max_a_, tmp_, g_, hh_);
+  detail::box_filter(local_min_, cols, rows, rb, kMax, min_op, min_b_, tmp_, g_, hh_);
+  detail::box_filter(local_max_, cols, rows, rb, kMin, max_op, max_b_, tmp_, g_, hh_);
+
+  const double bin = params_.bin_size;
+  pending_.clear();
+  for (std::size_t r = 0; r < rows; ++r) {
+    for (std::size_t c = 0; c < cols; ++c) {
+      const std::size_t li = r * cols + c;
+      const std::size_t s = row_base_[r] + col_slot_[c];
+      const bool own = !hist_[s].empty();
+      const bool support = min_b_[li] != kMax;
+      const CellState st = state_[s];
+      const bool ever = (flags_[s] & kEverObserved) != 0;
+      double lo = lo_[s];
+      double hi = hi_[s];
+      if (own) {
+        lo = static_cast<double>(min_a_[li]) * bin - params_.bound_below;
+        hi = static_cast<double>(max_a_[li] + 1) * bin + params_.bound_above;
+      } else if (support) {
+        lo = static_cast<double>(min_b_[li]) * bin - params_.bound_below;
+        hi = static_cast<double>(max_b_[li] + 1) * bin + params_.bound_above;
+      }
+      CellState next = CellState::kUnknown;
+      if (own) {
+        next = (st == CellState::kObserved || (st == CellState::kFrozen && ever))
+                   ? CellState::kObserved
+                   : CellState::kPending;
+        flags_[s] = static_cast<std::uint8_t>(flags_[s] | kEverObserved);
+      } else if (support) {
+        if (st == CellState::kObserved) {
+          next = CellState::kFrozen;  // its own data expired
+        } else if (st == CellState::kBridged) {
+          next = CellState::kBridged;
+        } else if (st == CellState::kFrozen) {
+          next = ever ? CellState::kFrozen : CellState::kBridged;
+        } else {
+          next = CellState::kPending;
+        }
+      } else {
+        next = has_state(s) ? CellState::kFrozen : CellState::kUnknown;
+      }
+
+      if (next == CellState::kFrozen) {
+        if (st != CellState::kFrozen && nsamp_[s] > 0U) h_[s] = mean_[s];
+      } else if (next == CellState::kObserved || next == CellState::kBridged) {
+        lo_[s] = lo;
+        hi_[s] = hi;
+        if (h_[s] < lo || h_[s] > hi) {
+          h_[s] = std::clamp(h_[s], lo, hi);
+          flags_[s] = static_cast<std::uint8_t>(flags_[s] & ~kBaseValid);
+        }
+      } else if (next == CellState::kPending) {
+        lo_[s] = lo;
+        hi_[s] = hi;
+        h_[s] = std::numeric_limits<double>::quiet_NaN();
+        flags_[s] = static_cast<std::uint8_t>(flags_[s] & ~kBaseValid);
+        pending_.push_back(static_cast<std::uint32_t>(s));
+      } else {
+        h_[s] = std::numeric_limits<double>::quiet_NaN();
+        lo_[s] = std::numeric_limits<double>::quiet_NaN();
+        hi_[s] = std::numeric_limits<double>::quiet_NaN();
+      }
+      state_[s] = next;
+    }
+  }
+  structure_dirty_ = false;
+}
+
+template <typename Model>
+void GroundGrid<Model>::prepare_model(const Model& model) {
+  if (!(std::abs(model.bin_size() - params_.bin_size) <= 1e-9 * params_.bin_size)) {
+    throw std::invalid_argument(
+        "GroundGrid: the model's bin_size (" + std::to_string(model.bin_size()) +
+        ") differs from GroundGridParams.bin_size (" + std::to_string(params_.bin_size) + ")");
+  }
+  if (tables_.assign(model)) {
+    for (std::uint8_t& f : flags_) f = static_cast<std::uint8_t>(f & ~kBaseValid);
+  }
+}
+
+template <typename Model>
+bool GroundGrid<Model>::neighbour_mean(int r, int c, double& mean) const noexcept {
+  double sum = 0.0;
+  int count = 0;
+  for (int dr = -1; dr <= 1; ++dr) {
+    const int rr = r + dr;
+    if (rr < 0 || rr >= params_.rows) continue;
+    const std::size_t base = row_base_[static_cast<std::size_t>(rr)];
+    for (int dc = -1; dc <= 1; ++dc) {
+      const int cc = c + dc;
+      if ((dr == 0 && dc == 0) || cc < 0 || cc >= params_.cols) continue;
+      const std::size_t s = base + col_slot_[static_cast<std::size_t>(cc)];
+      if (has_state(s)) {
+        sum += h_[s];
+        ++count;
+      }
+    }
+  }
+  if (count == 0) return false;
+  mean = sum / static_cast<double>(count);
+  return true;
+}
+
+template <typename Model>
+double GroundGrid<Model>::brute_force(std::size_t s, int r, int c) const {
+  double m = 0.0;
+  const bool smooth = neighbour_mean(r, c, m);
+  const double lo = lo_[s];
+  const double hi = hi_[s];
+  const double sub = static_cast<double>(params_.init_subdivisions);
+  const double step = params_.bin_size / sub;
+  const double off = tables_.min_offset();
+  // Candidates h = g * bin_size / init_subdivisions - min_offset (Eq. 3 has its kinks there).
+  const double g0 = std::ceil((lo + off) / step);
+  const double g1 = std::floor((hi + off) / step);
+  double best = -std::numeric_limits<double>::infinity();
+  double best_h = std::clamp(0.5 * (lo + hi), lo, hi);
+  for (double g = g0; g <= g1; g += 1.0) {
+    const double h = g * step - off;
+    if (h < lo || h > hi) continue;
+    double v = prior_data(s, h, tables_);
+    if (smooth) v -= (h - m) * (h - m) * inv_two_sigma2_;
+    if (v > best) {
+      best = v;
+      best_h = h;
+    }
+  }
+  return best_h;
+}
+
+template <typename Model>
+std::size_t GroundGrid<Model>::initialise_pending() {
+  if (pending_.empty()) return 0;
+  std::vector<std::uint32_t> observed;
+  std::vector<std::uint32_t> bridged;
+  for (const std::uint32_t s : pending_) (hist_[s].empty() ? bridged : observed).push_back(s);
+  std::vector<double> base;
+  const auto run_pass = [&](const std::vector<std::uint32_t>& list) {
+    // Jacobi: every cell of the pass sees only the states from before the pass.
+    init_result_.resize(list.size());
+    base.resize(list.size());
+    parallel([&](int t) {
+      const detail::Range range = detail::split_range(list.size(), participants(), t);
+      for (std::size_t i = range.begin; i < range.end; ++i) {
+        const std::size_t s = list[i];
+        const CellIndex lc = local_of_slot(s);
+        init_result_[i] = brute_force(s, lc.row, lc.col);
+        base[i] = prior_data(s, init_result_[i], tables_);
+      }
+    });
+    for (std::size_t i = 0; i < list.size(); ++i) {
+      const std::size_t s = list[i];
+      h_[s] = init_result_[i];
+      base_[s] = base[i];
+      flags_[s] = static_cast<std::uint8_t>(flags_[s] | kBaseValid);
+      state_[s] = hist_[s].empty() ? CellState::kBridged : CellState::kObserved;
+      nsamp_[s] = 0U;
+      mean_[s] = 0.0;
+      var_[s] = 0.0;
+    }
+  };
+  run_pass(observed);
+  std::size_t done = observed.size();
+  std::vector<std::uint32_t> ready;
+  std::vector<std::uint32_t> rest;
+  while (!bridged.empty()) {  // bridged cells, ring by ring outwards from cells with a state
+    ready.clear();
+    rest.clear();
+    for (const std::uint32_t s : bridged) {
+      const CellIndex lc = local_of_slot(s);
+      double m = 0.0;
+      (neighbour_mean(lc.row, lc.col, m) ? ready : rest).push_back(s);
+    }
+    if (ready.empty()) break;
+    run_pass(ready);
+    done += ready.size();
+    bridged.swap(rest);
+  }
+  pending_ = bridged;  // unreachable this time (retried on the next call)
+  return done;
+}
+
+template <typename Model>
+std::size_t GroundGrid<Model>::initialise_new_cells(const Model& model) {
+  prepare_model(model);
+  update_dirty_cells();
+  refresh_structure();
+  return initialise_pending();
+}
+
+template <typename Model>
+void GroundGrid<Model>::compute_bases() {
+  parallel([&](int t) {
+    const detail::Range range = detail::split_range(h_.size(), participants(), t);
+    for (std::size_t s = range.begin; s < range.end; ++s) {
+      if (!sampled(s) || (flags_[s] & kBaseValid) != 0) continue;
+      base_[s] = prior_data(s, h_[s], tables_);
+      flags_[s] = static_cast<std::uint8_t>(flags_[s] | kBaseValid);
+    }
+  });
+}
+
+template <typename Model>
+void GroundGrid<Model>::mh_step(std::size_t s, int r, int c, std::uint64_t sweep) {
+  const GlobalCell f = window_.first_cell();
+  detail::CounterRng rng(detail::stream_key(params_.seed, f.col + c, f.row + r, sweep));
+  const double h = h_[s];
+  const double hp = h + params_.proposal_sigma * rng.normal();  // symmetric proposal
+  if (!(hp >= lo_[s] && hp <= hi_[s])) return;  // outside the bounds: probability 0, reject
+  const double new_base = prior_data(s, hp, tables_);
+  double delta = new_base - base_[s];
+  double m = 0.0;
+  if (neighbour_mean(r, c, m)) {
+    const double d0 = h - m;
+    const double d1 = hp - m;
+    delta += (d0 * d0 - d1 * d1) * inv_two_sigma2_;  // Eq. (4)
+  }
+  // MH acceptance: u < exp(delta).
+  if (delta >= 0.0 || detail::portable_log(rng.uniform_open()) < delta) {
+    h_[s] = hp;
+    base_[s] = new_base;
+  }
+}
+
+template <typename Model>
+void GroundGrid<Model>::sweep_once() {
+  const std::uint64_t sweep = sweeps_;
+  const GlobalCell f = window_.first_cell();
+  const int rows = params_.rows;
+  const int cols = params_.cols;
+  for (int colour = 0; colour < 4; ++colour) {
+    // Colour = (global column parity, global row parity): same-colour cells are >= 2 apart.
+    const int px = colour & 1;
+    const int py = colour >> 1;
+    const int r0 = static_cast<int>(((py - f.row) % 2 + 2) % 2);
+    const int c0 = static_cast<int>(((px - f.col) % 2 + 2) % 2);
+    const std::size_t nr = r0 < rows ? static_cast<std::size_t>((rows - r0 + 1) / 2) : 0;
+    parallel([&](int t) {
+      const detail::Range range = detail::split_range(nr, participants(), t);
+      for (std::size_t k = range.begin; k < range.end; ++k) {
+        const int r = r0 + 2 * static_cast<int>(k);
+        const std::size_t base = row_base_[static_cast<std::size_t>(r)];
+        for (int c = c0; c < cols; c += 2) {
+          const std::size_t s = base + col_slot_[static_cast<std::size_t>(c)];
+          if (sampled(s)) mh_step(s, r, c, sweep);
+        }
+      }
+    });
+  }
+  ++sweeps_;
+  if (sweep % static_cast<std::uint64_t>(params_.sample_period) == 0) accumulate_samples();
+}
+
+template <typename Model>
+void GroundGrid<Model>::accumulate_samples() {
+  const auto window = static_cast<std::uint32_t>(params_.average_window);
+  parallel([&](int t) {
+    const detail::Range range = detail::split_range(h_.size(), participants(), t);
+    for (std::size_t s = range.begin; s < range.end; ++s) {
+      if (!sampled(s)) continue;
+      const std::uint32_t n = nsamp_[s] < 0x7FFFFFFFU ? nsamp_[s] + 1U : nsamp_[s];
+      // Running mean / variance for n <= window, then exponential averaging (1 / window).
+      const double alpha = 1.0 / static_cast<double>(std::min(n, window));
+      const double d = h_[s] - mean_[s];
+      mean_[s] += alpha * d;
+      var_[s] = (1.0 - alpha) * (var_[s] + alpha * d * d);
+      nsamp_[s] = n;
+    }
+  });
+}
+
+template <typename Model>
+std::size_t GroundGrid<Model>::resample(const Model& model) {
+  using Clock = std::chrono::steady_clock;
+  const Clock::time_point start = Clock::now();
+  prepare_model(model);
+  update_dirty_cells();
+  refresh_structure();
+  initialise_pending();
+  compute_bases();
+  std::size_t done = 0;
+  if (params_.budget_ms > 0.0) {
+    const auto ms_since = [](Clock::time_point t0) {
+      return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+    };
+    for (;;) {
+      if (done > 0 && ms_since(start) + sweep_ms_estimate_ > params_.budget_ms) break;
+      const Clock::time_point t0 = Clock::now();
+      sweep_once();
+      ++done;
+      const double dt = ms_since(t0);
+      sweep_ms_estimate_ = sweep_ms_estimate_ > 0.0 ? 0.5 * (sweep_ms_estimate_ + dt) : dt;
+    }
+  } else {
+    for (int i = 0; i < params_.sweeps_per_update; ++i) sweep_once();
+    done = static_cast<std::size_t>(params_.sweeps_per_update);
+  }
+  return done;
+}
+
+template <typename Model>
+Grid<float> GroundGrid<Model>::height() const {
+  Grid<float> out = make_unknown_grid<float>(geometry());
+  for (int r = 0; r < params_.rows; ++r) {
+    for (int c = 0; c < params_.cols; ++c) {
+      const std::size_t s = slot_local(r, c);
+      if (!has_state(s)) continue;
+      out(r, c) = static_cast<float>(nsamp_[s] > 0U ? mean_[s] : h_[s]);
+    }
+  }
+  return out;
+}
+
+template <typename Model>
+Grid<float> GroundGrid<Model>::height_std() const {
+  Grid<float> out = make_unknown_grid<float>(geometry());
+  for (int r = 0; r < params_.rows; ++r) {
+    for (int c = 0; c < params_.cols; ++c) {
+      const std::size_t s = slot_local(r, c);
+      if (has_state(s) && nsamp_[s] >= 2U) out(r, c) = static_cast<float>(std::sqrt(var_[s]));
+    }
+  }
+  return out;
+}
+
+template <typename Model>
+Grid<float> GroundGrid<Model>::observation_count() const {
+  Grid<float> out(geometry(), 0.0F);
+  for (int r = 0; r < params_.rows; ++r) {
+    for (int c = 0; c < params_.cols; ++c) {
+      out(r, c) = static_cast<float>(weight_[slot_local(r, c)]);
+    }
+  }
+  return out;
+}
+
+template <typename Model>
+double GroundGrid<Model>::conditional_log_prob(std::size_t slot,
+                                               double h,
+                                               const Model& model) const {
+  if (slot >= h_.size()) throw std::invalid_argument("GroundGrid: slot out of range");
+  if (!(std::abs(model.bin_size() - params_.bin_size) <= 1e-9 * params_.bin_size)) {
+    throw std::invalid_argument("GroundGrid: the model's bin_size differs from params.bin_size");
+  }
+  if (std::isnan(lo_[slot])) return std::numeric_limits<double>::quiet_NaN();
+  if (!(h >= lo_[slot] && h <= hi_[slot])) return -std::numeric_limits<double>::infinity();
+  detail::ShiftTables tables;
+  tables.assign(model);
+  double v = prior_data(slot, h, tables);
+  const CellIndex lc = local_of_slot(slot);
+  double m = 0.0;
+  if (neighbour_mean(lc.row, lc.col, m)) v -= (h - m) * (h - m) * inv_two_sigma2_;
+  return v;
+}
+
+template <typename Model>
+std::vector<ObservationBin> GroundGrid<Model>::histogram(std::size_t slot) const {
+  std::vector<ObservationBin> out;
+  for (const detail::HistogramEntry& e : hist_[slot]) out.push_back({e.bin, e.weight});
+  std::sort(out.begin(), out.end(),
+            [](const ObservationBin& a, const ObservationBin& b) { return a.bin < b.bin; });
+  return out;
+}
+
+template <typename Model>
+std::size_t GroundGrid<Model>::memory_bytes() const noexcept {
+  const auto bytes = [](const auto& v) {
+    return v.capacity() * sizeof(v[0]);
+  };
+  std::size_t total = bytes(h_) + bytes(lo_) + bytes(hi_) + bytes(base_) + bytes(factor_) +
+                      bytes(weight_) + bytes(mean_) + bytes(var_) + bytes(nsamp_) +
+                      bytes(generation_) + bytes(own_min_) + bytes(own_max_) + bytes(state_) +
+                      bytes(flags_) + bytes(hist_) + bytes(row_base_) + bytes(col_slot_) +
+                      bytes(dirty_) + bytes(pending_) + bytes(local_min_) + bytes(local_max_) +
+                      bytes(min_a_) + bytes(max_a_) + bytes(min_b_) + bytes(max_b_) + bytes(tmp_) +
+                      bytes(g_) + bytes(hh_) + bytes(init_result_);
+  for (const auto& e : hist_) total += e.capacity() * sizeof(detail::HistogramEntry);
+  for (const auto& f : ring_) total += f.capacity() * sizeof(FrameRecord);
+  return total;
+}
+
+}  // namespace undergrowth

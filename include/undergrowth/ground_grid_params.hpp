@@ -1,0 +1,107 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+
+/// @file
+/// Parameters of GroundGrid (paper section 3.2): grid size, the model's constants (Eq. 2-4), the
+/// height bounds, bridging of obscured cells, the sampler's budget, averaging, horizon and
+/// threading. Plain aggregate with defaults and validate().
+
+#include <cmath>
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+
+namespace undergrowth {
+
+/// How the data term (Eq. 3) is weighted by the number of observations n of a cell (the sum of
+/// the point weights in its histogram).
+enum class DataWeighting {
+  kNormalised,     ///< Paper: -KL(O || M_h) with O normalised; 3 points pull as hard as 3000.
+  kCountWeighted,  ///< n * (normalised term): the exact likelihood of n i.i.d. points.
+  kTempered,       ///< min(n, tempering_count) * (normalised term): likelihood, capped.
+};
+
+/// Parameters of GroundGrid. Heights and lengths in metres, world frame (z up).
+struct GroundGridParams {
+  int cols = 100;           ///< Cells along world x (paper: 100). > 0.
+  int rows = 100;           ///< Cells along world y (paper: 100). > 0.
+  double resolution = 0.1;  ///< Cell side [m] (paper: 0.1). > 0.
+  /// Bin width of the per-cell observation histograms [m]; must equal the model's bin_size()
+  /// (checked by initialise_new_cells() and resample()). Absolute heights are binned on the
+  /// lattice z = k * bin_size.
+  double bin_size = 0.01;
+
+  double lambda_g = 2.0;  ///< Prior slope, Eq. (2): log P(h) = -lambda_g * h [1/m]. >= 0.
+  double sigma_g = 0.03;  ///< Smoothing std, Eq. (4) [m]. > 0.
+  DataWeighting weighting = DataWeighting::kNormalised;  ///< Data term weighting (Eq. 3).
+  double tempering_count = 10.0;                         ///< n0 of DataWeighting::kTempered. > 0.
+
+  double proposal_sigma = 0.02;  ///< Std of the Gaussian MH proposal [m]. > 0.
+
+  /// Bounds of h for a cell with observations: [min - bound_below, max + bound_above] of the
+  /// observed heights in the cells within bound_radius (Chebyshev distance, cells).
+  double bound_below = 0.3;  ///< [m] >= 0.
+  double bound_above = 0.1;  ///< [m] >= 0.
+  int bound_radius = 1;      ///< [cells] >= 0.
+  /// A cell without observations but with observations within bridge_radius cells is sampled
+  /// from prior + smoothing only (bridging obscured patches), bounded by the min/max of the data
+  /// within that radius (with the margins above). Farther from any data it is unknown (NaN).
+  int bridge_radius = 5;  ///< [cells] >= 0 (0: no bridging).
+
+  /// Brute-force initialisation grid: heights h with (h + model min_offset) / bin_size a multiple
+  /// of 1 / init_subdivisions (the lattice on which the data term has its kinks), within bounds.
+  int init_subdivisions = 2;  ///< >= 1.
+
+  int sweeps_per_update = 4;  ///< Sweeps per resample() when budget_ms == 0. >= 0.
+  /// Anytime mode when > 0: resample() sweeps while the next sweep is predicted to end within
+  /// budget_ms of the call's start (at least one sweep) [ms]. Not reproducible by nature.
+  double budget_ms = 0.0;
+
+  /// A sample of every sampled cell is taken after each sweep whose global index is a multiple
+  /// of sample_period. The estimate is their running mean for the first average_window samples,
+  /// then an exponential moving average with weight 1 / average_window (forgets burn-in and
+  /// samples drawn under stale data). The std of the samples is the per-cell uncertainty.
+  int sample_period = 2;    ///< [sweeps] >= 1.
+  int average_window = 50;  ///< [samples] >= 1.
+
+  /// Observations of the last horizon_frames add_frame() calls are kept (older ones are
+  /// subtracted); 0 keeps everything until the cell leaves the window.
+  int horizon_frames = 0;
+
+  int threads = 1;         ///< Worker threads (>= 1); results do not depend on it.
+  std::uint64_t seed = 1;  ///< Seed of the counter-based per-cell random streams.
+
+  /// @throws std::invalid_argument naming the offending field.
+  void validate() const {
+    const auto fail = [](const std::string& what) {
+      throw std::invalid_argument("GroundGridParams." + what);
+    };
+    if (cols <= 0 || rows <= 0) fail("cols and rows must be > 0");
+    if (static_cast<double>(cols) * static_cast<double>(rows) > 1e8) fail("cols * rows > 1e8");
+    if (!(resolution > 0.0) || !std::isfinite(resolution)) fail("resolution must be > 0");
+    if (!(bin_size > 0.0) || !std::isfinite(bin_size)) fail("bin_size must be > 0");
+    if (!(lambda_g >= 0.0) || !std::isfinite(lambda_g)) fail("lambda_g must be finite, >= 0");
+    if (!(sigma_g > 0.0) || !std::isfinite(sigma_g)) fail("sigma_g must be finite, > 0");
+    if (!(tempering_count > 0.0) || !std::isfinite(tempering_count)) {
+      fail("tempering_count must be finite, > 0");
+    }
+    if (!(proposal_sigma > 0.0) || !std::isfinite(proposal_sigma)) {
+      fail("proposal_sigma must be finite, > 0");
+    }
+    if (!(bound_below >= 0.0) || !std::isfinite(bound_below)) fail("bound_below must be >= 0");
+    if (!(bound_above >= 0.0) || !std::isfinite(bound_above)) fail("bound_above must be >= 0");
+    if (bound_radius < 0 || bound_radius > 1000) fail("bound_radius must be in [0, 1000]");
+    if (bridge_radius < 0 || bridge_radius > 1000) fail("bridge_radius must be in [0, 1000]");
+    if (init_subdivisions < 1 || init_subdivisions > 1000) {
+      fail("init_subdivisions must be in [1, 1000]");
+    }
+    if (sweeps_per_update < 0) fail("sweeps_per_update must be >= 0");
+    if (!(budget_ms >= 0.0) || !std::isfinite(budget_ms)) fail("budget_ms must be >= 0");
+    if (sample_period < 1) fail("sample_period must be >= 1");
+    if (average_window < 1) fail("average_window must be >= 1");
+    if (horizon_frames < 0) fail("horizon_frames must be >= 0");
+    if (threads < 1 || threads > 256) fail("threads must be in [1, 256]");
+  }
+};
+
+}  // namespace undergrowth
