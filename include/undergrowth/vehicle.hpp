@@ -1,0 +1,67 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+
+/// @file
+/// VehicleGeometry: where the wheels touch the ground, in the base frame (dataset.yaml's
+/// `vehicle:` block, design.md section 3).
+///
+/// Base frame: x forward, y left, z up, origin on the ground plane under the vehicle, so every
+/// wheel's contact point has z = 0. A wheel's contact patch is the rectangle
+/// [x - contact_length / 2, x + contact_length / 2] x [y - wheel_width / 2, y + wheel_width / 2]
+/// of the base frame's z = 0 plane.
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace undergrowth {
+
+struct VehicleGeometry {
+  std::vector<Eigen::Vector2d> wheels;  ///< Contact point of each wheel, base frame [m]. Non-empty.
+  double wheel_width = 0.25;            ///< Contact patch width across the wheel (along y) [m].
+  double contact_length = 0.15;         ///< Contact patch length along the travel (x) [m].
+
+  /// @throws std::invalid_argument naming the offending field.
+  void validate() const {
+    if (wheels.empty()) throw std::invalid_argument("VehicleGeometry: wheels must not be empty");
+    for (const Eigen::Vector2d& w : wheels) {
+      if (!w.allFinite()) throw std::invalid_argument("VehicleGeometry: wheels must be finite");
+    }
+    if (!(wheel_width > 0.0) || !std::isfinite(wheel_width)) {
+      throw std::invalid_argument("VehicleGeometry: wheel_width must be finite and > 0, got " +
+                                  std::to_string(wheel_width));
+    }
+    if (!(contact_length > 0.0) || !std::isfinite(contact_length)) {
+      throw std::invalid_argument("VehicleGeometry: contact_length must be finite and > 0, got " +
+                                  std::to_string(contact_length));
+    }
+  }
+
+  /// Base-frame x of the rearmost contact point [m] (wheels must be non-empty).
+  [[nodiscard]] double rear_x() const {
+    double x = wheels.front().x();
+    for (const Eigen::Vector2d& w : wheels) x = std::min(x, w.x());
+    return x;
+  }
+  /// Base-frame x of the frontmost contact point [m] (wheels must be non-empty).
+  [[nodiscard]] double front_x() const {
+    double x = wheels.front().x();
+    for (const Eigen::Vector2d& w : wheels) x = std::max(x, w.x());
+    return x;
+  }
+};
+
+/// The four-wheel vehicle of the dataset format's example (design.md section 3): base origin on
+/// the rear axle, 1.9 m wheelbase, 1.24 m track, 0.25 m x 0.15 m contact patches.
+inline VehicleGeometry example_vehicle() {
+  VehicleGeometry v;
+  v.wheels = {Eigen::Vector2d(1.9, 0.62), Eigen::Vector2d(1.9, -0.62), Eigen::Vector2d(0.0, 0.62),
+              Eigen::Vector2d(0.0, -0.62)};
+  return v;
+}
+
+}  // namespace undergrowth

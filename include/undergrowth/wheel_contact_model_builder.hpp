@@ -1,0 +1,426 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+
+/// @file
+/// WheelContactModelBuilder: learns the height model M(dz) from wheel contacts (paper section
+/// 3.1). Points observed ahead of the wheels are tracked in the world frame until a wheel's
+/// contact patch passes over them; the ground height there is then known mechanically, and
+/// dz = z_point - z_contact goes into the model. Points that fall behind the vehicle (or drift far
+/// outside the wheel corridors) without being driven over are discarded, and the model's counts
+/// are forgotten exponentially with time so it follows changes of vegetation.
+///
+/// Frames: world z up. Base frame x forward, y left, z up, origin on the ground under the vehicle
+/// (every contact point has z = 0 there). z_contact of a point is the world z of the base frame's
+/// z = 0 plane at the point's world x, y, so dz is the point's height above the contact plane
+/// measured along world z; the point is under a patch when the foot of that vertical (on the
+/// plane) lies inside the patch rectangle of the base frame (see vehicle.hpp).
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <stdexcept>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include "undergrowth/traits/point_source.hpp"
+#include "undergrowth/types.hpp"
+#include "undergrowth/vehicle.hpp"
+
+namespace undergrowth {
+
+/// Parameters of WheelContactModelBuilder. Lengths [m], times [s].
+struct ModelBuilderParams {
+  /// Hard bound on the number of tracked points (memory: about 60 bytes per point, see
+  /// WheelContactModelBuilder). When full, new points only replace tracked ones in their cell.
+  std::size_t max_tracked_points = 100000;
+  /// Side of the world-aligned cells of the spatial hash that stores tracked points. > 0.
+  double cell_size = 0.05;
+  /// At most this many points per hash cell; beyond it the cell keeps a uniform random subset
+  /// (reservoir sampling) of every point offered to it, so the subsample is unbiased in height.
+  std::size_t max_points_per_cell = 16;
+  /// A point is tracked when it lies in a wheel's corridor ahead: within wheel_width / 2 +
+  /// corridor_margin of the wheel's line (base y) ...
+  double corridor_margin = 0.05;
+  /// ... and at most this far ahead of the frontmost patch (farther points are seen again later).
+  double look_ahead = 10.0;
+  /// Points closer than this to a wheel's current patch are not tracked (they may be the tyre).
+  double wheel_clearance = 0.1;
+  /// Points farther than this above or below the current contact plane are not tracked.
+  double height_band = 3.0;
+  /// Tracked points this far behind the rear edge of the rearmost patch are dropped.
+  double drop_behind_margin = 0.1;
+  /// Tracked points that drift (by turning) this far laterally outside every corridor, or this far
+  /// beyond the look-ahead, are dropped.
+  double retain_margin = 0.5;
+  /// Half-life of the model's counts [s]: each update multiplies them by 0.5^(dt / half_life).
+  /// +infinity disables forgetting. > 0.
+  double forgetting_half_life = 30.0;
+  /// Between two updates each patch is swept along the motion (the interpolated poses lie at most
+  /// half a patch length apart), unless a wheel moved farther than this: then the move is taken
+  /// as a jump (relocalisation) and only the current patches apply. > 0.
+  double max_sweep_distance = 5.0;
+  /// Seed of the reservoir subsampling (results are deterministic for a given seed).
+  std::uint64_t seed = 0;
+
+  /// @throws std::invalid_argument naming the offending field.
+  void validate() const {
+    const auto require = [](bool ok, const char* what) {
+      if (!ok) throw std::invalid_argument(std::string("ModelBuilderParams.") + what);
+    };
+    const auto finite_nonneg = [](double v) {
+      return std::isfinite(v) && v >= 0.0;
+    };
+    require(max_tracked_points > 0, "max_tracked_points must be > 0");
+    require(std::isfinite(cell_size) && cell_size > 0.0, "cell_size must be finite and > 0");
+    require(max_points_per_cell > 0, "max_points_per_cell must be > 0");
+    require(finite_nonneg(corridor_margin), "corridor_margin must be finite and >= 0");
+    require(std::isfinite(look_ahead) && look_ahead > 0.0, "look_ahead must be finite and > 0");
+    require(finite_nonneg(wheel_clearance), "wheel_clearance must be finite and >= 0");
+    require(std::isfinite(height_band) && height_band > 0.0, "height_band must be finite and > 0");
+    require(finite_nonneg(drop_behind_margin), "drop_behind_margin must be finite and >= 0");
+    require(finite_nonneg(retain_margin), "retain_margin must be finite and >= 0");
+    require(forgetting_half_life > 0.0, "forgetting_half_life must be > 0 (+inf: never forget)");
+    require(std::isfinite(max_sweep_distance) && max_sweep_distance > 0.0,
+            "max_sweep_distance must be finite and > 0");
+  }
+};
+
+namespace detail {
+/// SplitMix64 finaliser: a well-mixed 64-bit hash (Steele, Lea and Flood 2014).
+inline std::uint64_t mix64(std::uint64_t x) noexcept {
+  x += 0x9e3779b97f4a7c15ULL;
+  x = (x ^ (x >> 30U)) * 0xbf58476d1ce4e5b9ULL;
+  x = (x ^ (x >> 27U)) * 0x94d049bb133111ebULL;
+  return x ^ (x >> 31U);
+}
+}  // namespace detail
+
+/// Builds the height model from wheel contacts (paper section 3.1).
+///
+/// `Model` needs `add(double dz, double weight)` returning something convertible to bool (true:
+/// the sample was used) and `decay(double factor)` with factor in (0, 1] (HeightModel has both).
+///
+/// Memory: at most params.max_tracked_points points (32 bytes each) in at most as many hash cells
+/// (about 30 bytes of bookkeeping each, plus the hash table's buckets), whatever the drive: about
+/// 6 MB for the default 100,000. Cost: track() is O(points in) with one hash look-up per point
+/// inside a corridor; update() is O(tracked cells + points under the swept patches).
+/// Not thread-safe; one builder per vehicle.
+template <typename Model>
+class WheelContactModelBuilder {
+ public:
+  /// @throws std::invalid_argument for an invalid vehicle or params.
+  WheelContactModelBuilder(const VehicleGeometry& vehicle, const ModelBuilderParams& params)
+      : vehicle_(vehicle), params_(params) {
+    vehicle_.validate();
+    params_.validate();
+    rear_limit_ = vehicle_.rear_x() - 0.5 * vehicle_.contact_length;
+    front_limit_ = vehicle_.front_x() + 0.5 * vehicle_.contact_length + params_.look_ahead;
+  }
+
+  [[nodiscard]] const VehicleGeometry& vehicle() const noexcept { return vehicle_; }
+  [[nodiscard]] const ModelBuilderParams& params() const noexcept { return params_; }
+  /// Points currently tracked (<= params().max_tracked_points).
+  [[nodiscard]] std::size_t tracked() const noexcept { return tracked_; }
+  /// Non-empty hash cells (<= tracked()).
+  [[nodiscard]] std::size_t tracked_cells() const noexcept { return cells_.size(); }
+  /// Samples added to a model since construction.
+  [[nodiscard]] std::size_t samples_added() const noexcept { return samples_added_; }
+
+  /// Forgets every tracked point and the previous pose and time (the model is not touched).
+  void clear() {
+    cells_.clear();
+    tracked_ = 0;
+    has_previous_ = false;
+  }
+
+  /// Offers WORLD-frame points seen at base pose `T_world_base`; keeps those in a wheel corridor
+  /// ahead (see ModelBuilderParams), subsampled per hash cell. Non-finite points, points of weight
+  /// <= 0 and, when the vehicle is tipped more than 60 degrees, every point are skipped.
+  /// @return the number of points offered to the store (kept or competing for a cell's reservoir).
+  template <typename Source>
+  std::size_t track(const Source& world_points, const Pose3& T_world_base) {
+    traits::require_point_source<Source>();
+    const ContactPlane plane(T_world_base);
+    if (!plane.valid) return 0;
+    const double half_w = 0.5 * vehicle_.wheel_width;
+    const double half_l = 0.5 * vehicle_.contact_length;
+    std::size_t offered = 0;
+    const std::size_t n = traits::size(world_points);
+    for (std::size_t i = 0; i < n; ++i) {
+      const Eigen::Vector3d p = traits::point(world_points, i);
+      if (!p.allFinite()) continue;
+      const double w = traits::weight(world_points, i);
+      if (!(w > 0.0) || !std::isfinite(w)) continue;
+      const double z_contact = plane.z_at(p);
+      if (!(std::abs(p.z() - z_contact) <= params_.height_band)) continue;
+      const Eigen::Vector2d q = plane.foot_in_base(p, z_contact);
+      if (q.x() > front_limit_) continue;
+      bool in_corridor = false;
+      bool near_wheel = false;
+      for (const Eigen::Vector2d& wheel : vehicle_.wheels) {
+        const double dy = std::abs(q.y() - wheel.y());
+        const double dx = q.x() - wheel.x();
+        if (dy <= half_w + params_.corridor_margin && dx >= half_l + params_.wheel_clearance) {
+          in_corridor = true;
+        }
+        if (dy <= half_w + params_.wheel_clearance &&
+            std::abs(dx) <= half_l + params_.wheel_clearance) {
+          near_wheel = true;
+        }
+      }
+      if (!in_corridor || near_wheel) continue;
+      if (insert(p, w)) ++offered;
+    }
+    return offered;
+  }
+
+  /// Moves the vehicle to `T_world_base` at `time` [s] and learns from the wheels:
+  /// 1. forgets: model.decay(0.5^(dt / half_life)) for the time since the previous update
+  ///    (nothing on the first update or when time did not advance);
+  /// 2. every tracked point under a contact patch anywhere along the motion from the previous
+  ///    pose to this one (patches swept through interpolated poses at most half a patch length
+  ///    apart) goes into the model as model.add(z_point - z_contact, weight) and is dropped;
+  /// 3. points behind the rearmost patch or far outside the corridors are dropped.
+  /// @return the number of samples the model accepted.
+  /// @throws std::invalid_argument for a non-finite time or pose.
+  std::size_t update(const Pose3& T_world_base, double time, Model& model) {
+    if (!std::isfinite(time)) {
+      throw std::invalid_argument("WheelContactModelBuilder::update: time must be finite");
+    }
+    if (!T_world_base.matrix().allFinite()) {
+      throw std::invalid_argument("WheelContactModelBuilder::update: pose must be finite");
+    }
+    if (has_previous_ && time > previous_time_ && std::isfinite(params_.forgetting_half_life)) {
+      const double factor = std::exp2(-(time - previous_time_) / params_.forgetting_half_life);
+      model.decay(std::max(factor, 1e-12));  // 1e-12: forgotten, yet still a valid factor
+    }
+    std::size_t added = 0;
+    for (const Pose3& pose : sweep_poses(T_world_base)) added += consume_under_patches(pose, model);
+    drop_outside(T_world_base);
+    if (!has_previous_ || time > previous_time_) previous_time_ = time;
+    previous_pose_ = T_world_base;
+    has_previous_ = true;
+    samples_added_ += added;
+    return added;
+  }
+
+ private:
+  struct TrackedPoint {
+    Eigen::Vector3d p;  ///< World frame [m].
+    double w;           ///< Weight from the point source.
+  };
+  struct Cell {
+    std::vector<TrackedPoint> points;
+    std::uint64_t seen = 0;  ///< Points ever offered to this cell (the reservoir's stream length).
+  };
+  struct KeyHash {
+    std::size_t operator()(std::uint64_t k) const noexcept {
+      return static_cast<std::size_t>(detail::mix64(k));
+    }
+  };
+
+  /// The base frame's z = 0 plane at one pose, and the vertical projection onto it.
+  struct ContactPlane {
+    explicit ContactPlane(const Pose3& T_world_base)
+        : R_base_world(T_world_base.linear().transpose()),
+          t_world_base(T_world_base.translation()),
+          normal(T_world_base.linear().col(2)),
+          valid(T_world_base.linear().col(2).z() > 0.5) {}  // tipped < 60 degrees
+    /// World z of the plane at p's world x, y.
+    [[nodiscard]] double z_at(const Eigen::Vector3d& p) const {
+      return t_world_base.z() -
+             (normal.x() * (p.x() - t_world_base.x()) + normal.y() * (p.y() - t_world_base.y())) /
+                 normal.z();
+    }
+    /// Base-frame x, y of the foot of p's vertical on the plane (its base z is 0).
+    [[nodiscard]] Eigen::Vector2d foot_in_base(const Eigen::Vector3d& p, double z_contact) const {
+      const Eigen::Vector3d foot(p.x(), p.y(), z_contact);
+      const Eigen::Vector3d q = R_base_world * (foot - t_world_base);
+      return q.head<2>();
+    }
+    Eigen::Matrix3d R_base_world;
+    Eigen::Vector3d t_world_base;
+    Eigen::Vector3d normal;  ///< Base z in the world frame.
+    bool valid;
+  };
+
+  [[nodiscard]] std::int64_t cell_coord(double v) const {
+    return static_cast<std::int64_t>(std::floor(v / params_.cell_size));
+  }
+  [[nodiscard]] static std::uint64_t key_of(std::int64_t cx, std::int64_t cy) noexcept {
+    return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(cx)) << 32U) |
+           static_cast<std::uint64_t>(static_cast<std::uint32_t>(cy));
+  }
+  [[nodiscard]] bool in_key_range(double x, double y) const {
+    constexpr double kLimit = 2.0e9;  // cell coordinates must fit in 32 bits
+    return std::abs(x / params_.cell_size) < kLimit && std::abs(y / params_.cell_size) < kLimit;
+  }
+
+  /// Reservoir insert into p's cell; false when the store is full and p's cell does not exist.
+  bool insert(const Eigen::Vector3d& p, double w) {
+    if (!in_key_range(p.x(), p.y())) return false;
+    const std::uint64_t key = key_of(cell_coord(p.x()), cell_coord(p.y()));
+    auto it = cells_.find(key);
+    if (it == cells_.end()) {
+      if (tracked_ >= params_.max_tracked_points) return false;
+      it = cells_.emplace(key, Cell{}).first;
+    }
+    Cell& cell = it->second;
+    ++cell.seen;
+    if (cell.points.size() < params_.max_points_per_cell && tracked_ < params_.max_tracked_points) {
+      cell.points.push_back({p, w});
+      ++tracked_;
+      return true;
+    }
+    // Algorithm R: the new point replaces a uniformly chosen slot with probability size / seen.
+    const std::uint64_t r = detail::mix64(params_.seed ^ detail::mix64(key ^ (cell.seen << 1U)));
+    const std::uint64_t j = r % cell.seen;
+    if (j < cell.points.size()) cell.points[static_cast<std::size_t>(j)] = {p, w};
+    return true;
+  }
+
+  /// Poses along the motion since the previous update, the current one last.
+  std::vector<Pose3> sweep_poses(const Pose3& T_world_base) const {
+    std::vector<Pose3> poses;
+    if (has_previous_) {
+      double moved = 0.0;
+      for (const Eigen::Vector2d& w : vehicle_.wheels) {
+        const Eigen::Vector3d c(w.x(), w.y(), 0.0);
+        const Eigen::Vector3d a = previous_pose_ * c;
+        const Eigen::Vector3d b = T_world_base * c;
+        moved = std::max(moved, (b - a).norm());
+      }
+      if (moved <= params_.max_sweep_distance) {
+        const double step = 0.5 * vehicle_.contact_length;
+        const auto n = static_cast<int>(std::ceil(moved / step));
+        const Eigen::Quaterniond q0(previous_pose_.linear());
+        const Eigen::Quaterniond q1(T_world_base.linear());
+        const Eigen::Vector3d t0 = previous_pose_.translation();
+        const Eigen::Vector3d t1 = T_world_base.translation();
+        for (int k = 0; k < n; ++k) {  // k = 0 is the previous pose (points tracked since then)
+          const double s = static_cast<double>(k) / static_cast<double>(n);
+          Pose3 pose = Pose3::Identity();
+          pose.linear() = q0.slerp(s, q1).toRotationMatrix();
+          pose.translation() = (1.0 - s) * t0 + s * t1;
+          poses.push_back(pose);
+        }
+      }
+    }
+    poses.push_back(T_world_base);
+    return poses;
+  }
+
+  /// Adds and drops the tracked points under every wheel's patch at `pose`.
+  std::size_t consume_under_patches(const Pose3& pose, Model& model) {
+    const ContactPlane plane(pose);
+    if (!plane.valid || cells_.empty()) return 0;
+    const double half_w = 0.5 * vehicle_.wheel_width;
+    const double half_l = 0.5 * vehicle_.contact_length;
+    std::size_t added = 0;
+    for (const Eigen::Vector2d& wheel : vehicle_.wheels) {
+      // World x, y bounding box of the patch (the plane's vertical projection keeps x, y).
+      Eigen::Vector2d lo = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity());
+      Eigen::Vector2d hi = -lo;
+      for (const double sx : {-1.0, 1.0}) {
+        for (const double sy : {-1.0, 1.0}) {
+          const Eigen::Vector3d corner(wheel.x() + sx * half_l, wheel.y() + sy * half_w, 0.0);
+          const Eigen::Vector3d c = pose * corner;
+          lo = lo.cwiseMin(c.head<2>());
+          hi = hi.cwiseMax(c.head<2>());
+        }
+      }
+      if (!in_key_range(lo.x(), lo.y()) || !in_key_range(hi.x(), hi.y())) continue;
+      for (std::int64_t cx = cell_coord(lo.x()); cx <= cell_coord(hi.x()); ++cx) {
+        for (std::int64_t cy = cell_coord(lo.y()); cy <= cell_coord(hi.y()); ++cy) {
+          const auto it = cells_.find(key_of(cx, cy));
+          if (it == cells_.end()) continue;
+          std::vector<TrackedPoint>& pts = it->second.points;
+          for (std::size_t i = 0; i < pts.size();) {
+            const double z_contact = plane.z_at(pts[i].p);
+            const Eigen::Vector2d q = plane.foot_in_base(pts[i].p, z_contact);
+            if (std::abs(q.x() - wheel.x()) <= half_l && std::abs(q.y() - wheel.y()) <= half_w) {
+              if (model.add(pts[i].p.z() - z_contact, pts[i].w)) ++added;
+              pts[i] = pts.back();
+              pts.pop_back();
+              --tracked_;
+            } else {
+              ++i;
+            }
+          }
+          if (pts.empty()) cells_.erase(it);
+        }
+      }
+    }
+    return added;
+  }
+
+  /// Whether base-frame foot q is to be dropped at the current pose, with `slack` [m] of
+  /// tolerance added to the kept region (slack > 0: "surely dropped", slack < 0: "maybe").
+  [[nodiscard]] bool outside(const Eigen::Vector2d& q, double slack) const {
+    if (q.x() < rear_limit_ - params_.drop_behind_margin - slack) return true;
+    if (q.x() > front_limit_ + params_.retain_margin + slack) return true;
+    const double lateral =
+        0.5 * vehicle_.wheel_width + params_.corridor_margin + params_.retain_margin + slack;
+    for (const Eigen::Vector2d& wheel : vehicle_.wheels) {
+      if (std::abs(q.y() - wheel.y()) <= lateral) return false;
+    }
+    return true;
+  }
+
+  /// Drops points behind the rearmost patch or far outside the corridors; whole cells at a time
+  /// where the cell is entirely outside or inside, point by point near the boundary.
+  void drop_outside(const Pose3& T_world_base) {
+    const ContactPlane plane(T_world_base);
+    if (!plane.valid) return;
+    // Slack covering a cell: half its diagonal, stretched by the plane's tilt.
+    const double slack = params_.cell_size / std::sqrt(2.0) / plane.normal.z();
+    for (auto it = cells_.begin(); it != cells_.end();) {
+      std::vector<TrackedPoint>& pts = it->second.points;
+      const Eigen::Vector3d& any = pts.front().p;
+      const Eigen::Vector3d centre(
+          (static_cast<double>(cell_coord(any.x())) + 0.5) * params_.cell_size,
+          (static_cast<double>(cell_coord(any.y())) + 0.5) * params_.cell_size, any.z());
+      const Eigen::Vector2d qc = plane.foot_in_base(centre, plane.z_at(centre));
+      if (outside(qc, slack)) {
+        tracked_ -= pts.size();
+        it = cells_.erase(it);
+        continue;
+      }
+      if (outside(qc, -slack)) {
+        for (std::size_t i = 0; i < pts.size();) {
+          if (outside(plane.foot_in_base(pts[i].p, plane.z_at(pts[i].p)), 0.0)) {
+            pts[i] = pts.back();
+            pts.pop_back();
+            --tracked_;
+          } else {
+            ++i;
+          }
+        }
+      }
+      if (pts.empty()) {
+        it = cells_.erase(it);
+      } else {
+        ++it;
+      }
+    }
+  }
+
+  VehicleGeometry vehicle_;
+  ModelBuilderParams params_;
+  double rear_limit_ = 0.0;   ///< Base x of the rearmost patch's rear edge [m].
+  double front_limit_ = 0.0;  ///< Base x of the end of the look-ahead [m].
+  std::unordered_map<std::uint64_t, Cell, KeyHash> cells_;
+  std::size_t tracked_ = 0;
+  std::size_t samples_added_ = 0;
+  bool has_previous_ = false;
+  Pose3 previous_pose_ = Pose3::Identity();
+  double previous_time_ = 0.0;
+};
+
+}  // namespace undergrowth

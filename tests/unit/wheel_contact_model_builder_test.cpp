@@ -1,0 +1,498 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "undergrowth/wheel_contact_model_builder.hpp"
+
+#include <cmath>
+#include <cstddef>
+#include <limits>
+#include <random>
+#include <set>
+#include <stdexcept>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <catch2/catch.hpp>
+
+#include "synthetic_drive.hpp"
+#include "undergrowth/height_model.hpp"
+#include "undergrowth/traits/eigen.hpp"
+#include "undergrowth/vehicle.hpp"
+
+namespace {
+
+// Records every sample (dz, weight) and the product of the decay factors.
+struct RecordingModel {
+  std::vector<double> dz;
+  std::vector<double> w;
+  double decay_product = 1.0;
+  bool add(double d, double weight) {
+    dz.push_back(d);
+    w.push_back(weight);
+    return true;
+  }
+  void decay(double factor) { decay_product *= factor; }
+};
+
+}  // namespace
+
+// Compile every member of the templates we ship.
+template class undergrowth::WheelContactModelBuilder<undergrowth::HeightModel<double>>;
+template class undergrowth::WheelContactModelBuilder<undergrowth::HeightModel<float>>;
+template class undergrowth::WheelContactModelBuilder<RecordingModel>;
+
+using undergrowth::HeightModel;
+using undergrowth::HeightModelParams;
+using undergrowth::ModelBuilderParams;
+using undergrowth::Pose3;
+using undergrowth::VehicleGeometry;
+using undergrowth::WheelContactModelBuilder;
+namespace test = undergrowth::test;
+
+namespace {
+
+HeightModel<double> empty_model() {
+  HeightModelParams p;
+  p.prior_strength = 0.0;
+  return HeightModel<double>(p);
+}
+
+Pose3 planar_pose(double x, double y, double yaw) {
+  return test::pose_on(test::Terrain{}, x, y, yaw);
+}
+
+// Drives straight along world +x over `terrain` from x = x_begin to x_end at `speed` [m/s],
+// 10 Hz, observing `per_frame` points per frame ahead of the vehicle, with the vegetation chosen
+// by world x (`before` for x < boundary, `after` beyond). Returns the number of updates.
+template <typename Model>
+int drive_straight(WheelContactModelBuilder<Model>& builder,
+                   Model& model,
+                   const test::Terrain& terrain,
+                   const test::Vegetation& before,
+                   const test::Vegetation& after,
+                   double boundary,
+                   double x_begin,
+                   double x_end,
+                   std::size_t per_frame,
+                   std::mt19937& rng,
+                   double speed = 1.0) {
+  int frames = 0;
+  const double dt = 0.1;
+  for (double x = x_begin; x <= x_end; x += speed * dt, ++frames) {
+    const Pose3 T = test::pose_on(terrain, x, 0.0, 0.0, 0.95);
+    const std::vector<Eigen::Vector3d> points = test::observe_field(
+        terrain,
+        [&](double wx) -> const test::Vegetation& { return wx < boundary ? before : after; }, T,
+        per_frame, 2.5, 8.0, -1.5, 1.5, rng);
+    builder.track(points, T);
+    builder.update(T, frames * dt, model);
+  }
+  return frames;
+}
+
+}  // namespace
+
+TEST_CASE("VehicleGeometry and ModelBuilderParams reject invalid values", "[model_builder]") {
+  const VehicleGeometry good = undergrowth::example_vehicle();
+  REQUIRE_NOTHROW(good.validate());
+  CHECK(good.rear_x() == 0.0);
+  CHECK(good.front_x() == 1.9);
+  {
+    VehicleGeometry v = good;
+    v.wheels.clear();
+    CHECK_THROWS_AS(v.validate(), std::invalid_argument);
+    v = good;
+    v.wheels[2].x() = std::numeric_limits<double>::quiet_NaN();
+    CHECK_THROWS_AS(v.validate(), std::invalid_argument);
+    v = good;
+    v.wheel_width = 0.0;
+    CHECK_THROWS_AS(v.validate(), std::invalid_argument);
+    v = good;
+    v.contact_length = -0.1;
+    CHECK_THROWS_AS(v.validate(), std::invalid_argument);
+    CHECK_THROWS_AS(WheelContactModelBuilder<RecordingModel>(v, ModelBuilderParams{}),
+                    std::invalid_argument);
+  }
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double inf = std::numeric_limits<double>::infinity();
+  ModelBuilderParams p;
+  REQUIRE_NOTHROW(p.validate());
+  p.forgetting_half_life = inf;  // never forget: allowed
+  REQUIRE_NOTHROW(p.validate());
+  const int field = GENERATE(range(0, 13));
+  p = ModelBuilderParams{};
+  switch (field) {
+    case 0:
+      p.max_tracked_points = 0;
+      break;
+    case 1:
+      p.cell_size = 0.0;
+      break;
+    case 2:
+      p.max_points_per_cell = 0;
+      break;
+    case 3:
+      p.corridor_margin = -0.1;
+      break;
+    case 4:
+      p.look_ahead = nan;
+      break;
+    case 5:
+      p.wheel_clearance = -1.0;
+      break;
+    case 6:
+      p.height_band = 0.0;
+      break;
+    case 7:
+      p.drop_behind_margin = inf;
+      break;
+    case 8:
+      p.retain_margin = -0.5;
+      break;
+    case 9:
+      p.forgetting_half_life = 0.0;
+      break;
+    case 10:
+      p.forgetting_half_life = nan;
+      break;
+    case 11:
+      p.max_sweep_distance = 0.0;
+      break;
+    default:
+      p.cell_size = inf;
+      break;
+  }
+  INFO("field " << field);
+  CHECK_THROWS_AS(p.validate(), std::invalid_argument);
+  CHECK_THROWS_AS(WheelContactModelBuilder<RecordingModel>(good, p), std::invalid_argument);
+}
+
+TEST_CASE("The model builder recovers the vegetation distribution on flat and sloped ground",
+          "[model_builder]") {
+  test::Terrain terrain;
+  const int ground = GENERATE(0, 1, 2);
+  if (ground == 1) {
+    terrain.slope_x = 0.15;  // climbing and rolling: the contact plane is tilted both ways
+    terrain.slope_y = -0.08;
+    terrain.offset = 3.0;
+  } else if (ground == 2) {
+    terrain.slope_x = -0.1;
+    terrain.slope_y = 0.2;
+  }
+  ModelBuilderParams params;
+  params.forgetting_half_life = std::numeric_limits<double>::infinity();
+  params.max_points_per_cell = GENERATE(std::size_t{16}, std::size_t{2});  // 2: reservoir active
+  INFO("ground " << ground << " cap " << params.max_points_per_cell);
+  WheelContactModelBuilder<HeightModel<double>> builder(undergrowth::example_vehicle(), params);
+  HeightModel<double> model = empty_model();
+  const test::Vegetation veg;
+  std::mt19937 rng(42);
+  drive_straight(builder, model, terrain, veg, veg, 1e9, 0.0, 25.0, 1500, rng);
+
+  INFO("samples " << model.sample_weight());
+  REQUIRE(model.sample_weight() > 4000.0);
+  CHECK(builder.samples_added() == static_cast<std::size_t>(model.sample_weight()));
+  const double ks = test::ks_distance(model.counts(), model.min_offset(), model.bin_size(), veg);
+  const double tv = test::tv_distance(model.counts(), model.min_offset(), model.bin_size(), veg);
+  INFO("KS " << ks << " TV " << tv);
+  CHECK(ks < 0.02);  // measured 0.0015-0.009 (cap 16: ~50k samples, cap 2: ~10k)
+  CHECK(tv < 0.06);  // measured 0.010-0.032
+  // The test can tell distributions apart: a taller canopy is far away by the same measure.
+  test::Vegetation taller = veg;
+  taller.canopy_mean = 0.2;
+  CHECK(test::ks_distance(model.counts(), model.min_offset(), model.bin_size(), taller) > 0.08);
+}
+
+TEST_CASE("The model builder measures dz along world z above the tilted contact plane",
+          "[model_builder]") {
+  test::Terrain terrain;
+  terrain.slope_x = 0.2;
+  terrain.slope_y = 0.1;
+  terrain.offset = -1.0;
+  const VehicleGeometry vehicle = undergrowth::example_vehicle();
+  WheelContactModelBuilder<RecordingModel> builder(vehicle, ModelBuilderParams{});
+  RecordingModel model;
+  const Pose3 start = test::pose_on(terrain, 0.0, 0.0, 0.3);
+  // Points along the left front wheel's line, 3-4 m ahead of the base, at known heights above
+  // the terrain (which is the contact plane here).
+  std::vector<Eigen::Vector3d> points;
+  std::vector<double> heights;
+  for (int i = 0; i < 50; ++i) {
+    const Eigen::Vector3d b(3.0 + 0.02 * i, 0.62 + 0.002 * (i % 10 - 5), 0.0);
+    const Eigen::Vector3d w = start * b;
+    const double h = 0.01 * (i % 7) - 0.02;
+    points.emplace_back(w.x(), w.y(), terrain.height(w.x(), w.y()) + h);
+    heights.push_back(h);
+  }
+  CHECK(builder.track(points, start) == points.size());
+  CHECK(builder.tracked() == points.size());
+  // Drive over them in 5 cm steps along the start pose's x axis (seen from above).
+  const Eigen::Vector2d dir = start.linear().col(0).head<2>().normalized();
+  for (int k = 0; k <= 60; ++k) {
+    const Eigen::Vector2d xy = 0.05 * k * dir;
+    builder.update(test::pose_on(terrain, xy.x(), xy.y(), 0.3), 0.1 * k, model);
+  }
+  REQUIRE(model.dz.size() == points.size());
+  std::multiset<long> expected;
+  std::multiset<long> got;
+  for (const double h : heights) expected.insert(std::lround(h * 1e6));
+  for (const double d : model.dz) got.insert(std::lround(d * 1e6));
+  CHECK(got == expected);
+  for (const double w : model.w) CHECK(w == 1.0);
+  CHECK(builder.tracked() == 0);
+}
+
+TEST_CASE("The model builder tracks only points in the wheel corridors ahead", "[model_builder]") {
+  const VehicleGeometry vehicle = undergrowth::example_vehicle();
+  ModelBuilderParams params;
+  WheelContactModelBuilder<RecordingModel> builder(vehicle, params);
+  const Pose3 T = planar_pose(10.0, 5.0, 0.0);
+  const auto at = [&](double bx, double by, double z) {
+    const Eigen::Vector3d w = T * Eigen::Vector3d(bx, by, 0.0);
+    return Eigen::Vector3d(w.x(), w.y(), z);
+  };
+  const std::vector<Eigen::Vector3d> rejected = {
+      at(-1.0, 0.62, 0.0),                                      // behind
+      at(5.0, 0.0, 0.0),                                        // between the tracks
+      at(5.0, 0.62 + 0.125 + 0.06, 0.0),                        // just outside the corridor
+      at(1.9 + 0.075 + 10.0 + 0.1, 0.62, 0.0),                  // beyond the look-ahead
+      at(1.9 + 0.05, 0.62, 0.0),                                // under a front wheel
+      at(1.9 + 0.075 + 0.09, -0.62, 0.0),                       // within the clearance
+      at(5.0, 0.62, 3.5),                                       // above the height band
+      at(5.0, 0.62, std::numeric_limits<double>::quiet_NaN()),  // not finite
+  };
+  CHECK(builder.track(rejected, T) == 0);
+  CHECK(builder.tracked() == 0);
+  const std::vector<Eigen::Vector3d> accepted = {
+      at(5.0, 0.62, 0.0), at(5.0, -0.62 - 0.125 - 0.04, 0.0), at(0.5, 0.62, 0.2),
+      at(1.9 + 0.075 + 0.11, -0.62, 0.0), at(11.9, 0.7, -2.5)};
+  CHECK(builder.track(accepted, T) == accepted.size());
+  CHECK(builder.tracked() == accepted.size());
+}
+
+TEST_CASE("The model builder drops points that fall behind without being driven over",
+          "[model_builder]") {
+  const VehicleGeometry vehicle = undergrowth::example_vehicle();
+  ModelBuilderParams params;
+  WheelContactModelBuilder<RecordingModel> builder(vehicle, params);
+  RecordingModel model;
+  // Points in the corridor margin beside the left wheels' patches: tracked, never under a patch.
+  const double y = 0.62 + 0.125 + 0.03;
+  std::vector<Eigen::Vector3d> points;
+  for (int i = 0; i < 40; ++i) points.emplace_back(3.0 + 0.05 * i, y, 0.05);
+  REQUIRE(builder.track(points, planar_pose(0.0, 0.0, 0.0)) == points.size());
+  builder.update(planar_pose(0.0, 0.0, 0.0), 0.0, model);
+  // The rear patch's rear edge is at base x = -0.075; points are dropped 0.1 m behind it, i.e.
+  // once the base has passed x_point + 0.175.
+  for (int k = 1; k <= 60; ++k) {
+    const double x = 0.1 * k;
+    builder.update(planar_pose(x, 0.0, 0.0), 0.1 * k, model);
+    std::size_t expected = 0;
+    for (const Eigen::Vector3d& p : points) {
+      if (p.x() - x >= -0.175) ++expected;
+    }
+    INFO("base x " << x);
+    CHECK(builder.tracked() == expected);
+  }
+  CHECK(builder.tracked() == 0);
+  CHECK(builder.tracked_cells() == 0);
+  CHECK(model.dz.empty());
+}
+
+TEST_CASE("The model builder does not skip points when the vehicle moves far between updates",
+          "[model_builder]") {
+  const VehicleGeometry vehicle = undergrowth::example_vehicle();
+  ModelBuilderParams params;
+  params.look_ahead = 30.0;
+  // Points every centimetre along the left wheels' line, spread across the patch width.
+  std::vector<Eigen::Vector3d> points;
+  for (int i = 0; i < 2000; ++i) {
+    points.emplace_back(2.5 + 0.01 * i, 0.62 + 0.124 * std::sin(0.37 * i), 0.001 * (i % 100));
+  }
+  const double speed = GENERATE(1.0, 5.0, 20.0);  // [m/s] at 10 Hz: 0.1 m to 2 m per update
+  INFO("speed " << speed);
+  {
+    WheelContactModelBuilder<RecordingModel> builder(vehicle, params);
+    RecordingModel model;
+    REQUIRE(builder.track(points, planar_pose(0.0, 0.0, 0.0)) == points.size());
+    for (int k = 0; 0.1 * speed * k <= 30.0; ++k) {
+      builder.update(planar_pose(0.1 * speed * k, 0.0, 0.0), 0.1 * k, model);
+    }
+    CHECK(model.dz.size() == points.size());
+    CHECK(builder.tracked() == 0);
+  }
+  if (speed > 5.0) {
+    // Control: without the sweep (every move taken as a jump) most points are skipped.
+    params.max_sweep_distance = 0.01;
+    WheelContactModelBuilder<RecordingModel> builder(vehicle, params);
+    RecordingModel model;
+    builder.track(points, planar_pose(0.0, 0.0, 0.0));
+    for (int k = 0; 0.1 * speed * k <= 30.0; ++k) {
+      builder.update(planar_pose(0.1 * speed * k, 0.0, 0.0), 0.1 * k, model);
+    }
+    CHECK(model.dz.size() < points.size() / 4);
+  }
+}
+
+TEST_CASE("The swept patches match a brute-force sweep while turning", "[model_builder]") {
+  const VehicleGeometry vehicle = undergrowth::example_vehicle();
+  ModelBuilderParams params;
+  params.corridor_margin = 4.0;  // track everything ahead, whatever the curvature
+  params.retain_margin = 4.0;
+  WheelContactModelBuilder<RecordingModel> builder(vehicle, params);
+  RecordingModel model;
+
+  // Flat ground; point i has height i * 1e-5, so a sample's dz names its point.
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> ux(2.5, 6.0);
+  std::uniform_real_distribution<double> uy(-3.0, 3.0);
+  std::vector<Eigen::Vector3d> points;
+  for (int i = 0; i < 3000; ++i) points.emplace_back(ux(rng), uy(rng), 1e-5 * i);
+
+  // An arc: 5 m/s, 0.4 rad/s yaw rate, 10 Hz.
+  std::vector<Pose3> poses;
+  for (int k = 0; k <= 12; ++k) {
+    const double yaw = 0.04 * k;
+    const double r = 0.5 / 0.04;
+    poses.push_back(planar_pose(r * std::sin(yaw), r * (1.0 - std::cos(yaw)), yaw));
+  }
+  REQUIRE(builder.track(points, poses.front()) == points.size());
+  for (std::size_t k = 0; k < poses.size(); ++k) {
+    builder.update(poses[k], 0.1 * static_cast<double>(k), model);
+  }
+  std::set<long> consumed;
+  for (const double dz : model.dz) consumed.insert(std::lround(dz * 1e5));
+  REQUIRE(consumed.size() == model.dz.size());
+
+  // Brute force: 100 interpolated poses per step; a point inside a patch shrunk by 1 cm must have
+  // been consumed, one never inside a patch grown by 1 cm must not.
+  std::vector<Pose3> T_base_world = {poses.front().inverse()};
+  for (std::size_t k = 1; k < poses.size(); ++k) {
+    const Eigen::Quaterniond q0(poses[k - 1].linear());
+    const Eigen::Quaterniond q1(poses[k].linear());
+    for (int j = 1; j <= 100; ++j) {
+      const double s = j / 100.0;
+      Pose3 T = Pose3::Identity();
+      T.linear() = q0.slerp(s, q1).toRotationMatrix();
+      T.translation() = (1.0 - s) * poses[k - 1].translation() + s * poses[k].translation();
+      T_base_world.push_back(T.inverse());
+    }
+  }
+  const auto ever_inside = [&](const Eigen::Vector3d& p, double grow) {
+    for (const Pose3& T : T_base_world) {
+      const Eigen::Vector3d q = T * Eigen::Vector3d(p.x(), p.y(), 0.0);
+      for (const Eigen::Vector2d& w : vehicle.wheels) {
+        if (std::abs(q.x() - w.x()) <= 0.075 + grow && std::abs(q.y() - w.y()) <= 0.125 + grow) {
+          return true;
+        }
+      }
+    }
+    return false;
+  };
+  int must = 0;
+  int must_not = 0;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const bool got = consumed.count(static_cast<long>(i)) > 0;
+    INFO("point " << i << " at " << points[i].transpose());
+    if (!ever_inside(points[i], 0.01)) {
+      ++must_not;
+      CHECK_FALSE(got);
+    } else if (ever_inside(points[i], -0.01)) {
+      ++must;
+      CHECK(got);
+    }
+  }
+  CHECK(must > 150);       // the arc really passes over many points ...
+  CHECK(must_not > 1500);  // ... and misses many
+}
+
+TEST_CASE("The model builder forgets with the configured half-life", "[model_builder]") {
+  ModelBuilderParams params;
+  params.forgetting_half_life = 2.0;
+  WheelContactModelBuilder<RecordingModel> builder(undergrowth::example_vehicle(), params);
+  RecordingModel model;
+  const Pose3 T = planar_pose(0.0, 0.0, 0.0);
+  builder.update(T, 10.0, model);
+  CHECK(model.decay_product == 1.0);  // first update: nothing elapsed
+  builder.update(T, 11.0, model);
+  builder.update(T, 13.0, model);
+  CHECK(model.decay_product == Approx(std::pow(0.5, 1.5)));
+  builder.update(T, 13.0, model);  // time did not advance
+  builder.update(T, 12.0, model);  // nor went back
+  CHECK(model.decay_product == Approx(std::pow(0.5, 1.5)));
+  builder.update(T, 15.0, model);  // from 13 s, the latest time seen
+  CHECK(model.decay_product == Approx(std::pow(0.5, 2.5)));
+  builder.update(T, 1e9, model);  // a huge gap forgets everything, still a valid factor
+  CHECK(model.decay_product > 0.0);
+  CHECK_THROWS_AS(builder.update(T, std::numeric_limits<double>::quiet_NaN(), model),
+                  std::invalid_argument);
+  Pose3 bad = T;
+  bad.translation().x() = std::numeric_limits<double>::infinity();
+  CHECK_THROWS_AS(builder.update(bad, 20.0, model), std::invalid_argument);
+}
+
+TEST_CASE("Forgetting lets the model follow a change of vegetation", "[model_builder]") {
+  const test::Vegetation short_grass{0.6, 0.015, 0.05};
+  const test::Vegetation stubble{0.3, 0.015, 0.2};
+  const auto run = [&](double half_life) {
+    ModelBuilderParams params;
+    params.forgetting_half_life = half_life;
+    WheelContactModelBuilder<HeightModel<double>> builder(undergrowth::example_vehicle(), params);
+    HeightModel<double> model = empty_model();
+    std::mt19937 rng(5);
+    // 30 m of short grass, then 30 m of stubble.
+    drive_straight(builder, model, test::Terrain{}, short_grass, stubble, 36.0, 0.0, 60.0, 600,
+                   rng);
+    return model;
+  };
+  const HeightModel<double> forgetting = run(5.0);
+  const HeightModel<double> remembering = run(std::numeric_limits<double>::infinity());
+  const auto ks = [](const HeightModel<double>& m, const test::Vegetation& v) {
+    return test::ks_distance(m.counts(), m.min_offset(), m.bin_size(), v);
+  };
+  INFO("forgetting: KS to stubble " << ks(forgetting, stubble) << ", to grass "
+                                    << ks(forgetting, short_grass));
+  INFO("remembering: KS to stubble " << ks(remembering, stubble));
+  CHECK(ks(forgetting, stubble) < 0.04);
+  CHECK(ks(forgetting, short_grass) > 0.15);
+  CHECK(ks(remembering, stubble) > 0.08);  // without forgetting it is stuck in between
+}
+
+TEST_CASE("The model builder's memory stays bounded over a long drive", "[model_builder]") {
+  ModelBuilderParams params;
+  params.max_tracked_points = GENERATE(std::size_t{200}, std::size_t{100000});  // 200 binds
+  WheelContactModelBuilder<HeightModel<double>> builder(undergrowth::example_vehicle(), params);
+  HeightModel<double> model = empty_model();
+  std::mt19937 rng(3);
+  const test::Vegetation veg;
+  const test::Terrain terrain;
+  // Circles and figure-eights, 1500 frames at 10 Hz, 2 m/s, observing a wide area ahead.
+  double x = 0.0;
+  double y = 0.0;
+  double yaw = 0.0;
+  std::size_t peak = 0;
+  std::size_t peak_first_half = 0;
+  std::size_t samples_last_quarter = 0;
+  const int frames = 1500;
+  for (int k = 0; k < frames; ++k) {
+    const Pose3 T = test::pose_on(terrain, x, y, yaw);
+    const std::vector<Eigen::Vector3d> pts =
+        test::observe(terrain, veg, T, 1000, 0.0, 10.0, -4.0, 4.0, rng);
+    builder.track(pts, T);
+    const std::size_t added = builder.update(T, 0.1 * k, model);
+    if (k >= 3 * frames / 4) samples_last_quarter += added;
+    REQUIRE(builder.tracked() <= params.max_tracked_points);
+    REQUIRE(builder.tracked_cells() <= builder.tracked());
+    peak = std::max(peak, builder.tracked());
+    if (k < frames / 2) peak_first_half = peak;
+    const double yaw_rate = (k / 300) % 2 == 0 ? 0.3 : -0.3;
+    yaw += 0.1 * yaw_rate;
+    x += 0.2 * std::cos(yaw);
+    y += 0.2 * std::sin(yaw);
+  }
+  INFO("cap " << params.max_tracked_points << " peak " << peak << " first half "
+              << peak_first_half);
+  CHECK(peak <= params.max_tracked_points);
+  CHECK(samples_last_quarter > 1000);  // still learning at the end
+  // No growth with drive length: the second half never exceeds the first half's peak by much.
+  CHECK(static_cast<double>(peak) <= 1.1 * static_cast<double>(peak_first_half));
+}
