@@ -312,6 +312,15 @@ cv::Size raster_size(const GridGeometry& g, int pixels_per_cell) {
 
 }  // namespace detail
 
+int fit_pixels_per_cell(const GridGeometry& geometry, int max_side_px) {
+  if (max_side_px < 1) {
+    throw std::invalid_argument("fit_pixels_per_cell: max_side_px must be >= 1, got " +
+                                std::to_string(max_side_px));
+  }
+  const int side = std::max({geometry.cols, geometry.rows, 1});
+  return std::clamp(max_side_px / side, 1, 64);
+}
+
 cv::Mat rasterize(const Grid<float>& grid, const ColorScale& scale, int pixels_per_cell) {
   return detail::rasterize_to_size(grid, scale,
                                    detail::raster_size(grid.geometry, pixels_per_cell));

@@ -216,7 +216,7 @@ cv::Mat colorbar_image(
   constexpr int kLeft = 8;
   const double f = scale.display_factor;
   const std::vector<double> ticks =
-      nice_ticks(scale.min * f, scale.max * f, std::max(3, bar_height / 85));
+      nice_ticks(scale.min * f, scale.max * f, std::max(4, bar_height / 70));
   const double step =
       ticks.size() > 1 ? ticks[1] - ticks[0] : nice_step(scale.min * f, scale.max * f, 4);
   int tick_w = 0;
@@ -266,8 +266,9 @@ cv::Mat colorbar_image(
 }
 
 Framed attach_colorbar(const Framed& framed, const ColorScale& scale, int gap) {
-  const cv::Mat bar =
-      colorbar_image(scale, framed.plot.height, kColorbarPadTop, kColorbarPadBottom, true);
+  // Level with the raster, but never too short to read (very flat rasters).
+  const cv::Mat bar = colorbar_image(scale, std::max(framed.plot.height, 80), kColorbarPadTop,
+                                     kColorbarPadBottom, true);
   const int bar_y = framed.plot.y - kColorbarPadTop;
   const int shift = std::max(0, -bar_y);  // move the map down if the bar would stick out on top
   Framed out;

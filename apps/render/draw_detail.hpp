@@ -102,7 +102,8 @@ cv::Mat colorbar_image(
 inline constexpr int kColorbarPadTop = 10;
 inline constexpr int kColorbarPadBottom = 44;
 
-/// `framed` with a colour bar on its right, the bar's ends level with the raster's.
+/// `framed` with a colour bar on its right, the bar's ends level with the raster's (the bar is at
+/// least 80 px, so it may reach below a flat raster).
 Framed attach_colorbar(const Framed& framed, const ColorScale& scale, int gap);
 
 /// Same rows, cols, and (to 1e-6 of a cell) resolution and origin.

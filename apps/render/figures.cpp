@@ -20,6 +20,7 @@ using detail::HAlign;
 using detail::VAlign;
 
 constexpr int kColorbarGap = 10;
+constexpr int kPanelGap = 24;  // between panels of a row: keeps "10" and "0" tick labels apart
 const cv::Scalar kMarkerColor(40, 40, 215);  // BGR red
 
 // World x, y [m] -> raster pixel (sub-pixel), for a raster of `size` covering geometry `g`.
@@ -169,7 +170,7 @@ cv::Mat panel_row(const std::vector<Panel>& panels,
     images.push_back(framed.image);
   }
   detail::Framed row;
-  row.image = stack_horizontal(images, 8, Align::kStart);
+  row.image = stack_horizontal(images, kPanelGap, Align::kStart);
   row.plot = first_plot;
   return detail::attach_colorbar(row, scale, kColorbarGap).image;
 }
@@ -263,8 +264,8 @@ cv::Mat compose_figure5(const Grid<float>& truth,
   const int first_overhead =
       detail::frame_map(probe_raster, truth.geometry, probe).image.cols - probe_raster.cols;
   probe.y_tick_labels = false;
-  const int other_overhead =
-      detail::frame_map(probe_raster, truth.geometry, probe).image.cols - probe_raster.cols + 8;
+  const int other_overhead = detail::frame_map(probe_raster, truth.geometry, probe).image.cols -
+                             probe_raster.cols + kPanelGap;
   const int bar_w = detail::colorbar_image(error_scale, 100, 10, 44, true).cols + kColorbarGap + 20;
   const int columns = static_cast<int>(std::max<std::size_t>(n, 1));
   const int fixed = first_overhead + (columns - 1) * other_overhead + bar_w;

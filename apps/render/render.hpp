@@ -10,6 +10,9 @@
 /// bottom of the image (the raster is flipped vertically). Unknown cells (NaN or +-inf) are drawn
 /// as a light grey checkerboard (kNanLight / kNanDark), so they read as "transparent".
 ///
+/// Text (titles, labels, names) is drawn with OpenCV's Hershey font, which has ASCII only: write
+/// "m/s^2", "estimate - truth".
+///
 /// Errors: bad parameters (an empty grid, mismatched sizes, a colour scale with max <= min, ...)
 /// throw std::invalid_argument naming the problem.
 
@@ -107,6 +110,11 @@ struct ColorScale {
 [[nodiscard]] cv::Mat rasterize(const Grid<float>& grid,
                                 const ColorScale& scale,
                                 int pixels_per_cell);
+
+/// The largest pixels_per_cell in [1, 64] for which the grid's longer side fits `max_side_px`
+/// (1 when even one pixel per cell does not fit), e.g. to keep ground.png near 800 px.
+/// @throws std::invalid_argument when max_side_px < 1.
+[[nodiscard]] int fit_pixels_per_cell(const GridGeometry& geometry, int max_side_px);
 
 struct MapStyle {
   std::string title;        ///< drawn above the map; empty: none

@@ -134,6 +134,11 @@ TEST_CASE("rasterize: size, type, cell colours, min and max colours", "[render]"
   CHECK(cell_pixel(raster, rows, 0, 0, ppc) == ur::colormap_color(scale.map, 0.0));
   CHECK(cell_pixel(raster, rows, rows - 1, cols - 1, ppc) == ur::colormap_color(scale.map, 1.0));
 
+  CHECK(ur::fit_pixels_per_cell(geometry(100, 50), 800) == 8);
+  CHECK(ur::fit_pixels_per_cell(geometry(2000, 50), 800) == 1);
+  CHECK(ur::fit_pixels_per_cell(geometry(2, 2), 800) == 64);
+  CHECK_THROWS_AS(ur::fit_pixels_per_cell(geometry(2, 2), 0), std::invalid_argument);
+
   CHECK_THROWS_AS(ur::rasterize(grid, scale, 0), std::invalid_argument);
   CHECK_THROWS_AS(ur::rasterize(grid, scale, 65), std::invalid_argument);
   CHECK_THROWS_AS(ur::rasterize(Grid<float>(geometry(0, 0)), scale, 2), std::invalid_argument);
@@ -443,6 +448,12 @@ TEST_CASE("compose_figure5: layout, width limit, and mismatched panels throw", "
   CHECK_THROWS_AS(ur::compose_figure5(truth, maps, {{"Mean error", small}, errors[1]}, options),
                   std::invalid_argument);
   CHECK_THROWS_AS(ur::compose_figure5(truth, maps, {errors[0]}, options), std::invalid_argument);
+  // A grid wider than max_width at one pixel per cell is scaled down to fit.
+  const Grid<float> wide(geometry(30, 900), 0.5f);
+  const cv::Mat wide_fig = ur::compose_figure5(wide, {{"a", wide}, {"b", wide}}, {}, options);
+  CHECK(wide_fig.cols <= options.max_width);
+  CHECK(wide_fig.cols >= options.max_width / 2);
+
   const Grid<float> shifted(geometry(50, 60, 0.1, 1.0, 0.0), 0.0f);
   CHECK_THROWS_AS(ur::compose_figure5(truth, {{"Mean", shifted}}, {}, options),
                   std::invalid_argument);
