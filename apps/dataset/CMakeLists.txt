@@ -1,8 +1,14 @@
 # Owner: dataset/I/O area. Dataset folder format v1 (design.md section 3), rasters, atomic writes.
 add_library(undergrowth_dataset STATIC
-  dataset.cpp)
+  atomic_file.cpp
+  dataset.cpp
+  dataset_stereo.cpp
+  image_file.cpp
+  raster.cpp
+  yaml_support.cpp)
 target_include_directories(undergrowth_dataset PUBLIC "${PROJECT_SOURCE_DIR}/apps")
+# OpenCV is PUBLIC because dataset/image_file.hpp includes it; dataset/dataset.hpp does not.
 target_link_libraries(undergrowth_dataset
-  PUBLIC undergrowth::undergrowth undergrowth::io
-  PRIVATE yaml-cpp opencv_core opencv_imgcodecs)
+  PUBLIC undergrowth::undergrowth undergrowth::io opencv_core opencv_imgcodecs
+  PRIVATE yaml-cpp)
 undergrowth_target_defaults(undergrowth_dataset)

@@ -4,3 +4,10 @@ undergrowth_add_test(io_test
 target_link_libraries(io_test PRIVATE undergrowth::io)
 target_compile_definitions(io_test PRIVATE
   UNDERGROWTH_IO_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data/io")
+
+if(UNDERGROWTH_BUILD_APPS)
+  # Dataset folders (apps/dataset): format v1 reading/writing, rasters, atomic output, JSON.
+  undergrowth_add_test(dataset_test
+    apps/dataset_test.cpp)
+  target_link_libraries(dataset_test PRIVATE undergrowth_dataset opencv_core opencv_imgcodecs)
+endif()

@@ -1,0 +1,196 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+
+/// @file
+/// Dataset folders, format version 1 (design.md section 3), read and written exactly:
+///
+///     <dataset>/dataset.yaml       required ("format: undergrowth-dataset/1")
+///     <dataset>/poses.txt          TUM "t tx ty tz qx qy qz qw", T_world_base, one line per frame
+///     <dataset>/clouds/*.ply ...   sensor-frame point clouds (.ply .pcd .bin .xyz), or
+///     <dataset>/left/*.png + right/*.png   rectified stereo pairs with the same names
+///     <dataset>/ground_truth.tif   optional float32 DEM, declared by the yaml ground_truth block
+///
+/// Frames are the files of clouds/ (or left/) in lexicographic order; pose line k belongs to
+/// frame k. Every error is a std::runtime_error whose message names the file and the problem.
+/// This header does not include OpenCV (see dataset/image_file.hpp for the OpenCV helpers).
+
+#include <cstddef>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include "dataset/atomic_file.hpp"
+#include "dataset/raster.hpp"
+#include "undergrowth/grid/grid.hpp"
+#include "undergrowth/io/point_file.hpp"
+
+namespace cv {
+class Mat;  // DatasetWriter::add_stereo_frame; callers that use it include OpenCV themselves
+}  // namespace cv
+
+namespace undergrowth::apps {
+
+/// The value of dataset.yaml's `format` key this code reads and writes.
+inline constexpr const char* kDatasetFormat = "undergrowth-dataset/1";
+
+struct VehicleDescription {
+  std::vector<Eigen::Vector2d>
+      wheels;                 ///< Contact points (x forward, y left) in the base frame [m]; >= 1.
+  double wheel_width = 0.25;  ///< Contact patch width [m]; > 0.
+  double contact_length = 0.15;  ///< Contact patch length along x [m]; > 0.
+};
+
+/// Pinhole intrinsics of the rectified pair, shared by both images; baseline between them.
+struct StereoCalibration {
+  int width = 0;          ///< [px] > 0
+  int height = 0;         ///< [px] > 0
+  double fx = 0.0;        ///< [px] > 0
+  double fy = 0.0;        ///< [px] > 0
+  double cx = 0.0;        ///< [px]
+  double cy = 0.0;        ///< [px]
+  double baseline = 0.0;  ///< [m] > 0
+};
+
+struct SensorDescription {
+  std::string type = "points";                                      ///< "points" or "stereo".
+  Eigen::Isometry3d T_base_sensor = Eigen::Isometry3d::Identity();  ///< Sensor frame -> base frame.
+  std::optional<StereoCalibration> stereo;                          ///< Required for type "stereo".
+};
+
+struct GroundTruthDescription {
+  std::string file = "ground_truth.tif";  ///< Relative to the dataset folder.
+  Eigen::Vector2d origin =
+      Eigen::Vector2d::Zero();  ///< World x, y of cell (0, 0)'s outer corner [m].
+  double resolution = 0.1;      ///< Cell size [m]; > 0.
+};
+
+struct DatasetDescription {
+  VehicleDescription vehicle;
+  SensorDescription sensor;
+  std::optional<GroundTruthDescription> ground_truth;
+};
+
+/// One pose line: the vehicle base frame in the world frame at `timestamp` [s].
+struct TimedPose {
+  double timestamp = 0.0;
+  Eigen::Isometry3d T_world_base = Eigen::Isometry3d::Identity();
+};
+
+/// Reads and validates dataset.yaml (yaml-cpp). Unknown keys at the top level are ignored (room
+/// for notes); unknown keys inside vehicle, sensor, stereo and ground_truth are errors (typos).
+/// T_base_sensor is 16 numbers, row-major, last row 0 0 0 1, rotation orthonormal (1e-3).
+/// @throws std::runtime_error "<file>: <key>: <expectation>", e.g.
+/// "dataset.yaml: vehicle.wheels[2]: expected a list of 2 numbers, got a list of 3 items (line 7)".
+DatasetDescription read_dataset_yaml(const std::filesystem::path& file);
+
+/// Writes dataset.yaml (atomically, numbers at full precision) in the layout of design.md.
+/// @throws std::invalid_argument for a description read_dataset_yaml() would reject.
+void write_dataset_yaml(const std::filesystem::path& file, const DatasetDescription& description);
+
+/// Throws std::invalid_argument naming the first field that read_dataset_yaml() would reject.
+void validate(const DatasetDescription& description);
+
+/// Reads a TUM trajectory: "timestamp tx ty tz qx qy qz qw" per line, '#' comment lines and blank
+/// lines skipped. Quaternions are normalised (a norm below 1e-6 is an error).
+/// @throws std::runtime_error "<file>:<line>: <problem>" or "<file>: cannot open ...".
+std::vector<TimedPose> read_tum_poses(const std::filesystem::path& file);
+
+/// Writes a TUM trajectory atomically, every number at full (round-trip) double precision.
+void write_tum_poses(const std::filesystem::path& file, const std::vector<TimedPose>& poses);
+
+struct DatasetOpenOptions {
+  bool require_poses = true;  ///< false when the run computes visual odometry.
+};
+
+/// An opened, validated dataset folder (a copyable value); frames are read on demand.
+class Dataset {
+ public:
+  /// Opens and validates `dir`: it exists; dataset.yaml is valid; frames come from clouds/
+  /// (sensor type points: files with a point-file extension) or left/ + right/ (type stereo:
+  /// image files, the same names in both); at least one frame; poses.txt (required unless
+  /// `options.require_poses` is false) has one pose per frame; the ground-truth file exists iff
+  /// the yaml declares it. Other files in the frame folders are ignored.
+  /// @throws std::runtime_error naming the file and the problem.
+  static Dataset open(const std::filesystem::path& dir, const DatasetOpenOptions& options = {});
+
+  [[nodiscard]] const DatasetDescription& description() const noexcept { return description_; }
+  [[nodiscard]] const std::filesystem::path& root() const noexcept { return root_; }
+  [[nodiscard]] std::size_t num_frames() const noexcept { return frames_.size(); }
+  [[nodiscard]] bool is_stereo() const noexcept { return description_.sensor.type == "stereo"; }
+  /// One per frame; empty when poses were not required and poses.txt is absent.
+  [[nodiscard]] const std::vector<TimedPose>& poses() const noexcept { return poses_; }
+  /// File names of the frames (in clouds/, or in both left/ and right/), in frame order.
+  [[nodiscard]] const std::vector<std::string>& frame_names() const noexcept { return frames_; }
+
+  /// clouds/<name of frame k>. @throws std::out_of_range; std::logic_error for stereo datasets.
+  [[nodiscard]] std::filesystem::path cloud_path(std::size_t k) const;
+  /// left/<name of frame k>. @throws std::out_of_range; std::logic_error for point datasets.
+  [[nodiscard]] std::filesystem::path left_path(std::size_t k) const;
+  /// right/<name of frame k>. @throws std::out_of_range; std::logic_error for point datasets.
+  [[nodiscard]] std::filesystem::path right_path(std::size_t k) const;
+
+  /// Frame k's points in the sensor frame. @throws std::runtime_error naming the file.
+  [[nodiscard]] io::PointCloudData load_cloud(std::size_t k) const;
+  /// The ground-truth DEM with the yaml's origin/resolution and the tif's size; nullopt when the
+  /// dataset declares none. @throws std::runtime_error naming the file.
+  [[nodiscard]] std::optional<Grid<float>> load_ground_truth() const;
+
+ private:
+  Dataset() = default;
+  void check_frame(std::size_t k, bool stereo) const;
+
+  std::filesystem::path root_;
+  DatasetDescription description_;
+  std::vector<std::string> frames_;
+  std::vector<TimedPose> poses_;
+};
+
+/// Writes a dataset folder frame by frame (the simulator's output path). Each file is written
+/// atomically; dataset.yaml is written last, by finish(), so a folder whose writer did not
+/// finish does not open as a dataset.
+class DatasetWriter {
+ public:
+  /// Creates `dir` (absent, or an empty directory) and clouds/ (type points) or left/ + right/
+  /// (type stereo). If `description.ground_truth` is set, set_ground_truth() must be called
+  /// before finish().
+  /// @throws std::invalid_argument for an invalid description; std::runtime_error when `dir` is
+  /// not empty or cannot be created.
+  DatasetWriter(const std::filesystem::path& dir, const DatasetDescription& description);
+
+  /// Writes clouds/%06d.ply (binary PLY, sensor frame) and records `pose` (T_world_base).
+  /// @throws std::logic_error for a stereo dataset or after finish().
+  void add_cloud_frame(const TimedPose& pose, const std::vector<Eigen::Vector3f>& points_sensor);
+
+  /// Writes left/%06d.png and right/%06d.png and records `pose`. Both images must be non-empty
+  /// and of the calibration's size. Defined in dataset_stereo.cpp (needs OpenCV; include
+  /// <opencv2/core.hpp> to call it).
+  /// @throws std::invalid_argument for bad images; std::logic_error for a points dataset.
+  void add_stereo_frame(const TimedPose& pose, const cv::Mat& left, const cv::Mat& right);
+
+  /// Writes ground_truth.tif and sets the yaml ground_truth block from the grid's origin and
+  /// resolution.
+  void set_ground_truth(const Grid<float>& dem);
+
+  /// Writes poses.txt, then dataset.yaml. @throws std::logic_error with no frames, when
+  /// ground truth was declared but not set, or when called twice.
+  void finish();
+
+  [[nodiscard]] std::size_t num_frames() const noexcept { return poses_.size(); }
+  [[nodiscard]] const std::filesystem::path& root() const noexcept { return root_; }
+
+ private:
+  std::string next_frame_stem() const;  // "%06d"
+  void check_can_add(const char* type) const;
+
+  std::filesystem::path root_;
+  DatasetDescription description_;
+  std::vector<TimedPose> poses_;
+  bool ground_truth_written_ = false;
+  bool finished_ = false;
+};
+
+}  // namespace undergrowth::apps

@@ -1,0 +1,81 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "dataset/raster.hpp"
+
+#include <cstring>
+#include <stdexcept>
+#include <string>
+#include <system_error>
+
+#include <opencv2/core.hpp>
+#include <yaml-cpp/yaml.h>
+
+#include "dataset/atomic_file.hpp"
+#include "dataset/image_file.hpp"
+#include "dataset/yaml_support.hpp"
+
+namespace undergrowth::apps {
+
+void write_raster_tif(const std::filesystem::path& file, const Grid<float>& grid) {
+  grid.geometry.validate();
+  if (grid.rows() == 0 || grid.cols() == 0) {
+    throw std::invalid_argument(file.string() + ": cannot write an empty raster (" +
+                                std::to_string(grid.rows()) + " x " + std::to_string(grid.cols()) +
+                                ")");
+  }
+  if (grid.data.size() != grid.geometry.size()) {
+    throw std::invalid_argument(file.string() + ": grid data size does not match its geometry");
+  }
+  // A header over the grid's row-major storage: image row r = grid row r. imencode only reads it.
+  const cv::Mat image(grid.rows(), grid.cols(), CV_32FC1, const_cast<float*>(grid.data.data()));
+  write_image_atomically(file, image, ".tif");
+}
+
+Grid<float> read_raster_tif(const std::filesystem::path& file,
+                            const Eigen::Vector2d& origin,
+                            double resolution) {
+  const cv::Mat image = read_image(file, cv::IMREAD_UNCHANGED);
+  if (image.type() != CV_32FC1) {
+    throw std::runtime_error(file.string() +
+                             ": expected a single-channel 32-bit float raster, got " +
+                             describe_mat_type(image.type()));
+  }
+  GridGeometry geometry;
+  geometry.origin = origin;
+  geometry.resolution = resolution;
+  geometry.rows = image.rows;
+  geometry.cols = image.cols;
+  try {
+    geometry.validate();
+  } catch (const std::invalid_argument& e) {
+    throw std::runtime_error(file.string() + ": " + e.what());
+  }
+  Grid<float> grid(geometry);
+  for (int r = 0; r < image.rows; ++r) {
+    std::memcpy(&grid(r, 0), image.ptr<float>(r),
+                sizeof(float) * static_cast<std::size_t>(image.cols));
+  }
+  return grid;
+}
+
+void write_grid_yaml(const std::filesystem::path& file, const GridGeometry& geometry) {
+  geometry.validate();
+  const std::string text = "origin: [" + yaml_number(geometry.origin.x()) + ", " +
+                           yaml_number(geometry.origin.y()) +
+                           "]\nresolution: " + yaml_number(geometry.resolution) +
+                           "\nrows: " + std::to_string(geometry.rows) +
+                           "\ncols: " + std::to_string(geometry.cols) + "\n";
+  write_text_atomically(file, text);
+}
+
+GridGeometry read_grid_yaml(const std::filesystem::path& file) {
+  const YamlDocument doc(file);
+  const YAML::Node& root = doc.root();
+  GridGeometry geometry;
+  geometry.origin = doc.vector2(doc.require(root, "origin", ""), "origin");
+  geometry.resolution = doc.positive_number(doc.require(root, "resolution", ""), "resolution");
+  geometry.rows = doc.non_negative_int(doc.require(root, "rows", ""), "rows");
+  geometry.cols = doc.non_negative_int(doc.require(root, "cols", ""), "cols");
+  return geometry;
+}
+
+}  // namespace undergrowth::apps
