@@ -1,8 +1,13 @@
-# Owner: stereo/VO area.
+# Owner: stereo/VO area. Stereo pairs -> disparity and points; stereo visual odometry.
+# KLT (calcOpticalFlowPyrLK) lives in OpenCV's video module.
+find_package(OpenCV 4 REQUIRED COMPONENTS video)
+
 add_library(undergrowth_adapters STATIC
-  adapters.cpp)
+  stereo_calibration.cpp
+  stereo_points.cpp
+  visual_odometry.cpp)
 target_include_directories(undergrowth_adapters PUBLIC "${PROJECT_SOURCE_DIR}/apps")
 target_link_libraries(undergrowth_adapters
   PUBLIC undergrowth::undergrowth opencv_core
-  PRIVATE opencv_imgproc opencv_calib3d opencv_features2d)
+  PRIVATE opencv_imgproc opencv_calib3d opencv_features2d opencv_video yaml-cpp)
 undergrowth_target_defaults(undergrowth_adapters)
