@@ -51,8 +51,14 @@ void put_text(cv::Mat& image,
 void put_text_vertical(cv::Mat& image,
                        const std::string& text,
                        cv::Point center,
-                       const TextStyle& style) {
+                       const TextStyle& requested,
+                       int max_length) {
   if (text.empty()) return;
+  TextStyle style = requested;
+  if (max_length > 0) {
+    const int natural = text_size(text, style).width;
+    if (natural > max_length) style.scale = std::max(0.3, style.scale * max_length / natural);
+  }
   const cv::Size s = text_size(text, style);
   // The text's box in the image: s.height wide, s.width tall, centred on `center`.
   const cv::Rect box(center.x - s.height / 2, center.y - s.width / 2, s.height, s.width);
@@ -199,7 +205,8 @@ Framed frame_map(const cv::Mat& raster, const GridGeometry& g, const FrameOption
       }
     }
     if (options.y_tick_labels) {
-      put_text_vertical(out.image, "y [m]", {6 + label_h / 2, top + raster.rows / 2}, kLabelText);
+      put_text_vertical(out.image, "y [m]", {6 + label_h / 2, top + raster.rows / 2}, kLabelText,
+                        raster.rows + 20);
     }
   }
   return out;
@@ -247,7 +254,7 @@ cv::Mat colorbar_image(
   }
   if (!scale.label.empty()) {
     put_text_vertical(image, scale.label, {width - 6 - label_h / 2, pad_top + bar_height / 2},
-                      kLabelText);
+                      kLabelText, pad_top + bar_height + pad_bottom / 2);
   }
   if (nan_swatch && pad_bottom >= 30) {
     const int y = pad_top + bar_height + 14;

@@ -46,11 +46,13 @@ void put_text(cv::Mat& image,
               VAlign v);
 
 /// Draws text rotated 90 degrees counter-clockwise (reads bottom to top), its box centred on
-/// `center`. Parts outside the image are cut off.
+/// `center`. max_length > 0: the font shrinks (down to scale 0.3) so the text fits that many px.
+/// Parts outside the image are cut off.
 void put_text_vertical(cv::Mat& image,
                        const std::string& text,
                        cv::Point center,
-                       const TextStyle& style);
+                       const TextStyle& style,
+                       int max_length = 0);
 
 /// "Nice" tick values (1, 2 or 5 times a power of ten apart) inside [lo, hi], about `target` of
 /// them. lo < hi, both finite.

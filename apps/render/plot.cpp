@@ -209,7 +209,9 @@ cv::Mat draw_line_plot(const std::vector<Series>& series,
   }
   bool any_interval = false;
   for (const Interval& iv : intervals) any_interval |= std::isfinite(iv.x0) && std::isfinite(iv.x1);
-  if (any_interval) entries.push_back({"hazard", kIntervalFill, true});
+  if (any_interval && !options.interval_legend.empty()) {
+    entries.push_back({options.interval_legend, kIntervalFill, true});
+  }
 
   const int left = 10 + (options.ylabel.empty() ? 0 : label_h + 10) + ytick_w + 10;
   const int right = 20;
@@ -233,7 +235,52 @@ cv::Mat draw_line_plot(const std::vector<Series>& series,
   }
   const int legend_h =
       entries.empty() ? 0 : static_cast<int>(legend_rows.size()) * legend_row_h + 4;
-  const int top = title_h + legend_h + 6;
+  // Interval bands in pixels (x only depends on the left and right margins), and their labels'
+  // rows in a strip above the plot: a label moves to the next row when it would touch its
+  // left neighbour (at most 3 rows).
+  const int plot_w = w - left - right;
+  const auto to_px = [&](double x) {
+    return left + (x - xr.lo) / (xr.hi - xr.lo) * (plot_w - 1);
+  };
+  const auto clamp_px = [](double v) {
+    return static_cast<int>(std::lround(std::clamp(v, -1e5, 1e5)));
+  };
+  struct Band {
+    int px0 = 0;
+    int px1 = 0;
+    std::string label;
+    int label_x = 0;
+    int label_row = 0;
+  };
+  std::vector<Band> bands;
+  std::array<int, 3> row_right{-1000000, -1000000, -1000000};
+  int label_rows = 0;
+  for (const Interval& iv : intervals) {
+    if (!std::isfinite(iv.x0) || !std::isfinite(iv.x1)) continue;
+    const double a = std::min(iv.x0, iv.x1);
+    const double b = std::max(iv.x0, iv.x1);
+    if (b < xr.lo || a > xr.hi) continue;
+    Band band;
+    band.px0 = std::max(left, clamp_px(to_px(a)));
+    band.px1 = std::min(left + plot_w - 1, std::max(band.px0 + 2, clamp_px(to_px(b))));
+    band.label = iv.label;
+    if (!band.label.empty()) {
+      const int tw = detail::text_size(band.label, detail::kTickText).width;
+      band.label_x = std::clamp((band.px0 + band.px1) / 2 - tw / 2, left, left + plot_w - tw);
+      int row = 0;
+      while (row < 3 && band.label_x - 8 < row_right[static_cast<std::size_t>(row)]) ++row;
+      if (row < 3) {
+        row_right[static_cast<std::size_t>(row)] = band.label_x + tw;
+        band.label_row = row;
+        label_rows = std::max(label_rows, row + 1);
+      } else {
+        band.label.clear();  // no room left: the band stays, its label is left out
+      }
+    }
+    bands.push_back(band);
+  }
+  const int label_row_h = tick_h + 6;
+  const int top = title_h + legend_h + 6 + label_rows * label_row_h;
   const int bottom = 6 + tick_h + 10 + (options.xlabel.empty() ? 0 : label_h + 10);
   const cv::Rect plot(left, top, w - left - right, h - top - bottom);
   if (plot.width < 40 || plot.height < 40) {
@@ -241,34 +288,31 @@ cv::Mat draw_line_plot(const std::vector<Series>& series,
   }
 
   cv::Mat image = detail::white(h, w);
-  const auto to_px = [&](double x) {
-    return plot.x + (x - xr.lo) / (xr.hi - xr.lo) * (plot.width - 1);
-  };
   const auto to_py = [&](double y) {
     return plot.y + (1.0 - (y - yr.lo) / (yr.hi - yr.lo)) * (plot.height - 1);
   };
-  const auto clamp_px = [](double v) {
-    return static_cast<int>(std::lround(std::clamp(v, -1e5, 1e5)));
-  };
 
-  // Intervals: bands under everything else.
-  struct LabelSlot {
-    int right = -1000000;
-  };
-  std::array<LabelSlot, 3> slots{};
-  std::vector<std::pair<cv::Rect, std::string>> band_labels;
-  for (const Interval& iv : intervals) {
-    if (!std::isfinite(iv.x0) || !std::isfinite(iv.x1)) continue;
-    const double a = std::min(iv.x0, iv.x1);
-    const double b = std::max(iv.x0, iv.x1);
-    if (b < xr.lo || a > xr.hi) continue;
-    const int px0 = std::max(plot.x, clamp_px(to_px(a)));
-    const int px1 = std::min(plot.x + plot.width - 1, std::max(px0 + 2, clamp_px(to_px(b))));
-    const cv::Rect band(px0, plot.y, px1 - px0 + 1, plot.height);
-    detail::fill_rect_alpha(image, band, kIntervalFill, 0.28);
-    cv::line(image, {px0, plot.y}, {px0, plot.y + plot.height - 1}, kIntervalEdge, 1);
-    cv::line(image, {px1, plot.y}, {px1, plot.y + plot.height - 1}, kIntervalEdge, 1);
-    if (!iv.label.empty()) band_labels.emplace_back(band, iv.label);
+  // Intervals: bands under everything else, labels in the strip above the plot.
+  for (const Band& band : bands) {
+    const cv::Rect r(band.px0, plot.y, band.px1 - band.px0 + 1, plot.height);
+    detail::fill_rect_alpha(image, r, kIntervalFill, 0.28);
+    cv::line(image, {band.px0, plot.y}, {band.px0, plot.y + plot.height - 1}, kIntervalEdge, 1);
+    cv::line(image, {band.px1, plot.y}, {band.px1, plot.y + plot.height - 1}, kIntervalEdge, 1);
+    if (band.label.empty()) continue;
+    // A tick from the label down to the band's top edge.
+    const int ly = plot.y - 4 - (label_rows - band.label_row) * label_row_h + 3;
+    const int cx = (band.px0 + band.px1) / 2;
+    cv::line(image, {cx, ly + tick_h + 1}, {cx, plot.y - 1}, kIntervalEdge, 1);
+  }
+  // Labels after all ticks, on white, so that a tick never runs through a label.
+  for (const Band& band : bands) {
+    if (band.label.empty()) continue;
+    const int ly = plot.y - 4 - (label_rows - band.label_row) * label_row_h + 3;
+    const cv::Size ts = detail::text_size(band.label, detail::kTickText);
+    cv::rectangle(image, cv::Rect(band.label_x - 2, ly - 1, ts.width + 4, ts.height + 2),
+                  detail::kWhite, cv::FILLED);
+    detail::put_text(image, band.label, {band.label_x, ly}, detail::kTickText, HAlign::kLeft,
+                     VAlign::kTop);
   }
   // Grid lines and ticks.
   const std::vector<double> xt = detail::nice_ticks(xr.lo, xr.hi, std::max(3, plot.width / 110));
@@ -324,19 +368,6 @@ cv::Mat draw_line_plot(const std::vector<Series>& series,
     }
     flush();
   }
-  // Interval labels on top of the data, staggered so that neighbours do not overlap.
-  for (const auto& [band, label] : band_labels) {
-    const cv::Size ts = detail::text_size(label, detail::kTickText);
-    const int cx = band.x + band.width / 2;
-    int slot = 0;
-    while (slot < 2 && cx - ts.width / 2 - 6 < slots[static_cast<std::size_t>(slot)].right) ++slot;
-    const int lx = std::clamp(cx - ts.width / 2, plot.x + 2, plot.x + plot.width - ts.width - 2);
-    const int ly = plot.y + 4 + slot * (ts.height + 6);
-    detail::fill_rect_alpha(image, {lx - 3, ly - 2, ts.width + 6, ts.height + 4}, detail::kWhite,
-                            0.8);
-    detail::put_text(image, label, {lx, ly}, detail::kTickText, HAlign::kLeft, VAlign::kTop);
-    slots[static_cast<std::size_t>(slot)].right = lx + ts.width;
-  }
   if (!any_data) {
     detail::put_text(image, "no data", {plot.x + plot.width / 2, plot.y + plot.height / 2},
                      detail::kTitleText, HAlign::kCenter, VAlign::kMiddle);
@@ -363,7 +394,7 @@ cv::Mat draw_line_plot(const std::vector<Series>& series,
   }
   if (!options.ylabel.empty()) {
     detail::put_text_vertical(image, options.ylabel, {10 + label_h / 2, plot.y + plot.height / 2},
-                              detail::kLabelText);
+                              detail::kLabelText, plot.height);
   }
   if (!options.title.empty()) {
     detail::put_text(image, options.title, {w / 2, 8}, detail::kTitleText, HAlign::kCenter,

@@ -189,6 +189,7 @@ struct PlotOptions {
   std::optional<double> y_min, y_max;  ///< unset: from the data (and reference lines)
   bool include_zero = false;           ///< make the automatic y range include 0
   std::vector<ReferenceLine> reference_lines;
+  std::string interval_legend = "hazard";  ///< legend entry for the shaded bands; empty: none
 };
 
 /// Running maximum of y over the centred window |x_j - x_i| <= window / 2, ignoring non-finite y
@@ -199,8 +200,9 @@ struct PlotOptions {
                                              const std::vector<double>& y,
                                              double window);
 
-/// Line plot with axes, ticks, grid lines, a legend row under the title, shaded intervals and
-/// reference lines. Empty series and series without a finite point are listed in the legend as
+/// Line plot with axes, ticks, grid lines, a legend row under the title, shaded intervals (labels
+/// in up to three rows above the plot; a label with no room left is left out) and reference lines.
+/// Empty series and series without a finite point are listed in the legend as
 /// "(no data)" and not drawn; when nothing at all is finite the axes span [0, 1] and the plot says
 /// "no data". Intervals with non-finite ends are skipped.
 /// @throws std::invalid_argument when a series' x and y sizes differ, a thickness is outside

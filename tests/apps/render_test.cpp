@@ -370,6 +370,12 @@ TEST_CASE("draw_line_plot: size, series colours, empty and all-NaN data, bad inp
   CHECK(plot.size() == options.size);
   CHECK(count_color(plot, to_vec(*run.color)) > 100u);  // the line (and its legend swatch)
 
+  // Crowded interval labels are staggered, reversed and out-of-range intervals handled.
+  const std::vector<ur::Interval> crowded{{1.0, 1.1, "first hazard"}, {1.1, 1.2, "second"},
+                                          {1.2, 1.3, "third"},        {1.3, 1.4, "fourth"},
+                                          {2.5, 2.0, "reversed"},     {10.0, 12.0, "outside"}};
+  CHECK(ur::draw_line_plot({run}, crowded, options).size() == options.size);
+
   // Nothing to draw: handled, not thrown, at the requested size.
   CHECK(ur::draw_line_plot({}, {}, options).size() == options.size);
   const ur::Series empty{"empty", {}, {}, std::nullopt, 2};
@@ -592,6 +598,19 @@ TEST_CASE("write sample figures", "[.samples]") {
   f6.plot.reference_lines = {{2.5, "a_max = 2.5 m/s^2"}};
   const std::vector<ur::Interval> hazards{{20.5, 23.5, "ditch"}, {44.0, 46.0, "bump"}};
   const std::vector<ur::Marker> markers{{{23.0, 0.2}, "ditch", 1.2}, {{46.0, 0.0}, "bump", 1.0}};
+  // A plain line plot with crowded intervals and a series without data.
+  ur::PlotOptions crowded = f6.plot;
+  crowded.size = cv::Size(900, 360);
+  crowded.title = "Crowded intervals";
+  std::vector<ur::Series> some = runs;
+  some.push_back({"empty run", {}, {}, std::nullopt, 2});
+  REQUIRE(cv::imwrite(dir + "/render_plot_crowded.png", ur::draw_line_plot(some,
+                                                                           {{20.0, 21.0, "ditch A"},
+                                                                            {21.0, 22.0, "ditch B"},
+                                                                            {22.0, 23.0, "ditch C"},
+                                                                            {23.0, 24.0, "D"},
+                                                                            {44.0, 46.0, "bump"}},
+                                                                           crowded)));
   REQUIRE(cv::imwrite(dir + "/render_figure6.png",
                       ur::compose_figure6(runs, hazards, drive_map, routes, markers, f6)));
 }
