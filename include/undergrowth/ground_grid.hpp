@@ -197,12 +197,16 @@ class GroundGrid {
   /// Prior + data term at h (Eq. 2 + 3).
   [[nodiscard]] double prior_data(std::size_t s, double h, const detail::ShiftTables& t) const {
     const std::vector<detail::HistogramEntry>& e = hist_[s];
-    const double data = e.empty() ? 0.0 : factor_[s] * t.cross_sum(e.data(), e.size(), h);
+    const double data =
+        e.empty() ? 0.0 : factor_[s] * t.cross_sum(e.data(), e.size(), h, own_min_[s], own_max_[s]);
     return -params_.lambda_g * h + data;
   }
   /// Brute-force argmax over the lattice grid in the cell's bounds.
   [[nodiscard]] double brute_force(std::size_t s, int r, int c) const;
-  void mh_step(std::size_t s, int r, int c, std::uint64_t sweep);
+  /// One MH step of slot s at local (r, c), working on the padded local copy hl_ at index i.
+  void mh_step(std::size_t s, std::size_t i, int r, int c, std::uint64_t sweep);
+  void gather_local();
+  void scatter_local();
 
   template <typename F>
   void parallel(F&& fn) {
@@ -252,10 +256,15 @@ class GroundGrid {
   // Scratch for refresh_structure() (local order).
   std::vector<std::int32_t> local_min_, local_max_, min_a_, max_a_, min_b_, max_b_, tmp_, g_, hh_;
   std::vector<double> init_result_;
+  /// States in local order, padded by a NaN border: (rows + 2) x (cols + 2), read and written by
+  /// the sweeps (neighbours at fixed offsets), copied from / to h_ around them.
+  std::vector<double> hl_;
 
   std::uint64_t sweeps_ = 0;
   std::uint64_t frames_added_ = 0;
   double sweep_ms_estimate_ = 0.0;
+  std::uint64_t seed_key_ = 0;
+  detail::NormalZiggurat normal_;
 };
 
 // ---- definitions ------------------------------------------------------------------------
@@ -284,6 +293,7 @@ GroundGrid<Model>::GroundGrid(const GroundGridParams& params, const Position2& a
   if (params_.threads > 1) pool_ = std::make_unique<detail::ThreadPool>(params_.threads);
   if (params_.horizon_frames > 0) ring_.resize(static_cast<std::size_t>(params_.horizon_frames));
   inv_two_sigma2_ = 1.0 / (2.0 * params_.sigma_g * params_.sigma_g);
+  seed_key_ = detail::seed_key(params_.seed);
   window_.move_to({0, 0});
   update_maps();
 }
@@ -392,21 +402,27 @@ std::size_t GroundGrid<Model>::add_frame(const Source& world_points) {
   const double bin = params_.bin_size;
   constexpr double kMaxBin = 1073741824.0;  // 2^30: heights beyond +-2^30 bins are dropped
   std::size_t binned = 0;
+  const GlobalCell first = window_.first_cell();
   const std::size_t n = traits::size(world_points);
   for (std::size_t i = 0; i < n; ++i) {
     const Eigen::Vector3d p = traits::point(world_points, i);
     if (!p.allFinite()) continue;
     const double w = traits::weight(world_points, i);
     if (!(w > 0.0) || !std::isfinite(w)) continue;
-    const std::optional<std::size_t> slot = window_.slot_at(Position2(p.x(), p.y()));
-    if (!slot) continue;
+    // The window's own cell convention (RollingWindow::global_cell_of), without its modulo.
+    const GlobalCell g = window_.global_cell_of(Position2(p.x(), p.y()));
+    const std::int64_t lc = g.col - first.col;
+    const std::int64_t lr = g.row - first.row;
+    if (lc < 0 || lr < 0 || lc >= params_.cols || lr >= params_.rows) continue;
+    const std::size_t slot =
+        row_base_[static_cast<std::size_t>(lr)] + col_slot_[static_cast<std::size_t>(lc)];
     const double zb = std::floor(p.z() / bin);
     if (!(std::abs(zb) < kMaxBin)) continue;
     const auto b = static_cast<std::int32_t>(zb);
     const auto wf = static_cast<float>(w);
-    add_point(*slot, b, wf);
+    add_point(slot, b, wf);
     if (records != nullptr) {
-      records->push_back({static_cast<std::uint32_t>(*slot), generation_[*slot], b, wf});
+      records->push_back({static_cast<std::uint32_t>(slot), generation_[slot], b, wf});
     }
     ++binned;
   }
@@ -561,19 +577,39 @@ void GroundGrid<Model>::prepare_model(const Model& model) {
 
 template <typename Model>
 bool GroundGrid<Model>::neighbour_mean(int r, int c, double& mean) const noexcept {
+  // A cell has a state exactly when h_ is not NaN; summed in a fixed order (deterministic).
   double sum = 0.0;
   int count = 0;
-  for (int dr = -1; dr <= 1; ++dr) {
-    const int rr = r + dr;
-    if (rr < 0 || rr >= params_.rows) continue;
-    const std::size_t base = row_base_[static_cast<std::size_t>(rr)];
-    for (int dc = -1; dc <= 1; ++dc) {
-      const int cc = c + dc;
-      if ((dr == 0 && dc == 0) || cc < 0 || cc >= params_.cols) continue;
-      const std::size_t s = base + col_slot_[static_cast<std::size_t>(cc)];
-      if (has_state(s)) {
-        sum += h_[s];
-        ++count;
+  const auto take = [&](std::size_t s) {
+    const double v = h_[s];
+    const bool known = v == v;
+    sum += known ? v : 0.0;
+    count += known ? 1 : 0;
+  };
+  if (r > 0 && c > 0 && r + 1 < params_.rows && c + 1 < params_.cols) {
+    const std::size_t up = row_base_[static_cast<std::size_t>(r - 1)];
+    const std::size_t mid = row_base_[static_cast<std::size_t>(r)];
+    const std::size_t down = row_base_[static_cast<std::size_t>(r + 1)];
+    const std::size_t left = col_slot_[static_cast<std::size_t>(c - 1)];
+    const std::size_t centre = col_slot_[static_cast<std::size_t>(c)];
+    const std::size_t right = col_slot_[static_cast<std::size_t>(c + 1)];
+    take(up + left);
+    take(up + centre);
+    take(up + right);
+    take(mid + left);
+    take(mid + right);
+    take(down + left);
+    take(down + centre);
+    take(down + right);
+  } else {
+    for (int dr = -1; dr <= 1; ++dr) {
+      const int rr = r + dr;
+      if (rr < 0 || rr >= params_.rows) continue;
+      const std::size_t base = row_base_[static_cast<std::size_t>(rr)];
+      for (int dc = -1; dc <= 1; ++dc) {
+        const int cc = c + dc;
+        if ((dr == 0 && dc == 0) || cc < 0 || cc >= params_.cols) continue;
+        take(base + col_slot_[static_cast<std::size_t>(cc)]);
       }
     }
   }
@@ -682,23 +718,66 @@ void GroundGrid<Model>::compute_bases() {
 }
 
 template <typename Model>
-void GroundGrid<Model>::mh_step(std::size_t s, int r, int c, std::uint64_t sweep) {
+void GroundGrid<Model>::gather_local() {
+  const auto cols = static_cast<std::size_t>(params_.cols);
+  const auto rows = static_cast<std::size_t>(params_.rows);
+  const std::size_t w = cols + 2;
+  hl_.assign(w * (rows + 2), std::numeric_limits<double>::quiet_NaN());
+  for (std::size_t r = 0; r < rows; ++r) {
+    for (std::size_t c = 0; c < cols; ++c)
+      hl_[(r + 1) * w + c + 1] = h_[row_base_[r] + col_slot_[c]];
+  }
+}
+
+template <typename Model>
+void GroundGrid<Model>::scatter_local() {
+  const auto cols = static_cast<std::size_t>(params_.cols);
+  const auto rows = static_cast<std::size_t>(params_.rows);
+  const std::size_t w = cols + 2;
+  for (std::size_t r = 0; r < rows; ++r) {
+    for (std::size_t c = 0; c < cols; ++c)
+      h_[row_base_[r] + col_slot_[c]] = hl_[(r + 1) * w + c + 1];
+  }
+}
+
+template <typename Model>
+void GroundGrid<Model>::mh_step(std::size_t s, std::size_t i, int r, int c, std::uint64_t sweep) {
   const GlobalCell f = window_.first_cell();
-  detail::CounterRng rng(detail::stream_key(params_.seed, f.col + c, f.row + r, sweep));
-  const double h = h_[s];
-  const double hp = h + params_.proposal_sigma * rng.normal();  // symmetric proposal
+  detail::CounterRng rng(detail::stream_key(seed_key_, f.col + c, f.row + r, sweep));
+  double* p = hl_.data() + i;
+  const double h = *p;
+  const double hp = h + params_.proposal_sigma * normal_(rng);  // symmetric proposal
   if (!(hp >= lo_[s] && hp <= hi_[s])) return;  // outside the bounds: probability 0, reject
   const double new_base = prior_data(s, hp, tables_);
   double delta = new_base - base_[s];
-  double m = 0.0;
-  if (neighbour_mean(r, c, m)) {
+  // Eq. (4): mean of the 8 neighbours that have a state (not NaN; the border is NaN), summed
+  // in a fixed order.
+  const auto w = static_cast<std::ptrdiff_t>(params_.cols) + 2;
+  double sum = 0.0;
+  int count = 0;
+  const auto take = [&](double v) {
+    if (v == v) {
+      sum += v;
+      ++count;
+    }
+  };
+  take(p[-w - 1]);
+  take(p[-w]);
+  take(p[-w + 1]);
+  take(p[-1]);
+  take(p[1]);
+  take(p[w - 1]);
+  take(p[w]);
+  take(p[w + 1]);
+  if (count > 0) {
+    const double m = sum / static_cast<double>(count);
     const double d0 = h - m;
     const double d1 = hp - m;
-    delta += (d0 * d0 - d1 * d1) * inv_two_sigma2_;  // Eq. (4)
+    delta += (d0 * d0 - d1 * d1) * inv_two_sigma2_;
   }
   // MH acceptance: u < exp(delta).
   if (delta >= 0.0 || detail::portable_log(rng.uniform_open()) < delta) {
-    h_[s] = hp;
+    *p = hp;
     base_[s] = new_base;
   }
 }
@@ -709,6 +788,7 @@ void GroundGrid<Model>::sweep_once() {
   const GlobalCell f = window_.first_cell();
   const int rows = params_.rows;
   const int cols = params_.cols;
+  const auto w = static_cast<std::size_t>(cols) + 2;
   for (int colour = 0; colour < 4; ++colour) {
     // Colour = (global column parity, global row parity): same-colour cells are >= 2 apart.
     const int px = colour & 1;
@@ -721,9 +801,10 @@ void GroundGrid<Model>::sweep_once() {
       for (std::size_t k = range.begin; k < range.end; ++k) {
         const int r = r0 + 2 * static_cast<int>(k);
         const std::size_t base = row_base_[static_cast<std::size_t>(r)];
+        const std::size_t row_i = (static_cast<std::size_t>(r) + 1) * w + 1;
         for (int c = c0; c < cols; c += 2) {
           const std::size_t s = base + col_slot_[static_cast<std::size_t>(c)];
-          if (sampled(s)) mh_step(s, r, c, sweep);
+          if (sampled(s)) mh_step(s, row_i + static_cast<std::size_t>(c), r, c, sweep);
         }
       }
     });
@@ -735,17 +816,23 @@ void GroundGrid<Model>::sweep_once() {
 template <typename Model>
 void GroundGrid<Model>::accumulate_samples() {
   const auto window = static_cast<std::uint32_t>(params_.average_window);
+  const auto cols = static_cast<std::size_t>(params_.cols);
+  const std::size_t w = cols + 2;
   parallel([&](int t) {
-    const detail::Range range = detail::split_range(h_.size(), participants(), t);
-    for (std::size_t s = range.begin; s < range.end; ++s) {
-      if (!sampled(s)) continue;
-      const std::uint32_t n = nsamp_[s] < 0x7FFFFFFFU ? nsamp_[s] + 1U : nsamp_[s];
-      // Running mean / variance for n <= window, then exponential averaging (1 / window).
-      const double alpha = 1.0 / static_cast<double>(std::min(n, window));
-      const double d = h_[s] - mean_[s];
-      mean_[s] += alpha * d;
-      var_[s] = (1.0 - alpha) * (var_[s] + alpha * d * d);
-      nsamp_[s] = n;
+    const detail::Range range =
+        detail::split_range(static_cast<std::size_t>(params_.rows), participants(), t);
+    for (std::size_t r = range.begin; r < range.end; ++r) {
+      for (std::size_t c = 0; c < cols; ++c) {
+        const std::size_t s = row_base_[r] + col_slot_[c];
+        if (!sampled(s)) continue;
+        const std::uint32_t n = nsamp_[s] < 0x7FFFFFFFU ? nsamp_[s] + 1U : nsamp_[s];
+        // Running mean / variance for n <= window, then exponential averaging (1 / window).
+        const double alpha = 1.0 / static_cast<double>(std::min(n, window));
+        const double d = hl_[(r + 1) * w + c + 1] - mean_[s];
+        mean_[s] += alpha * d;
+        var_[s] = (1.0 - alpha) * (var_[s] + alpha * d * d);
+        nsamp_[s] = n;
+      }
     }
   });
 }
@@ -759,6 +846,7 @@ std::size_t GroundGrid<Model>::resample(const Model& model) {
   refresh_structure();
   initialise_pending();
   compute_bases();
+  gather_local();
   std::size_t done = 0;
   if (params_.budget_ms > 0.0) {
     const auto ms_since = [](Clock::time_point t0) {
@@ -776,6 +864,7 @@ std::size_t GroundGrid<Model>::resample(const Model& model) {
     for (int i = 0; i < params_.sweeps_per_update; ++i) sweep_once();
     done = static_cast<std::size_t>(params_.sweeps_per_update);
   }
+  scatter_local();
   return done;
 }
 
@@ -854,7 +943,7 @@ std::size_t GroundGrid<Model>::memory_bytes() const noexcept {
                       bytes(flags_) + bytes(hist_) + bytes(row_base_) + bytes(col_slot_) +
                       bytes(dirty_) + bytes(pending_) + bytes(local_min_) + bytes(local_max_) +
                       bytes(min_a_) + bytes(max_a_) + bytes(min_b_) + bytes(max_b_) + bytes(tmp_) +
-                      bytes(g_) + bytes(hh_) + bytes(init_result_);
+                      bytes(g_) + bytes(hh_) + bytes(init_result_) + bytes(hl_);
   for (const auto& e : hist_) total += e.capacity() * sizeof(detail::HistogramEntry);
   for (const auto& f : ring_) total += f.capacity() * sizeof(FrameRecord);
   return total;

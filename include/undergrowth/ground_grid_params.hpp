@@ -50,7 +50,7 @@ struct GroundGridParams {
 
   /// Brute-force initialisation grid: heights h with (h + model min_offset) / bin_size a multiple
   /// of 1 / init_subdivisions (the lattice on which the data term has its kinks), within bounds.
-  int init_subdivisions = 2;  ///< >= 1.
+  int init_subdivisions = 1;  ///< >= 1.
 
   int sweeps_per_update = 4;  ///< Sweeps per resample() when budget_ms == 0. >= 0.
   /// Anytime mode when > 0: resample() sweeps while the next sweep is predicted to end within

@@ -4,7 +4,8 @@
 /// @file
 /// Separable box min / max filters over a row-major cols x rows array, truncated at the edges
 /// (out[r][c] = op over in[r'][c'] with |r' - r| <= R, |c' - c| <= R inside the array). Each
-/// 1-D pass uses the van Herk / Gil-Werman block scheme: O(1) comparisons per cell for any R.
+/// 1-D pass is direct for R <= 2 and otherwise uses the van Herk / Gil-Werman block scheme:
+/// O(1) comparisons per cell for any R.
 
 #include <algorithm>
 #include <cstddef>
@@ -26,21 +27,26 @@ void line_filter(const T* in,
                  std::vector<T>& g,
                  std::vector<T>& h) {
   if (n == 0) return;
-  if (radius == 0) {
-    for (std::size_t i = 0; i < n; ++i) out[i * out_stride] = in[i * in_stride];
-    return;
-  }
-  // Padded sequence P[k] = in[k - R] for k in [R, R + n), identity elsewhere; window i covers
-  // P[i .. i + 2R], the union of the suffix of i's block and the prefix of (i + 2R)'s block.
+  // Padded sequence P[k] = in[k - R] for k in [R, R + n), identity elsewhere (kept in h).
   const std::size_t w = 2 * radius + 1;
   const std::size_t len = ((n + 2 * radius + w - 1) / w) * w;
+  h.assign(len, identity);
+  for (std::size_t i = 0; i < n; ++i) h[radius + i] = in[i * in_stride];
+  if (radius <= 2) {  // direct: window i covers P[i .. i + 2R]
+    for (std::size_t i = 0; i < n; ++i) {
+      T v = h[i];
+      for (std::size_t k = 1; k < w; ++k) v = op(v, h[i + k]);
+      out[i * out_stride] = v;
+    }
+    return;
+  }
+  // van Herk / Gil-Werman: window i is the suffix of i's block of w (h, in place) joined with
+  // the prefix of (i + 2R)'s block (g).
   g.resize(len);
-  h.resize(len);
-  const auto p = [&](std::size_t k) {
-    return k >= radius && k < radius + n ? in[(k - radius) * in_stride] : identity;
-  };
-  for (std::size_t k = 0; k < len; ++k) g[k] = k % w == 0 ? p(k) : op(g[k - 1], p(k));
-  for (std::size_t k = len; k-- > 0;) h[k] = (k + 1) % w == 0 ? p(k) : op(h[k + 1], p(k));
+  for (std::size_t k = 0; k < len; ++k) g[k] = k % w == 0 ? h[k] : op(g[k - 1], h[k]);
+  for (std::size_t k = len - 1; k-- > 0;) {
+    if ((k + 1) % w != 0) h[k] = op(h[k + 1], h[k]);
+  }
   for (std::size_t i = 0; i < n; ++i) out[i * out_stride] = op(h[i], g[i + 2 * radius]);
 }
 

@@ -12,13 +12,20 @@
 ///     log M(z_k - h) = (1 - f) L[j] + f L[j - 1] = a_j + f * b_j        (interior j)
 /// At the table's edges log_density() is a step (edge bin within half a bin, floor beyond), so
 /// three tables are kept, for f < 1/2, f == 1/2 and f > 1/2; j is clamped to [-1, B + 1], whose
-/// end entries hold the floor. Evaluation is then two loads and a multiply-add per bin: no
-/// exp/log, and the result equals HeightModel::log_density() up to rounding.
+/// end entries hold the floor (the tables are padded with floor entries so that the clamp is
+/// skipped for cells whose bins all fall within the padding). Evaluation is then two loads and a
+/// multiply-add per bin: no exp/log, and the result equals HeightModel::log_density() up to
+/// rounding.
 
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <vector>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 namespace undergrowth::detail {
 
@@ -29,6 +36,7 @@ struct HistogramEntry {
   double weight = 0.0;      ///< Sum of their weights.
 };
 
+/// log M at a shift: a + f * b (a, b adjacent in memory: the SSE2 path loads them as a pair).
 struct ShiftTableEntry {
   double a = 0.0;
   double b = 0.0;
@@ -61,30 +69,92 @@ class ShiftTables {
   [[nodiscard]] double bin_size() const noexcept { return bin_size_; }
 
   /// sum_e w_e * log M(z_e - h) over the entries (z_e the bin centres) [nats * weight].
-  [[nodiscard]] double cross_sum(const HistogramEntry* entries, std::size_t n, double h) const {
+  /// kmin, kmax: the lowest and highest entry bin (only used to skip index clamping).
+  [[nodiscard]] double cross_sum(const HistogramEntry* entries,
+                                 std::size_t n,
+                                 double h,
+                                 std::int64_t kmin,
+                                 std::int64_t kmax) const {
     const double s = (h + min_offset_) / bin_size_;
-    const double sf = std::floor(s);
-    const double f = s - sf;
-    const auto shift = static_cast<std::int64_t>(sf);
-    const ShiftTableEntry* t = tables_.data() + (f < 0.5 ? 0 : (f > 0.5 ? 2 : 1)) * stride_;
+    // floor(s) without a libm call (x86-64 baseline has no roundsd); exact for |s| < 2^62.
+    auto shift = static_cast<std::int64_t>(s);
+    if (static_cast<double>(shift) > s) --shift;
+    const double f = s - static_cast<double>(shift);
+    const ShiftTableEntry* t = tables_.data() +
+                               static_cast<std::size_t>(f < 0.5 ? 0 : (f > 0.5 ? 2 : 1)) * stride_ +
+                               static_cast<std::size_t>(kPad + 1);
     const std::int64_t jmax = static_cast<std::int64_t>(table_.size()) + 1;
-    double sum = 0.0;
-    for (std::size_t i = 0; i < n; ++i) {
+    // (sum w a, sum w b) in two interleaved partial sums (fixed order: deterministic; the SSE2
+    // path computes exactly the same IEEE operations per lane as the scalar one).
+    std::size_t i = 0;
+#if defined(__SSE2__)
+    __m128d acc0 = _mm_setzero_pd();
+    __m128d acc1 = _mm_setzero_pd();
+    if (kmin - shift >= -(kPad + 1) && kmax - shift <= jmax + kPad) {  // inside the padding
+      for (; i + 1 < n; i += 2) {
+        const ShiftTableEntry* e0 = t + (static_cast<std::int64_t>(entries[i].bin) - shift);
+        const ShiftTableEntry* e1 = t + (static_cast<std::int64_t>(entries[i + 1].bin) - shift);
+        acc0 = _mm_add_pd(acc0, _mm_mul_pd(_mm_set1_pd(entries[i].weight), _mm_loadu_pd(&e0->a)));
+        acc1 =
+            _mm_add_pd(acc1, _mm_mul_pd(_mm_set1_pd(entries[i + 1].weight), _mm_loadu_pd(&e1->a)));
+      }
+    }
+    for (; i < n; ++i) {
       std::int64_t j = static_cast<std::int64_t>(entries[i].bin) - shift;
       j = j < -1 ? -1 : (j > jmax ? jmax : j);
-      const ShiftTableEntry& e = t[j + 1];
-      sum += entries[i].weight * (e.a + f * e.b);
+      acc0 = _mm_add_pd(acc0, _mm_mul_pd(_mm_set1_pd(entries[i].weight), _mm_loadu_pd(&t[j].a)));
     }
-    return sum;
+    alignas(16) double r0[2];
+    alignas(16) double r1[2];
+    _mm_store_pd(r0, acc0);
+    _mm_store_pd(r1, acc1);
+    const double a0 = r0[0];
+    const double b0 = r0[1];
+    const double a1 = r1[0];
+    const double b1 = r1[1];
+#else
+    double a0 = 0.0;
+    double a1 = 0.0;
+    double b0 = 0.0;
+    double b1 = 0.0;
+    if (kmin - shift >= -(kPad + 1) && kmax - shift <= jmax + kPad) {  // inside the padding
+      for (; i + 1 < n; i += 2) {
+        const ShiftTableEntry& e0 = t[static_cast<std::int64_t>(entries[i].bin) - shift];
+        const ShiftTableEntry& e1 = t[static_cast<std::int64_t>(entries[i + 1].bin) - shift];
+        a0 += entries[i].weight * e0.a;
+        b0 += entries[i].weight * e0.b;
+        a1 += entries[i + 1].weight * e1.a;
+        b1 += entries[i + 1].weight * e1.b;
+      }
+    }
+    for (; i < n; ++i) {
+      std::int64_t j = static_cast<std::int64_t>(entries[i].bin) - shift;
+      j = j < -1 ? -1 : (j > jmax ? jmax : j);
+      a0 += entries[i].weight * t[j].a;
+      b0 += entries[i].weight * t[j].b;
+    }
+#endif
+    return (a0 + a1) + f * (b0 + b1);
+  }
+
+  /// Same as above without the bin range (clamps every index).
+  [[nodiscard]] double cross_sum(const HistogramEntry* entries, std::size_t n, double h) const {
+    return cross_sum(entries, n, h, std::numeric_limits<std::int64_t>::min() / 2,
+                     std::numeric_limits<std::int64_t>::max() / 2);
   }
 
  private:
+  /// Floor entries on each side of a table, so that cells whose bins all fall inside need no
+  /// index clamping.
+  static constexpr std::int64_t kPad = 512;
+
   void build() {
     const std::size_t bins = table_.size();
-    stride_ = bins + 3;
+    const auto pad = static_cast<std::size_t>(kPad);
+    stride_ = bins + 3 + 2 * pad;
     tables_.assign(3 * stride_, ShiftTableEntry{floor_, 0.0});
     for (int which = 0; which < 3; ++which) {  // 0: f < 1/2, 1: f == 1/2, 2: f > 1/2
-      ShiftTableEntry* t = tables_.data() + static_cast<std::size_t>(which) * stride_ + 1;
+      ShiftTableEntry* t = tables_.data() + static_cast<std::size_t>(which) * stride_ + pad + 1;
       // j = 0: u = -f in (-1, 0]: edge bin for u >= -1/2 (f <= 1/2), floor below.
       t[0] = which <= 1 ? ShiftTableEntry{table_[0], 0.0} : ShiftTableEntry{floor_, 0.0};
       for (std::size_t j = 1; j < bins; ++j) t[j] = {table_[j], table_[j - 1] - table_[j]};
