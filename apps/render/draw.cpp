@@ -166,11 +166,23 @@ Framed frame_map(const cv::Mat& raster, const GridGeometry& g, const FrameOption
     left = std::max(left, 10);
   }
   const int bottom = options.x_axis ? kTickLength + 4 + tick_h + 8 + label_h + 6 : 8;
-  const int top = options.title.empty() ? 8 : text_size(options.title, kTitleText).height + 14;
   int right = 10;
   if (options.x_axis && !xt.empty()) {
     right = std::max(right, text_size(format_tick(xt.back(), xs), kTickText).width / 2 + 4);
   }
+  // A title wider than the frame first shrinks (to scale 0.45), then widens the frame.
+  TextStyle title_style = kTitleText;
+  int title_w = 0;
+  if (!options.title.empty()) {
+    const int frame_w = left + raster.cols + right - 8;
+    title_w = text_size(options.title, title_style).width;
+    if (title_w > frame_w) {
+      title_style.scale = std::max(0.45, title_style.scale * frame_w / title_w);
+      title_w = text_size(options.title, title_style).width;
+    }
+    right += std::max(0, title_w - frame_w);
+  }
+  const int top = options.title.empty() ? 8 : text_size(options.title, title_style).height + 14;
 
   Framed out;
   out.image = white(top + raster.rows + bottom, left + raster.cols + right);
@@ -179,8 +191,9 @@ Framed frame_map(const cv::Mat& raster, const GridGeometry& g, const FrameOption
   cv::rectangle(out.image, {left - 1, top - 1}, {left + raster.cols, top + raster.rows}, kAxis, 1);
 
   if (!options.title.empty()) {
-    put_text(out.image, options.title, {left + raster.cols / 2, 6}, kTitleText, HAlign::kCenter,
-             VAlign::kTop);
+    const int cx = std::clamp(left + raster.cols / 2, 4 + title_w / 2,
+                              std::max(4 + title_w / 2, out.image.cols - 4 - title_w / 2));
+    put_text(out.image, options.title, {cx, 6}, title_style, HAlign::kCenter, VAlign::kTop);
   }
   const double sx = raster.cols / (x1 - x0);
   const double sy = raster.rows / (y1 - y0);

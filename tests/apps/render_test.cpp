@@ -291,6 +291,12 @@ TEST_CASE("draw_height_map and draw_colorbar: sizes, white background, bar ends"
   CHECK(count_color(image, ur::color_of(scale, 0.0)) >= 20u * 30u * 16u - 16u);
   CHECK(count_color(image, ur::kNanLight) + count_color(image, ur::kNanDark) >= 16u);
 
+  // A title far wider than the map widens the image rather than being cut off.
+  ur::MapStyle long_title = style;
+  long_title.title = std::string(200, 'W');
+  long_title.colorbar = false;
+  CHECK(ur::draw_height_map(grid, scale, long_title).cols > 200 * 8);
+
   style.axes = false;
   style.colorbar = false;
   style.title.clear();
