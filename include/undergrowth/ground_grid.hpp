@@ -914,9 +914,13 @@ double GroundGrid<Model>::conditional_log_prob(std::size_t slot,
   }
   if (std::isnan(lo_[slot])) return std::numeric_limits<double>::quiet_NaN();
   if (!(h >= lo_[slot] && h <= hi_[slot])) return -std::numeric_limits<double>::infinity();
-  detail::ShiftTables tables;
-  tables.assign(model);
-  double v = prior_data(slot, h, tables);
+  detail::ShiftTables local;
+  const detail::ShiftTables* tables = &tables_;
+  if (!tables_.matches(model)) {  // not the model of the last update: build its tables
+    local.assign(model);
+    tables = &local;
+  }
+  double v = prior_data(slot, h, *tables);
   const CellIndex lc = local_of_slot(slot);
   double m = 0.0;
   if (neighbour_mean(lc.row, lc.col, m)) v -= (h - m) * (h - m) * inv_two_sigma2_;

@@ -50,18 +50,22 @@ class ShiftTables {
   /// log_floor().
   template <typename Model>
   bool assign(const Model& model) {
+    if (matches(model)) return false;
     const std::vector<double>& table = model.log_table();
     const double floor = model.log_floor();
-    if (!table_.empty() && table == table_ && floor == floor_ &&
-        model.min_offset() == min_offset_ && model.bin_size() == bin_size_) {
-      return false;
-    }
     table_ = table;
     floor_ = floor;
     min_offset_ = model.min_offset();
     bin_size_ = model.bin_size();
     build();
     return true;
+  }
+
+  /// True when the tables hold exactly this model's table (O(bins)).
+  template <typename Model>
+  [[nodiscard]] bool matches(const Model& model) const {
+    return !table_.empty() && model.log_table() == table_ && model.log_floor() == floor_ &&
+           model.min_offset() == min_offset_ && model.bin_size() == bin_size_;
   }
 
   [[nodiscard]] bool empty() const noexcept { return table_.empty(); }
