@@ -2,6 +2,8 @@
 # commands.hpp; main.cpp only parses and maps errors to exit codes.
 add_executable(undergrowth_cli
   main.cpp
+  config.cpp
+  pipeline.cpp
   run_command.cpp
   simulate_command.cpp
   demo_command.cpp
@@ -10,7 +12,7 @@ add_executable(undergrowth_cli
 set_target_properties(undergrowth_cli PROPERTIES OUTPUT_NAME undergrowth)
 target_include_directories(undergrowth_cli PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
 target_link_libraries(undergrowth_cli PRIVATE
-  undergrowth::undergrowth undergrowth::io undergrowth_dataset undergrowth_sim undergrowth_adapters
+  undergrowth::undergrowth undergrowth::io undergrowth_dataset undergrowth_sim undergrowth_adapters undergrowth_render
   fmt::fmt CLI11::CLI11 yaml-cpp opencv_core opencv_imgproc opencv_imgcodecs)
 undergrowth_target_defaults(undergrowth_cli)
 if(UNDERGROWTH_INSTALL)

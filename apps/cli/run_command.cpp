@@ -1,10 +1,98 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Placeholder: `undergrowth run` is registered here by the area that builds it.
+// `undergrowth run DATASET --out DIR`: the online pipeline over a dataset folder (design.md §4).
+
+#include <chrono>
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include <fmt/core.h>
 
 #include "commands.hpp"
+#include "config.hpp"
+#include "dataset/dataset.hpp"
+#include "pipeline.hpp"
+#include "progress.hpp"
 
 namespace undergrowth::cli {
+namespace {
 
-void add_run_command(CLI::App& /*app*/) {}
+struct RunOptions {
+  std::string dataset;
+  std::string out;
+  std::string config;
+  std::optional<std::uint64_t> seed;
+  std::optional<int> threads;
+  std::optional<double> budget_ms;
+  std::optional<int> sweeps;
+  std::string warm_start;
+  bool skip_bad_frames = false;
+  bool quiet = false;
+};
+
+void run(const RunOptions& o) {
+  EstimatorParams params = o.config.empty() ? EstimatorParams{} : read_estimator_config(o.config);
+  apply_overrides(params, o.seed, o.threads, o.budget_ms, o.sweeps);
+  const apps::Dataset dataset = apps::Dataset::open(o.dataset);
+
+  PipelineOptions options;
+  options.params = params;
+  options.skip_bad_frames = o.skip_bad_frames;
+  if (!o.warm_start.empty()) options.warm_start = o.warm_start;
+  ProgressReporter progress("run", o.quiet);
+  options.progress = [&progress](std::size_t done, std::size_t total) {
+    progress.update(done, total);
+  };
+  const PipelineResult result = run_pipeline(dataset, options);
+  write_run_outputs(o.out, result);
+  progress.finish();
+
+  if (o.quiet) return;
+  fmt::print("run: {} frames ({} skipped), {} points ({} non-finite dropped)\n", result.frames,
+             result.frames_skipped, result.points, result.points_non_finite);
+  for (const std::string& m : result.skipped_messages) fmt::print("  skipped: {}\n", m);
+  if (!result.metrics.empty()) {
+    fmt::print("{:<10} {:>9} {:>9} {:>9}   (mm, over {} cells)\n", "method", "ME", "RMSE", "P95",
+               result.metrics.begin()->second.cells);
+    for (const char* name : {"mean", "median", "minimum", "proposed"}) {
+      const ErrorMetrics& m = result.metrics.at(name);
+      fmt::print("{:<10} {:>9.1f} {:>9.1f} {:>9.1f}\n", name, 1000.0 * m.mean_error,
+                 1000.0 * m.rmse, 1000.0 * m.p95_abs_error);
+    }
+  }
+  fmt::print("run: wrote {}\n", std::filesystem::path(o.out).string());
+}
+
+}  // namespace
+
+void add_run_command(CLI::App& app) {
+  auto o = std::make_shared<RunOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "run", "Run the online ground estimator and the baselines over a dataset folder");
+  cmd->add_option("dataset", o->dataset, "Dataset folder (format undergrowth-dataset/1)")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  cmd->add_option("--out,-o", o->out, "Output folder (created if absent)")->required();
+  cmd->add_option("--config", o->config, "Estimator parameters (YAML; see docs/config.md)")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--seed", o->seed, "Sampler seed (same seed, same maps)");
+  cmd->add_option("--threads", o->threads, "Sampler threads (results do not depend on it)")
+      ->check(CLI::Range(1, 256));
+  cmd->add_option("--budget-ms", o->budget_ms,
+                  "Resampling time budget per update [ms]; 0 = a fixed number of sweeps "
+                  "(reproducible)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--sweeps", o->sweeps, "Sweeps per update when no budget is set")
+      ->check(CLI::Range(0, 100000));
+  cmd->add_option("--warm-start", o->warm_start,
+                  "Height model to start from (height_model.txt of an earlier run)")
+      ->check(CLI::ExistingFile);
+  cmd->add_flag("--skip-bad-frames", o->skip_bad_frames,
+                "Skip frames whose file cannot be read (listed at the end) instead of failing");
+  cmd->add_flag("--quiet,-q", o->quiet, "No progress and no summary");
+  cmd->callback([o]() { run(*o); });
+}
 
 }  // namespace undergrowth::cli

@@ -1,0 +1,273 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "pipeline.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <exception>
+#include <limits>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <Eigen/Core>
+#include <fmt/format.h>
+
+#include "dataset/atomic_file.hpp"
+#include "dataset/image_file.hpp"
+#include "dataset/raster.hpp"
+#include "render/render.hpp"
+#include "undergrowth/traits/eigen.hpp"
+
+namespace undergrowth::cli {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double ms_since(Clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
+/// Where OnlineGroundEstimator wants its window: window_ahead metres ahead of the base along its
+/// horizontal heading.
+Eigen::Vector2d window_center(const Eigen::Isometry3d& T_world_base, const EstimatorParams& p) {
+  const Eigen::Vector3d ex = T_world_base.linear().col(0);
+  Eigen::Vector2d heading(ex.x(), ex.y());
+  const double norm = heading.norm();
+  heading = norm > 1e-6 ? Eigen::Vector2d(heading / norm) : Eigen::Vector2d::Zero();
+  return T_world_base.translation().head<2>() + p.window_ahead * heading;
+}
+
+/// Output geometry without ground truth: the union of every window the estimator can use (its
+/// wanted centres, widened by the recentring hysteresis and a cell), snapped to the lattice.
+GridGeometry windows_union(const std::vector<apps::TimedPose>& poses, const EstimatorParams& p) {
+  const double res = p.grid.resolution;
+  const double margin = p.recenter_distance + res;
+  const double half_x = 0.5 * p.grid.cols * res + margin;
+  const double half_y = 0.5 * p.grid.rows * res + margin;
+  Eigen::Vector2d lo = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector2d hi = -lo;
+  for (const apps::TimedPose& pose : poses) {
+    const Eigen::Vector2d centre = window_center(pose.T_world_base, p);
+    lo = lo.cwiseMin(centre - Eigen::Vector2d(half_x, half_y));
+    hi = hi.cwiseMax(centre + Eigen::Vector2d(half_x, half_y));
+  }
+  GridGeometry g;
+  g.resolution = res;
+  if (poses.empty()) return g;
+  g.origin = Eigen::Vector2d(std::floor(lo.x() / res) * res, std::floor(lo.y() / res) * res);
+  const double cols = std::ceil((hi.x() - g.origin.x()) / res);
+  const double rows = std::ceil((hi.y() - g.origin.y()) / res);
+  constexpr double kMaxCells = 5e7;  // 200 MB per float layer
+  if (cols * rows > kMaxCells) {
+    throw std::runtime_error(fmt::format(
+        "the drive covers {:.0f} m x {:.0f} m, more than the {:.0f} cells an output raster may "
+        "have; add ground truth (whose geometry is then used) or split the dataset",
+        cols * res, rows * res, kMaxCells));
+  }
+  g.cols = static_cast<int>(cols);
+  g.rows = static_cast<int>(rows);
+  return g;
+}
+
+/// Copies every known cell of a window-geometry grid onto the output grid (by cell centre).
+void paint(const Grid<float>& window, Grid<float>& out) {
+  for (int r = 0; r < window.rows(); ++r) {
+    for (int c = 0; c < window.cols(); ++c) {
+      const float v = window(r, c);
+      if (!std::isfinite(v)) continue;
+      const auto cell = out.geometry.cell_of(window.geometry.cell_center({c, r}));
+      if (cell) out.at(*cell) = v;
+    }
+  }
+}
+
+struct StageStats {
+  double median = 0.0;
+  double mean = 0.0;
+  double p95 = 0.0;
+};
+
+StageStats stats_of(std::vector<double> v) {
+  StageStats s;
+  if (v.empty()) return s;
+  double sum = 0.0;
+  for (const double x : v) sum += x;
+  s.mean = sum / static_cast<double>(v.size());
+  s.median = percentile(v, 50.0);
+  s.p95 = percentile(std::move(v), 95.0);
+  return s;
+}
+
+std::string json_number(double v) {
+  return std::isfinite(v) ? fmt::format("{:.6g}", v) : std::string("null");
+}
+
+}  // namespace
+
+PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions& options) {
+  const apps::DatasetDescription& desc = dataset.description();
+  VehicleGeometry vehicle;
+  vehicle.wheels = desc.vehicle.wheels;
+  vehicle.wheel_width = desc.vehicle.wheel_width;
+  vehicle.contact_length = desc.vehicle.contact_length;
+
+  EstimatorParams params = options.params;
+  std::optional<HeightModel<double>> warm;
+  if (options.warm_start) {
+    warm = HeightModel<double>::load(*options.warm_start);
+    params.model = warm->params();
+  }
+  params.grid.bin_size = params.model.bin_size;
+  params.validate();
+
+  PipelineResult result(HeightModel<double>(params.model));
+  result.truth = dataset.load_ground_truth();
+  const GridGeometry out_geometry =
+      result.truth ? result.truth->geometry : windows_union(dataset.poses(), params);
+  result.ground = make_unknown_grid<float>(out_geometry);
+  result.ground_std = make_unknown_grid<float>(out_geometry);
+  BaselineAccumulator baselines(out_geometry);
+
+  OnlineGroundEstimator<HeightModel<double>> estimator =
+      warm ? OnlineGroundEstimator<HeightModel<double>>(vehicle, params, *warm)
+           : OnlineGroundEstimator<HeightModel<double>>(vehicle, params);
+
+  const Eigen::Isometry3d& T_base_sensor = desc.sensor.T_base_sensor;
+  std::vector<Eigen::Vector3f> world;
+  std::vector<Eigen::Vector3f> seen;
+  const std::size_t n = dataset.num_frames();
+  for (std::size_t k = 0; k < n; ++k) {
+    io::PointCloudData cloud;
+    try {
+      cloud = dataset.load_cloud(k);
+    } catch (const std::exception& e) {
+      if (!options.skip_bad_frames) throw;
+      ++result.frames_skipped;
+      result.skipped_messages.emplace_back(e.what());
+      if (options.progress) options.progress(k + 1, n);
+      continue;
+    }
+    const apps::TimedPose& pose = dataset.poses()[k];
+    const Clock::time_point start = Clock::now();
+    const Eigen::Isometry3f T_world_sensor = (pose.T_world_base * T_base_sensor).cast<float>();
+    world.resize(cloud.points.size());
+    for (std::size_t i = 0; i < cloud.points.size(); ++i)
+      world[i] = T_world_sensor * cloud.points[i];
+    const double transform_ms = ms_since(start);
+
+    UpdateTiming timing = estimator.update_world(world, pose.T_world_base, pose.timestamp);
+    timing.other_ms += transform_ms;
+    timing.total_ms += transform_ms;
+    result.timings.push_back(timing);
+
+    // The baselines see the same observations as the estimator: the points in its window now.
+    const RollingWindow& window = estimator.grid().window();
+    seen.clear();
+    for (const Eigen::Vector3f& p : world) {
+      if (window.slot_at(p.head<2>().cast<double>())) seen.push_back(p);
+    }
+    baselines.insert(seen);
+    paint(estimator.height(), result.ground);
+    paint(estimator.height_std(), result.ground_std);
+
+    ++result.frames;
+    result.points += cloud.points.size();
+    result.points_non_finite += cloud.dropped_non_finite;
+    if (options.progress) options.progress(k + 1, n);
+  }
+  result.baselines = baselines.maps();
+  result.model = estimator.model();
+
+  if (result.truth) {
+    const Grid<float>& truth = *result.truth;
+    std::vector<bool> mask(truth.data.size(), false);
+    const std::vector<const Grid<float>*> methods{&result.baselines.mean, &result.baselines.median,
+                                                  &result.baselines.minimum, &result.ground};
+    for (std::size_t i = 0; i < mask.size(); ++i) {
+      if (!std::isfinite(truth.data[i]) || result.baselines.count.data[i] < 1.0F) continue;
+      bool all = true;
+      for (const Grid<float>* m : methods) all = all && std::isfinite(m->data[i]);
+      mask[i] = all;
+      if (!std::isfinite(result.ground.data[i])) ++result.cells_observed_without_estimate;
+    }
+    const char* names[] = {"mean", "median", "minimum", "proposed"};
+    for (std::size_t m = 0; m < methods.size(); ++m) {
+      result.metrics[names[m]] = error_metrics(methods[m]->data, truth.data, mask);
+    }
+  }
+  return result;
+}
+
+std::string timing_json(const std::vector<UpdateTiming>& timings) {
+  const std::pair<const char*, double UpdateTiming::*> stages[] = {
+      {"model_construction", &UpdateTiming::model_construction_ms},
+      {"histogram_construction", &UpdateTiming::histogram_ms},
+      {"new_sample_initialisation", &UpdateTiming::initialisation_ms},
+      {"resampling", &UpdateTiming::resampling_ms},
+      {"other", &UpdateTiming::other_ms},
+      {"total", &UpdateTiming::total_ms}};
+  std::string s = fmt::format("{{\n  \"units\": \"ms\",\n  \"updates\": {},\n  \"stages\": {{\n",
+                              timings.size());
+  for (std::size_t i = 0; i < std::size(stages); ++i) {
+    std::vector<double> v;
+    v.reserve(timings.size());
+    for (const UpdateTiming& t : timings) v.push_back(t.*(stages[i].second));
+    const StageStats st = stats_of(v);
+    s += fmt::format("    \"{}\": {{\"median\": {}, \"mean\": {}, \"p95\": {}}}{}\n",
+                     stages[i].first, json_number(st.median), json_number(st.mean),
+                     json_number(st.p95), i + 1 < std::size(stages) ? "," : "");
+  }
+  s += "  },\n  \"per_update\": [\n";
+  for (std::size_t k = 0; k < timings.size(); ++k) {
+    const UpdateTiming& t = timings[k];
+    s += fmt::format("    [{}, {}, {}, {}, {}, {}]{}\n", json_number(t.model_construction_ms),
+                     json_number(t.histogram_ms), json_number(t.initialisation_ms),
+                     json_number(t.resampling_ms), json_number(t.other_ms), json_number(t.total_ms),
+                     k + 1 < timings.size() ? "," : "");
+  }
+  s += "  ],\n  \"per_update_columns\": [\"model_construction\", \"histogram_construction\", "
+       "\"new_sample_initialisation\", \"resampling\", \"other\", \"total\"]\n}\n";
+  return s;
+}
+
+std::string metrics_json(const PipelineResult& result) {
+  std::string s = "{\n  \"units\": \"mm\",\n  \"error\": \"estimate - truth\",\n";
+  const std::size_t cells = result.metrics.empty() ? 0 : result.metrics.begin()->second.cells;
+  s += fmt::format(
+      "  \"cells\": {},\n  \"cells_observed_without_estimate\": {},\n  \"methods\": {{\n", cells,
+      result.cells_observed_without_estimate);
+  std::size_t i = 0;
+  for (const char* name : {"mean", "median", "minimum", "proposed"}) {
+    const auto it = result.metrics.find(name);
+    if (it == result.metrics.end()) continue;
+    const ErrorMetrics& m = it->second;
+    s += fmt::format("    \"{}\": {{\"me\": {}, \"rmse\": {}, \"p95\": {}}}{}\n", name,
+                     json_number(1000.0 * m.mean_error), json_number(1000.0 * m.rmse),
+                     json_number(1000.0 * m.p95_abs_error), ++i < result.metrics.size() ? "," : "");
+  }
+  s += "  }\n}\n";
+  return s;
+}
+
+void write_run_outputs(const std::filesystem::path& out, const PipelineResult& result) {
+  std::filesystem::create_directories(out);
+  apps::write_raster_tif(out / "ground.tif", result.ground);
+  apps::write_raster_tif(out / "ground_std.tif", result.ground_std);
+  apps::write_raster_tif(out / "baseline_mean.tif", result.baselines.mean);
+  apps::write_raster_tif(out / "baseline_median.tif", result.baselines.median);
+  apps::write_raster_tif(out / "baseline_min.tif", result.baselines.minimum);
+  apps::write_grid_yaml(out / "ground.yaml", result.ground.geometry);
+  const render::ColorScale scale =
+      render::robust_scale({&result.ground}, 1.0, 99.0, "ground height [m]");
+  render::MapStyle style;
+  style.title = "Estimated ground height (undergrowth)";
+  apps::write_png_atomically(out / "ground.png",
+                             render::draw_height_map(result.ground, scale, style));
+  apps::write_text_atomically(out / "timing.json", timing_json(result.timings));
+  result.model.save(out / "height_model.txt");
+  if (result.truth) apps::write_text_atomically(out / "metrics.json", metrics_json(result));
+}
+
+}  // namespace undergrowth::cli
