@@ -28,6 +28,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include "undergrowth/detail/random.hpp"
 #include "undergrowth/traits/point_source.hpp"
 #include "undergrowth/types.hpp"
 #include "undergrowth/vehicle.hpp"
@@ -36,7 +37,7 @@ namespace undergrowth {
 
 /// Parameters of WheelContactModelBuilder. Lengths [m], times [s].
 struct ModelBuilderParams {
-  /// Hard bound on the number of tracked points (memory: about 60 bytes per point, see
+  /// Hard bound on the number of tracked points (memory: about 37 bytes per point, see
   /// WheelContactModelBuilder). When full, new points only replace tracked ones in their cell.
   std::size_t max_tracked_points = 100000;
   /// Side of the world-aligned cells of the spatial hash that stores tracked points. > 0.
@@ -91,25 +92,18 @@ struct ModelBuilderParams {
   }
 };
 
-namespace detail {
-/// SplitMix64 finaliser: a well-mixed 64-bit hash (Steele, Lea and Flood 2014).
-inline std::uint64_t mix64(std::uint64_t x) noexcept {
-  x += 0x9e3779b97f4a7c15ULL;
-  x = (x ^ (x >> 30U)) * 0xbf58476d1ce4e5b9ULL;
-  x = (x ^ (x >> 27U)) * 0x94d049bb133111ebULL;
-  return x ^ (x >> 31U);
-}
-}  // namespace detail
-
 /// Builds the height model from wheel contacts (paper section 3.1).
 ///
 /// `Model` needs `add(double dz, double weight)` returning something convertible to bool (true:
 /// the sample was used) and `decay(double factor)` with factor in (0, 1] (HeightModel has both).
 ///
-/// Memory: at most params.max_tracked_points points (32 bytes each) in at most as many hash cells
-/// (about 30 bytes of bookkeeping each, plus the hash table's buckets), whatever the drive: about
-/// 6 MB for the default 100,000. Cost: track() is O(points in) with one hash look-up per point
-/// inside a corridor; update() is O(tracked cells + points under the swept patches).
+/// Memory: at most params.max_tracked_points points whatever the drive, and in practice at most
+/// max_points_per_cell points per hash cell of the wheel corridors. Measured: about 37 bytes per
+/// tracked point all included (a 32-byte point plus its share of the cell and hash table), so at
+/// most about 4 MB for the default cap of 100,000; with example_vehicle() and the defaults the
+/// corridors saturate at about 55,000 points (2 MB) even at 200,000 points per frame. Cost:
+/// track() is O(points in) with one hash look-up per point inside a corridor; update() is
+/// O(tracked cells + points under the swept patches).
 /// Not thread-safe; one builder per vehicle.
 template <typename Model>
 class WheelContactModelBuilder {
@@ -131,6 +125,14 @@ class WheelContactModelBuilder {
   [[nodiscard]] std::size_t tracked_cells() const noexcept { return cells_.size(); }
   /// Samples added to a model since construction.
   [[nodiscard]] std::size_t samples_added() const noexcept { return samples_added_; }
+  /// Bytes held by the tracked points and the hash table (capacities included; the node size is
+  /// estimated as the key, the cell and two pointers).
+  [[nodiscard]] std::size_t memory_bytes() const noexcept {
+    std::size_t total = cells_.bucket_count() * sizeof(void*) +
+                        cells_.size() * (sizeof(std::uint64_t) + sizeof(Cell) + 2 * sizeof(void*));
+    for (const auto& kv : cells_) total += kv.second.points.capacity() * sizeof(TrackedPoint);
+    return total;
+  }
 
   /// Forgets every tracked point and the previous pose and time (the model is not touched).
   void clear() {

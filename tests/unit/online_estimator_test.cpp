@@ -1,0 +1,390 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "undergrowth/online_estimator.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstdio>
+#include <limits>
+#include <random>
+#include <stdexcept>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <catch2/catch.hpp>
+
+#include "synthetic_drive.hpp"
+#include "undergrowth/baselines.hpp"
+#include "undergrowth/height_model.hpp"
+#include "undergrowth/metrics.hpp"
+#include "undergrowth/traits/eigen.hpp"
+#include "undergrowth/vehicle.hpp"
+
+// Compile every member of the templates we ship.
+template class undergrowth::OnlineGroundEstimator<undergrowth::HeightModel<double>>;
+template class undergrowth::OnlineGroundEstimator<undergrowth::HeightModel<float>>;
+
+using undergrowth::EstimatorParams;
+using undergrowth::Grid;
+using undergrowth::GridGeometry;
+using undergrowth::HeightModel;
+using undergrowth::OnlineGroundEstimator;
+using undergrowth::Pose3;
+using undergrowth::UpdateTiming;
+namespace test = undergrowth::test;
+
+static_assert(undergrowth::traits::is_point_source_v<
+              undergrowth::TransformedPointView<std::vector<Eigen::Vector3f>>>);
+
+namespace {
+
+// A forward-looking camera (OpenCV axes: x right, y down, z forward) 1.6 m above the base
+// origin, 1 m ahead of it, pitched 20 degrees down.
+Pose3 camera_on_base() {
+  const double pitch = 20.0 * 3.14159265358979323846 / 180.0;
+  Pose3 T = Pose3::Identity();
+  T.linear().col(0) = Eigen::Vector3d(0.0, -1.0, 0.0);
+  T.linear().col(1) = Eigen::Vector3d(-std::sin(pitch), 0.0, -std::cos(pitch));
+  T.linear().col(2) = Eigen::Vector3d(std::cos(pitch), 0.0, -std::sin(pitch));
+  T.translation() = Eigen::Vector3d(1.0, 0.0, 1.6);
+  return T;
+}
+
+struct Field {
+  test::Terrain terrain;
+  test::Vegetation vegetation;
+};
+
+Field stubble_field() {
+  Field f;
+  f.terrain.slope_x = 0.04;
+  f.terrain.slope_y = -0.03;
+  f.terrain.offset = 1.5;
+  f.terrain.amplitude = 0.15;
+  f.terrain.wavelength = 12.0;
+  f.vegetation = test::Vegetation{0.3, 0.015, 0.12};  // mostly stubble tops, some ground
+  return f;
+}
+
+EstimatorParams test_params() {
+  EstimatorParams p;
+  p.grid.threads = 1;
+  return p;
+}
+
+// Heights of the true ground at the cell centres of `g`.
+Grid<float> truth_on(const GridGeometry& g, const test::Terrain& terrain) {
+  Grid<float> t(g, 0.0F);
+  for (int r = 0; r < g.rows; ++r) {
+    for (int c = 0; c < g.cols; ++c) {
+      const undergrowth::Position2 xy = g.cell_center({c, r});
+      t(r, c) = static_cast<float>(terrain.height(xy.x(), xy.y()));
+    }
+  }
+  return t;
+}
+
+struct DriveResult {
+  undergrowth::ErrorMetrics estimator;
+  undergrowth::ErrorMetrics median;
+  undergrowth::ErrorMetrics mean;
+  double model_samples = 0.0;
+};
+
+// Drives straight along +x at 1.5 m/s, 10 Hz, seeing `per_frame` points of the field from the
+// camera; then compares the estimator's map and the per-cell median and mean of every point seen
+// in the final window's cells, over the cells with truth, observations and an estimate.
+template <typename Model>
+DriveResult drive_and_compare(OnlineGroundEstimator<Model>& estimator,
+                              const Field& field,
+                              int frames,
+                              std::size_t per_frame,
+                              bool sensor_frame) {
+  std::mt19937 rng(11);
+  const Pose3 T_base_sensor = camera_on_base();
+  std::vector<std::vector<Eigen::Vector3d>> seen;
+  for (int k = 0; k < frames; ++k) {
+    const double x = 0.15 * k;
+    const Pose3 T_world_base = test::pose_on(field.terrain, x, 0.0, 0.0, 0.95);
+    std::vector<Eigen::Vector3d> world = test::observe(
+        field.terrain, field.vegetation, T_world_base, per_frame, 2.0, 10.0, -5.0, 5.0, rng);
+    if (sensor_frame) {
+      const Pose3 T_world_sensor = T_world_base * T_base_sensor;
+      const Pose3 T_sensor_world = T_world_sensor.inverse();
+      std::vector<Eigen::Vector3f> sensor;
+      sensor.reserve(world.size());
+      for (const Eigen::Vector3d& p : world) {
+        const Eigen::Vector3d q = T_sensor_world * p;
+        sensor.push_back(q.cast<float>());
+      }
+      sensor.emplace_back(std::numeric_limits<float>::quiet_NaN(), 0.0F, 1.0F);  // skipped
+      estimator.update(sensor, T_world_sensor, T_world_base, 0.1 * k);
+    } else {
+      estimator.update_world(world, T_world_base, 0.1 * k);
+    }
+    seen.push_back(std::move(world));
+  }
+  const GridGeometry g = estimator.grid().geometry();
+  undergrowth::BaselineAccumulator baseline(g);
+  for (const auto& frame : seen) baseline.insert(frame);
+  const undergrowth::BaselineMaps maps = baseline.maps();
+  const Grid<float> est = estimator.height();
+  const Grid<float> truth = truth_on(g, field.terrain);
+  std::vector<bool> mask(g.size(), false);
+  for (std::size_t i = 0; i < mask.size(); ++i) {
+    mask[i] = maps.count.data[i] > 0.0F && std::isfinite(est.data[i]) &&
+              std::isfinite(maps.median.data[i]);
+  }
+  DriveResult r;
+  r.estimator = undergrowth::error_metrics(est.data, truth.data, mask);
+  r.median = undergrowth::error_metrics(maps.median.data, truth.data, mask);
+  r.mean = undergrowth::error_metrics(maps.mean.data, truth.data, mask);
+  r.model_samples = estimator.model().sample_weight();
+  return r;
+}
+
+}  // namespace
+
+TEST_CASE("TransformedPointView transforms points and passes weights through", "[estimator]") {
+  const std::vector<Eigen::Vector3f> points = {Eigen::Vector3f(1.0F, 2.0F, 3.0F),
+                                               Eigen::Vector3f(-1.0F, 0.5F, 0.0F)};
+  Pose3 T = Pose3::Identity();
+  T.linear() = Eigen::AngleAxisd(0.7, Eigen::Vector3d(0.2, -0.3, 1.0).normalized()).matrix();
+  T.translation() = Eigen::Vector3d(10.0, -4.0, 0.5);
+  const auto view = undergrowth::transformed(points, T);
+  REQUIRE(undergrowth::traits::size(view) == 2);
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const Eigen::Vector3d expected = T * points[i].cast<double>();
+    CHECK(undergrowth::traits::point(view, i).isApprox(expected, 1e-12));
+    CHECK(undergrowth::traits::weight(view, i) == 1.0);
+  }
+}
+
+TEST_CASE("EstimatorParams and the estimator reject invalid values", "[estimator]") {
+  const undergrowth::VehicleGeometry vehicle = undergrowth::example_vehicle();
+  EstimatorParams p = test_params();
+  REQUIRE_NOTHROW(p.validate());
+  SECTION("bin sizes differ") {
+    p.grid.bin_size = 0.02;
+  }
+  SECTION("window_ahead") {
+    p.window_ahead = std::numeric_limits<double>::infinity();
+  }
+  SECTION("recenter_distance") {
+    p.recenter_distance = -1.0;
+  }
+  SECTION("anchor") {
+    p.grid_anchor.x() = std::numeric_limits<double>::quiet_NaN();
+  }
+  SECTION("nested model params") {
+    p.model.bin_size = 0.0;
+  }
+  SECTION("nested builder params") {
+    p.builder.cell_size = -1.0;
+  }
+  SECTION("nested grid params") {
+    p.grid.rows = 0;
+  }
+  CHECK_THROWS_AS(p.validate(), std::invalid_argument);
+  CHECK_THROWS_AS(OnlineGroundEstimator<>(vehicle, p), std::invalid_argument);
+}
+
+TEST_CASE("The estimator rejects a warm-start model with another bin size and bad poses",
+          "[estimator]") {
+  const undergrowth::VehicleGeometry vehicle = undergrowth::example_vehicle();
+  undergrowth::HeightModelParams mp;
+  mp.bin_size = 0.02;
+  CHECK_THROWS_AS(OnlineGroundEstimator<>(vehicle, test_params(), HeightModel<double>(mp)),
+                  std::invalid_argument);
+  OnlineGroundEstimator<> estimator(vehicle, test_params());
+  const std::vector<Eigen::Vector3d> none;
+  Pose3 bad = Pose3::Identity();
+  bad.translation().y() = std::numeric_limits<double>::quiet_NaN();
+  CHECK_THROWS_AS(estimator.update_world(none, bad, 0.0), std::invalid_argument);
+  CHECK_THROWS_AS(estimator.update(none, bad, Pose3::Identity(), 0.0), std::invalid_argument);
+  CHECK_THROWS_AS(
+      estimator.update_world(none, Pose3::Identity(), std::numeric_limits<double>::infinity()),
+      std::invalid_argument);
+  CHECK(estimator.frames() == 0);
+}
+
+TEST_CASE("The estimator places the window ahead of the vehicle", "[estimator]") {
+  EstimatorParams p = test_params();
+  p.recenter_distance = 0.0;
+  OnlineGroundEstimator<> estimator(undergrowth::example_vehicle(), p);
+  const std::vector<Eigen::Vector3d> none;
+  const double yaw = 0.5;
+  Pose3 T = Pose3::Identity();
+  T.linear() = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).matrix();
+  T.translation() = Eigen::Vector3d(100.0, -20.0, 3.0);
+  const UpdateTiming timing = estimator.update_world(none, T, 0.0);
+  CHECK(timing.total_ms >= 0.0);
+  const GridGeometry g = estimator.grid().geometry();
+  const undergrowth::Position2 wanted(100.0 + 4.0 * std::cos(yaw), -20.0 + 4.0 * std::sin(yaw));
+  const auto cell = g.cell_of(wanted);
+  REQUIRE(cell.has_value());
+  CHECK(cell->col == g.cols / 2);
+  CHECK(cell->row == g.rows / 2);
+  // No data yet: unknown everywhere.
+  const Grid<float> h = estimator.height();
+  CHECK(std::all_of(h.data.begin(), h.data.end(), [](float v) { return std::isnan(v); }));
+}
+
+TEST_CASE("The estimator beats the per-cell median on a synthetic stubble field", "[estimator]") {
+  const Field field = stubble_field();
+  OnlineGroundEstimator<> estimator(undergrowth::example_vehicle(), test_params());
+  const DriveResult r = drive_and_compare(estimator, field, 160, 4000, true);
+  INFO("estimator ME " << 1e3 * r.estimator.mean_error << " mm, RMSE " << 1e3 * r.estimator.rmse
+                       << " mm, P95 " << 1e3 * r.estimator.p95_abs_error << " mm");
+  INFO("median    ME " << 1e3 * r.median.mean_error << " mm, RMSE " << 1e3 * r.median.rmse
+                       << " mm, P95 " << 1e3 * r.median.p95_abs_error << " mm");
+  INFO("mean      ME " << 1e3 * r.mean.mean_error << " mm, RMSE " << 1e3 * r.mean.rmse << " mm");
+  INFO("cells " << r.estimator.cells << ", model samples " << r.model_samples);
+  // Measured (gcc 12 Release, seed 11): estimator ME 3.4 / RMSE 34.0 / P95 51.8 mm, median
+  // 46.9 / 55.1 / 99.2 mm, mean 84.4 / 89.4 mm, over all 9999 cells of the final window. The
+  // newest cells (7-9 m ahead, 6-9 points each) carry most of the estimator's error.
+  REQUIRE(r.estimator.cells > 3000);
+  CHECK(r.model_samples > 1000.0);
+  CHECK(r.estimator.rmse < 0.75 * r.median.rmse);
+  CHECK(std::abs(r.estimator.mean_error) < 0.25 * std::abs(r.median.mean_error));
+  CHECK(std::abs(r.estimator.mean_error) < 0.015);
+  CHECK(r.estimator.p95_abs_error < r.median.p95_abs_error);
+  CHECK(estimator.frames() == 160);
+  CHECK(estimator.builder().tracked() <= estimator.params().builder.max_tracked_points);
+}
+
+TEST_CASE("Sensor-frame and world-frame input give the same maps", "[estimator]") {
+  const Field field = stubble_field();
+  OnlineGroundEstimator<> by_sensor(undergrowth::example_vehicle(), test_params());
+  OnlineGroundEstimator<> by_world(undergrowth::example_vehicle(), test_params());
+  const DriveResult a = drive_and_compare(by_sensor, field, 40, 2000, true);
+  const DriveResult b = drive_and_compare(by_world, field, 40, 2000, false);
+  CHECK(a.model_samples == Approx(b.model_samples).epsilon(0.01));
+  const Grid<float> ha = by_sensor.height();
+  const Grid<float> hb = by_world.height();
+  REQUIRE(ha.data.size() == hb.data.size());
+  std::size_t known = 0;
+  std::size_t differ = 0;
+  for (std::size_t i = 0; i < ha.data.size(); ++i) {
+    CHECK(std::isfinite(ha.data[i]) == std::isfinite(hb.data[i]));
+    if (!std::isfinite(ha.data[i])) continue;
+    ++known;
+    if (std::abs(ha.data[i] - hb.data[i]) > 0.005F) ++differ;
+  }
+  INFO("known " << known << ", differ by > 5 mm " << differ);
+  CHECK(known > 3000);
+  CHECK(static_cast<double>(differ) < 0.02 * static_cast<double>(known));
+}
+
+TEST_CASE("The estimator without learning keeps its warm-start model", "[estimator]") {
+  EstimatorParams p = test_params();
+  p.learn_model = false;
+  HeightModel<double> warm(p.model);
+  warm.add(0.05, 10.0);
+  const std::vector<double> before = warm.log_table();
+  OnlineGroundEstimator<> estimator(undergrowth::example_vehicle(), p, warm);
+  const Field field = stubble_field();
+  std::mt19937 rng(2);
+  for (int k = 0; k < 10; ++k) {
+    const Pose3 T = test::pose_on(field.terrain, 0.15 * k, 0.0, 0.0, 0.95);
+    estimator.update_world(
+        test::observe(field.terrain, field.vegetation, T, 2000, 2.0, 10.0, -5.0, 5.0, rng), T,
+        0.1 * k);
+  }
+  CHECK(estimator.builder().tracked() == 0);
+  CHECK(estimator.model().sample_weight() == 10.0);
+  CHECK(estimator.model().log_table() == before);
+  const Grid<float> counts = estimator.observation_count();
+  double total = 0.0;
+  for (const float c : counts.data) total += static_cast<double>(c);
+  CHECK(total > 10000.0);
+}
+
+TEST_CASE("The estimator's memory stays bounded over a long drive", "[estimator]") {
+  EstimatorParams p = test_params();
+  p.grid.cols = 40;  // a small window keeps the test fast; the bound argument is the same
+  p.grid.rows = 40;
+  p.grid.sweeps_per_update = 1;
+  p.window_ahead = 2.5;
+  p.builder.max_tracked_points = 5000;
+  OnlineGroundEstimator<> estimator(undergrowth::example_vehicle(), p);
+  const Field field = stubble_field();
+  std::mt19937 rng(4);
+  std::size_t bytes_at_200 = 0;
+  std::size_t peak_bytes = 0;
+  double x = 0.0;
+  double y = 0.0;
+  double yaw = 0.0;
+  for (int k = 0; k < 600; ++k) {
+    const Pose3 T = test::pose_on(field.terrain, x, y, yaw, 0.95);
+    estimator.update_world(
+        test::observe(field.terrain, field.vegetation, T, 1500, 1.0, 6.0, -3.0, 3.0, rng), T,
+        0.1 * k);
+    REQUIRE(estimator.builder().tracked() <= 5000);
+    peak_bytes = std::max(peak_bytes, estimator.memory_bytes());
+    if (k == 199) bytes_at_200 = peak_bytes;
+    yaw += (k / 150) % 2 == 0 ? 0.02 : -0.03;
+    x += 0.2 * std::cos(yaw);
+    y += 0.2 * std::sin(yaw);
+  }
+  INFO("bytes after 200 frames " << bytes_at_200 << ", peak over 600 " << peak_bytes);
+  CHECK(static_cast<double>(peak_bytes) < 1.25 * static_cast<double>(bytes_at_200));
+}
+
+// Hidden: ./model_test "[.benchmark]" -- memory and per-stage time over 10,000 frames with the
+// default (paper-sized) parameters. Prints a table; asserts only the memory bound.
+TEST_CASE("Estimator memory and timing over 10,000 frames", "[.benchmark][estimator]") {
+  EstimatorParams p;
+  OnlineGroundEstimator<> estimator(undergrowth::example_vehicle(), p);
+  const Field field = stubble_field();
+  std::mt19937 rng(8);
+  UpdateTiming sum;
+  std::size_t peak_bytes = 0;
+  std::size_t peak_tracked = 0;
+  std::size_t peak_grid = 0;
+  double x = 0.0;
+  double y = 0.0;
+  double yaw = 0.0;
+  const Pose3 T_base_sensor = camera_on_base();
+  std::printf("%8s %12s %12s %12s %10s %10s\n", "frames", "memory_B", "grid_B", "builder_B",
+              "tracked", "mean_ms");
+  for (int k = 1; k <= 10000; ++k) {
+    const Pose3 T = test::pose_on(field.terrain, x, y, yaw, 0.95);
+    const std::vector<Eigen::Vector3d> world =
+        test::observe(field.terrain, field.vegetation, T, 10000, 2.0, 10.0, -5.0, 5.0, rng);
+    const Pose3 T_world_sensor = T * T_base_sensor;
+    const Pose3 T_sensor_world = T_world_sensor.inverse();
+    std::vector<Eigen::Vector3f> sensor;
+    sensor.reserve(world.size());
+    for (const Eigen::Vector3d& q : world) sensor.push_back((T_sensor_world * q).cast<float>());
+    const UpdateTiming t = estimator.update(sensor, T_world_sensor, T, 0.1 * k);
+    sum.model_construction_ms += t.model_construction_ms;
+    sum.histogram_ms += t.histogram_ms;
+    sum.initialisation_ms += t.initialisation_ms;
+    sum.resampling_ms += t.resampling_ms;
+    sum.other_ms += t.other_ms;
+    sum.total_ms += t.total_ms;
+    peak_bytes = std::max(peak_bytes, estimator.memory_bytes());
+    peak_grid = std::max(peak_grid, estimator.grid().memory_bytes());
+    peak_tracked = std::max(peak_tracked, estimator.builder().tracked());
+    if (k % 1000 == 0) {
+      std::printf("%8d %12zu %12zu %12zu %10zu %10.2f\n", k, estimator.memory_bytes(),
+                  estimator.grid().memory_bytes(), estimator.builder().memory_bytes(),
+                  estimator.builder().tracked(), sum.total_ms / k);
+    }
+    // A long tour: gentle S-bends at 1.5 m/s.
+    yaw += 0.1 * 0.15 * std::sin(0.002 * k);
+    x += 0.15 * std::cos(yaw);
+    y += 0.15 * std::sin(yaw);
+  }
+  const double n = 10000.0;
+  std::printf("peak memory %zu B (grid %zu B), peak tracked points %zu\n", peak_bytes, peak_grid,
+              peak_tracked);
+  std::printf(
+      "mean ms per update: model %.3f, histogram %.3f, init %.3f, resample %.3f, "
+      "other %.3f, total %.3f\n",
+      sum.model_construction_ms / n, sum.histogram_ms / n, sum.initialisation_ms / n,
+      sum.resampling_ms / n, sum.other_ms / n, sum.total_ms / n);
+  CHECK(peak_tracked <= p.builder.max_tracked_points);
+}
