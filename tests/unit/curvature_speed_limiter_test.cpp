@@ -362,6 +362,48 @@ TEST_CASE("The profile fit is exact for quadratics, also at the ends and across 
   }
 }
 
+TEST_CASE("The propagated std of y'' matches a brute-force perturbation of the fit", "[limiter]") {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> jitter(0.0, 0.02);
+  std::uniform_real_distribution<double> sd(0.001, 0.05);
+  std::vector<double> s;
+  std::vector<double> h;
+  std::vector<double> h_std;
+  double x = 0.0;
+  for (int i = 0; i < 60; ++i) {
+    x += 0.03 + jitter(rng);  // non-uniform spacing
+    s.push_back(x);
+    h.push_back(0.1 * std::sin(3.0 * x));
+    h_std.push_back(sd(rng));
+  }
+  h[30] = kNaN;  // a gap: dropped from the fits around it
+  const double window = 0.25;
+  const undergrowth::detail::SpeedProfileFit fit =
+      undergrowth::detail::fit_height_profile(s, h, &h_std, window);
+  // The fit is linear in h: every y''_i changes by l_ij when h_j changes by 1.
+  std::vector<double> var(s.size(), 0.0);
+  for (std::size_t j = 0; j < s.size(); ++j) {
+    if (std::isnan(h[j])) continue;
+    std::vector<double> bumped = h;
+    bumped[j] += 1e-3;
+    const undergrowth::detail::SpeedProfileFit f2 =
+        undergrowth::detail::fit_height_profile(s, bumped, nullptr, window);
+    for (std::size_t i = 0; i < s.size(); ++i) {
+      if (!fit.known[i]) continue;
+      const double l = (f2.second[i] - fit.second[i]) / 1e-3;
+      var[i] += l * l * h_std[j] * h_std[j];
+    }
+  }
+  int checked = 0;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    if (!fit.known[i]) continue;
+    INFO("i = " << i);
+    CHECK(fit.second_std[i] == Approx(std::sqrt(var[i])).epsilon(1e-6));
+    ++checked;
+  }
+  CHECK(checked > 40);
+}
+
 TEST_CASE("A constant slope is only capped; a step is limited hard", "[limiter]") {
   SpeedLimiterParams p;
   p.v_cap = 5.0;
@@ -622,8 +664,8 @@ TEST_CASE("The command is never above the planner's speed", "[limiter]") {
 }
 
 TEST_CASE("Uncertain ground lowers the speed only when asked to", "[limiter]") {
-  const Grid<float> flat = make_grid<float>(200, 100, 0.1, [](const Position2&) { return 0.0; });
-  const std::vector<PathPose> path = straight({3, 5}, {10, 5});
+  const Grid<float> flat = make_grid<float>(100, 100, 0.1, [](const Position2&) { return 0.0; });
+  const std::vector<PathPose> path = straight({3, 5}, {6, 5});
   SpeedLimiterParams p;
   p.v_cap = 5.0;
   const CurvatureSpeedLimiter off(p, undergrowth::gator_wheel_layout());
@@ -634,9 +676,9 @@ TEST_CASE("Uncertain ground lowers the speed only when asked to", "[limiter]") {
   double previous = 5.0;
   for (double sd : {0.001, 0.005, 0.02, 0.05}) {
     const SpeedLimitResult r = on.limit(path, flat, ConstantStd{sd}, 5.0);
-    INFO("std " << sd << ": v " << r.v_max[40]);
-    CHECK(r.v_max[40] < previous);
-    previous = r.v_max[40];
+    INFO("std " << sd << ": v " << r.v_max[30]);
+    CHECK(r.v_max[30] < previous);
+    previous = r.v_max[30];
   }
   // A NaN std is unknown ground.
   const SpeedLimitResult unknown = on.limit(path, flat, ConstantStd{-1.0}, 5.0);
@@ -644,8 +686,8 @@ TEST_CASE("Uncertain ground lowers the speed only when asked to", "[limiter]") {
   // k scales the inflation: a larger k is slower.
   p.uncertainty_k = 3.0;
   const CurvatureSpeedLimiter strict(p, undergrowth::gator_wheel_layout());
-  CHECK(strict.limit(path, flat, ConstantStd{0.005}, 5.0).v_max[40] <
-        on.limit(path, flat, ConstantStd{0.005}, 5.0).v_max[40]);
+  CHECK(strict.limit(path, flat, ConstantStd{0.005}, 5.0).v_max[30] <
+        on.limit(path, flat, ConstantStd{0.005}, 5.0).v_max[30]);
 }
 
 TEST_CASE("A zero-length path gives one point at the cap", "[limiter]") {

@@ -127,14 +127,15 @@ inline SpeedProfileFit fit_height_profile(
     out.second[i] = theta(2) / (sigma * sigma);
     double var = 0.0;
     if (height_std != nullptr) {
-      // l_j = w_j * (A^-1 phi_j)_2 / sigma^2: sample j's weight in the fitted second derivative.
+      // l_j = w_j (A^-1 phi_j)_2 / sigma^2 = w_j phi_j . (A^-1 e_2) / sigma^2 (A is symmetric):
+      // sample j's weight in the fitted second derivative.
+      const Eigen::Vector3d row = ldlt.solve(Eigen::Vector3d::UnitZ());
       for (std::size_t j = lo; j < hi; ++j) {
         if (!sample_known(j)) continue;
         const double t = (s[j] - s[i]) / sigma;
         const double w = std::exp(-0.5 * t * t);
         const Eigen::Vector3d phi(1.0, t, 0.5 * t * t);
-        const Eigen::Vector3d g = ldlt.solve(phi);
-        const double l = w * g(2) / (sigma * sigma);
+        const double l = w * phi.dot(row) / (sigma * sigma);
         var += l * l * (*height_std)[j] * (*height_std)[j];
       }
     }
