@@ -16,6 +16,7 @@
 
 #include "dataset/atomic_file.hpp"
 #include "dataset/image_file.hpp"
+#include "dataset/json_writer.hpp"
 #include "dataset/raster.hpp"
 #include "render/render.hpp"
 #include "undergrowth/traits/eigen.hpp"
@@ -98,10 +99,6 @@ StageStats stats_of(std::vector<double> v) {
   s.median = percentile(v, 50.0);
   s.p95 = percentile(std::move(v), 95.0);
   return s;
-}
-
-std::string json_number(double v) {
-  return std::isfinite(v) ? fmt::format("{:.6g}", v) : std::string("null");
 }
 
 }  // namespace
@@ -208,47 +205,50 @@ std::string timing_json(const std::vector<UpdateTiming>& timings) {
       {"resampling", &UpdateTiming::resampling_ms},
       {"other", &UpdateTiming::other_ms},
       {"total", &UpdateTiming::total_ms}};
-  std::string s = fmt::format("{{\n  \"units\": \"ms\",\n  \"updates\": {},\n  \"stages\": {{\n",
-                              timings.size());
-  for (std::size_t i = 0; i < std::size(stages); ++i) {
+  apps::JsonWriter w;
+  w.begin_object().key("units").value("ms").key("updates").value(timings.size());
+  w.key("stages").begin_object();
+  for (const auto& [name, field] : stages) {
     std::vector<double> v;
     v.reserve(timings.size());
-    for (const UpdateTiming& t : timings) v.push_back(t.*(stages[i].second));
+    for (const UpdateTiming& t : timings) v.push_back(t.*field);
     const StageStats st = stats_of(v);
-    s += fmt::format("    \"{}\": {{\"median\": {}, \"mean\": {}, \"p95\": {}}}{}\n",
-                     stages[i].first, json_number(st.median), json_number(st.mean),
-                     json_number(st.p95), i + 1 < std::size(stages) ? "," : "");
+    w.key(name).begin_object();
+    w.key("median").value(st.median).key("mean").value(st.mean).key("p95").value(st.p95);
+    w.end_object();
   }
-  s += "  },\n  \"per_update\": [\n";
-  for (std::size_t k = 0; k < timings.size(); ++k) {
-    const UpdateTiming& t = timings[k];
-    s += fmt::format("    [{}, {}, {}, {}, {}, {}]{}\n", json_number(t.model_construction_ms),
-                     json_number(t.histogram_ms), json_number(t.initialisation_ms),
-                     json_number(t.resampling_ms), json_number(t.other_ms), json_number(t.total_ms),
-                     k + 1 < timings.size() ? "," : "");
+  w.end_object();
+  w.key("per_update_columns").begin_array();
+  for (const auto& stage : stages) w.value(stage.first);
+  w.end_array();
+  w.key("per_update").begin_array();
+  for (const UpdateTiming& t : timings) {
+    w.begin_array();
+    for (const auto& stage : stages) w.value(t.*(stage.second));
+    w.end_array();
   }
-  s += "  ],\n  \"per_update_columns\": [\"model_construction\", \"histogram_construction\", "
-       "\"new_sample_initialisation\", \"resampling\", \"other\", \"total\"]\n}\n";
-  return s;
+  w.end_array().end_object();
+  return w.str();
 }
 
 std::string metrics_json(const PipelineResult& result) {
-  std::string s = "{\n  \"units\": \"mm\",\n  \"error\": \"estimate - truth\",\n";
+  apps::JsonWriter w;
+  w.begin_object().key("units").value("mm").key("error").value("estimate - truth");
   const std::size_t cells = result.metrics.empty() ? 0 : result.metrics.begin()->second.cells;
-  s += fmt::format(
-      "  \"cells\": {},\n  \"cells_observed_without_estimate\": {},\n  \"methods\": {{\n", cells,
-      result.cells_observed_without_estimate);
-  std::size_t i = 0;
+  w.key("cells").value(cells);
+  w.key("cells_observed_without_estimate").value(result.cells_observed_without_estimate);
+  w.key("methods").begin_object();
   for (const char* name : {"mean", "median", "minimum", "proposed"}) {
     const auto it = result.metrics.find(name);
     if (it == result.metrics.end()) continue;
     const ErrorMetrics& m = it->second;
-    s += fmt::format("    \"{}\": {{\"me\": {}, \"rmse\": {}, \"p95\": {}}}{}\n", name,
-                     json_number(1000.0 * m.mean_error), json_number(1000.0 * m.rmse),
-                     json_number(1000.0 * m.p95_abs_error), ++i < result.metrics.size() ? "," : "");
+    w.key(name).begin_object();
+    w.key("me").value(1000.0 * m.mean_error).key("rmse").value(1000.0 * m.rmse);
+    w.key("p95").value(1000.0 * m.p95_abs_error);
+    w.end_object();
   }
-  s += "  }\n}\n";
-  return s;
+  w.end_object().end_object();
+  return w.str();
 }
 
 void write_run_outputs(const std::filesystem::path& out, const PipelineResult& result) {
