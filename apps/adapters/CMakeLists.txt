@@ -8,6 +8,6 @@ add_library(undergrowth_adapters STATIC
   visual_odometry.cpp)
 target_include_directories(undergrowth_adapters PUBLIC "${PROJECT_SOURCE_DIR}/apps")
 target_link_libraries(undergrowth_adapters
-  PUBLIC undergrowth::undergrowth opencv_core
+  PUBLIC undergrowth::undergrowth undergrowth_dataset opencv_core
   PRIVATE opencv_imgproc opencv_calib3d opencv_features2d opencv_video yaml-cpp)
 undergrowth_target_defaults(undergrowth_adapters)

@@ -14,6 +14,8 @@
 #include <opencv2/imgproc.hpp>
 #include <yaml-cpp/yaml.h>
 
+#include "dataset/dataset.hpp"
+
 namespace undergrowth::apps {
 namespace {
 
@@ -151,7 +153,7 @@ cv::Mat ros_matrix(
   return m;
 }
 
-CameraIntrinsics read_ros_camera(const std::string& path, cv::Size& size) {
+RawCamera read_ros_camera(const std::string& path, cv::Size& size) {
   YAML::Node root;
   try {
     root = YAML::Load(read_text(path));
@@ -167,7 +169,7 @@ CameraIntrinsics read_ros_camera(const std::string& path, cv::Size& size) {
   } catch (const YAML::Exception&) {
     fail(path, "image_width and image_height must be integers");
   }
-  CameraIntrinsics camera;
+  RawCamera camera;
   camera.K = cv::Matx33d(ros_matrix(root, path, "camera_matrix", 3, 3));
   camera.D = root["distortion_coefficients"]
                  ? ros_matrix(root, path, "distortion_coefficients", -1, 0)
@@ -206,10 +208,10 @@ void RectifiedStereo::validate() const {
   require(std::isfinite(baseline) && baseline > 0.0, "baseline must be finite and > 0 [m]");
 }
 
-StereoCalibration load_opencv_stereo_calibration(const std::string& path,
-                                                 const std::string& extrinsics_path) {
+RawStereoCalibration load_opencv_stereo_calibration(const std::string& path,
+                                                    const std::string& extrinsics_path) {
   const cv::FileStorage fs = open_storage(path);
-  StereoCalibration calibration;
+  RawStereoCalibration calibration;
   calibration.source = extrinsics_path.empty() ? path : path + " + " + extrinsics_path;
   calibration.image_size = read_size(fs, path);
   if (calibration.image_size.width <= 0 || calibration.image_size.height <= 0) {
@@ -232,9 +234,9 @@ StereoCalibration load_opencv_stereo_calibration(const std::string& path,
   return calibration;
 }
 
-StereoCalibration load_ros_stereo_calibration(const std::string& left_path,
-                                              const std::string& right_path) {
-  StereoCalibration calibration;
+RawStereoCalibration load_ros_stereo_calibration(const std::string& left_path,
+                                                 const std::string& right_path) {
+  RawStereoCalibration calibration;
   calibration.source = left_path + " + " + right_path;
   cv::Size right_size;
   calibration.left = read_ros_camera(left_path, calibration.image_size);
@@ -253,7 +255,7 @@ StereoRectifier::StereoRectifier(const RectifiedStereo& rectified)
   rectified_.validate();
 }
 
-StereoRectifier::StereoRectifier(const StereoCalibration& calibration, double alpha)
+StereoRectifier::StereoRectifier(const RawStereoCalibration& calibration, double alpha)
     : input_size_(calibration.image_size), identity_(false) {
   const std::string& source =
       calibration.source.empty() ? "stereo calibration" : calibration.source;

@@ -25,6 +25,8 @@
 
 namespace undergrowth::apps {
 
+struct StereoCalibration;  // dataset/dataset.hpp: the dataset's `stereo` block
+
 /// Pinhole model of a rectified, horizontal stereo pair (the dataset's `stereo` block). The right
 /// camera sits at +baseline along the left camera's x axis; a point at depth z [m] seen at left
 /// column u appears at right column u - d with disparity d = fx * baseline / z [px].
@@ -42,6 +44,10 @@ struct RectifiedStereo {
   [[nodiscard]] cv::Size size() const noexcept { return {width, height}; }
 };
 
+/// The dataset's `stereo` block (dataset/dataset.hpp) as a RectifiedStereo.
+/// @throws std::invalid_argument on a bad block (RectifiedStereo::validate).
+RectifiedStereo rectified_stereo(const StereoCalibration& block);
+
 /// Distortion models understood for raw pairs.
 enum class DistortionModel {
   kPlumbBob,     ///< OpenCV's radial-tangential model (4, 5, 8, 12 or 14 coefficients).
@@ -49,7 +55,7 @@ enum class DistortionModel {
 };
 
 /// One camera of a raw pair.
-struct CameraIntrinsics {
+struct RawCamera {
   cv::Matx33d K = cv::Matx33d::eye();                  ///< Camera matrix [px].
   cv::Mat D;                                           ///< Distortion, 1xN CV_64F; may be empty.
   DistortionModel model = DistortionModel::kPlumbBob;  ///< How D is interpreted.
@@ -58,10 +64,10 @@ struct CameraIntrinsics {
 };
 
 /// Full calibration of a raw (unrectified) stereo pair.
-struct StereoCalibration {
-  cv::Size image_size;     ///< Raw image size [px]; both cameras.
-  CameraIntrinsics left;   ///< The left (reference) camera.
-  CameraIntrinsics right;  ///< The right camera.
+struct RawStereoCalibration {
+  cv::Size image_size;  ///< Raw image size [px]; both cameras.
+  RawCamera left;       ///< The left (reference) camera.
+  RawCamera right;      ///< The right camera.
   /// Extrinsics in cv::stereoCalibrate's convention: p_right = R * p_left + T, T in metres.
   /// Unused when both cameras carry R_rect_camera and P_rect (ROS files).
   cv::Matx33d R = cv::Matx33d::eye();
@@ -75,15 +81,15 @@ struct StereoCalibration {
 /// and an extrinsics file (give both). The `%YAML:1.0` first line may be missing. T must be in
 /// metres: every distance downstream (points, baseline) comes out in T's unit.
 /// @throws std::runtime_error naming the file and the missing or malformed entry.
-StereoCalibration load_opencv_stereo_calibration(const std::string& path,
-                                                 const std::string& extrinsics_path = {});
+RawStereoCalibration load_opencv_stereo_calibration(const std::string& path,
+                                                    const std::string& extrinsics_path = {});
 
 /// Reads a pair of ROS camera_info YAML files (image_width, image_height, camera_matrix,
 /// distortion_model, distortion_coefficients, rectification_matrix, projection_matrix).
 /// The baseline is -P_right(0,3) / P_right(0,0) [m].
 /// @throws std::runtime_error naming the file and the missing or malformed entry.
-StereoCalibration load_ros_stereo_calibration(const std::string& left_path,
-                                              const std::string& right_path);
+RawStereoCalibration load_ros_stereo_calibration(const std::string& left_path,
+                                                 const std::string& right_path);
 
 /// Maps raw (or already rectified) image pairs onto a rectified pair and owns the resulting
 /// pinhole model. Immutable after construction: `rectify` is const and safe from several threads.
@@ -96,7 +102,7 @@ class StereoRectifier {
   /// Rectifier for a raw pair. Without ROS R/P the rectification comes from cv::stereoRectify
   /// (CALIB_ZERO_DISPARITY, `alpha` as there: 0 keeps only valid pixels, 1 keeps all of them).
   /// @throws std::runtime_error (naming calibration.source) on a non-horizontal or degenerate rig.
-  explicit StereoRectifier(const StereoCalibration& calibration, double alpha = 0.0);
+  explicit StereoRectifier(const RawStereoCalibration& calibration, double alpha = 0.0);
 
   /// The rectified pinhole model (its size is the rectified image size).
   [[nodiscard]] const RectifiedStereo& rectified() const noexcept { return rectified_; }

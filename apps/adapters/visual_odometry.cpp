@@ -6,6 +6,7 @@
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <opencv2/calib3d.hpp>
@@ -13,6 +14,7 @@
 #include <opencv2/video/tracking.hpp>
 
 #include "adapters/stereo_points.hpp"
+#include "dataset/dataset.hpp"
 
 namespace undergrowth::apps {
 namespace {
@@ -62,6 +64,55 @@ float sample_disparity(const cv::Mat& disparity, const cv::Point2f& p, double ma
 
 }  // namespace
 
+StereoVisualOdometry::Features StereoVisualOdometry::select(const Features& features,
+                                                            const std::vector<int>& indices) {
+  Features out;
+  for (int i : indices) {
+    out.landmarks.push_back(features.landmarks[static_cast<std::size_t>(i)]);
+    out.pixels.push_back(features.pixels[static_cast<std::size_t>(i)]);
+  }
+  return out;
+}
+
+std::vector<double> StereoVisualOdometry::reprojection_errors(const Features& features,
+                                                              const cv::Vec3d& rvec,
+                                                              const cv::Vec3d& tvec) const {
+  std::vector<double> errors(features.pixels.size(), std::numeric_limits<double>::infinity());
+  if (features.pixels.empty()) return errors;
+  std::vector<cv::Point2f> projected;
+  cv::projectPoints(features.landmarks, rvec, tvec, K_, cv::noArray(), projected);
+  cv::Matx33d R;
+  cv::Rodrigues(rvec, R);
+  for (std::size_t i = 0; i < errors.size(); ++i) {
+    const cv::Point3f& p = features.landmarks[i];
+    const double z = R(2, 0) * p.x + R(2, 1) * p.y + R(2, 2) * p.z + tvec(2);
+    if (!(z > 0.0)) continue;  // behind the camera: never an inlier
+    errors[i] = cv::norm(projected[i] - features.pixels[i]);
+  }
+  return errors;
+}
+
+double StereoVisualOdometry::mean_reprojection_error(const Features& features,
+                                                     const cv::Vec3d& rvec,
+                                                     const cv::Vec3d& tvec) const {
+  const std::vector<double> errors = reprojection_errors(features, rvec, tvec);
+  double sum = 0.0;
+  for (double e : errors) sum += e;
+  return errors.empty() ? std::numeric_limits<double>::infinity()
+                        : sum / static_cast<double>(errors.size());
+}
+
+std::vector<int> StereoVisualOdometry::reprojection_inliers(const Features& features,
+                                                            const cv::Vec3d& rvec,
+                                                            const cv::Vec3d& tvec) const {
+  const std::vector<double> errors = reprojection_errors(features, rvec, tvec);
+  std::vector<int> inliers;
+  for (std::size_t i = 0; i < errors.size(); ++i) {
+    if (errors[i] <= params_.ransac_reprojection_error) inliers.push_back(static_cast<int>(i));
+  }
+  return inliers;
+}
+
 void VoParams::validate() const {
   require(max_features > 0, "VoParams: max_features must be > 0");
   require(feature_quality > 0.0 && feature_quality < 1.0, "VoParams: feature_quality in (0, 1)");
@@ -91,7 +142,8 @@ StereoVisualOdometry::StereoVisualOdometry(const RectifiedStereo& camera,
   K_ = cv::Matx33d(camera_.fx, 0.0, camera_.cx, 0.0, camera_.fy, camera_.cy, 0.0, 0.0, 1.0);
 }
 
-void StereoVisualOdometry::start_keyframe(const cv::Mat& gray, const cv::Mat& disparity) {
+StereoVisualOdometry::Features StereoVisualOdometry::detect(const cv::Mat& gray,
+                                                            const cv::Mat& disparity) const {
   // Corners only where the disparity gives a depth in [min_depth, max_depth].
   const double fb = camera_.fx * camera_.baseline;
   const float d_min = static_cast<float>(fb / params_.max_depth);
@@ -105,18 +157,18 @@ void StereoVisualOdometry::start_keyframe(const cv::Mat& gray, const cv::Mat& di
   std::vector<cv::Point2f> corners;
   cv::goodFeaturesToTrack(gray, corners, params_.max_features, params_.feature_quality,
                           params_.min_feature_distance, mask, 3);
-  landmarks_.clear();
-  tracks_.clear();
+  Features features;
   for (const cv::Point2f& p : corners) {
     const float d = sample_disparity(disparity, p, params_.max_disparity_step);
     if (!(d >= d_min && d <= d_max)) continue;
+    // Rectified pinhole: z = fx B / d.
     const double z = fb / static_cast<double>(d);
-    landmarks_.emplace_back(static_cast<float>((p.x - camera_.cx) * z / camera_.fx),
-                            static_cast<float>((p.y - camera_.cy) * z / camera_.fy),
-                            static_cast<float>(z));
-    tracks_.push_back(p);
+    features.landmarks.emplace_back(static_cast<float>((p.x - camera_.cx) * z / camera_.fx),
+                                    static_cast<float>((p.y - camera_.cy) * z / camera_.fy),
+                                    static_cast<float>(z));
+    features.pixels.push_back(p);
   }
-  keyframe_features_ = landmarks_.size();
+  return features;
 }
 
 const VoFrame& StereoVisualOdometry::process(const cv::Mat& left_rectified,
@@ -132,92 +184,108 @@ const VoFrame& StereoVisualOdometry::process(const cv::Mat& left_rectified,
   }
 
   VoFrame frame;
-  Eigen::Isometry3d T_rect0_current = Eigen::Isometry3d::Identity();
   if (frames_.empty()) {
-    start_keyframe(gray, disparity);
+    tracked_ = detect(gray, disparity);
+    keyframe_features_ = tracked_.landmarks.size();
+    source_gray_ = gray.clone();
     frame.keyframe = true;
-    frame.tracks = static_cast<int>(tracks_.size());
-  } else {
-    // KLT from the previous image, kept only when tracking back lands where it started.
+    frame.tracks = static_cast<int>(tracked_.landmarks.size());
+    return record(frame, Eigen::Isometry3d::Identity());
+  }
+
+  // KLT from the source image (where the tracks were last seen), kept only when tracking back
+  // lands within max_flow_error of where it started.
+  Features kept;
+  if (!tracked_.pixels.empty()) {
     std::vector<cv::Point2f> forward, backward;
     std::vector<unsigned char> ok_forward, ok_backward;
     std::vector<float> error;
     const cv::Size window(params_.klt_window, params_.klt_window);
     const cv::TermCriteria stop(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 30, 0.01);
-    if (!tracks_.empty()) {
-      cv::calcOpticalFlowPyrLK(previous_gray_, gray, tracks_, forward, ok_forward, error, window,
-                               params_.klt_levels, stop);
-      cv::calcOpticalFlowPyrLK(gray, previous_gray_, forward, backward, ok_backward, error, window,
-                               params_.klt_levels, stop);
-    }
-    std::vector<cv::Point3f> kept_landmarks;
-    std::vector<cv::Point2f> kept_tracks;
+    cv::calcOpticalFlowPyrLK(source_gray_, gray, tracked_.pixels, forward, ok_forward, error,
+                             window, params_.klt_levels, stop);
+    cv::calcOpticalFlowPyrLK(gray, source_gray_, forward, backward, ok_backward, error, window,
+                             params_.klt_levels, stop);
     const float max_error2 = static_cast<float>(params_.max_flow_error * params_.max_flow_error);
     const cv::Rect inside(0, 0, gray.cols, gray.rows);
-    for (std::size_t i = 0; i < tracks_.size(); ++i) {
+    for (std::size_t i = 0; i < tracked_.pixels.size(); ++i) {
       if (!ok_forward[i] || !ok_backward[i] || !inside.contains(forward[i])) continue;
-      const cv::Point2f back = backward[i] - tracks_[i];
+      const cv::Point2f back = backward[i] - tracked_.pixels[i];
       if (back.dot(back) > max_error2) continue;
-      kept_landmarks.push_back(landmarks_[i]);
-      kept_tracks.push_back(forward[i]);
+      kept.landmarks.push_back(tracked_.landmarks[i]);
+      kept.pixels.push_back(forward[i]);
     }
-    landmarks_.swap(kept_landmarks);
-    tracks_.swap(kept_tracks);
-    frame.tracks = static_cast<int>(tracks_.size());
+  }
+  frame.tracks = static_cast<int>(kept.pixels.size());
+  frame.tracked = false;  // until the pose is verified
 
-    // Constant-velocity prediction: the fallback and PnP's starting point.
-    const Eigen::Isometry3d T_rect0_predicted = T_rect0_previous_ * T_previous_current_;
-    bool tracked = false;
-    if (static_cast<int>(tracks_.size()) >= params_.min_inliers) {
-      const Eigen::Isometry3d T_current_keyframe = T_rect0_predicted.inverse() * T_rect0_keyframe_;
-      cv::Vec3d rvec, tvec;
-      rt_from_isometry(T_current_keyframe, rvec, tvec);
-      std::vector<int> inliers;
-      const bool solved = cv::solvePnPRansac(
-          landmarks_, tracks_, K_, cv::noArray(), rvec, tvec, true, params_.ransac_iterations,
-          static_cast<float>(params_.ransac_reprojection_error), params_.ransac_confidence, inliers,
-          cv::SOLVEPNP_ITERATIVE);
-      if (solved && static_cast<int>(inliers.size()) >= params_.min_inliers &&
-          cv::checkRange(rvec) && cv::checkRange(tvec)) {
+  // Constant-velocity prediction: the fallback, and PnP's starting point.
+  const Eigen::Isometry3d T_rect0_predicted = T_rect0_previous_ * T_previous_current_;
+  Eigen::Isometry3d T_rect0_current = T_rect0_predicted;
+  if (static_cast<int>(kept.pixels.size()) >= params_.min_inliers) {
+    // The predicted pose T_current_keyframe, as OpenCV's (rvec, tvec).
+    cv::Vec3d predicted_r, predicted_t;
+    rt_from_isometry(T_rect0_predicted.inverse() * T_rect0_keyframe_, predicted_r, predicted_t);
+    cv::Vec3d rvec = predicted_r, tvec = predicted_t;
+    std::vector<int> inliers;
+    const bool solved = cv::solvePnPRansac(kept.landmarks, kept.pixels, K_, cv::noArray(), rvec,
+                                           tvec, false, params_.ransac_iterations,
+                                           static_cast<float>(params_.ransac_reprojection_error),
+                                           params_.ransac_confidence, inliers, cv::SOLVEPNP_EPNP);
+    if (solved && static_cast<int>(inliers.size()) >= params_.min_inliers) {
+      // RANSAC's final fit can land in a wrong minimum (seen on near-planar ground scenes):
+      // refine from whichever of its answer and the prediction explains the inliers better,
+      // then recount the inliers under the refined pose.
+      Features inlier = select(kept, inliers);
+      const double error_ransac = mean_reprojection_error(inlier, rvec, tvec);
+      const double error_predicted = mean_reprojection_error(inlier, predicted_r, predicted_t);
+      if (!(error_ransac <= error_predicted)) {
+        rvec = predicted_r;
+        tvec = predicted_t;
+      }
+      if (params_.refine) {
+        cv::solvePnPRefineLM(inlier.landmarks, inlier.pixels, K_, cv::noArray(), rvec, tvec);
+      }
+      inliers = reprojection_inliers(kept, rvec, tvec);
+      if (static_cast<int>(inliers.size()) >= params_.min_inliers && cv::checkRange(rvec) &&
+          cv::checkRange(tvec)) {
         // Outliers are bad tracks or moving things: drop them for good.
-        std::vector<cv::Point3f> inlier_landmarks;
-        std::vector<cv::Point2f> inlier_tracks;
-        for (int i : inliers) {
-          inlier_landmarks.push_back(landmarks_[static_cast<std::size_t>(i)]);
-          inlier_tracks.push_back(tracks_[static_cast<std::size_t>(i)]);
-        }
-        landmarks_.swap(inlier_landmarks);
-        tracks_.swap(inlier_tracks);
-        if (params_.refine) {
-          cv::solvePnPRefineLM(landmarks_, tracks_, K_, cv::noArray(), rvec, tvec);
-        }
-        tracked = true;
+        frame.tracked = true;
         frame.inliers = static_cast<int>(inliers.size());
         T_rect0_current = T_rect0_keyframe_ * isometry_from_rt(rvec, tvec).inverse();
+        tracked_ = select(kept, inliers);
+        source_gray_ = gray.clone();
       }
     }
-    if (!tracked) {
-      T_rect0_current = T_rect0_predicted;
-      ++fallback_frames_;
-    }
-    frame.tracked = tracked;
+  }
+  if (!frame.tracked) ++fallback_frames_;
 
-    const double needed =
-        std::max(static_cast<double>(params_.keyframe_min_tracks),
-                 params_.keyframe_min_fraction * static_cast<double>(keyframe_features_));
-    if (!tracked || static_cast<double>(tracks_.size()) < needed) {
+  // A new keyframe when too few tracks survive (or tracking failed), provided this image gives
+  // enough features; otherwise the old tracks stay, to be tracked from their source image into
+  // the next frame (a blank or blurred frame is skipped over, not tracked from).
+  const double needed =
+      std::max(static_cast<double>(params_.keyframe_min_tracks),
+               params_.keyframe_min_fraction * static_cast<double>(keyframe_features_));
+  if (!frame.tracked || static_cast<double>(tracked_.pixels.size()) < needed) {
+    Features fresh = detect(gray, disparity);
+    if (static_cast<int>(fresh.pixels.size()) >= params_.min_inliers &&
+        (!frame.tracked || fresh.pixels.size() > tracked_.pixels.size())) {
+      tracked_ = std::move(fresh);
+      keyframe_features_ = tracked_.pixels.size();
       T_rect0_keyframe_ = T_rect0_current;
-      start_keyframe(gray, disparity);
+      source_gray_ = gray.clone();
       frame.keyframe = true;
     }
-    T_previous_current_ = T_rect0_previous_.inverse() * T_rect0_current;
   }
-  if (frames_.empty()) T_rect0_keyframe_ = T_rect0_current;
-  T_rect0_previous_ = T_rect0_current;
-  previous_gray_ = gray.clone();
+  return record(frame, T_rect0_current);
+}
 
-  // Report in the physical left camera frame: T_left0_leftk = T_left_rect T_rect0_rectk
-  // T_rect_left.
+const VoFrame& StereoVisualOdometry::record(VoFrame frame,
+                                            const Eigen::Isometry3d& T_rect0_current) {
+  if (!frames_.empty()) T_previous_current_ = T_rect0_previous_.inverse() * T_rect0_current;
+  T_rect0_previous_ = T_rect0_current;
+  // Reported in the physical left camera frame: T_left0_leftk = T_left_rect T_rect0_rectk
+  // T_left_rect^-1.
   frame.T_cam0_cam = T_left_rect_ * T_rect0_current * T_left_rect_.inverse();
   frames_.push_back(frame);
   return frames_.back();
@@ -241,6 +309,22 @@ std::vector<Eigen::Isometry3d> base_poses_from_camera(
     poses.push_back(T_world_base0 * T_base_sensor * T * T_sensor_base);
   }
   return poses;
+}
+
+void write_tum_trajectory(const std::filesystem::path& file,
+                          const std::vector<double>& timestamps,
+                          const std::vector<Eigen::Isometry3d>& T_world_base) {
+  if (timestamps.size() != T_world_base.size()) {
+    throw std::invalid_argument("write_tum_trajectory: " + std::to_string(timestamps.size()) +
+                                " timestamps for " + std::to_string(T_world_base.size()) +
+                                " poses");
+  }
+  std::vector<TimedPose> poses(timestamps.size());
+  for (std::size_t k = 0; k < poses.size(); ++k) {
+    poses[k].timestamp = timestamps[k];
+    poses[k].T_world_base = T_world_base[k];
+  }
+  write_tum_poses(file, poses);
 }
 
 }  // namespace undergrowth::apps

@@ -5,14 +5,21 @@
 /// Stereo visual odometry on rectified pairs. Keyframe-based: corners (cv::goodFeaturesToTrack)
 /// of a keyframe get their 3-D position from the keyframe's disparity, are tracked frame to frame
 /// with pyramidal KLT (forward-backward checked), and each frame's pose relative to the keyframe
-/// comes from cv::solvePnPRansac on those 3-D/2-D pairs, refined by cv::solvePnPRefineLM on the
-/// inliers. A new keyframe starts when too few tracks survive. Frames where the pose cannot be
-/// estimated (too few features or inliers) fall back to constant velocity and are counted.
+/// comes from cv::solvePnPRansac (EPnP) on those 3-D/2-D pairs, refined by cv::solvePnPRefineLM
+/// on the inliers and verified by recounting them. A new keyframe starts when too few tracks
+/// survive. Measuring against the keyframe rather than the previous frame keeps errors from
+/// adding up every frame.
+///
+/// Robustness: a frame whose pose cannot be estimated (too few tracks or inliers) takes the
+/// constant-velocity prediction and is counted (fallback_frames()). If that frame also yields too
+/// few features for a new keyframe (blank, blurred, overexposed), the old tracks are kept and
+/// tracked from their last good image into the next frame.
 ///
 /// Poses are of the LEFT camera (OpenCV frame: x right, y down, z forward), relative to the
 /// first frame: T_cam0_camk maps points of camera k into camera 0.
 
 #include <cstddef>
+#include <filesystem>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -78,16 +85,31 @@ class StereoVisualOdometry {
   [[nodiscard]] std::size_t fallback_frames() const noexcept { return fallback_frames_; }
 
  private:
-  void start_keyframe(const cv::Mat& gray, const cv::Mat& disparity);
+  struct Features {
+    std::vector<cv::Point3f> landmarks;  ///< In the keyframe's rectified frame [m].
+    std::vector<cv::Point2f> pixels;     ///< Where they were last seen, in source_gray_ [px].
+  };
+  [[nodiscard]] Features detect(const cv::Mat& gray, const cv::Mat& disparity) const;
+  [[nodiscard]] static Features select(const Features& features, const std::vector<int>& indices);
+  /// Pixel distance of each projected landmark from its track; infinity behind the camera.
+  [[nodiscard]] std::vector<double> reprojection_errors(const Features& features,
+                                                        const cv::Vec3d& rvec,
+                                                        const cv::Vec3d& tvec) const;
+  [[nodiscard]] double mean_reprojection_error(const Features& features,
+                                               const cv::Vec3d& rvec,
+                                               const cv::Vec3d& tvec) const;
+  [[nodiscard]] std::vector<int> reprojection_inliers(const Features& features,
+                                                      const cv::Vec3d& rvec,
+                                                      const cv::Vec3d& tvec) const;
+  const VoFrame& record(VoFrame frame, const Eigen::Isometry3d& T_rect0_current);
 
   RectifiedStereo camera_;
   VoParams params_;
   Eigen::Isometry3d T_left_rect_ = Eigen::Isometry3d::Identity();
   cv::Matx33d K_;
 
-  cv::Mat previous_gray_;
-  std::vector<cv::Point3f> landmarks_;  ///< In the keyframe's rectified frame [m].
-  std::vector<cv::Point2f> tracks_;     ///< Their positions in the previous image [px].
+  Features tracked_;
+  cv::Mat source_gray_;  ///< The image tracked_.pixels refer to (the last usable frame).
   std::size_t keyframe_features_ = 0;
   Eigen::Isometry3d T_rect0_keyframe_ = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d T_rect0_previous_ = Eigen::Isometry3d::Identity();
@@ -105,5 +127,13 @@ std::vector<Eigen::Isometry3d> base_poses_from_camera(
     const std::vector<Eigen::Isometry3d>& T_cam0_cam,
     const Eigen::Isometry3d& T_base_sensor,
     const Eigen::Isometry3d& T_world_base0 = Eigen::Isometry3d::Identity());
+
+/// Writes base poses as a TUM trajectory (dataset/dataset.hpp's write_tum_poses: atomic, full
+/// precision), the k-th pose with the k-th timestamp [s].
+/// @throws std::invalid_argument if the counts differ; std::runtime_error if the file cannot be
+/// written.
+void write_tum_trajectory(const std::filesystem::path& file,
+                          const std::vector<double>& timestamps,
+                          const std::vector<Eigen::Isometry3d>& T_world_base);
 
 }  // namespace undergrowth::apps

@@ -28,8 +28,8 @@ using Catch::Matchers::Contains;
 using undergrowth::apps::compute_points;
 using undergrowth::apps::load_opencv_stereo_calibration;
 using undergrowth::apps::load_ros_stereo_calibration;
+using undergrowth::apps::RawStereoCalibration;
 using undergrowth::apps::RectifiedStereo;
-using undergrowth::apps::StereoCalibration;
 using undergrowth::apps::StereoMatcher;
 using undergrowth::apps::StereoParams;
 using undergrowth::apps::StereoPoints;
@@ -289,8 +289,8 @@ TEST_CASE("Images that do not fit the calibration throw, naming the image", "[st
 namespace {
 
 // A raw rig: two distorted cameras, the right one rotated slightly and 0.5 m to the right.
-StereoCalibration raw_rig() {
-  StereoCalibration cal;
+RawStereoCalibration raw_rig() {
+  RawStereoCalibration cal;
   cal.image_size = cv::Size(200, 150);
   cal.left.K = cv::Matx33d(160.0, 0.0, 101.0, 0.0, 158.0, 74.0, 0.0, 0.0, 1.0);
   cal.right.K = cv::Matx33d(163.0, 0.0, 98.0, 0.0, 161.0, 77.0, 0.0, 0.0, 1.0);
@@ -305,8 +305,11 @@ StereoCalibration raw_rig() {
 
 // Renders what one raw camera sees of a textured plane z = depth in the LEFT camera frame.
 // T_cam_left maps left-frame points into this camera's frame.
-cv::Mat render_plane(
-    const cv::Mat& texture, double texel, const StereoCalibration& cal, bool right, double depth) {
+cv::Mat render_plane(const cv::Mat& texture,
+                     double texel,
+                     const RawStereoCalibration& cal,
+                     bool right,
+                     double depth) {
   const cv::Matx33d& K = right ? cal.right.K : cal.left.K;
   const cv::Mat& D = right ? cal.right.D : cal.left.D;
   const cv::Matx33d R = right ? cal.R : cv::Matx33d::eye();
@@ -339,7 +342,7 @@ cv::Mat render_plane(
 }
 
 // `cal` is the rig that renders the images (the truth); `rectifier` what the loader made of it.
-void check_raw_plane(const StereoRectifier& rectifier, const StereoCalibration& cal) {
+void check_raw_plane(const StereoRectifier& rectifier, const RawStereoCalibration& cal) {
   const double depth = 3.0;
   const double texel = 0.006;  // ~ half a pixel at 3 m, 160 px focal length
   const cv::Mat texture = random_texture(1200, 1600, 21, 1.5);
@@ -364,7 +367,7 @@ void check_raw_plane(const StereoRectifier& rectifier, const StereoCalibration& 
 }  // namespace
 
 TEST_CASE("Raw pairs are rectified with cv::stereoRectify and give left-frame points", "[stereo]") {
-  const StereoCalibration cal = raw_rig();
+  const RawStereoCalibration cal = raw_rig();
   const StereoRectifier rectifier(cal);
   CHECK_FALSE(rectifier.is_identity());
   CHECK(rectifier.input_size() == cal.image_size);
@@ -373,20 +376,20 @@ TEST_CASE("Raw pairs are rectified with cv::stereoRectify and give left-frame po
   check_raw_plane(rectifier, cal);
 
   SECTION("a left-right swapped rig is refused") {
-    StereoCalibration swapped = cal;
+    RawStereoCalibration swapped = cal;
     swapped.T = -swapped.T;
     swapped.source = "swapped.yaml";
     CHECK_THROWS_WITH(StereoRectifier(swapped), Contains("swapped.yaml") && Contains("+x"));
   }
   SECTION("a vertical rig is refused") {
-    StereoCalibration vertical = cal;
+    RawStereoCalibration vertical = cal;
     vertical.T = cv::Vec3d(0.0, -0.5, 0.0);
     CHECK_THROWS_WITH(StereoRectifier(vertical), Contains("vertical"));
   }
 }
 
 TEST_CASE("OpenCV FileStorage calibrations load", "[stereo]") {
-  const StereoCalibration cal = raw_rig();
+  const RawStereoCalibration cal = raw_rig();
   const std::string path = temp_path("opencv_calibration.yaml");
   {
     cv::FileStorage out(path, cv::FileStorage::WRITE);
@@ -395,7 +398,7 @@ TEST_CASE("OpenCV FileStorage calibrations load", "[stereo]") {
     out << "K2" << cv::Mat(cal.right.K) << "D2" << cal.right.D;
     out << "R" << cv::Mat(cal.R) << "T" << cv::Mat(cal.T);
   }
-  const StereoCalibration loaded = load_opencv_stereo_calibration(path);
+  const RawStereoCalibration loaded = load_opencv_stereo_calibration(path);
   CHECK(loaded.image_size == cal.image_size);
   CHECK(cv::norm(cv::Mat(loaded.left.K), cv::Mat(cal.left.K)) < 1e-12);
   CHECK(cv::norm(cv::Mat(loaded.right.K), cv::Mat(cal.right.K)) < 1e-12);
@@ -419,7 +422,7 @@ TEST_CASE("OpenCV FileStorage calibrations load", "[stereo]") {
                "R: !!opencv-matrix\n  rows: 3\n  cols: 3\n  dt: d\n"
                "  data: [1, 0, 0, 0, 1, 0, 0, 0, 1]\n"
                "T: [-0.75, 0, 0]\n");
-    const StereoCalibration split = load_opencv_stereo_calibration(intrinsics, extrinsics);
+    const RawStereoCalibration split = load_opencv_stereo_calibration(intrinsics, extrinsics);
     CHECK(split.image_size == cv::Size(200, 150));
     CHECK(split.left.K(0, 2) == 101.0);
     CHECK(split.right.K(1, 1) == 161.0);
@@ -485,7 +488,7 @@ std::string ros_camera_info(const std::string& name,
 }  // namespace
 
 TEST_CASE("ROS camera_info pairs load and rectify with their own R and P", "[stereo]") {
-  const StereoCalibration cal = raw_rig();
+  const RawStereoCalibration cal = raw_rig();
   // What the ROS calibrator would have written: OpenCV's rectification of the same rig.
   cv::Mat R1, R2, P1, P2, Q;
   cv::stereoRectify(cal.left.K, cal.left.D, cal.right.K, cal.right.D, cal.image_size, cal.R, cal.T,
@@ -496,7 +499,7 @@ TEST_CASE("ROS camera_info pairs load and rectify with their own R and P", "[ste
                                         cv::Matx33d(R1), cv::Matx34d(P1)));
   write_text(right_path, ros_camera_info("right", cal.image_size, cal.right.K, cal.right.D,
                                          cv::Matx33d(R2), cv::Matx34d(P2)));
-  const StereoCalibration loaded = load_ros_stereo_calibration(left_path, right_path);
+  const RawStereoCalibration loaded = load_ros_stereo_calibration(left_path, right_path);
   REQUIRE(loaded.left.P_rect.has_value());
   REQUIRE(loaded.right.R_rect_camera.has_value());
   CHECK(loaded.image_size == cal.image_size);
