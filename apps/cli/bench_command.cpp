@@ -1,10 +1,371 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Placeholder: `undergrowth bench` is registered here by the area that builds it.
+// `undergrowth bench [--quick] [--seed N]`: per-stage timing of the ground-height update beside
+// the paper's Table 2, scaling with cells, points and threads, the anytime curve (RMSE against
+// the per-update budget), the reference-vs-fast sweep ratio and the memory per cell. Scenes are
+// synthetic (tests/support/synthetic_terrain.hpp): a smooth ground under canopy noise of a known
+// distribution, which is also the height model, so RMSE is against the exact truth.
 
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <cstring>
+#include <memory>
+#include <random>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <Eigen/Core>
+#include <fmt/core.h>
+
+#include "../../tests/support/reference_sampler.hpp"
+#include "../../tests/support/synthetic_terrain.hpp"
 #include "commands.hpp"
+#include "undergrowth/ground_grid.hpp"
+#include "undergrowth/height_model.hpp"
+#include "undergrowth/traits/eigen.hpp"
 
 namespace undergrowth::cli {
+namespace {
 
-void add_bench_command(CLI::App& /*app*/) {}
+using Clock = std::chrono::steady_clock;
+using Points = std::vector<Eigen::Vector3d>;
+using testing::SyntheticTerrain;
+
+double ms_since(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) return std::nan("");
+  std::sort(v.begin(), v.end());
+  const std::size_t m = v.size() / 2;
+  return v.size() % 2 == 1 ? v[m] : 0.5 * (v[m - 1] + v[m]);
+}
+
+double mean(const std::vector<double>& v) {
+  double s = 0.0;
+  for (const double x : v) s += x;
+  return v.empty() ? std::nan("") : s / static_cast<double>(v.size());
+}
+
+struct BenchOptions {
+  bool quick = false;
+  std::uint64_t seed = 1;
+};
+
+/// How the frames are made.
+struct Scene {
+  int cells = 100;             ///< Window side [cells].
+  double resolution = 0.1;     ///< [m]
+  std::size_t points = 30000;  ///< Points per frame.
+  /// true: the vehicle drives along +x at `speed` and a stereo-like sensor sees [2, 9] m ahead
+  /// (density falling as 1 / distance); the window is centred 4 m ahead and scrolls. false: a
+  /// static window observed uniformly (every cell gets data: the full-grid worst case).
+  bool drive = true;
+  double speed = 1.5;     ///< [m/s]
+  double rate_hz = 10.0;  ///< Frame rate.
+};
+
+/// Timings of one run [ms per update] and its accuracy.
+struct RunResult {
+  std::vector<double> hist, init, resample, other, total;
+  std::vector<double> rmse;  ///< Per update, over cells with observations and an estimate [m].
+  double sweeps_per_update = 0.0;
+  double bytes_per_cell = 0.0;
+  Grid<float> height;  ///< Final map.
+};
+
+class SceneRunner {
+ public:
+  SceneRunner(const SyntheticTerrain& terrain, const HeightModel<>& model)
+      : terrain_(terrain), model_(model) {}
+
+  /// Runs `updates` updates of `scene` with grid params `gp`; frames come from `seed`, so two
+  /// runs with the same scene and seed see the same points.
+  RunResult run(const Scene& scene, GroundGridParams gp, int updates, std::uint64_t seed) const {
+    gp.cols = scene.cells;
+    gp.rows = scene.cells;
+    gp.resolution = scene.resolution;
+    GroundGrid<> grid(gp);
+    std::mt19937_64 rng(seed);
+    RunResult out;
+    const double half = 0.5 * scene.cells * scene.resolution;
+    std::size_t sweeps = 0;
+    for (int u = 0; u < updates; ++u) {
+      const double xv = scene.drive ? scene.speed * u / scene.rate_hz : 0.0;
+      const Position2 centre(scene.drive ? xv + 4.0 : half, scene.drive ? 0.0 : half);
+      const Points pts = scene.drive ? stereo_frame(xv, half, scene.points, rng)
+                                     : uniform_frame(centre, half, scene.points, rng);
+      const Clock::time_point t0 = Clock::now();
+      grid.center_on(centre);
+      const double t_scroll = ms_since(t0);
+      Clock::time_point t = Clock::now();
+      grid.add_frame(pts);
+      out.hist.push_back(ms_since(t));
+      t = Clock::now();
+      grid.initialise_new_cells(model_);
+      out.init.push_back(ms_since(t));
+      t = Clock::now();
+      sweeps += grid.resample(model_);
+      out.resample.push_back(ms_since(t));
+      t = Clock::now();
+      const Grid<float> h = grid.height();
+      const Grid<float> sd = grid.height_std();
+      out.other.push_back(t_scroll + ms_since(t));
+      out.total.push_back(ms_since(t0));
+      out.rmse.push_back(rmse(grid, h));
+      (void)sd;
+      if (u + 1 == updates) out.height = h;
+    }
+    out.sweeps_per_update = static_cast<double>(sweeps) / updates;
+    out.bytes_per_cell =
+        static_cast<double>(grid.memory_bytes()) / static_cast<double>(grid.window().size());
+    return out;
+  }
+
+ private:
+  Points stereo_frame(double xv, double half, std::size_t n, std::mt19937_64& rng) const {
+    Points pts(n);
+    constexpr double kNear = 2.0;
+    constexpr double kFar = 9.0;
+    for (Eigen::Vector3d& p : pts) {
+      const double d = kNear * std::pow(kFar / kNear, SyntheticTerrain::uniform(rng));
+      const double x = xv + d;
+      const double y = -half + 2.0 * half * SyntheticTerrain::uniform(rng);
+      p = Eigen::Vector3d(x, y, terrain_.ground(x, y) + terrain_.draw_offset(rng));
+    }
+    return pts;
+  }
+  Points uniform_frame(const Position2& c, double half, std::size_t n, std::mt19937_64& rng) const {
+    Points pts(n);
+    for (Eigen::Vector3d& p : pts) {
+      const double x = c.x() - half + 2.0 * half * SyntheticTerrain::uniform(rng);
+      const double y = c.y() - half + 2.0 * half * SyntheticTerrain::uniform(rng);
+      p = Eigen::Vector3d(x, y, terrain_.ground(x, y) + terrain_.draw_offset(rng));
+    }
+    return pts;
+  }
+  double rmse(const GroundGrid<>& grid, const Grid<float>& h) const {
+    const Grid<float> count = grid.observation_count();
+    double se = 0.0;
+    std::size_t n = 0;
+    for (int r = 0; r < h.rows(); ++r) {
+      for (int c = 0; c < h.cols(); ++c) {
+        if (!(count(r, c) > 0.0F) || !std::isfinite(h(r, c))) continue;
+        const Position2 p = h.geometry.cell_center({c, r});
+        const double e = static_cast<double>(h(r, c)) - terrain_.ground(p.x(), p.y());
+        se += e * e;
+        ++n;
+      }
+    }
+    return n > 0 ? std::sqrt(se / static_cast<double>(n)) : std::nan("");
+  }
+
+  const SyntheticTerrain& terrain_;
+  const HeightModel<>& model_;
+};
+
+/// Mean of the last `k` values (steady state).
+double tail_mean(const std::vector<double>& v, std::size_t k) {
+  k = std::min(k, v.size());
+  std::vector<double> t(v.end() - static_cast<std::ptrdiff_t>(k), v.end());
+  return mean(t);
+}
+
+bool same_bits(const Grid<float>& a, const Grid<float>& b) {
+  return a.data.size() == b.data.size() &&
+         std::memcmp(a.data.data(), b.data.data(), a.data.size() * sizeof(float)) == 0;
+}
+
+void print_header(const char* title) {
+  fmt::print("\n== {} ==\n", title);
+}
+
+void run_bench(const BenchOptions& opt) {
+  const Clock::time_point start = Clock::now();
+  const SyntheticTerrain terrain;
+  std::mt19937_64 model_rng(opt.seed);
+  const HeightModel<> model = terrain.model(200000, model_rng);
+  const SceneRunner runner(terrain, model);
+  const GroundGridParams defaults;
+  fmt::print("undergrowth bench{}: synthetic field (canopy noise = the height model), seed {}\n",
+             opt.quick ? " --quick" : "", opt.seed);
+  fmt::print("hardware threads: {}; timings are wall-clock medians [ms]\n",
+             std::thread::hardware_concurrency());
+
+  // ---- Table 2: the paper's configuration ------------------------------------------------
+  const int updates = opt.quick ? 30 : 150;
+  Scene paper;
+  GroundGridParams gp;
+  gp.horizon_frames = 10;
+  const RunResult r = runner.run(paper, gp, updates, opt.seed);
+  print_header("Table 2 analogue: 100 x 100 cells at 0.1 m, 30k points/frame, driving at 1.5 m/s");
+  fmt::print("params: sweeps_per_update {}, horizon_frames {}, threads {}, weighting normalised\n",
+             gp.sweeps_per_update, gp.horizon_frames, gp.threads);
+  fmt::print("{:<28}{:>12}{:>12}\n", "stage", "this [ms]", "paper [ms]");
+  fmt::print("{:<28}{:>12}{:>12}\n", "model construction", "n/a", "37.4");
+  fmt::print("{:<28}{:>12.2f}{:>12}\n", "histogram construction", median(r.hist), "16.2");
+  fmt::print("{:<28}{:>12.2f}{:>12}\n", "new sample initialisation", median(r.init), "9.8");
+  fmt::print("{:<28}{:>12.2f}{:>12}\n", "resampling", median(r.resample), "86.7");
+  fmt::print("{:<28}{:>12.2f}{:>12}\n", "other (scroll, map output)", median(r.other), "76.8");
+  fmt::print("{:<28}{:>12.2f}{:>12}\n", "total (excl. model)", median(r.total), "226.9");
+  fmt::print(
+      "(model construction is the wheel-contact builder's: see `undergrowth run` "
+      "timing.json)\n");
+
+  // Accuracy against a converged run on the same frames.
+  GroundGridParams conv = gp;
+  conv.sweeps_per_update = 40;
+  const RunResult c = runner.run(paper, conv, updates, opt.seed);
+  const std::size_t steady = static_cast<std::size_t>(updates / 2);
+  const double rmse_default = tail_mean(r.rmse, steady);
+  const double rmse_conv = tail_mean(c.rmse, steady);
+  fmt::print(
+      "steady-state RMSE (last {} updates): {:.1f} mm with {} sweeps/update vs {:.1f} mm "
+      "with 40 (converged): {:+.1f} %; update {:.2f} ms vs {:.2f} ms\n",
+      steady, 1000 * rmse_default, gp.sweeps_per_update, 1000 * rmse_conv,
+      100.0 * (rmse_default / rmse_conv - 1.0), median(r.total), median(c.total));
+
+  // ---- Reference vs fast, per sweep ------------------------------------------------------
+  print_header("Per-sweep time: straightforward reference vs fast path (1 thread)");
+  fmt::print("{:<22}{:>10}{:>14}{:>14}{:>9}\n", "histogram", "bins/cell", "reference", "fast",
+             "ratio");
+  for (const int frames : {1, 10}) {
+    GroundGridParams p;
+    p.sweeps_per_update = 10;
+    GroundGrid<> grid(p);
+    testing::ReferenceSampler<HeightModel<>> ref(p, grid.geometry());
+    std::mt19937_64 rng(opt.seed + 7);
+    for (int f = 0; f < frames; ++f) {
+      const Points pts = terrain.frame(grid.geometry(), 30000, rng);
+      grid.add_frame(pts);
+      ref.add(pts);
+    }
+    grid.initialise_new_cells(model);
+    ref.initialise_midpoints();
+    double bins = 0.0;
+    for (std::size_t s = 0; s < grid.window().size(); ++s) {
+      bins += static_cast<double>(grid.histogram(s).size());
+    }
+    bins /= static_cast<double>(grid.window().size());
+    std::vector<double> t_ref;
+    std::mt19937_64 ref_rng(1);
+    for (int k = 0; k < (opt.quick ? 2 : 5); ++k) {
+      const Clock::time_point t0 = Clock::now();
+      ref.sweep(model, ref_rng);
+      t_ref.push_back(ms_since(t0));
+    }
+    std::vector<double> t_fast;
+    for (int k = 0; k < (opt.quick ? 3 : 10); ++k) {
+      const Clock::time_point t0 = Clock::now();
+      grid.resample(model);
+      t_fast.push_back(ms_since(t0) / p.sweeps_per_update);
+    }
+    fmt::print("{:<22}{:>10.1f}{:>11.2f} ms{:>11.3f} ms{:>8.1f}x\n",
+               fmt::format("{} frame(s) of 30k", frames), bins, median(t_ref), median(t_fast),
+               median(t_ref) / median(t_fast));
+  }
+
+  // ---- Scaling: cells x threads ----------------------------------------------------------
+  print_header("Scaling with cells (static window, every cell observed, horizon 10 frames)");
+  fmt::print("{:<10}{:>9}{:>8}{:>10}{:>10}{:>10}{:>11}{:>10}{:>9}{:>10}{:>11}\n", "cells", "points",
+             "threads", "hist", "init", "resample", "total", "upd/s", "speedup", "B/cell",
+             "identical");
+  struct Size {
+    int cells;
+    std::size_t points;
+    int updates;
+  };
+  const Size sizes[] = {{100, 30000, opt.quick ? 10 : 40},
+                        {200, 120000, opt.quick ? 6 : 20},
+                        {400, 480000, opt.quick ? 4 : 12},
+                        {1000, 1000000, opt.quick ? 2 : 6}};
+  for (const Size& sz : sizes) {
+    Scene scene;
+    scene.cells = sz.cells;
+    scene.points = sz.points;
+    scene.drive = false;
+    RunResult one;
+    for (const int threads : {1, 2}) {
+      GroundGridParams p;
+      p.horizon_frames = 10;
+      p.threads = threads;
+      const RunResult rr = runner.run(scene, p, sz.updates, opt.seed);
+      // The first update initialises every cell: report the steady state after it.
+      const auto steady_median = [&](const std::vector<double>& v) {
+        return median(std::vector<double>(v.begin() + 1, v.end()));
+      };
+      const double total = steady_median(rr.total);
+      if (threads == 1) one = rr;
+      fmt::print(
+          "{:<10}{:>9}{:>8}{:>10.2f}{:>10.2f}{:>10.2f}{:>11.2f}{:>10.1f}{:>9}{:>10.0f}{:>11}\n",
+          fmt::format("{}^2", sz.cells), sz.points, threads, steady_median(rr.hist),
+          steady_median(rr.init), steady_median(rr.resample), total, 1000.0 / total,
+          threads == 1 ? std::string("-")
+                       : fmt::format("{:.2f}x", steady_median(one.total) / total),
+          rr.bytes_per_cell,
+          threads == 1 ? std::string("-") : (same_bits(one.height, rr.height) ? "yes" : "NO"));
+    }
+  }
+  fmt::print(
+      "(each update: histograms of the new frame and expiry of the oldest, init, "
+      "{} sweeps)\n",
+      defaults.sweeps_per_update);
+
+  // ---- Scaling: points per frame ---------------------------------------------------------
+  print_header("Scaling with points per frame (100 x 100 cells, horizon 10 frames)");
+  fmt::print("{:<10}{:>8}{:>10}{:>10}{:>10}{:>11}\n", "points", "threads", "hist", "init",
+             "resample", "total");
+  for (const std::size_t points : {std::size_t{10000}, std::size_t{30000}, std::size_t{100000},
+                                   std::size_t{300000}, std::size_t{1000000}}) {
+    for (const int threads : {1, 2}) {
+      Scene scene;
+      scene.points = points;
+      scene.drive = false;
+      GroundGridParams p;
+      p.horizon_frames = 10;
+      p.threads = threads;
+      const int n = opt.quick ? 3 : (points >= 300000 ? 6 : 15);
+      const RunResult rr = runner.run(scene, p, n, opt.seed);
+      const auto sm = [&](const std::vector<double>& v) {
+        return median(std::vector<double>(v.begin() + 1, v.end()));
+      };
+      fmt::print("{:<10}{:>8}{:>10.2f}{:>10.2f}{:>10.2f}{:>11.2f}\n", points, threads, sm(rr.hist),
+                 sm(rr.init), sm(rr.resample), sm(rr.total));
+    }
+  }
+
+  // ---- Anytime: RMSE against the per-update budget ---------------------------------------
+  print_header("Anytime mode: steady-state RMSE against the per-update budget (paper config)");
+  fmt::print("{:<12}{:>12}{:>12}{:>12}\n", "budget [ms]", "sweeps/upd", "update [ms]", "RMSE [mm]");
+  for (const double budget : {1.0, 2.0, 5.0, 10.0, 20.0, 50.0}) {
+    GroundGridParams p = gp;
+    p.budget_ms = budget;
+    const RunResult rr = runner.run(paper, p, opt.quick ? 20 : 80, opt.seed);
+    fmt::print("{:<12.0f}{:>12.1f}{:>12.2f}{:>12.1f}\n", budget, rr.sweeps_per_update,
+               median(rr.total), 1000 * tail_mean(rr.rmse, rr.rmse.size() / 2));
+  }
+
+  print_header("Memory");
+  fmt::print(
+      "paper config: {:.0f} bytes per cell (state arrays, histograms, frame ring of {} "
+      "frames)\n",
+      r.bytes_per_cell, gp.horizon_frames);
+  fmt::print("\nbench took {:.1f} s\n", ms_since(start) / 1000.0);
+}
+
+}  // namespace
+
+void add_bench_command(CLI::App& app) {
+  auto opt = std::make_shared<BenchOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "bench", "Per-stage timing and scaling of the ground-height update (paper Table 2)");
+  cmd->add_flag("--quick", opt->quick, "Few updates per configuration (CI smoke run, ~15 s)");
+  cmd->add_option("--seed", opt->seed, "Seed of the synthetic scenes")->capture_default_str();
+  cmd->callback([opt] { run_bench(*opt); });
+}
 
 }  // namespace undergrowth::cli

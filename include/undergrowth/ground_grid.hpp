@@ -220,6 +220,7 @@ class GroundGrid {
 
   GroundGridParams params_;
   RollingWindow window_;
+  Position2 anchor_;
   std::unique_ptr<detail::ThreadPool> pool_;
   detail::ShiftTables tables_;
   double inv_two_sigma2_ = 0.0;
@@ -272,7 +273,8 @@ class GroundGrid {
 template <typename Model>
 GroundGrid<Model>::GroundGrid(const GroundGridParams& params, const Position2& anchor)
     : params_((params.validate(), params)),
-      window_(params.resolution, params.cols, params.rows, anchor) {
+      window_(params.resolution, params.cols, params.rows, anchor),
+      anchor_(anchor) {
   const std::size_t n = window_.size();
   constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
   h_.assign(n, kNaN);
@@ -403,22 +405,26 @@ std::size_t GroundGrid<Model>::add_frame(const Source& world_points) {
   constexpr double kMaxBin = 1073741824.0;  // 2^30: heights beyond +-2^30 bins are dropped
   std::size_t binned = 0;
   const GlobalCell first = window_.first_cell();
+  const double res = params_.resolution;
   const std::size_t n = traits::size(world_points);
   for (std::size_t i = 0; i < n; ++i) {
     const Eigen::Vector3d p = traits::point(world_points, i);
     if (!p.allFinite()) continue;
     const double w = traits::weight(world_points, i);
     if (!(w > 0.0) || !std::isfinite(w)) continue;
-    // The window's own cell convention (RollingWindow::global_cell_of), without its modulo.
-    const GlobalCell g = window_.global_cell_of(Position2(p.x(), p.y()));
-    const std::int64_t lc = g.col - first.col;
-    const std::int64_t lr = g.row - first.row;
+    // The window's own cell convention (RollingWindow::global_cell_of: floor((x - anchor) /
+    // resolution)), without its modulo.
+    const double gx = (p.x() - anchor_.x()) / res;
+    const double gy = (p.y() - anchor_.y()) / res;
+    if (!(std::abs(gx) < 0x1.0p61 && std::abs(gy) < 0x1.0p61)) continue;
+    const std::int64_t lc = detail::floor_to_int(gx) - first.col;
+    const std::int64_t lr = detail::floor_to_int(gy) - first.row;
     if (lc < 0 || lr < 0 || lc >= params_.cols || lr >= params_.rows) continue;
     const std::size_t slot =
         row_base_[static_cast<std::size_t>(lr)] + col_slot_[static_cast<std::size_t>(lc)];
-    const double zb = std::floor(p.z() / bin);
+    const double zb = p.z() / bin;
     if (!(std::abs(zb) < kMaxBin)) continue;
-    const auto b = static_cast<std::int32_t>(zb);
+    const auto b = static_cast<std::int32_t>(detail::floor_to_int(zb));
     const auto wf = static_cast<float>(w);
     add_point(slot, b, wf);
     if (records != nullptr) {

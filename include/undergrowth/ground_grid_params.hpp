@@ -36,7 +36,7 @@ struct GroundGridParams {
   DataWeighting weighting = DataWeighting::kNormalised;  ///< Data term weighting (Eq. 3).
   double tempering_count = 10.0;                         ///< n0 of DataWeighting::kTempered. > 0.
 
-  double proposal_sigma = 0.02;  ///< Std of the Gaussian MH proposal [m]. > 0.
+  double proposal_sigma = 0.05;  ///< Std of the Gaussian MH proposal [m]. > 0.
 
   /// Bounds of h for a cell with observations: [min - bound_below, max + bound_above] of the
   /// observed heights in the cells within bound_radius (Chebyshev distance, cells).
@@ -61,7 +61,7 @@ struct GroundGridParams {
   /// of sample_period. The estimate is their running mean for the first average_window samples,
   /// then an exponential moving average with weight 1 / average_window (forgets burn-in and
   /// samples drawn under stale data). The std of the samples is the per-cell uncertainty.
-  int sample_period = 2;    ///< [sweeps] >= 1.
+  int sample_period = 1;    ///< [sweeps] >= 1.
   int average_window = 50;  ///< [samples] >= 1.
 
   /// Observations of the last horizon_frames add_frame() calls are kept (older ones are

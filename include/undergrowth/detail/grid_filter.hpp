@@ -40,12 +40,13 @@ void line_filter(const T* in,
     }
     return;
   }
-  // van Herk / Gil-Werman: window i is the suffix of i's block of w (h, in place) joined with
-  // the prefix of (i + 2R)'s block (g).
+  // van Herk / Gil-Werman: window i is the suffix of i's block of w (in h, computed in place)
+  // joined with the prefix of (i + 2R)'s block (g).
   g.resize(len);
-  for (std::size_t k = 0; k < len; ++k) g[k] = k % w == 0 ? h[k] : op(g[k - 1], h[k]);
-  for (std::size_t k = len - 1; k-- > 0;) {
-    if ((k + 1) % w != 0) h[k] = op(h[k + 1], h[k]);
+  for (std::size_t b = 0; b < len; b += w) {
+    g[b] = h[b];
+    for (std::size_t k = b + 1; k < b + w; ++k) g[k] = op(g[k - 1], h[k]);
+    for (std::size_t k = b + w - 1; k-- > b;) h[k] = op(h[k + 1], h[k]);
   }
   for (std::size_t i = 0; i < n; ++i) out[i * out_stride] = op(h[i], g[i + 2 * radius]);
 }

@@ -25,6 +25,13 @@ inline constexpr std::uint64_t mix64(std::uint64_t z) noexcept {
   return z ^ (z >> 31U);
 }
 
+/// floor(x) as an integer without a libm call (the x86-64 baseline has no SSE4.1 roundsd);
+/// exact for |x| < 2^62.
+inline std::int64_t floor_to_int(double x) noexcept {
+  auto i = static_cast<std::int64_t>(x);
+  return static_cast<double>(i) > x ? i - 1 : i;
+}
+
 /// Key of a seed (the first step of stream_key(), precomputed once).
 inline constexpr std::uint64_t seed_key(std::uint64_t seed) noexcept {
   return mix64(seed ^ 0x5DEECE66DULL);
