@@ -97,3 +97,6 @@ if(UNDERGROWTH_INSTALL)
                 "${PROJECT_BINARY_DIR}/undergrowthConfigVersion.cmake"
           DESTINATION ${UNDERGROWTH_INSTALL_CMAKEDIR})
 endif()
+if(UNDERGROWTH_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()

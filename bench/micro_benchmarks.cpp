@@ -1,0 +1,132 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// Micro-benchmarks of the sampler's kernels: the cross-entropy term of Eq. (3) (fast shift
+// tables against HeightModel::cross_entropy), histogram insertion (GroundGrid::add_frame), grid
+// scrolling (GroundGrid::center_on) and one Metropolis-within-Gibbs sweep.
+
+#include <cstddef>
+#include <cstdint>
+#include <random>
+#include <vector>
+
+#include <Eigen/Core>
+#include <benchmark/benchmark.h>
+
+#include "support/synthetic_terrain.hpp"
+#include "undergrowth/detail/histogram_shift.hpp"
+#include "undergrowth/ground_grid.hpp"
+#include "undergrowth/height_model.hpp"
+#include "undergrowth/traits/eigen.hpp"
+
+namespace {
+
+using undergrowth::GroundGrid;
+using undergrowth::GroundGridParams;
+using undergrowth::HeightModel;
+using undergrowth::Position2;
+using undergrowth::testing::SyntheticTerrain;
+using Points = std::vector<Eigen::Vector3d>;
+
+HeightModel<> bench_model() {
+  const SyntheticTerrain terrain;
+  std::mt19937_64 rng(1);
+  return terrain.model(100000, rng);
+}
+
+/// A histogram of `n` distinct bins around 0.3 m, as a cell would hold.
+std::vector<undergrowth::detail::HistogramEntry> bench_histogram(int n) {
+  std::vector<undergrowth::detail::HistogramEntry> e;
+  for (int i = 0; i < n; ++i) e.push_back({25 + 2 * i, 1U, 1.0 + 0.1 * i});
+  return e;
+}
+
+void BM_CrossEntropyFast(benchmark::State& state) {
+  const HeightModel<> model = bench_model();
+  undergrowth::detail::ShiftTables tables;
+  tables.assign(model);
+  const auto e = bench_histogram(static_cast<int>(state.range(0)));
+  const std::int64_t kmin = e.front().bin;
+  const std::int64_t kmax = e.back().bin;
+  double h = 0.21;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(tables.cross_sum(e.data(), e.size(), h, kmin, kmax));
+    h += 1e-4;
+    if (h > 0.4) h = 0.21;
+  }
+  state.SetItemsProcessed(state.iterations() * state.range(0));
+}
+BENCHMARK(BM_CrossEntropyFast)->Arg(4)->Arg(16)->Arg(64);
+
+void BM_CrossEntropyModel(benchmark::State& state) {
+  const HeightModel<> model = bench_model();
+  const auto e = bench_histogram(static_cast<int>(state.range(0)));
+  std::vector<double> z;
+  std::vector<double> w;
+  for (const auto& x : e) {  // dense over the span, as the reference keeps it
+    while (static_cast<int>(z.size()) < x.bin - e.front().bin) {
+      z.push_back((e.front().bin + static_cast<int>(z.size()) + 0.5) * 0.01);
+      w.push_back(0.0);
+    }
+    z.push_back((x.bin + 0.5) * 0.01);
+    w.push_back(x.weight);
+  }
+  double h = 0.21;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(model.cross_entropy(z, w, h));
+    h += 1e-4;
+    if (h > 0.4) h = 0.21;
+  }
+  state.SetItemsProcessed(state.iterations() * state.range(0));
+}
+BENCHMARK(BM_CrossEntropyModel)->Arg(4)->Arg(16)->Arg(64);
+
+/// add_frame of a 30k-point frame on 100 x 100 cells (horizon 10: includes the expiry of the
+/// oldest frame once the ring is full).
+void BM_HistogramInsertion(benchmark::State& state) {
+  const SyntheticTerrain terrain;
+  GroundGridParams p;
+  p.horizon_frames = static_cast<int>(state.range(0));
+  GroundGrid<> grid(p);
+  std::mt19937_64 rng(2);
+  std::vector<Points> frames;
+  for (int i = 0; i < 4; ++i) frames.push_back(terrain.frame(grid.geometry(), 30000, rng));
+  std::size_t f = 0;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(grid.add_frame(frames[f++ % frames.size()]));
+  }
+  state.SetItemsProcessed(state.iterations() * 30000);
+}
+BENCHMARK(BM_HistogramInsertion)->Arg(0)->Arg(10)->Unit(benchmark::kMillisecond);
+
+/// center_on moving the window by one column and back (each move resets a column of cells).
+void BM_GridScroll(benchmark::State& state) {
+  GroundGridParams p;
+  p.cols = static_cast<int>(state.range(0));
+  p.rows = p.cols;
+  GroundGrid<> grid(p);
+  const double res = p.resolution;
+  int step = 0;
+  for (auto _ : state) {
+    grid.center_on(Position2((p.cols / 2 + 0.5 + (step++ % 2)) * res, (p.rows / 2 + 0.5) * res));
+  }
+}
+BENCHMARK(BM_GridScroll)->Arg(100)->Arg(400)->Arg(1000)->Unit(benchmark::kMicrosecond);
+
+/// One sweep over 100 x 100 observed cells (10 frames of 30k points), 1 or 2 threads.
+void BM_Sweep(benchmark::State& state) {
+  const SyntheticTerrain terrain;
+  const HeightModel<> model = bench_model();
+  GroundGridParams p;
+  p.sweeps_per_update = 1;
+  p.threads = static_cast<int>(state.range(0));
+  GroundGrid<> grid(p);
+  std::mt19937_64 rng(3);
+  for (int i = 0; i < 10; ++i) grid.add_frame(terrain.frame(grid.geometry(), 30000, rng));
+  grid.initialise_new_cells(model);
+  for (auto _ : state) benchmark::DoNotOptimize(grid.resample(model));
+  state.SetItemsProcessed(state.iterations() * 10000);
+}
+BENCHMARK(BM_Sweep)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();
