@@ -155,6 +155,7 @@ class GroundGrid {
 
  private:
   enum Flag : std::uint8_t { kEverObserved = 1U, kBaseValid = 2U, kDirty = 4U };
+  static constexpr std::uint32_t kNoSlot = 0xFFFFFFFFU;
   struct FrameRecord {
     std::uint32_t slot;
     std::uint32_t generation;
@@ -181,9 +182,16 @@ class GroundGrid {
 
   void update_maps();
   void reset_slot(std::size_t s);
-  void add_point(std::size_t s, std::int32_t bin, float weight);
-  void remove_point(std::size_t s, std::int32_t bin, float weight);
-  void mark_dirty(std::size_t s);
+  void add_point(std::size_t s, std::int32_t bin, float weight, std::vector<std::uint32_t>& dirty);
+  void remove_point(std::size_t s,
+                    std::int32_t bin,
+                    float weight,
+                    std::vector<std::uint32_t>& dirty);
+  void mark_dirty(std::size_t s, std::vector<std::uint32_t>& dirty);
+  void classify_row(std::size_t r,
+                    std::size_t cols,
+                    double bin,
+                    std::vector<std::uint32_t>& pending);
   void update_dirty_cells();
   void refresh_structure();
   void prepare_model(const Model& model);
@@ -255,7 +263,19 @@ class GroundGrid {
   std::size_t ring_count_ = 0;
 
   // Scratch for refresh_structure() (local order).
-  std::vector<std::int32_t> local_min_, local_max_, min_a_, max_a_, min_b_, max_b_, tmp_, g_, hh_;
+  std::vector<std::int32_t> local_min_, local_max_, min_a_, max_a_, min_b_, max_b_, tmp_;
+  /// Per-participant scratch: a slot list (dirty or pending) and filter buffers.
+  struct ThreadScratch {
+    std::vector<std::uint32_t> list;
+    std::vector<std::int32_t> g, h;
+  };
+  std::vector<ThreadScratch> scratch_;
+  // Scratch for add_frame(): per point slot / bin / weight, and the counting sort by slot.
+  std::vector<std::uint32_t> point_slot_;
+  std::vector<std::int32_t> point_bin_;
+  std::vector<float> point_weight_;
+  std::vector<std::uint32_t> slot_start_;
+  std::vector<std::uint32_t> order_;
   std::vector<double> init_result_;
   /// States in local order, padded by a NaN border: (rows + 2) x (cols + 2), read and written by
   /// the sweeps (neighbours at fixed offsets), copied from / to h_ around them.
@@ -293,6 +313,7 @@ GroundGrid<Model>::GroundGrid(const GroundGridParams& params, const Position2& a
   flags_.assign(n, 0U);
   hist_.resize(n);
   if (params_.threads > 1) pool_ = std::make_unique<detail::ThreadPool>(params_.threads);
+  scratch_.resize(static_cast<std::size_t>(params_.threads));
   if (params_.horizon_frames > 0) ring_.resize(static_cast<std::size_t>(params_.horizon_frames));
   inv_two_sigma2_ = 1.0 / (2.0 * params_.sigma_g * params_.sigma_g);
   seed_key_ = detail::seed_key(params_.seed);
@@ -346,30 +367,36 @@ void GroundGrid<Model>::reset_slot(std::size_t s) {
 }
 
 template <typename Model>
-void GroundGrid<Model>::mark_dirty(std::size_t s) {
+void GroundGrid<Model>::mark_dirty(std::size_t s, std::vector<std::uint32_t>& dirty) {
   if ((flags_[s] & kDirty) == 0) {
     flags_[s] = static_cast<std::uint8_t>(flags_[s] | kDirty);
-    dirty_.push_back(static_cast<std::uint32_t>(s));
+    dirty.push_back(static_cast<std::uint32_t>(s));
   }
 }
 
 template <typename Model>
-void GroundGrid<Model>::add_point(std::size_t s, std::int32_t bin, float weight) {
+void GroundGrid<Model>::add_point(std::size_t s,
+                                  std::int32_t bin,
+                                  float weight,
+                                  std::vector<std::uint32_t>& dirty) {
   std::vector<detail::HistogramEntry>& entries = hist_[s];
   for (detail::HistogramEntry& e : entries) {
     if (e.bin == bin) {
       ++e.count;
       e.weight += static_cast<double>(weight);
-      mark_dirty(s);
+      mark_dirty(s, dirty);
       return;
     }
   }
   entries.push_back({bin, 1U, static_cast<double>(weight)});
-  mark_dirty(s);
+  mark_dirty(s, dirty);
 }
 
 template <typename Model>
-void GroundGrid<Model>::remove_point(std::size_t s, std::int32_t bin, float weight) {
+void GroundGrid<Model>::remove_point(std::size_t s,
+                                     std::int32_t bin,
+                                     float weight,
+                                     std::vector<std::uint32_t>& dirty) {
   std::vector<detail::HistogramEntry>& entries = hist_[s];
   for (std::size_t i = 0; i < entries.size(); ++i) {
     if (entries[i].bin != bin) continue;
@@ -379,7 +406,7 @@ void GroundGrid<Model>::remove_point(std::size_t s, std::int32_t bin, float weig
     } else {
       entries[i].weight -= static_cast<double>(weight);
     }
-    mark_dirty(s);
+    mark_dirty(s, dirty);
     return;
   }
 }
@@ -388,50 +415,102 @@ template <typename Model>
 template <typename Source>
 std::size_t GroundGrid<Model>::add_frame(const Source& world_points) {
   traits::require_point_source<Source>();
+  // 1. Slot, bin and weight of every point (in parallel over points: the source is only read).
+  const std::size_t n = traits::size(world_points);
+  if (n >= kNoSlot) throw std::invalid_argument("GroundGrid::add_frame: too many points");
+  point_slot_.resize(n);
+  point_bin_.resize(n);
+  point_weight_.resize(n);
+  const double bin = params_.bin_size;
+  const double res = params_.resolution;
+  const GlobalCell first = window_.first_cell();
+  constexpr double kMaxBin = 1073741824.0;  // 2^30: heights beyond +-2^30 bins are dropped
+  parallel([&](int t) {
+    const detail::Range range = detail::split_range(n, participants(), t);
+    for (std::size_t i = range.begin; i < range.end; ++i) {
+      point_slot_[i] = kNoSlot;
+      const Eigen::Vector3d p = traits::point(world_points, i);
+      if (!p.allFinite()) continue;
+      const double w = traits::weight(world_points, i);
+      if (!(w > 0.0) || !std::isfinite(w)) continue;
+      // The window's own cell convention (RollingWindow::global_cell_of: floor((x - anchor) /
+      // resolution)), without its modulo.
+      const double gx = (p.x() - anchor_.x()) / res;
+      const double gy = (p.y() - anchor_.y()) / res;
+      if (!(std::abs(gx) < 0x1.0p61 && std::abs(gy) < 0x1.0p61)) continue;
+      const std::int64_t lc = detail::floor_to_int(gx) - first.col;
+      const std::int64_t lr = detail::floor_to_int(gy) - first.row;
+      if (lc < 0 || lr < 0 || lc >= params_.cols || lr >= params_.rows) continue;
+      const double zb = p.z() / bin;
+      if (!(std::abs(zb) < kMaxBin)) continue;
+      point_slot_[i] = static_cast<std::uint32_t>(row_base_[static_cast<std::size_t>(lr)] +
+                                                  col_slot_[static_cast<std::size_t>(lc)]);
+      point_bin_[i] = static_cast<std::int32_t>(detail::floor_to_int(zb));
+      point_weight_[i] = static_cast<float>(w);
+    }
+  });
+  // 2. Stable counting sort by slot: cells are then filled in storage order (cache friendly)
+  // and each participant owns a contiguous slot range.
+  const std::size_t cells = window_.size();
+  slot_start_.assign(cells + 1, 0U);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (point_slot_[i] != kNoSlot) ++slot_start_[point_slot_[i] + 1];
+  }
+  for (std::size_t s = 0; s < cells; ++s) slot_start_[s + 1] += slot_start_[s];
+  const std::size_t binned = slot_start_[cells];
+  order_.resize(binned);
+  {
+    std::vector<std::uint32_t>& cursor = scratch_[0].list;  // reused as the scatter cursor
+    cursor.assign(slot_start_.begin(), slot_start_.end() - 1);
+    for (std::size_t i = 0; i < n; ++i) {
+      if (point_slot_[i] != kNoSlot)
+        order_[cursor[point_slot_[i]]++] = static_cast<std::uint32_t>(i);
+    }
+  }
+  // 3. Expire the oldest frame (its records are in slot order), then add the new points; each
+  // participant handles a contiguous range of slots, so every cell sees the same sequence of
+  // operations for any thread count.
+  const std::vector<FrameRecord>* expired = nullptr;
   std::vector<FrameRecord>* records = nullptr;
   if (!ring_.empty()) {
-    if (ring_count_ == ring_.size()) {  // expire the oldest frame
-      for (const FrameRecord& r : ring_[ring_head_]) {
-        if (generation_[r.slot] == r.generation) remove_point(r.slot, r.bin, r.weight);
-      }
+    if (ring_count_ == ring_.size()) {
+      expired = &ring_[ring_head_];
       ring_head_ = (ring_head_ + 1) % ring_.size();
       --ring_count_;
     }
     records = &ring_[(ring_head_ + ring_count_) % ring_.size()];
-    records->clear();
     ++ring_count_;
   }
-  const double bin = params_.bin_size;
-  constexpr double kMaxBin = 1073741824.0;  // 2^30: heights beyond +-2^30 bins are dropped
-  std::size_t binned = 0;
-  const GlobalCell first = window_.first_cell();
-  const double res = params_.resolution;
-  const std::size_t n = traits::size(world_points);
-  for (std::size_t i = 0; i < n; ++i) {
-    const Eigen::Vector3d p = traits::point(world_points, i);
-    if (!p.allFinite()) continue;
-    const double w = traits::weight(world_points, i);
-    if (!(w > 0.0) || !std::isfinite(w)) continue;
-    // The window's own cell convention (RollingWindow::global_cell_of: floor((x - anchor) /
-    // resolution)), without its modulo.
-    const double gx = (p.x() - anchor_.x()) / res;
-    const double gy = (p.y() - anchor_.y()) / res;
-    if (!(std::abs(gx) < 0x1.0p61 && std::abs(gy) < 0x1.0p61)) continue;
-    const std::int64_t lc = detail::floor_to_int(gx) - first.col;
-    const std::int64_t lr = detail::floor_to_int(gy) - first.row;
-    if (lc < 0 || lr < 0 || lc >= params_.cols || lr >= params_.rows) continue;
-    const std::size_t slot =
-        row_base_[static_cast<std::size_t>(lr)] + col_slot_[static_cast<std::size_t>(lc)];
-    const double zb = p.z() / bin;
-    if (!(std::abs(zb) < kMaxBin)) continue;
-    const auto b = static_cast<std::int32_t>(detail::floor_to_int(zb));
-    const auto wf = static_cast<float>(w);
-    add_point(slot, b, wf);
-    if (records != nullptr) {
-      records->push_back({static_cast<std::uint32_t>(slot), generation_[slot], b, wf});
-    }
-    ++binned;
+  // The frame that expires and the new one may share the vector (horizon 1): copy it first.
+  std::vector<FrameRecord> expired_copy;
+  if (expired != nullptr && expired == records) {
+    expired_copy = *expired;
+    expired = &expired_copy;
   }
+  if (records != nullptr) records->resize(binned);
+  parallel([&](int t) {
+    std::vector<std::uint32_t>& dirty = scratch_[static_cast<std::size_t>(t)].list;
+    dirty.clear();
+    const detail::Range slots = detail::split_range(cells, participants(), t);
+    if (expired != nullptr) {
+      const auto by_slot = [](const FrameRecord& r, std::size_t s) {
+        return r.slot < s;
+      };
+      const auto b = std::lower_bound(expired->begin(), expired->end(), slots.begin, by_slot);
+      const auto e = std::lower_bound(b, expired->end(), slots.end, by_slot);
+      for (auto r = b; r != e; ++r) {
+        if (generation_[r->slot] == r->generation) remove_point(r->slot, r->bin, r->weight, dirty);
+      }
+    }
+    for (std::size_t k = slot_start_[slots.begin]; k < slot_start_[slots.end]; ++k) {
+      const std::uint32_t i = order_[k];
+      const std::uint32_t s = point_slot_[i];
+      add_point(s, point_bin_[i], point_weight_[i], dirty);
+      if (records != nullptr) (*records)[k] = {s, generation_[s], point_bin_[i], point_weight_[i]};
+    }
+  });
+  for (const ThreadScratch& sc : scratch_)
+    dirty_.insert(dirty_.end(), sc.list.begin(), sc.list.end());
   ++frames_added_;
   update_dirty_cells();
   refresh_structure();
@@ -440,36 +519,40 @@ std::size_t GroundGrid<Model>::add_frame(const Source& world_points) {
 
 template <typename Model>
 void GroundGrid<Model>::update_dirty_cells() {
-  for (const std::uint32_t s : dirty_) {
-    const std::vector<detail::HistogramEntry>& entries = hist_[s];
-    double w = 0.0;
-    std::int32_t lo = std::numeric_limits<std::int32_t>::max();
-    std::int32_t hi = std::numeric_limits<std::int32_t>::min();
-    for (const detail::HistogramEntry& e : entries) {
-      w += e.weight;
-      lo = std::min(lo, e.bin);
-      hi = std::max(hi, e.bin);
-    }
-    weight_[s] = w;
-    own_min_[s] = lo;
-    own_max_[s] = hi;
-    double factor = 0.0;
-    if (!entries.empty() && w > 0.0) {
-      switch (params_.weighting) {
-        case DataWeighting::kNormalised:
-          factor = 1.0 / w;
-          break;
-        case DataWeighting::kCountWeighted:
-          factor = 1.0;
-          break;
-        case DataWeighting::kTempered:
-          factor = std::min(w, params_.tempering_count) / w;
-          break;
+  parallel([&](int t) {
+    const detail::Range range = detail::split_range(dirty_.size(), participants(), t);
+    for (std::size_t k = range.begin; k < range.end; ++k) {
+      const std::uint32_t s = dirty_[k];
+      const std::vector<detail::HistogramEntry>& entries = hist_[s];
+      double w = 0.0;
+      std::int32_t lo = std::numeric_limits<std::int32_t>::max();
+      std::int32_t hi = std::numeric_limits<std::int32_t>::min();
+      for (const detail::HistogramEntry& e : entries) {
+        w += e.weight;
+        lo = std::min(lo, e.bin);
+        hi = std::max(hi, e.bin);
       }
+      weight_[s] = w;
+      own_min_[s] = lo;
+      own_max_[s] = hi;
+      double factor = 0.0;
+      if (!entries.empty() && w > 0.0) {
+        switch (params_.weighting) {
+          case DataWeighting::kNormalised:
+            factor = 1.0 / w;
+            break;
+          case DataWeighting::kCountWeighted:
+            factor = 1.0;
+            break;
+          case DataWeighting::kTempered:
+            factor = std::min(w, params_.tempering_count) / w;
+            break;
+        }
+      }
+      factor_[s] = factor;
+      flags_[s] = static_cast<std::uint8_t>(flags_[s] & ~(kDirty | kBaseValid));
     }
-    factor_[s] = factor;
-    flags_[s] = static_cast<std::uint8_t>(flags_[s] & ~(kDirty | kBaseValid));
-  }
+  });
   if (!dirty_.empty()) structure_dirty_ = true;
   dirty_.clear();
 }
@@ -484,89 +567,133 @@ void GroundGrid<Model>::refresh_structure() {
   constexpr std::int32_t kMin = std::numeric_limits<std::int32_t>::min();
   local_min_.resize(n);
   local_max_.resize(n);
-  for (std::size_t r = 0; r < rows; ++r) {
-    for (std::size_t c = 0; c < cols; ++c) {
-      const std::size_t s = row_base_[r] + col_slot_[c];
-      local_min_[r * cols + c] = own_min_[s];
-      local_max_[r * cols + c] = own_max_[s];
+  min_a_.resize(n);
+  max_a_.resize(n);
+  min_b_.resize(n);
+  max_b_.resize(n);
+  tmp_.resize(n);
+  parallel([&](int t) {
+    const detail::Range range = detail::split_range(rows, participants(), t);
+    for (std::size_t r = range.begin; r < range.end; ++r) {
+      for (std::size_t c = 0; c < cols; ++c) {
+        const std::size_t s = row_base_[r] + col_slot_[c];
+        local_min_[r * cols + c] = own_min_[s];
+        local_max_[r * cols + c] = own_max_[s];
+      }
     }
-  }
+  });
   const auto min_op = [](std::int32_t a, std::int32_t b) {
     return a < b ? a : b;
   };
   const auto max_op = [](std::int32_t a, std::int32_t b) {
     return a > b ? a : b;
   };
+  // Separable box filters: rows pass into tmp_, then columns pass (each in parallel).
+  const auto filter = [&](const std::vector<std::int32_t>& in, std::size_t radius,
+                          std::int32_t identity, auto op, std::vector<std::int32_t>& out) {
+    parallel([&](int t) {
+      ThreadScratch& sc = scratch_[static_cast<std::size_t>(t)];
+      const detail::Range range = detail::split_range(rows, participants(), t);
+      for (std::size_t r = range.begin; r < range.end; ++r) {
+        detail::line_filter(in.data() + r * cols, 1, tmp_.data() + r * cols, 1, cols, radius,
+                            identity, op, sc.g, sc.h);
+      }
+    });
+    parallel([&](int t) {
+      ThreadScratch& sc = scratch_[static_cast<std::size_t>(t)];
+      const detail::Range range = detail::split_range(cols, participants(), t);
+      for (std::size_t c = range.begin; c < range.end; ++c) {
+        detail::line_filter(tmp_.data() + c, cols, out.data() + c, cols, rows, radius, identity, op,
+                            sc.g, sc.h);
+      }
+    });
+  };
   const auto ra = static_cast<std::size_t>(params_.bound_radius);
   const auto rb = static_cast<std::size_t>(params_.bridge_radius);
-  detail::box_filter(local_min_, cols, rows, ra, kMax, min_op, min_a_, tmp_, g_, hh_);
-  detail::box_filter(local_max_, cols, rows, ra, kMin, max_op, max_a_, tmp_, g_, hh_);
-  detail::box_filter(local_min_, cols, rows, rb, kMax, min_op, min_b_, tmp_, g_, hh_);
-  detail::box_filter(local_max_, cols, rows, rb, kMin, max_op, max_b_, tmp_, g_, hh_);
+  filter(local_min_, ra, kMax, min_op, min_a_);
+  filter(local_max_, ra, kMin, max_op, max_a_);
+  filter(local_min_, rb, kMax, min_op, min_b_);
+  filter(local_max_, rb, kMin, max_op, max_b_);
 
   const double bin = params_.bin_size;
-  pending_.clear();
-  for (std::size_t r = 0; r < rows; ++r) {
-    for (std::size_t c = 0; c < cols; ++c) {
-      const std::size_t li = r * cols + c;
-      const std::size_t s = row_base_[r] + col_slot_[c];
-      const bool own = !hist_[s].empty();
-      const bool support = min_b_[li] != kMax;
-      const CellState st = state_[s];
-      const bool ever = (flags_[s] & kEverObserved) != 0;
-      double lo = lo_[s];
-      double hi = hi_[s];
-      if (own) {
-        lo = static_cast<double>(min_a_[li]) * bin - params_.bound_below;
-        hi = static_cast<double>(max_a_[li] + 1) * bin + params_.bound_above;
-      } else if (support) {
-        lo = static_cast<double>(min_b_[li]) * bin - params_.bound_below;
-        hi = static_cast<double>(max_b_[li] + 1) * bin + params_.bound_above;
-      }
-      CellState next = CellState::kUnknown;
-      if (own) {
-        next = (st == CellState::kObserved || (st == CellState::kFrozen && ever))
-                   ? CellState::kObserved
-                   : CellState::kPending;
-        flags_[s] = static_cast<std::uint8_t>(flags_[s] | kEverObserved);
-      } else if (support) {
-        if (st == CellState::kObserved) {
-          next = CellState::kFrozen;  // its own data expired
-        } else if (st == CellState::kBridged) {
-          next = CellState::kBridged;
-        } else if (st == CellState::kFrozen) {
-          next = ever ? CellState::kFrozen : CellState::kBridged;
-        } else {
-          next = CellState::kPending;
-        }
-      } else {
-        next = has_state(s) ? CellState::kFrozen : CellState::kUnknown;
-      }
-
-      if (next == CellState::kFrozen) {
-        if (st != CellState::kFrozen && nsamp_[s] > 0U) h_[s] = mean_[s];
-      } else if (next == CellState::kObserved || next == CellState::kBridged) {
-        lo_[s] = lo;
-        hi_[s] = hi;
-        if (h_[s] < lo || h_[s] > hi) {
-          h_[s] = std::clamp(h_[s], lo, hi);
-          flags_[s] = static_cast<std::uint8_t>(flags_[s] & ~kBaseValid);
-        }
-      } else if (next == CellState::kPending) {
-        lo_[s] = lo;
-        hi_[s] = hi;
-        h_[s] = std::numeric_limits<double>::quiet_NaN();
-        flags_[s] = static_cast<std::uint8_t>(flags_[s] & ~kBaseValid);
-        pending_.push_back(static_cast<std::uint32_t>(s));
-      } else {
-        h_[s] = std::numeric_limits<double>::quiet_NaN();
-        lo_[s] = std::numeric_limits<double>::quiet_NaN();
-        hi_[s] = std::numeric_limits<double>::quiet_NaN();
-      }
-      state_[s] = next;
+  parallel([&](int t) {
+    std::vector<std::uint32_t>& pending = scratch_[static_cast<std::size_t>(t)].list;
+    pending.clear();
+    const detail::Range range = detail::split_range(rows, participants(), t);
+    for (std::size_t r = range.begin; r < range.end; ++r) {
+      classify_row(r, cols, bin, pending);
     }
-  }
+  });
+  pending_.clear();  // concatenated in thread order = local row-major order (deterministic)
+  for (const ThreadScratch& sc : scratch_)
+    pending_.insert(pending_.end(), sc.list.begin(), sc.list.end());
   structure_dirty_ = false;
+}
+
+template <typename Model>
+void GroundGrid<Model>::classify_row(std::size_t r,
+                                     std::size_t cols,
+                                     double bin,
+                                     std::vector<std::uint32_t>& pending) {
+  constexpr std::int32_t kMax = std::numeric_limits<std::int32_t>::max();
+  for (std::size_t c = 0; c < cols; ++c) {
+    const std::size_t li = r * cols + c;
+    const std::size_t s = row_base_[r] + col_slot_[c];
+    const bool own = !hist_[s].empty();
+    const bool support = min_b_[li] != kMax;
+    const CellState st = state_[s];
+    const bool ever = (flags_[s] & kEverObserved) != 0;
+    double lo = lo_[s];
+    double hi = hi_[s];
+    if (own) {
+      lo = static_cast<double>(min_a_[li]) * bin - params_.bound_below;
+      hi = static_cast<double>(max_a_[li] + 1) * bin + params_.bound_above;
+    } else if (support) {
+      lo = static_cast<double>(min_b_[li]) * bin - params_.bound_below;
+      hi = static_cast<double>(max_b_[li] + 1) * bin + params_.bound_above;
+    }
+    CellState next = CellState::kUnknown;
+    if (own) {
+      next = (st == CellState::kObserved || (st == CellState::kFrozen && ever))
+                 ? CellState::kObserved
+                 : CellState::kPending;
+      flags_[s] = static_cast<std::uint8_t>(flags_[s] | kEverObserved);
+    } else if (support) {
+      if (st == CellState::kObserved) {
+        next = CellState::kFrozen;  // its own data expired
+      } else if (st == CellState::kBridged) {
+        next = CellState::kBridged;
+      } else if (st == CellState::kFrozen) {
+        next = ever ? CellState::kFrozen : CellState::kBridged;
+      } else {
+        next = CellState::kPending;
+      }
+    } else {
+      next = has_state(s) ? CellState::kFrozen : CellState::kUnknown;
+    }
+
+    if (next == CellState::kFrozen) {
+      if (st != CellState::kFrozen && nsamp_[s] > 0U) h_[s] = mean_[s];
+    } else if (next == CellState::kObserved || next == CellState::kBridged) {
+      lo_[s] = lo;
+      hi_[s] = hi;
+      if (h_[s] < lo || h_[s] > hi) {
+        h_[s] = std::clamp(h_[s], lo, hi);
+        flags_[s] = static_cast<std::uint8_t>(flags_[s] & ~kBaseValid);
+      }
+    } else if (next == CellState::kPending) {
+      lo_[s] = lo;
+      hi_[s] = hi;
+      h_[s] = std::numeric_limits<double>::quiet_NaN();
+      flags_[s] = static_cast<std::uint8_t>(flags_[s] & ~kBaseValid);
+      pending.push_back(static_cast<std::uint32_t>(s));
+    } else {
+      h_[s] = std::numeric_limits<double>::quiet_NaN();
+      lo_[s] = std::numeric_limits<double>::quiet_NaN();
+      hi_[s] = std::numeric_limits<double>::quiet_NaN();
+    }
+    state_[s] = next;
+  }
 }
 
 template <typename Model>
@@ -729,10 +856,14 @@ void GroundGrid<Model>::gather_local() {
   const auto rows = static_cast<std::size_t>(params_.rows);
   const std::size_t w = cols + 2;
   hl_.assign(w * (rows + 2), std::numeric_limits<double>::quiet_NaN());
-  for (std::size_t r = 0; r < rows; ++r) {
-    for (std::size_t c = 0; c < cols; ++c)
-      hl_[(r + 1) * w + c + 1] = h_[row_base_[r] + col_slot_[c]];
-  }
+  parallel([&](int t) {
+    const detail::Range range = detail::split_range(rows, participants(), t);
+    for (std::size_t r = range.begin; r < range.end; ++r) {
+      for (std::size_t c = 0; c < cols; ++c) {
+        hl_[(r + 1) * w + c + 1] = h_[row_base_[r] + col_slot_[c]];
+      }
+    }
+  });
 }
 
 template <typename Model>
@@ -740,10 +871,14 @@ void GroundGrid<Model>::scatter_local() {
   const auto cols = static_cast<std::size_t>(params_.cols);
   const auto rows = static_cast<std::size_t>(params_.rows);
   const std::size_t w = cols + 2;
-  for (std::size_t r = 0; r < rows; ++r) {
-    for (std::size_t c = 0; c < cols; ++c)
-      h_[row_base_[r] + col_slot_[c]] = hl_[(r + 1) * w + c + 1];
-  }
+  parallel([&](int t) {
+    const detail::Range range = detail::split_range(rows, participants(), t);
+    for (std::size_t r = range.begin; r < range.end; ++r) {
+      for (std::size_t c = 0; c < cols; ++c) {
+        h_[row_base_[r] + col_slot_[c]] = hl_[(r + 1) * w + c + 1];
+      }
+    }
+  });
 }
 
 template <typename Model>
@@ -953,7 +1088,11 @@ std::size_t GroundGrid<Model>::memory_bytes() const noexcept {
                       bytes(flags_) + bytes(hist_) + bytes(row_base_) + bytes(col_slot_) +
                       bytes(dirty_) + bytes(pending_) + bytes(local_min_) + bytes(local_max_) +
                       bytes(min_a_) + bytes(max_a_) + bytes(min_b_) + bytes(max_b_) + bytes(tmp_) +
-                      bytes(g_) + bytes(hh_) + bytes(init_result_) + bytes(hl_);
+                      bytes(init_result_) + bytes(hl_) + bytes(point_slot_) + bytes(point_bin_) +
+                      bytes(point_weight_) + bytes(slot_start_) + bytes(order_);
+  for (const ThreadScratch& sc : scratch_) {
+    total += bytes(sc.list) + bytes(sc.g) + bytes(sc.h);
+  }
   for (const auto& e : hist_) total += e.capacity() * sizeof(detail::HistogramEntry);
   for (const auto& f : ring_) total += f.capacity() * sizeof(FrameRecord);
   return total;

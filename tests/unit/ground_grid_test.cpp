@@ -561,6 +561,23 @@ TEST_CASE("Observations expire after horizon_frames; cells without data freeze",
   CHECK(grid.initialise_new_cells(model) == 0);
 }
 
+TEST_CASE("With horizon_frames = 1 a cell holds exactly the latest frame", "[ground_grid]") {
+  GroundGridParams p = small_params(3, 3);
+  p.horizon_frames = 1;
+  for (const int threads : {1, 2}) {
+    p.threads = threads;
+    GroundGrid<> grid(p);
+    grid.add_frame(Points{{0.05, 0.05, 0.11}, {0.05, 0.05, 0.12}, {0.15, 0.15, 0.3}});
+    CHECK(grid.observation_count()(0, 0) == 2.0F);
+    grid.add_frame(Points{{0.05, 0.05, 0.5}});
+    CHECK(grid.observation_count()(0, 0) == 1.0F);
+    CHECK(grid.observation_count()(1, 1) == 0.0F);
+    const std::vector<undergrowth::ObservationBin> h = grid.histogram(slot(grid, 0, 0));
+    REQUIRE(h.size() == 1);
+    CHECK(h[0].bin == 50);
+  }
+}
+
 TEST_CASE("The anytime mode sweeps at least once and keeps sweeping within its budget",
           "[ground_grid]") {
   std::mt19937_64 rng(13);
