@@ -3,6 +3,7 @@
 add_executable(undergrowth_cli
   main.cpp
   config.cpp
+  config_command.cpp
   pipeline.cpp
   run_command.cpp
   simulate_command.cpp

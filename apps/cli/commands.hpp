@@ -15,5 +15,6 @@ void add_simulate_command(CLI::App& app);  // simulate_command.cpp
 void add_demo_command(CLI::App& app);      // demo_command.cpp
 void add_drive_command(CLI::App& app);     // drive_command.cpp
 void add_bench_command(CLI::App& app);     // bench_command.cpp
+void add_config_command(CLI::App& app);    // config_command.cpp
 
 }  // namespace undergrowth::cli

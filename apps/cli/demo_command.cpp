@@ -1,10 +1,196 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Placeholder: `undergrowth demo` is registered here by the area that builds it.
+// `undergrowth demo [--out DIR]`: the main job with no input. Simulates the paper-like stubble
+// survey, runs the estimator and the baselines, prints the analogues of the paper's Table 1 and
+// Table 2 beside the paper's figures, and writes the Figure 5 analogue.
+
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <system_error>
+#include <vector>
+
+#include <fmt/core.h>
 
 #include "commands.hpp"
+#include "dataset/dataset.hpp"
+#include "dataset/image_file.hpp"
+#include "pipeline.hpp"
+#include "progress.hpp"
+#include "render/render.hpp"
+#include "sim/field_simulator.hpp"
 
 namespace undergrowth::cli {
+namespace {
 
-void add_demo_command(CLI::App& /*app*/) {}
+struct DemoOptions {
+  std::string out = "demo_out";
+  std::uint64_t seed = 1;
+  std::string scenario = "stubble";
+  bool keep_dataset = false;
+  bool detrend = false;
+};
+
+struct PaperRow {
+  const char* method;
+  const char* label;
+  double me, rmse, p95;  // paper Table 1 [mm]
+};
+constexpr PaperRow kPaperTable1[] = {{"mean", "Mean", 15.777, 92.379, 171.742},
+                                     {"median", "Median", 9.387, 74.783, 94.563},
+                                     {"minimum", "Minimum", -78.182, 307.761, 264.296},
+                                     {"proposed", "Proposed", -1.504, 30.251, 59.305}};
+
+/// Removes a directory on scope exit unless released.
+class TemporaryDirectory {
+ public:
+  explicit TemporaryDirectory(std::filesystem::path dir) : dir_(std::move(dir)) {}
+  TemporaryDirectory(const TemporaryDirectory&) = delete;
+  TemporaryDirectory& operator=(const TemporaryDirectory&) = delete;
+  ~TemporaryDirectory() {
+    std::error_code ec;
+    if (!dir_.empty()) std::filesystem::remove_all(dir_, ec);
+  }
+  [[nodiscard]] const std::filesystem::path& path() const noexcept { return dir_; }
+
+ private:
+  std::filesystem::path dir_;
+};
+
+void print_tables(const PipelineResult& r, double simulate_s, double run_s) {
+  const std::size_t cells = r.metrics.at("proposed").cells;
+  fmt::print("\nTable 1 analogue: errors in ground height [mm] over {} cells (paper in brackets)\n",
+             cells);
+  fmt::print("{:<10} {:>18} {:>18} {:>18}\n", "method", "ME", "RMSE", "P95");
+  for (const PaperRow& p : kPaperTable1) {
+    const ErrorMetrics& m = r.metrics.at(p.method);
+    fmt::print("{:<10} {:>8.1f} ({:>7.1f}) {:>8.1f} ({:>7.1f}) {:>8.1f} ({:>7.1f})\n", p.label,
+               1000.0 * m.mean_error, p.me, 1000.0 * m.rmse, p.rmse, 1000.0 * m.p95_abs_error,
+               p.p95);
+  }
+  const ErrorMetrics& median = r.metrics.at("median");
+  const ErrorMetrics& proposed = r.metrics.at("proposed");
+  fmt::print(
+      "proposed vs median: RMSE {:+.0f} %, P95 {:+.0f} %, |ME| {:+.0f} % (paper: -60 %, "
+      "-37 %, -84 %)\n",
+      100.0 * (proposed.rmse / median.rmse - 1.0),
+      100.0 * (proposed.p95_abs_error / median.p95_abs_error - 1.0),
+      100.0 * (std::abs(proposed.mean_error) / std::abs(median.mean_error) - 1.0));
+
+  struct Stage {
+    const char* name;
+    double UpdateTiming::*field;
+    double paper;
+  };
+  const Stage stages[] = {{"Model construction", &UpdateTiming::model_construction_ms, 37.4},
+                          {"Histogram construction", &UpdateTiming::histogram_ms, 16.2},
+                          {"New sample initialisation", &UpdateTiming::initialisation_ms, 9.8},
+                          {"Resampling", &UpdateTiming::resampling_ms, 86.7},
+                          {"Other", &UpdateTiming::other_ms, 76.8},
+                          {"Total", &UpdateTiming::total_ms, 226.9}};
+  fmt::print(
+      "\nTable 2 analogue: time per update [ms] over {} updates, one core (paper: i7-2640M, "
+      "one core, incl. ROS overheads)\n",
+      r.timings.size());
+  fmt::print("{:<27} {:>9} {:>9} {:>9}\n", "step", "median", "mean", "paper");
+  for (const Stage& s : stages) {
+    std::vector<double> v;
+    for (const UpdateTiming& t : r.timings) v.push_back(t.*(s.field));
+    double sum = 0.0;
+    for (const double x : v) sum += x;
+    const double mean = v.empty() ? 0.0 : sum / static_cast<double>(v.size());
+    fmt::print("{:<27} {:>9.2f} {:>9.2f} {:>9.1f}\n", s.name, percentile(v, 50.0), mean, s.paper);
+  }
+  fmt::print("\nsimulation {:.1f} s, estimation {:.1f} s; {} frames, {} points\n", simulate_s,
+             run_s, r.frames, r.points);
+}
+
+/// Figure 5 analogue: truth, each method's map, and its error over the common cell set.
+cv::Mat figure5(const PipelineResult& r, bool detrend) {
+  const Grid<float>& truth = *r.truth;
+  std::vector<render::Panel> maps{{"Mean", r.baselines.mean},
+                                  {"Median", r.baselines.median},
+                                  {"Minimum", r.baselines.minimum},
+                                  {"Proposed", r.ground}};
+  std::vector<render::Panel> errors;
+  for (const render::Panel& m : maps) {
+    Grid<float> e = render::subtract(m.grid, truth);
+    for (std::size_t i = 0; i < e.data.size(); ++i) {
+      if (r.baselines.count.data[i] < 1.0F || !std::isfinite(r.ground.data[i])) {
+        e.data[i] = std::numeric_limits<float>::quiet_NaN();
+      }
+    }
+    errors.push_back({m.title + " error", std::move(e)});
+  }
+  render::Figure5Options options;
+  options.title =
+      "Ground height under wheat stubble: truth, estimates, and errors (estimate - truth)";
+  options.detrend = detrend;
+  return render::compose_figure5(truth, maps, errors, options);
+}
+
+void demo(const DemoOptions& o) {
+  using Clock = std::chrono::steady_clock;
+  const std::filesystem::path out(o.out);
+  std::filesystem::create_directories(out);
+  const sim::ScenarioParams scenario = sim::scenario(o.scenario);
+
+  const std::filesystem::path dataset_dir =
+      o.keep_dataset ? out / "dataset"
+                     : std::filesystem::temp_directory_path() /
+                           fmt::format("undergrowth-demo-{}-{}", o.seed,
+                                       Clock::now().time_since_epoch().count());
+  if (o.keep_dataset && std::filesystem::exists(dataset_dir)) {
+    throw std::runtime_error(dataset_dir.string() +
+                             ": already exists; remove it or choose another --out");
+  }
+  TemporaryDirectory temporary(o.keep_dataset ? std::filesystem::path() : dataset_dir);
+
+  const Clock::time_point t0 = Clock::now();
+  ProgressReporter sim_progress("demo: simulating");
+  sim::SimulationOptions sim_options;
+  sim_options.progress = [&](std::size_t done, std::size_t total) {
+    sim_progress.update(done, total);
+  };
+  sim::simulate_dataset(dataset_dir, scenario, o.seed, sim_options);
+  const double simulate_s = std::chrono::duration<double>(Clock::now() - t0).count();
+
+  const Clock::time_point t1 = Clock::now();
+  const apps::Dataset dataset = apps::Dataset::open(dataset_dir);
+  PipelineOptions options;
+  options.params.grid.seed = o.seed;
+  ProgressReporter run_progress("demo: estimating");
+  options.progress = [&](std::size_t done, std::size_t total) {
+    run_progress.update(done, total);
+  };
+  const PipelineResult result = run_pipeline(dataset, options);
+  const double run_s = std::chrono::duration<double>(Clock::now() - t1).count();
+
+  write_run_outputs(out / "run", result);
+  apps::write_png_atomically(out / "figure5.png", figure5(result, o.detrend));
+  print_tables(result, simulate_s, run_s);
+  fmt::print("wrote {} (Figure 5 analogue) and the run's rasters in {}\n",
+             (out / "figure5.png").string(), (out / "run").string());
+}
+
+}  // namespace
+
+void add_demo_command(CLI::App& app) {
+  auto o = std::make_shared<DemoOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "demo",
+      "Simulate a stubble field, run the estimator and the baselines, print the paper's "
+      "Table 1 and 2 analogues, write the Figure 5 analogue");
+  cmd->add_option("--out,-o", o->out, "Output folder")->capture_default_str();
+  cmd->add_option("--seed", o->seed, "Simulation and sampler seed")->capture_default_str();
+  cmd->add_option("--scenario", o->scenario, "Simulated scenario (stubble, bare, grass, tussock)")
+      ->capture_default_str();
+  cmd->add_flag("--keep-dataset", o->keep_dataset, "Keep the simulated dataset in OUT/dataset");
+  cmd->add_flag("--detrend", o->detrend,
+                "Show maps relative to a fitted second-order surface (as the paper's Figure 5)");
+  cmd->callback([o]() { demo(*o); });
+}
 
 }  // namespace undergrowth::cli

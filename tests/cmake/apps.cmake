@@ -1,1 +1,89 @@
-# apps tests: registered here by the owner of this area.
+# CLI smoke and bad-input tests: run the `undergrowth` executable on data/tiny_stubble and on
+# broken copies of it made at configure time, checking exit codes, messages and outputs.
+set(cli_dir "${CMAKE_CURRENT_BINARY_DIR}/cli")
+set(expect "${CMAKE_CURRENT_SOURCE_DIR}/apps/expect_cli.cmake")
+set(tiny "${PROJECT_SOURCE_DIR}/data/tiny_stubble")
+
+# undergrowth_cli_test(<name> <expected rc> ARGS <cli args...> [STDERR re] [STDOUT re]
+#                      [FILES f...] [ABSENT f...])
+function(undergrowth_cli_test name rc)
+  cmake_parse_arguments(T "" "STDERR;STDOUT" "ARGS;FILES;ABSENT" ${ARGN})
+  set(defs -DEXPECT_RC=${rc})
+  if(DEFINED T_STDERR)
+    list(APPEND defs "-DEXPECT_STDERR=${T_STDERR}")
+  endif()
+  if(DEFINED T_STDOUT)
+    list(APPEND defs "-DEXPECT_STDOUT=${T_STDOUT}")
+  endif()
+  string(REPLACE ";" "\\;" files "${T_FILES}")
+  string(REPLACE ";" "\\;" absent "${T_ABSENT}")
+  add_test(NAME cli.${name}
+    COMMAND "${CMAKE_COMMAND}" ${defs} "-DEXPECT_FILES=${files}" "-DABSENT_FILES=${absent}"
+            -P "${expect}" -- $<TARGET_FILE:undergrowth_cli> ${T_ARGS}
+    WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}")
+endfunction()
+
+undergrowth_cli_test(version 0 ARGS --version STDOUT "0\\.1\\.0")
+undergrowth_cli_test(help 0 ARGS --help STDOUT "run")
+undergrowth_cli_test(run_without_arguments_is_a_flag_error 106 ARGS run)
+undergrowth_cli_test(unknown_flag_is_a_flag_error 109 ARGS run "${PROJECT_SOURCE_DIR}" --out "${cli_dir}/x" --bogus)
+undergrowth_cli_test(config_prints_defaults 0 ARGS config STDOUT "lambda_g: ")
+
+file(MAKE_DIRECTORY "${cli_dir}")
+file(WRITE "${cli_dir}/unknown_key.yaml" "grid:\n  lambda_gg: 3\n")
+undergrowth_cli_test(config_rejects_unknown_keys 1 ARGS config --config "${cli_dir}/unknown_key.yaml"
+                     STDERR "unknown_key\\.yaml: unknown key 'grid\\.lambda_gg'")
+file(WRITE "${cli_dir}/bad_type.yaml" "grid:\n  sigma_g: wide\n")
+undergrowth_cli_test(config_rejects_bad_values 1 ARGS config --config "${cli_dir}/bad_type.yaml"
+                     STDERR "bad_type\\.yaml: grid\\.sigma_g: expected a finite number")
+
+if(NOT EXISTS "${tiny}/dataset.yaml")
+  return()
+endif()
+
+set(run_out "${cli_dir}/run_tiny")
+file(REMOVE_RECURSE "${run_out}")
+undergrowth_cli_test(run_tiny_dataset_writes_every_output 0
+  ARGS run "${tiny}" --out "${run_out}" --seed 3
+  STDOUT "proposed"
+  FILES "${run_out}/ground.tif" "${run_out}/ground_std.tif" "${run_out}/baseline_mean.tif"
+        "${run_out}/baseline_median.tif" "${run_out}/baseline_min.tif" "${run_out}/ground.yaml"
+        "${run_out}/ground.png" "${run_out}/timing.json" "${run_out}/metrics.json"
+        "${run_out}/height_model.txt")
+
+# Broken copies of the tiny dataset, one problem each.
+function(broken_copy name)
+  set(dir "${cli_dir}/broken_${name}")
+  file(REMOVE_RECURSE "${dir}")
+  file(COPY "${tiny}/" DESTINATION "${dir}")
+  set(broken "${dir}" PARENT_SCOPE)
+endfunction()
+
+broken_copy(poses)
+file(STRINGS "${broken}/poses.txt" lines)
+list(POP_BACK lines)
+list(JOIN lines "\n" text)
+file(WRITE "${broken}/poses.txt" "${text}\n")
+undergrowth_cli_test(run_rejects_pose_count_mismatch 1
+  ARGS run "${broken}" --out "${broken}_out"
+  STDERR "poses\\.txt.*poses but.*frames" ABSENT "${broken}_out/ground.tif")
+
+broken_copy(yaml)
+file(READ "${broken}/dataset.yaml" text)
+string(REGEX REPLACE "format: [^\n]*" "format: undergrowth-dataset/9" text "${text}")
+file(WRITE "${broken}/dataset.yaml" "${text}")
+undergrowth_cli_test(run_rejects_unknown_format 1
+  ARGS run "${broken}" --out "${broken}_out" STDERR "dataset\\.yaml")
+
+broken_copy(frame)
+file(GLOB clouds "${broken}/clouds/*.ply")
+list(GET clouds 2 victim)
+file(READ "${victim}" head LIMIT 300)
+file(WRITE "${victim}" "${head}")
+get_filename_component(victim_name "${victim}" NAME)
+undergrowth_cli_test(run_stops_on_a_truncated_frame 1
+  ARGS run "${broken}" --out "${broken}_out"
+  STDERR "${victim_name}" ABSENT "${broken}_out/ground.tif" "${broken}_out/metrics.json")
+undergrowth_cli_test(run_skips_a_truncated_frame_when_asked 0
+  ARGS run "${broken}" --out "${broken}_skip" --skip-bad-frames STDOUT "1 skipped"
+  FILES "${broken}_skip/ground.tif")
