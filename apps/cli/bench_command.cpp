@@ -277,12 +277,13 @@ void run_bench(const BenchOptions& opt) {
   struct Size {
     int cells;
     std::size_t points;
+    int warmup;  ///< Updates excluded (the first ones initialise most cells by brute force).
     int updates;
   };
-  const Size sizes[] = {{100, 30000, opt.quick ? 10 : 40},
-                        {200, 120000, opt.quick ? 6 : 20},
-                        {400, 480000, opt.quick ? 4 : 12},
-                        {1000, 1000000, opt.quick ? 2 : 6}};
+  const Size sizes[] = {{100, 30000, 3, opt.quick ? 5 : 30},
+                        {200, 120000, 3, opt.quick ? 3 : 15},
+                        {400, 480000, 3, opt.quick ? 2 : 8},
+                        {1000, 1000000, opt.quick ? 1 : 3, opt.quick ? 1 : 3}};
   for (const Size& sz : sizes) {
     Scene scene;
     scene.cells = sz.cells;
@@ -293,10 +294,9 @@ void run_bench(const BenchOptions& opt) {
       GroundGridParams p;
       p.horizon_frames = 10;
       p.threads = threads;
-      const RunResult rr = runner.run(scene, p, sz.updates, opt.seed);
-      // The first update initialises every cell: report the steady state after it.
+      const RunResult rr = runner.run(scene, p, sz.warmup + sz.updates, opt.seed);
       const auto steady_median = [&](const std::vector<double>& v) {
-        return median(std::vector<double>(v.begin() + 1, v.end()));
+        return median(std::vector<double>(v.begin() + sz.warmup, v.end()));
       };
       const double total = steady_median(rr.total);
       if (threads == 1) one = rr;
@@ -311,8 +311,9 @@ void run_bench(const BenchOptions& opt) {
     }
   }
   fmt::print(
-      "(each update: histograms of the new frame and expiry of the oldest, init, "
-      "{} sweeps)\n",
+      "(each update: histograms of the new frame and expiry of the oldest, init, {} sweeps;\n"
+      " medians after 3 warm-up updates (1 for 1000^2 with --quick), which initialise most "
+      "cells)\n",
       defaults.sweeps_per_update);
 
   // ---- Scaling: points per frame ---------------------------------------------------------
