@@ -208,6 +208,19 @@ void RectifiedStereo::validate() const {
   require(std::isfinite(baseline) && baseline > 0.0, "baseline must be finite and > 0 [m]");
 }
 
+RectifiedStereo rectified_stereo(const StereoCalibration& block) {
+  RectifiedStereo rig;
+  rig.width = block.width;
+  rig.height = block.height;
+  rig.fx = block.fx;
+  rig.fy = block.fy;
+  rig.cx = block.cx;
+  rig.cy = block.cy;
+  rig.baseline = block.baseline;
+  rig.validate();
+  return rig;
+}
+
 RawStereoCalibration load_opencv_stereo_calibration(const std::string& path,
                                                     const std::string& extrinsics_path) {
   const cv::FileStorage fs = open_storage(path);

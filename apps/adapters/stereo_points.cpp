@@ -153,6 +153,9 @@ StereoPoints StereoMatcher::reproject(cv::Mat disparity) const {
   const float nan = std::numeric_limits<float>::quiet_NaN();
   const Eigen::Matrix3d& R = rectifier_.R_left_rect();
   const bool rotate = !R.isIdentity(0.0);
+  const double R00 = R(0, 0), R01 = R(0, 1), R02 = R(0, 2);
+  const double R10 = R(1, 0), R11 = R(1, 1), R12 = R(1, 2);
+  const double R20 = R(2, 0), R21 = R(2, 1), R22 = R(2, 2);
   const double fb = m.fx * m.baseline;
   const double min2 = params_.min_range * params_.min_range;
   const double max2 = params_.max_range * params_.max_range;
@@ -171,17 +174,24 @@ StereoPoints StereoMatcher::reproject(cv::Mat disparity) const {
       }
       ++result.pixels_matched;
       // Rectified pinhole: z = fx B / d, x = (u - cx) z / fx, y = (v - cy) z / fy.
+      // Plain scalars: this loop runs per pixel and must stay fast in unoptimised builds.
       const double z = fb / static_cast<double>(d);
-      Eigen::Vector3d p((c - m.cx) * z / m.fx, (r - m.cy) * z / m.fy, z);
-      const double range2 = p.squaredNorm();
+      const double x = (c - m.cx) * z / m.fx, y = (r - m.cy) * z / m.fy;
+      const double range2 = x * x + y * y + z * z;
       if (range2 < min2 || range2 > max2) {
         row[c] = nan;
         ++result.pixels_out_of_range;
         continue;
       }
       if (r % stride != 0 || c % stride != 0) continue;
-      if (rotate) p = R * p;
-      result.points.push_back(p.cast<float>());
+      if (rotate) {
+        result.points.emplace_back(static_cast<float>(R00 * x + R01 * y + R02 * z),
+                                   static_cast<float>(R10 * x + R11 * y + R12 * z),
+                                   static_cast<float>(R20 * x + R21 * y + R22 * z));
+      } else {
+        result.points.emplace_back(static_cast<float>(x), static_cast<float>(y),
+                                   static_cast<float>(z));
+      }
     }
   }
   result.disparity = std::move(disparity);

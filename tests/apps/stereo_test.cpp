@@ -21,6 +21,7 @@
 #include "adapters/stereo_calibration.hpp"
 #include "adapters/stereo_points.hpp"
 #include "apps/stereo_scene.hpp"
+#include "dataset/dataset.hpp"
 #include "undergrowth/traits/eigen.hpp"
 
 namespace fs = std::filesystem;
@@ -129,6 +130,26 @@ TEST_CASE("RectifiedStereo validates its fields", "[stereo]") {
   params = small_params();
   params.max_range = params.min_range;
   CHECK_THROWS_AS(params.validate(), std::invalid_argument);
+}
+
+TEST_CASE("The dataset's stereo block converts to a RectifiedStereo", "[stereo]") {
+  undergrowth::apps::StereoCalibration block;  // dataset.yaml `sensor.stereo`
+  block.width = 960;
+  block.height = 600;
+  block.fx = 600.0;
+  block.fy = 601.0;
+  block.cx = 480.0;
+  block.cy = 300.0;
+  block.baseline = 0.75;
+  const RectifiedStereo rig = undergrowth::apps::rectified_stereo(block);
+  CHECK(rig.size() == cv::Size(960, 600));
+  CHECK(rig.fy == 601.0);
+  CHECK(rig.baseline == 0.75);
+  const StereoRectifier rectifier(rig);
+  CHECK(rectifier.is_identity());
+  CHECK(rectifier.R_left_rect().isIdentity(0.0));
+  block.baseline = -0.75;
+  CHECK_THROWS_AS(undergrowth::apps::rectified_stereo(block), std::invalid_argument);
 }
 
 TEST_CASE("A fronto-parallel plane reprojects to its depth", "[stereo]") {
@@ -374,18 +395,16 @@ TEST_CASE("Raw pairs are rectified with cv::stereoRectify and give left-frame po
   CHECK(rectifier.rectified().baseline == Approx(cv::norm(cal.T)).epsilon(1e-9));
   CHECK_FALSE(rectifier.R_left_rect().isIdentity(1e-3));
   check_raw_plane(rectifier, cal);
+}
 
-  SECTION("a left-right swapped rig is refused") {
-    RawStereoCalibration swapped = cal;
-    swapped.T = -swapped.T;
-    swapped.source = "swapped.yaml";
-    CHECK_THROWS_WITH(StereoRectifier(swapped), Contains("swapped.yaml") && Contains("+x"));
-  }
-  SECTION("a vertical rig is refused") {
-    RawStereoCalibration vertical = cal;
-    vertical.T = cv::Vec3d(0.0, -0.5, 0.0);
-    CHECK_THROWS_WITH(StereoRectifier(vertical), Contains("vertical"));
-  }
+TEST_CASE("Rigs that do not rectify to a left-right pair are refused", "[stereo]") {
+  RawStereoCalibration swapped = raw_rig();
+  swapped.T = -swapped.T;
+  swapped.source = "swapped.yaml";
+  CHECK_THROWS_WITH(StereoRectifier(swapped), Contains("swapped.yaml") && Contains("+x"));
+  RawStereoCalibration vertical = raw_rig();
+  vertical.T = cv::Vec3d(0.0, -0.5, 0.0);
+  CHECK_THROWS_WITH(StereoRectifier(vertical), Contains("vertical"));
 }
 
 TEST_CASE("OpenCV FileStorage calibrations load", "[stereo]") {
@@ -407,8 +426,10 @@ TEST_CASE("OpenCV FileStorage calibrations load", "[stereo]") {
   CHECK(cv::norm(cv::Mat(loaded.R), cv::Mat(cal.R)) < 1e-12);
   CHECK(cv::norm(loaded.T - cal.T) < 1e-12);
   check_raw_plane(StereoRectifier(loaded), cal);
+}
 
-  SECTION("hand-written: no %YAML line, plain lists, image_size, stereo_calib names, split files") {
+TEST_CASE("Hand-written OpenCV calibrations load (no %YAML line, lists, split files)", "[stereo]") {
+  {
     const std::string intrinsics = temp_path("intrinsics.yml");
     const std::string extrinsics = temp_path("extrinsics.yml");
     write_text(intrinsics,
@@ -429,7 +450,10 @@ TEST_CASE("OpenCV FileStorage calibrations load", "[stereo]") {
     CHECK(split.T[0] == -0.75);
     CHECK(StereoRectifier(split).rectified().baseline == Approx(0.75));
   }
-  SECTION("errors name the file and the problem") {
+}
+
+TEST_CASE("OpenCV calibration errors name the file and the problem", "[stereo]") {
+  {
     CHECK_THROWS_WITH(load_opencv_stereo_calibration(temp_path("missing.yaml")),
                       Contains("missing.yaml") && Contains("cannot open"));
     const std::string no_k2 = temp_path("no_k2.yaml");
@@ -485,20 +509,35 @@ std::string ros_camera_info(const std::string& name,
   return out;
 }
 
+// What the ROS calibrator would have written for raw_rig(): OpenCV's rectification of it.
+struct RosPair {
+  RawStereoCalibration cal = raw_rig();
+  cv::Mat R1, R2, P1, P2;
+  std::string left_path = temp_path("left.yaml");
+  std::string right_path = temp_path("right.yaml");
+
+  RosPair() {
+    cv::Mat Q;
+    cv::stereoRectify(cal.left.K, cal.left.D, cal.right.K, cal.right.D, cal.image_size, cal.R,
+                      cal.T, R1, R2, P1, P2, Q, cv::CALIB_ZERO_DISPARITY, 0.0, cal.image_size);
+    write_text(left_path, left_text());
+    write_text(right_path, ros_camera_info("right", cal.image_size, cal.right.K, cal.right.D,
+                                           cv::Matx33d(R2), cv::Matx34d(P2)));
+  }
+  [[nodiscard]] std::string left_text() const {
+    return ros_camera_info("left", cal.image_size, cal.left.K, cal.left.D, cv::Matx33d(R1),
+                           cv::Matx34d(P1));
+  }
+};
+
 }  // namespace
 
 TEST_CASE("ROS camera_info pairs load and rectify with their own R and P", "[stereo]") {
-  const RawStereoCalibration cal = raw_rig();
-  // What the ROS calibrator would have written: OpenCV's rectification of the same rig.
-  cv::Mat R1, R2, P1, P2, Q;
-  cv::stereoRectify(cal.left.K, cal.left.D, cal.right.K, cal.right.D, cal.image_size, cal.R, cal.T,
-                    R1, R2, P1, P2, Q, cv::CALIB_ZERO_DISPARITY, 0.0, cal.image_size);
-  const std::string left_path = temp_path("left.yaml");
-  const std::string right_path = temp_path("right.yaml");
-  write_text(left_path, ros_camera_info("left", cal.image_size, cal.left.K, cal.left.D,
-                                        cv::Matx33d(R1), cv::Matx34d(P1)));
-  write_text(right_path, ros_camera_info("right", cal.image_size, cal.right.K, cal.right.D,
-                                         cv::Matx33d(R2), cv::Matx34d(P2)));
+  const RosPair ros;
+  const RawStereoCalibration& cal = ros.cal;
+  const cv::Mat& P1 = ros.P1;
+  const std::string& left_path = ros.left_path;
+  const std::string& right_path = ros.right_path;
   const RawStereoCalibration loaded = load_ros_stereo_calibration(left_path, right_path);
   REQUIRE(loaded.left.P_rect.has_value());
   REQUIRE(loaded.right.R_rect_camera.has_value());
@@ -507,18 +546,23 @@ TEST_CASE("ROS camera_info pairs load and rectify with their own R and P", "[ste
   CHECK(rectifier.rectified().baseline == Approx(cv::norm(cal.T)).epsilon(1e-6));
   CHECK(rectifier.rectified().fx == Approx(P1.at<double>(0, 0)));
   check_raw_plane(rectifier, cal);
+}
 
-  SECTION("errors name the file") {
+TEST_CASE("ROS camera_info errors name the file", "[stereo]") {
+  const RosPair ros;
+  const RawStereoCalibration& cal = ros.cal;
+  const std::string& left_path = ros.left_path;
+  const std::string& right_path = ros.right_path;
+  {
     const std::string bad_model = temp_path("bad_model.yaml");
-    std::string text = ros_camera_info("left", cal.image_size, cal.left.K, cal.left.D,
-                                       cv::Matx33d(R1), cv::Matx34d(P1));
+    std::string text = ros.left_text();
     text.replace(text.find("plumb_bob"), 9, "unified");
     write_text(bad_model, text);
     CHECK_THROWS_WITH(load_ros_stereo_calibration(bad_model, right_path),
                       Contains("bad_model.yaml") && Contains("unified"));
     const std::string other_size = temp_path("other_size.yaml");
     write_text(other_size, ros_camera_info("right", cv::Size(320, 240), cal.right.K, cal.right.D,
-                                           cv::Matx33d(R2), cv::Matx34d(P2)));
+                                           cv::Matx33d(ros.R2), cv::Matx34d(ros.P2)));
     CHECK_THROWS_WITH(load_ros_stereo_calibration(left_path, other_size),
                       Contains("other_size.yaml") && Contains("image size"));
     CHECK_THROWS_WITH(load_ros_stereo_calibration(left_path, temp_path("nope.yaml")),
@@ -528,6 +572,54 @@ TEST_CASE("ROS camera_info pairs load and rectify with their own R and P", "[ste
     CHECK_THROWS_WITH(load_ros_stereo_calibration(truncated, right_path),
                       Contains("truncated.yaml") && Contains("camera_matrix"));
   }
+}
+
+TEST_CASE("SGBM on a rendered field scene agrees with the true disparity", "[stereo]") {
+  // Half the design rig (480x300, 300 px, 0.75 m): ground from 2 m out, boxes, sky.
+  RectifiedStereo rig;
+  rig.width = 480;
+  rig.height = 300;
+  rig.fx = rig.fy = 300.0;
+  rig.cx = 239.5;
+  rig.cy = 149.5;
+  rig.baseline = 0.75;
+  undergrowth::test::Scene scene;
+  scene.boxes.push_back({Eigen::Vector3d(5.0, -1.5, 0.0), Eigen::Vector3d(6.0, -0.5, 1.2), 0.8f});
+  scene.boxes.push_back({Eigen::Vector3d(8.0, 1.0, 0.0), Eigen::Vector3d(9.0, 2.5, 1.8), 0.8f});
+  const undergrowth::test::MipTexture texture(2048, 0.02, 17);
+  std::mt19937_64 rng(3);
+  const Eigen::Isometry3d T_world_cam =
+      undergrowth::test::camera_mount(12.0 * 3.14159265358979 / 180.0, {0.0, 0.0, 1.5});
+  const undergrowth::test::StereoFrame frame =
+      undergrowth::test::render_stereo(scene, texture, rig, T_world_cam, rng);
+
+  StereoParams params;
+  params.sgbm.min_disparity = 8;
+  params.sgbm.num_disparities = 112;
+  params.max_range = 25.0;
+  const StereoPoints out =
+      StereoMatcher(StereoRectifier(rig), params).compute(frame.left, frame.right, "rendered");
+  // Over truly visible pixels within 2-25 m, right of the unmatchable band.
+  std::vector<double> error;
+  std::size_t considered = 0, bad = 0;
+  for (int r = 0; r < rig.height; ++r) {
+    for (int c = 120; c < rig.width; ++c) {
+      const float truth = frame.disparity.at<float>(r, c);
+      if (!(truth >= 9.0f && truth <= 112.0f)) continue;
+      ++considered;
+      const float d = out.disparity.at<float>(r, c);
+      if (!std::isfinite(d)) continue;
+      error.push_back(std::abs(static_cast<double>(d - truth)));
+      if (error.back() > 1.0) ++bad;
+    }
+  }
+  const double density = static_cast<double>(error.size()) / static_cast<double>(considered);
+  const double bad_rate = static_cast<double>(bad) / static_cast<double>(error.size());
+  WARN("Rendered field: bad(>1px) " << 100.0 * bad_rate << " %, median |error| " << median(error)
+                                    << " px, density " << 100.0 * density << " %");
+  CHECK(density > 0.85);        // measured 97 %
+  CHECK(bad_rate < 0.05);       // measured 1.4 %
+  CHECK(median(error) < 0.35);  // measured 0.19 px
 }
 
 // ---- a real pair with ground truth -----------------------------------------------------------

@@ -206,10 +206,12 @@ TEST_CASE("Stereo VO on a rendered field tracks the known motion", "[vo]") {
                         << " % of distance (worst " << 100.0 * d.worst_translation
                         << " %), rotation " << d.rotation_per_m << " deg/m; " << keyframes
                         << " keyframes, " << vo.fallback_frames() << " fallback frames");
+  // Measured (gcc 12, OpenCV 4.6; Release and Debug+ASan alike): 0.13 % final, 0.68 % worst,
+  // 0.062 deg/m, 14 keyframes. Bounds: ~2.5-8x margin.
   CHECK(vo.fallback_frames() == 0);
-  CHECK(d.translation < 0.02);
-  CHECK(d.worst_translation < 0.03);
-  CHECK(d.rotation_per_m < 0.1);
+  CHECK(d.translation < 0.01);
+  CHECK(d.worst_translation < 0.02);
+  CHECK(d.rotation_per_m < 0.15);
 
   // The same trajectory as base poses, against the truth.
   const std::vector<Eigen::Isometry3d> base =
@@ -236,13 +238,25 @@ TEST_CASE("VO falls back to constant velocity over an unusable frame", "[vo]") {
   CHECK_FALSE(vo.frames()[6].tracked);
   CHECK(vo.frames()[7].tracked);  // tracked from frame 5 across the gap
   const Drift d = drift(vo.camera_poses(), camera_truth(seq));
+  WARN("VO with a blank frame: final translation " << 100.0 * d.translation << " % of "
+                                                   << d.distance << " m");
   CHECK(d.translation < 0.03);
+}
 
-  SECTION("wrong inputs throw") {
-    cv::Mat disparity(vo_rig().height, vo_rig().width, CV_16SC1, cv::Scalar(0));
-    CHECK_THROWS_AS(vo.process(seq.frames[0].left, disparity), std::runtime_error);
-    CHECK_THROWS_AS(
-        vo.process(seq.frames[0].left(cv::Rect(0, 0, 100, 100)), seq.frames[0].disparity),
-        std::runtime_error);
-  }
+TEST_CASE("VO input errors throw", "[vo]") {
+  StereoVisualOdometry vo(vo_rig());
+  const cv::Mat image(vo_rig().height, vo_rig().width, CV_8UC1, cv::Scalar(100));
+  const cv::Mat disparity(vo_rig().height, vo_rig().width, CV_32FC1, cv::Scalar(20.0f));
+  CHECK_THROWS_AS(vo.process(image, cv::Mat(disparity.size(), CV_16SC1, cv::Scalar(0))),
+                  std::runtime_error);
+  CHECK_THROWS_AS(vo.process(image(cv::Rect(0, 0, 100, 100)), disparity), std::runtime_error);
+  cv::Mat image16;
+  image.convertTo(image16, CV_16UC1);
+  CHECK_THROWS_AS(vo.process(image16, disparity), std::runtime_error);
+  CHECK(vo.frames().empty());
+  // A featureless first frame is accepted; the next featureless frame falls back.
+  vo.process(image, disparity);
+  vo.process(image, disparity);
+  CHECK(vo.frames().size() == 2);
+  CHECK(vo.fallback_frames() == 1);
 }
