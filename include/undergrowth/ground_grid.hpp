@@ -211,8 +211,9 @@ class GroundGrid {
   }
   /// Brute-force argmax over the lattice grid in the cell's bounds.
   [[nodiscard]] double brute_force(std::size_t s, int r, int c) const;
-  /// One MH step of slot s at local (r, c), working on the padded local copy hl_ at index i.
-  void mh_step(std::size_t s, std::size_t i, int r, int c, std::uint64_t sweep);
+  /// One MH step of slot s (global column gc; row_key from detail::row_key()), working on the
+  /// padded local copy hl_ at index i.
+  void mh_step(std::size_t s, std::size_t i, std::int64_t gc, std::uint64_t row_key);
   void gather_local();
   void scatter_local();
 
@@ -286,6 +287,7 @@ class GroundGrid {
   double sweep_ms_estimate_ = 0.0;
   std::uint64_t seed_key_ = 0;
   detail::NormalZiggurat normal_;
+  detail::ExponentialZiggurat exponential_;
 };
 
 // ---- definitions ------------------------------------------------------------------------
@@ -882,9 +884,11 @@ void GroundGrid<Model>::scatter_local() {
 }
 
 template <typename Model>
-void GroundGrid<Model>::mh_step(std::size_t s, std::size_t i, int r, int c, std::uint64_t sweep) {
-  const GlobalCell f = window_.first_cell();
-  detail::CounterRng rng(detail::stream_key(seed_key_, f.col + c, f.row + r, sweep));
+void GroundGrid<Model>::mh_step(std::size_t s,
+                                std::size_t i,
+                                std::int64_t gc,
+                                std::uint64_t row_key) {
+  detail::CounterRng rng(detail::cell_key(row_key, gc));
   double* p = hl_.data() + i;
   const double h = *p;
   const double hp = h + params_.proposal_sigma * normal_(rng);  // symmetric proposal
@@ -916,8 +920,8 @@ void GroundGrid<Model>::mh_step(std::size_t s, std::size_t i, int r, int c, std:
     const double d1 = hp - m;
     delta += (d0 * d0 - d1 * d1) * inv_two_sigma2_;
   }
-  // MH acceptance: u < exp(delta).
-  if (delta >= 0.0 || detail::portable_log(rng.uniform_open()) < delta) {
+  // MH acceptance with probability min(1, exp(delta)): E > -delta for E ~ Exp(1).
+  if (delta >= 0.0 || exponential_(rng) > -delta) {
     *p = hp;
     base_[s] = new_base;
   }
@@ -943,9 +947,10 @@ void GroundGrid<Model>::sweep_once() {
         const int r = r0 + 2 * static_cast<int>(k);
         const std::size_t base = row_base_[static_cast<std::size_t>(r)];
         const std::size_t row_i = (static_cast<std::size_t>(r) + 1) * w + 1;
+        const std::uint64_t key = detail::row_key(seed_key_, f.row + r, sweep);
         for (int c = c0; c < cols; c += 2) {
           const std::size_t s = base + col_slot_[static_cast<std::size_t>(c)];
-          if (sampled(s)) mh_step(s, row_i + static_cast<std::size_t>(c), r, c, sweep);
+          if (sampled(s)) mh_step(s, row_i + static_cast<std::size_t>(c), f.col + c, key);
         }
       }
     });

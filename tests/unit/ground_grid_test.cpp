@@ -691,6 +691,32 @@ TEST_CASE("The ziggurat draws standard normal variates", "[ground_grid][detail]"
   CHECK(d < 1.95 / std::sqrt(static_cast<double>(x.size())));  // KS at the 0.1 % level
 }
 
+TEST_CASE("The exponential ziggurat draws Exp(1) variates", "[ground_grid][detail]") {
+  const undergrowth::detail::ExponentialZiggurat zig;
+  std::vector<double> x;
+  for (std::uint64_t k = 0; k < 200000; ++k) {
+    undergrowth::detail::CounterRng rng(undergrowth::detail::stream_key(5, -4, 7, k));
+    x.push_back(zig(rng));
+  }
+  double m = 0.0;
+  double tail = 0.0;
+  for (const double xi : x) {
+    m += xi;
+    tail += xi > 7.69711747013104972 ? 1.0 : 0.0;  // beyond the ziggurat's base layer
+  }
+  m /= static_cast<double>(x.size());
+  CHECK(m == Approx(1.0).margin(0.01));  // 4.5 standard errors
+  CHECK(tail / static_cast<double>(x.size()) ==
+        Approx(std::exp(-7.69711747013104972)).margin(2e-4));
+  std::sort(x.begin(), x.end());
+  double d = 0.0;
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    const double f = 1.0 - std::exp(-x[i]);
+    d = std::max(d, std::abs(f - (static_cast<double>(i) + 0.5) / static_cast<double>(x.size())));
+  }
+  CHECK(d < 1.95 / std::sqrt(static_cast<double>(x.size())));  // KS at the 0.1 % level
+}
+
 TEST_CASE("Box min/max filters equal brute force", "[ground_grid][detail]") {
   std::mt19937_64 rng(4);
   for (const std::size_t radius : {0U, 1U, 2U, 3U, 5U, 9U}) {

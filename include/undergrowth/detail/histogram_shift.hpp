@@ -57,6 +57,7 @@ class ShiftTables {
     floor_ = floor;
     min_offset_ = model.min_offset();
     bin_size_ = model.bin_size();
+    inv_bin_ = 1.0 / bin_size_;
     build();
     return true;
   }
@@ -79,7 +80,7 @@ class ShiftTables {
                                  double h,
                                  std::int64_t kmin,
                                  std::int64_t kmax) const {
-    const double s = (h + min_offset_) / bin_size_;
+    const double s = (h + min_offset_) * inv_bin_;
     // floor(s) without a libm call (x86-64 baseline has no roundsd); exact for |s| < 2^62.
     auto shift = static_cast<std::int64_t>(s);
     if (static_cast<double>(shift) > s) --shift;
@@ -171,6 +172,7 @@ class ShiftTables {
   double floor_ = 0.0;
   double min_offset_ = 0.0;
   double bin_size_ = 1.0;
+  double inv_bin_ = 1.0;
   std::size_t stride_ = 0;
   std::vector<ShiftTableEntry> tables_;
 };

@@ -37,14 +37,26 @@ inline constexpr std::uint64_t seed_key(std::uint64_t seed) noexcept {
   return mix64(seed ^ 0x5DEECE66DULL);
 }
 
-/// Key of the stream of one cell in one sweep, from seed_key(seed).
+/// Key shared by the cells of one lattice row in one sweep, from seed_key(seed).
+inline constexpr std::uint64_t row_key(std::uint64_t key,
+                                       std::int64_t row,
+                                       std::uint64_t sweep) noexcept {
+  return mix64(mix64(key ^ (static_cast<std::uint64_t>(row) * 0xD1B54A32D192ED03ULL)) ^
+               (sweep * 0x8CB92BA72F3D8DD7ULL));
+}
+
+/// Key of the stream of one cell in one sweep, from row_key(): a bijection of the column for a
+/// given row key, so the streams of a row are distinct.
+inline constexpr std::uint64_t cell_key(std::uint64_t row_key, std::int64_t col) noexcept {
+  return mix64(row_key ^ (static_cast<std::uint64_t>(col) * 0x9E6C63D0676A9A99ULL));
+}
+
+/// Key of the stream of cell (col, row) in one sweep, from seed_key(seed).
 inline constexpr std::uint64_t stream_key(std::uint64_t key,
                                           std::int64_t col,
                                           std::int64_t row,
                                           std::uint64_t sweep) noexcept {
-  std::uint64_t k = mix64(key ^ static_cast<std::uint64_t>(col));
-  k = mix64(k ^ (static_cast<std::uint64_t>(row) * 0xD1B54A32D192ED03ULL));
-  return mix64(k ^ (sweep * 0x8CB92BA72F3D8DD7ULL));
+  return cell_key(row_key(key, row, sweep), col);
 }
 
 /// Natural logarithm from basic arithmetic only (portable bit-for-bit); relative error below
@@ -208,6 +220,50 @@ class NormalZiggurat {
   double f_[kLayers + 1] = {};
   double w_[kLayers] = {};
   std::int64_t k_[kLayers] = {};
+};
+
+/// Standard exponential variates Exp(1) by the ziggurat method (Marsaglia and Tsang 2000), 256
+/// layers, on 64-bit draws (layer from the low 8 bits, position from the high 53). Portable and
+/// immutable after construction, like NormalZiggurat.
+class ExponentialZiggurat {
+ public:
+  ExponentialZiggurat() {
+    const auto f = [](double x) {
+      return portable_exp(-x);
+    };
+    x_[0] = kV / f(kR);
+    x_[1] = kR;
+    for (int i = 1; i < kLayers - 1; ++i) x_[i + 1] = -portable_log(kV / x_[i] + f(x_[i]));
+    x_[kLayers] = 0.0;
+    for (int i = 0; i <= kLayers; ++i) f_[i] = f(x_[i]);
+    for (int i = 0; i < kLayers; ++i) {
+      k_[i] = static_cast<std::uint64_t>((x_[i + 1] / x_[i]) * 0x1.0p53);
+      w_[i] = x_[i] * 0x1.0p-53;
+    }
+  }
+
+  /// One Exp(1) variate from `rng`.
+  double operator()(CounterRng& rng) const noexcept {
+    for (;;) {
+      const std::uint64_t u = rng.next();
+      const auto i = static_cast<int>(u & 0xFFU);
+      const std::uint64_t j = u >> 11U;  // in [0, 2^53)
+      const double x = static_cast<double>(j) * w_[i];
+      if (j < k_[i]) return x;                                   // rectangle core
+      if (i == 0) return kR - portable_log(rng.uniform_open());  // memoryless tail beyond kR
+      const double y = f_[i] + rng.uniform_open() * (f_[i + 1] - f_[i]);
+      if (y < portable_exp(-x)) return x;  // wedge
+    }
+  }
+
+ private:
+  static constexpr int kLayers = 256;
+  static constexpr double kR = 7.69711747013104972;   // start of the tail
+  static constexpr double kV = 3.949659822581572e-3;  // area of each layer
+  double x_[kLayers + 1] = {};
+  double f_[kLayers + 1] = {};
+  double w_[kLayers] = {};
+  std::uint64_t k_[kLayers] = {};
 };
 
 }  // namespace undergrowth::detail
