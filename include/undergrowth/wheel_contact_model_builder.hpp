@@ -23,6 +23,7 @@
 #include <stdexcept>
 #include <string>
 #include <unordered_map>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -115,6 +116,8 @@ class WheelContactModelBuilder {
     params_.validate();
     rear_limit_ = vehicle_.rear_x() - 0.5 * vehicle_.contact_length;
     front_limit_ = vehicle_.front_x() + 0.5 * vehicle_.contact_length + params_.look_ahead;
+    for (const Eigen::Vector2d& w : vehicle_.wheels) wheel_y_.push_back(w.y());
+    lateral_keep_ = 0.5 * vehicle_.wheel_width + params_.corridor_margin + params_.retain_margin;
   }
 
   [[nodiscard]] const VehicleGeometry& vehicle() const noexcept { return vehicle_; }
@@ -161,7 +164,7 @@ class WheelContactModelBuilder {
       if (!(w > 0.0) || !std::isfinite(w)) continue;
       const double z_contact = plane.z_at(p);
       if (!(std::abs(p.z() - z_contact) <= params_.height_band)) continue;
-      const Eigen::Vector2d q = plane.foot_in_base(p, z_contact);
+      const Eigen::Vector2d q = plane.foot_in_base(p);
       if (q.x() > front_limit_) continue;
       bool in_corridor = false;
       bool near_wheel = false;
@@ -218,6 +221,8 @@ class WheelContactModelBuilder {
     double w;           ///< Weight from the point source.
   };
   struct Cell {
+    double centre_x = 0.0;  ///< World x, y of the cell's centre [m].
+    double centre_y = 0.0;
     std::vector<TrackedPoint> points;
     std::uint64_t seen = 0;  ///< Points ever offered to this cell (the reservoir's stream length).
   };
@@ -227,29 +232,41 @@ class WheelContactModelBuilder {
     }
   };
 
-  /// The base frame's z = 0 plane at one pose, and the vertical projection onto it.
+  /// The base frame's z = 0 plane at one pose, and the vertical projection onto it. The foot's
+  /// base x, y is an affine function of the point's world x, y (the plane's z is), precomputed
+  /// as a 2x2 matrix so the per-point work is a few scalar operations.
   struct ContactPlane {
-    explicit ContactPlane(const Pose3& T_world_base)
-        : R_base_world(T_world_base.linear().transpose()),
-          t_world_base(T_world_base.translation()),
-          normal(T_world_base.linear().col(2)),
-          valid(T_world_base.linear().col(2).z() > 0.5) {}  // tipped < 60 degrees
+    explicit ContactPlane(const Pose3& T_world_base) {
+      const Eigen::Matrix3d R = T_world_base.linear();
+      tx = T_world_base.translation().x();
+      ty = T_world_base.translation().y();
+      tz = T_world_base.translation().z();
+      nz = R(2, 2);
+      valid = nz > 0.5;  // tipped less than 60 degrees
+      if (!valid) return;
+      gx = -R(0, 2) / nz;  // the plane's world slopes dz/dx, dz/dy
+      gy = -R(1, 2) / nz;
+      // q = R^T (foot - t) with foot - t = (dx, dy, gx dx + gy dy).
+      m00 = R(0, 0) + R(2, 0) * gx;
+      m01 = R(1, 0) + R(2, 0) * gy;
+      m10 = R(0, 1) + R(2, 1) * gx;
+      m11 = R(1, 1) + R(2, 1) * gy;
+    }
     /// World z of the plane at p's world x, y.
     [[nodiscard]] double z_at(const Eigen::Vector3d& p) const {
-      return t_world_base.z() -
-             (normal.x() * (p.x() - t_world_base.x()) + normal.y() * (p.y() - t_world_base.y())) /
-                 normal.z();
+      return tz + gx * (p.x() - tx) + gy * (p.y() - ty);
     }
     /// Base-frame x, y of the foot of p's vertical on the plane (its base z is 0).
-    [[nodiscard]] Eigen::Vector2d foot_in_base(const Eigen::Vector3d& p, double z_contact) const {
-      const Eigen::Vector3d foot(p.x(), p.y(), z_contact);
-      const Eigen::Vector3d q = R_base_world * (foot - t_world_base);
-      return q.head<2>();
+    [[nodiscard]] Eigen::Vector2d foot_in_base(const Eigen::Vector3d& p) const {
+      const double dx = p.x() - tx;
+      const double dy = p.y() - ty;
+      return {m00 * dx + m01 * dy, m10 * dx + m11 * dy};
     }
-    Eigen::Matrix3d R_base_world;
-    Eigen::Vector3d t_world_base;
-    Eigen::Vector3d normal;  ///< Base z in the world frame.
-    bool valid;
+    double tx = 0.0, ty = 0.0, tz = 0.0;  ///< Base origin in the world [m].
+    double nz = 1.0;                      ///< World z of the base z axis.
+    double gx = 0.0, gy = 0.0;            ///< Plane slopes along world x, y.
+    double m00 = 1.0, m01 = 0.0, m10 = 0.0, m11 = 1.0;
+    bool valid = false;
   };
 
   [[nodiscard]] std::int64_t cell_coord(double v) const {
@@ -271,7 +288,12 @@ class WheelContactModelBuilder {
     auto it = cells_.find(key);
     if (it == cells_.end()) {
       if (tracked_ >= params_.max_tracked_points) return false;
-      it = cells_.emplace(key, Cell{}).first;
+      const auto cx = static_cast<double>(cell_coord(p.x()));
+      const auto cy = static_cast<double>(cell_coord(p.y()));
+      Cell fresh;
+      fresh.centre_x = (cx + 0.5) * params_.cell_size;
+      fresh.centre_y = (cy + 0.5) * params_.cell_size;
+      it = cells_.emplace(key, std::move(fresh)).first;
     }
     Cell& cell = it->second;
     ++cell.seen;
@@ -345,7 +367,7 @@ class WheelContactModelBuilder {
           std::vector<TrackedPoint>& pts = it->second.points;
           for (std::size_t i = 0; i < pts.size();) {
             const double z_contact = plane.z_at(pts[i].p);
-            const Eigen::Vector2d q = plane.foot_in_base(pts[i].p, z_contact);
+            const Eigen::Vector2d q = plane.foot_in_base(pts[i].p);
             if (std::abs(q.x() - wheel.x()) <= half_l && std::abs(q.y() - wheel.y()) <= half_w) {
               if (model.add(pts[i].p.z() - z_contact, pts[i].w)) ++added;
               pts[i] = pts.back();
@@ -362,15 +384,14 @@ class WheelContactModelBuilder {
     return added;
   }
 
-  /// Whether base-frame foot q is to be dropped at the current pose, with `slack` [m] of
+  /// Whether base-frame foot (qx, qy) is to be dropped at the current pose, with `slack` [m] of
   /// tolerance added to the kept region (slack > 0: "surely dropped", slack < 0: "maybe").
-  [[nodiscard]] bool outside(const Eigen::Vector2d& q, double slack) const {
-    if (q.x() < rear_limit_ - params_.drop_behind_margin - slack) return true;
-    if (q.x() > front_limit_ + params_.retain_margin + slack) return true;
-    const double lateral =
-        0.5 * vehicle_.wheel_width + params_.corridor_margin + params_.retain_margin + slack;
-    for (const Eigen::Vector2d& wheel : vehicle_.wheels) {
-      if (std::abs(q.y() - wheel.y()) <= lateral) return false;
+  [[nodiscard]] bool outside(double qx, double qy, double slack) const {
+    if (qx < rear_limit_ - params_.drop_behind_margin - slack) return true;
+    if (qx > front_limit_ + params_.retain_margin + slack) return true;
+    const double lateral = lateral_keep_ + slack;
+    for (const double wy : wheel_y_) {
+      if (std::abs(qy - wy) <= lateral) return false;
     }
     return true;
   }
@@ -381,22 +402,23 @@ class WheelContactModelBuilder {
     const ContactPlane plane(T_world_base);
     if (!plane.valid) return;
     // Slack covering a cell: half its diagonal, stretched by the plane's tilt.
-    const double slack = params_.cell_size / std::sqrt(2.0) / plane.normal.z();
+    const double slack = params_.cell_size / std::sqrt(2.0) / plane.nz;
     for (auto it = cells_.begin(); it != cells_.end();) {
-      std::vector<TrackedPoint>& pts = it->second.points;
-      const Eigen::Vector3d& any = pts.front().p;
-      const Eigen::Vector3d centre(
-          (static_cast<double>(cell_coord(any.x())) + 0.5) * params_.cell_size,
-          (static_cast<double>(cell_coord(any.y())) + 0.5) * params_.cell_size, any.z());
-      const Eigen::Vector2d qc = plane.foot_in_base(centre, plane.z_at(centre));
-      if (outside(qc, slack)) {
-        tracked_ -= pts.size();
+      Cell& cell = it->second;
+      const double dx = cell.centre_x - plane.tx;
+      const double dy = cell.centre_y - plane.ty;
+      const double qx = plane.m00 * dx + plane.m01 * dy;
+      const double qy = plane.m10 * dx + plane.m11 * dy;
+      if (outside(qx, qy, slack)) {
+        tracked_ -= cell.points.size();
         it = cells_.erase(it);
         continue;
       }
-      if (outside(qc, -slack)) {
+      if (outside(qx, qy, -slack)) {
+        std::vector<TrackedPoint>& pts = cell.points;
         for (std::size_t i = 0; i < pts.size();) {
-          if (outside(plane.foot_in_base(pts[i].p, plane.z_at(pts[i].p)), 0.0)) {
+          const Eigen::Vector2d q = plane.foot_in_base(pts[i].p);
+          if (outside(q.x(), q.y(), 0.0)) {
             pts[i] = pts.back();
             pts.pop_back();
             --tracked_;
@@ -405,7 +427,7 @@ class WheelContactModelBuilder {
           }
         }
       }
-      if (pts.empty()) {
+      if (cell.points.empty()) {
         it = cells_.erase(it);
       } else {
         ++it;
@@ -415,8 +437,10 @@ class WheelContactModelBuilder {
 
   VehicleGeometry vehicle_;
   ModelBuilderParams params_;
-  double rear_limit_ = 0.0;   ///< Base x of the rearmost patch's rear edge [m].
-  double front_limit_ = 0.0;  ///< Base x of the end of the look-ahead [m].
+  std::vector<double> wheel_y_;  ///< Base y of each wheel [m].
+  double lateral_keep_ = 0.0;    ///< Half-width of the retained band around a wheel line [m].
+  double rear_limit_ = 0.0;      ///< Base x of the rearmost patch's rear edge [m].
+  double front_limit_ = 0.0;     ///< Base x of the end of the look-ahead [m].
   std::unordered_map<std::uint64_t, Cell, KeyHash> cells_;
   std::size_t tracked_ = 0;
   std::size_t samples_added_ = 0;

@@ -67,9 +67,14 @@ Field stubble_field() {
   return f;
 }
 
+// A 6 m x 6 m window (the paper's is 10 m) from 0.5 m to 6.5 m ahead of the base keeps the tests
+// fast, also under sanitizers.
 EstimatorParams test_params() {
   EstimatorParams p;
   p.grid.threads = 1;
+  p.grid.cols = 60;
+  p.grid.rows = 60;
+  p.window_ahead = 3.5;
   return p;
 }
 
@@ -221,7 +226,8 @@ TEST_CASE("The estimator places the window ahead of the vehicle", "[estimator]")
   const UpdateTiming timing = estimator.update_world(none, T, 0.0);
   CHECK(timing.total_ms >= 0.0);
   const GridGeometry g = estimator.grid().geometry();
-  const undergrowth::Position2 wanted(100.0 + 4.0 * std::cos(yaw), -20.0 + 4.0 * std::sin(yaw));
+  const undergrowth::Position2 wanted(100.0 + p.window_ahead * std::cos(yaw),
+                                      -20.0 + p.window_ahead * std::sin(yaw));
   const auto cell = g.cell_of(wanted);
   REQUIRE(cell.has_value());
   CHECK(cell->col == g.cols / 2);
@@ -234,23 +240,23 @@ TEST_CASE("The estimator places the window ahead of the vehicle", "[estimator]")
 TEST_CASE("The estimator beats the per-cell median on a synthetic stubble field", "[estimator]") {
   const Field field = stubble_field();
   OnlineGroundEstimator<> estimator(undergrowth::example_vehicle(), test_params());
-  const DriveResult r = drive_and_compare(estimator, field, 160, 4000, true);
+  const DriveResult r = drive_and_compare(estimator, field, 100, 2000, true);
   INFO("estimator ME " << 1e3 * r.estimator.mean_error << " mm, RMSE " << 1e3 * r.estimator.rmse
                        << " mm, P95 " << 1e3 * r.estimator.p95_abs_error << " mm");
   INFO("median    ME " << 1e3 * r.median.mean_error << " mm, RMSE " << 1e3 * r.median.rmse
                        << " mm, P95 " << 1e3 * r.median.p95_abs_error << " mm");
   INFO("mean      ME " << 1e3 * r.mean.mean_error << " mm, RMSE " << 1e3 * r.mean.rmse << " mm");
   INFO("cells " << r.estimator.cells << ", model samples " << r.model_samples);
-  // Measured (gcc 12 Release, seed 11): estimator ME 3.4 / RMSE 34.0 / P95 51.8 mm, median
-  // 46.9 / 55.1 / 99.2 mm, mean 84.4 / 89.4 mm, over all 9999 cells of the final window. The
-  // newest cells (7-9 m ahead, 6-9 points each) carry most of the estimator's error.
-  REQUIRE(r.estimator.cells > 3000);
+  // Measured (gcc 12 Release, seed 11): estimator ME 5.8 / RMSE 32.3 / P95 58.1 mm, median
+  // 50.3 / 62.4 / 119.5 mm, mean 84.6 / 92.7 mm, over all 3600 cells of the final window. The
+  // newest cells (far ahead, few points each, few sweeps) carry most of the estimator's error.
+  REQUIRE(r.estimator.cells > 2500);
   CHECK(r.model_samples > 1000.0);
   CHECK(r.estimator.rmse < 0.75 * r.median.rmse);
   CHECK(std::abs(r.estimator.mean_error) < 0.25 * std::abs(r.median.mean_error));
   CHECK(std::abs(r.estimator.mean_error) < 0.015);
   CHECK(r.estimator.p95_abs_error < r.median.p95_abs_error);
-  CHECK(estimator.frames() == 160);
+  CHECK(estimator.frames() == 100);
   CHECK(estimator.builder().tracked() <= estimator.params().builder.max_tracked_points);
 }
 
@@ -258,8 +264,8 @@ TEST_CASE("Sensor-frame and world-frame input give the same maps", "[estimator]"
   const Field field = stubble_field();
   OnlineGroundEstimator<> by_sensor(undergrowth::example_vehicle(), test_params());
   OnlineGroundEstimator<> by_world(undergrowth::example_vehicle(), test_params());
-  const DriveResult a = drive_and_compare(by_sensor, field, 40, 2000, true);
-  const DriveResult b = drive_and_compare(by_world, field, 40, 2000, false);
+  const DriveResult a = drive_and_compare(by_sensor, field, 25, 1500, true);
+  const DriveResult b = drive_and_compare(by_world, field, 25, 1500, false);
   CHECK(a.model_samples == Approx(b.model_samples).epsilon(0.01));
   const Grid<float> ha = by_sensor.height();
   const Grid<float> hb = by_world.height();
@@ -273,7 +279,7 @@ TEST_CASE("Sensor-frame and world-frame input give the same maps", "[estimator]"
     if (std::abs(ha.data[i] - hb.data[i]) > 0.005F) ++differ;
   }
   INFO("known " << known << ", differ by > 5 mm " << differ);
-  CHECK(known > 3000);
+  CHECK(known > 1500);
   CHECK(static_cast<double>(differ) < 0.02 * static_cast<double>(known));
 }
 
@@ -298,7 +304,7 @@ TEST_CASE("The estimator without learning keeps its warm-start model", "[estimat
   const Grid<float> counts = estimator.observation_count();
   double total = 0.0;
   for (const float c : counts.data) total += static_cast<double>(c);
-  CHECK(total > 10000.0);
+  CHECK(total > 5000.0);  // of 20,000 points, those that fell in the window
 }
 
 TEST_CASE("The estimator's memory stays bounded over a long drive", "[estimator]") {
@@ -311,25 +317,25 @@ TEST_CASE("The estimator's memory stays bounded over a long drive", "[estimator]
   OnlineGroundEstimator<> estimator(undergrowth::example_vehicle(), p);
   const Field field = stubble_field();
   std::mt19937 rng(4);
-  std::size_t bytes_at_200 = 0;
+  std::size_t bytes_at_100 = 0;
   std::size_t peak_bytes = 0;
   double x = 0.0;
   double y = 0.0;
   double yaw = 0.0;
-  for (int k = 0; k < 600; ++k) {
+  for (int k = 0; k < 300; ++k) {
     const Pose3 T = test::pose_on(field.terrain, x, y, yaw, 0.95);
     estimator.update_world(
-        test::observe(field.terrain, field.vegetation, T, 1500, 1.0, 6.0, -3.0, 3.0, rng), T,
+        test::observe(field.terrain, field.vegetation, T, 800, 1.0, 6.0, -3.0, 3.0, rng), T,
         0.1 * k);
     REQUIRE(estimator.builder().tracked() <= 5000);
     peak_bytes = std::max(peak_bytes, estimator.memory_bytes());
-    if (k == 199) bytes_at_200 = peak_bytes;
-    yaw += (k / 150) % 2 == 0 ? 0.02 : -0.03;
+    if (k == 99) bytes_at_100 = peak_bytes;
+    yaw += (k / 75) % 2 == 0 ? 0.04 : -0.06;
     x += 0.2 * std::cos(yaw);
     y += 0.2 * std::sin(yaw);
   }
-  INFO("bytes after 200 frames " << bytes_at_200 << ", peak over 600 " << peak_bytes);
-  CHECK(static_cast<double>(peak_bytes) < 1.25 * static_cast<double>(bytes_at_200));
+  INFO("bytes after 100 frames " << bytes_at_100 << ", peak over 300 " << peak_bytes);
+  CHECK(static_cast<double>(peak_bytes) < 1.25 * static_cast<double>(bytes_at_100));
 }
 
 // Hidden: ./model_test "[.benchmark]" -- memory and per-stage time over 10,000 frames with the

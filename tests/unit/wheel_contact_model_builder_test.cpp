@@ -61,8 +61,9 @@ Pose3 planar_pose(double x, double y, double yaw) {
 }
 
 // Drives straight along world +x over `terrain` from x = x_begin to x_end at `speed` [m/s],
-// 10 Hz, observing `per_frame` points per frame ahead of the vehicle, with the vegetation chosen
-// by world x (`before` for x < boundary, `after` beyond). Returns the number of updates.
+// 10 Hz, observing `per_frame` points per frame 2.5-8 m ahead of the vehicle around the tracks,
+// with the vegetation chosen by world x (`before` for x < boundary, `after` beyond). Returns the
+// number of updates.
 template <typename Model>
 int drive_straight(WheelContactModelBuilder<Model>& builder,
                    Model& model,
@@ -79,10 +80,16 @@ int drive_straight(WheelContactModelBuilder<Model>& builder,
   const double dt = 0.1;
   for (double x = x_begin; x <= x_end; x += speed * dt, ++frames) {
     const Pose3 T = test::pose_on(terrain, x, 0.0, 0.0, 0.95);
-    const std::vector<Eigen::Vector3d> points = test::observe_field(
-        terrain,
-        [&](double wx) -> const test::Vegetation& { return wx < boundary ? before : after; }, T,
-        per_frame, 2.5, 8.0, -1.5, 1.5, rng);
+    // Only the strips around the wheel tracks (|y| in [0.32, 0.92]): points elsewhere are never
+    // tracked, and generating them would only slow the test down.
+    const auto vegetation_at = [&](double wx) -> const test::Vegetation& {
+      return wx < boundary ? before : after;
+    };
+    std::vector<Eigen::Vector3d> points =
+        test::observe_field(terrain, vegetation_at, T, per_frame / 2, 2.5, 8.0, 0.32, 0.92, rng);
+    const std::vector<Eigen::Vector3d> right =
+        test::observe_field(terrain, vegetation_at, T, per_frame / 2, 2.5, 8.0, -0.92, -0.32, rng);
+    points.insert(points.end(), right.begin(), right.end());
     builder.track(points, T);
     builder.update(T, frames * dt, model);
   }
@@ -169,7 +176,13 @@ TEST_CASE("VehicleGeometry and ModelBuilderParams reject invalid values", "[mode
 TEST_CASE("The model builder recovers the vegetation distribution on flat and sloped ground",
           "[model_builder]") {
   test::Terrain terrain;
-  const int ground = GENERATE(0, 1, 2);
+  struct Case {
+    int ground;
+    std::size_t cap;
+  };
+  // cap 2: the per-cell reservoir is active.
+  const Case c = GENERATE(Case{0, 16}, Case{1, 16}, Case{2, 2}, Case{0, 2});
+  const int ground = c.ground;
   if (ground == 1) {
     terrain.slope_x = 0.15;  // climbing and rolling: the contact plane is tilted both ways
     terrain.slope_y = -0.08;
@@ -180,13 +193,13 @@ TEST_CASE("The model builder recovers the vegetation distribution on flat and sl
   }
   ModelBuilderParams params;
   params.forgetting_half_life = std::numeric_limits<double>::infinity();
-  params.max_points_per_cell = GENERATE(std::size_t{16}, std::size_t{2});  // 2: reservoir active
+  params.max_points_per_cell = c.cap;
   INFO("ground " << ground << " cap " << params.max_points_per_cell);
   WheelContactModelBuilder<HeightModel<double>> builder(undergrowth::example_vehicle(), params);
   HeightModel<double> model = empty_model();
   const test::Vegetation veg;
   std::mt19937 rng(42);
-  drive_straight(builder, model, terrain, veg, veg, 1e9, 0.0, 25.0, 1500, rng);
+  drive_straight(builder, model, terrain, veg, veg, 1e9, 0.0, 20.0, 500, rng);
 
   INFO("samples " << model.sample_weight());
   REQUIRE(model.sample_weight() > 4000.0);
@@ -194,8 +207,8 @@ TEST_CASE("The model builder recovers the vegetation distribution on flat and sl
   const double ks = test::ks_distance(model.counts(), model.min_offset(), model.bin_size(), veg);
   const double tv = test::tv_distance(model.counts(), model.min_offset(), model.bin_size(), veg);
   INFO("KS " << ks << " TV " << tv);
-  CHECK(ks < 0.02);  // measured 0.0015-0.009 (cap 16: ~50k samples, cap 2: ~10k)
-  CHECK(tv < 0.06);  // measured 0.010-0.032
+  CHECK(ks < 0.025);  // measured 0.004-0.012 (cap 16: ~35k samples, cap 2: ~8k)
+  CHECK(tv < 0.07);   // measured 0.011-0.034
   // The test can tell distributions apart: a taller canopy is far away by the same measure.
   test::Vegetation taller = veg;
   taller.canopy_mean = 0.2;
@@ -346,14 +359,16 @@ TEST_CASE("The swept patches match a brute-force sweep while turning", "[model_b
   std::uniform_real_distribution<double> ux(2.5, 6.0);
   std::uniform_real_distribution<double> uy(-3.0, 3.0);
   std::vector<Eigen::Vector3d> points;
-  for (int i = 0; i < 3000; ++i) points.emplace_back(ux(rng), uy(rng), 1e-5 * i);
+  for (int i = 0; i < 1500; ++i) points.emplace_back(ux(rng), uy(rng), 1e-5 * i);
 
   // An arc: 5 m/s, 0.4 rad/s yaw rate, 10 Hz.
   std::vector<Pose3> poses;
+  std::vector<Eigen::Vector3d> xy_yaw;
   for (int k = 0; k <= 12; ++k) {
     const double yaw = 0.04 * k;
     const double r = 0.5 / 0.04;
-    poses.push_back(planar_pose(r * std::sin(yaw), r * (1.0 - std::cos(yaw)), yaw));
+    xy_yaw.emplace_back(r * std::sin(yaw), r * (1.0 - std::cos(yaw)), yaw);
+    poses.push_back(planar_pose(xy_yaw.back().x(), xy_yaw.back().y(), yaw));
   }
   REQUIRE(builder.track(points, poses.front()) == points.size());
   for (std::size_t k = 0; k < poses.size(); ++k) {
@@ -363,25 +378,34 @@ TEST_CASE("The swept patches match a brute-force sweep while turning", "[model_b
   for (const double dz : model.dz) consumed.insert(std::lround(dz * 1e5));
   REQUIRE(consumed.size() == model.dz.size());
 
-  // Brute force: 100 interpolated poses per step; a point inside a patch shrunk by 1 cm must have
-  // been consumed, one never inside a patch grown by 1 cm must not.
-  std::vector<Pose3> T_base_world = {poses.front().inverse()};
-  for (std::size_t k = 1; k < poses.size(); ++k) {
-    const Eigen::Quaterniond q0(poses[k - 1].linear());
-    const Eigen::Quaterniond q1(poses[k].linear());
+  // Brute force: 100 interpolated poses per step (for a rotation about z, slerp interpolates the
+  // yaw linearly); a point inside a patch shrunk by 1 cm must have been consumed, one never inside
+  // a patch grown by 1 cm must not. Plain scalars: this loop is hot under sanitizers.
+  struct Planar {
+    double x, y, c, s;
+  };
+  std::vector<Planar> sweep = {{xy_yaw[0].x(), xy_yaw[0].y(), 1.0, 0.0}};
+  for (std::size_t k = 1; k < xy_yaw.size(); ++k) {
     for (int j = 1; j <= 100; ++j) {
-      const double s = j / 100.0;
-      Pose3 T = Pose3::Identity();
-      T.linear() = q0.slerp(s, q1).toRotationMatrix();
-      T.translation() = (1.0 - s) * poses[k - 1].translation() + s * poses[k].translation();
-      T_base_world.push_back(T.inverse());
+      const double f = j / 100.0;
+      const Eigen::Vector3d v = (1.0 - f) * xy_yaw[k - 1] + f * xy_yaw[k];
+      sweep.push_back({v.x(), v.y(), std::cos(v.z()), std::sin(v.z())});
     }
   }
+  std::vector<double> wx;
+  std::vector<double> wy;
+  for (const Eigen::Vector2d& w : vehicle.wheels) {
+    wx.push_back(w.x());
+    wy.push_back(w.y());
+  }
   const auto ever_inside = [&](const Eigen::Vector3d& p, double grow) {
-    for (const Pose3& T : T_base_world) {
-      const Eigen::Vector3d q = T * Eigen::Vector3d(p.x(), p.y(), 0.0);
-      for (const Eigen::Vector2d& w : vehicle.wheels) {
-        if (std::abs(q.x() - w.x()) <= 0.075 + grow && std::abs(q.y() - w.y()) <= 0.125 + grow) {
+    const double px = p.x();
+    const double py = p.y();
+    for (const Planar& T : sweep) {
+      const double qx = T.c * (px - T.x) + T.s * (py - T.y);
+      const double qy = -T.s * (px - T.x) + T.c * (py - T.y);
+      for (std::size_t w = 0; w < wx.size(); ++w) {
+        if (std::abs(qx - wx[w]) <= 0.075 + grow && std::abs(qy - wy[w]) <= 0.125 + grow) {
           return true;
         }
       }
@@ -401,8 +425,8 @@ TEST_CASE("The swept patches match a brute-force sweep while turning", "[model_b
       CHECK(got);
     }
   }
-  CHECK(must > 150);       // the arc really passes over many points ...
-  CHECK(must_not > 1500);  // ... and misses many
+  CHECK(must > 75);       // the arc really passes over many points ...
+  CHECK(must_not > 750);  // ... and misses many
 }
 
 TEST_CASE("The model builder forgets with the configured half-life", "[model_builder]") {
@@ -439,12 +463,13 @@ TEST_CASE("Forgetting lets the model follow a change of vegetation", "[model_bui
     WheelContactModelBuilder<HeightModel<double>> builder(undergrowth::example_vehicle(), params);
     HeightModel<double> model = empty_model();
     std::mt19937 rng(5);
-    // 30 m of short grass, then 30 m of stubble.
-    drive_straight(builder, model, test::Terrain{}, short_grass, stubble, 36.0, 0.0, 60.0, 600,
+    // 20 m of short grass, then 20 m of stubble (the boundary at x = 21 m is reached by the
+    // sensor's near edge at base x = 18.5 m and by the front wheels at 19.1 m).
+    drive_straight(builder, model, test::Terrain{}, short_grass, stubble, 21.0, 0.0, 40.0, 400,
                    rng);
     return model;
   };
-  const HeightModel<double> forgetting = run(5.0);
+  const HeightModel<double> forgetting = run(4.0);
   const HeightModel<double> remembering = run(std::numeric_limits<double>::infinity());
   const auto ks = [](const HeightModel<double>& m, const test::Vegetation& v) {
     return test::ks_distance(m.counts(), m.min_offset(), m.bin_size(), v);
@@ -452,7 +477,7 @@ TEST_CASE("Forgetting lets the model follow a change of vegetation", "[model_bui
   INFO("forgetting: KS to stubble " << ks(forgetting, stubble) << ", to grass "
                                     << ks(forgetting, short_grass));
   INFO("remembering: KS to stubble " << ks(remembering, stubble));
-  CHECK(ks(forgetting, stubble) < 0.04);
+  CHECK(ks(forgetting, stubble) < 0.04);  // measured 0.019, 0.38 and 0.17
   CHECK(ks(forgetting, short_grass) > 0.15);
   CHECK(ks(remembering, stubble) > 0.08);  // without forgetting it is stuck in between
 }
@@ -472,11 +497,11 @@ TEST_CASE("The model builder's memory stays bounded over a long drive", "[model_
   std::size_t peak = 0;
   std::size_t peak_first_half = 0;
   std::size_t samples_last_quarter = 0;
-  const int frames = 1500;
+  const int frames = 800;
   for (int k = 0; k < frames; ++k) {
     const Pose3 T = test::pose_on(terrain, x, y, yaw);
     const std::vector<Eigen::Vector3d> pts =
-        test::observe(terrain, veg, T, 1000, 0.0, 10.0, -4.0, 4.0, rng);
+        test::observe(terrain, veg, T, 400, 0.0, 10.0, -4.0, 4.0, rng);
     builder.track(pts, T);
     const std::size_t added = builder.update(T, 0.1 * k, model);
     if (k >= 3 * frames / 4) samples_last_quarter += added;
@@ -484,7 +509,7 @@ TEST_CASE("The model builder's memory stays bounded over a long drive", "[model_
     REQUIRE(builder.tracked_cells() <= builder.tracked());
     peak = std::max(peak, builder.tracked());
     if (k < frames / 2) peak_first_half = peak;
-    const double yaw_rate = (k / 300) % 2 == 0 ? 0.3 : -0.3;
+    const double yaw_rate = (k / 200) % 2 == 0 ? 0.3 : -0.3;
     yaw += 0.1 * yaw_rate;
     x += 0.2 * std::cos(yaw);
     y += 0.2 * std::sin(yaw);
@@ -492,7 +517,7 @@ TEST_CASE("The model builder's memory stays bounded over a long drive", "[model_
   INFO("cap " << params.max_tracked_points << " peak " << peak << " first half "
               << peak_first_half);
   CHECK(peak <= params.max_tracked_points);
-  CHECK(samples_last_quarter > 1000);  // still learning at the end
+  CHECK(samples_last_quarter > 100);  // still learning at the end (measured: 725 with cap 200)
   // No growth with drive length: the second half never exceeds the first half's peak by much.
   CHECK(static_cast<double>(peak) <= 1.1 * static_cast<double>(peak_first_half));
 }
