@@ -1,10 +1,111 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Placeholder: `undergrowth simulate` is registered here by the area that builds it.
+// `undergrowth simulate OUT`: write a simulated dataset folder (format v1) with ground truth.
+
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+
+#include <fmt/core.h>
 
 #include "commands.hpp"
+#include "progress.hpp"
+#include "sim/field_simulator.hpp"
 
 namespace undergrowth::cli {
+namespace {
 
-void add_simulate_command(CLI::App& /*app*/) {}
+struct SimulateOptions {
+  std::string out;
+  std::string scenario = "stubble";
+  std::uint64_t seed = 1;
+  std::optional<long> frames;
+  long start_frame = 0;
+  std::string route = "survey";
+  std::optional<int> ray_step;
+  bool no_noise = false;
+  bool vo_drift = false;
+  bool record_turns = false;
+  int threads = 2;
+  bool quiet = false;
+};
+
+void simulate(const SimulateOptions& o) {
+  sim::ScenarioParams params;
+  try {
+    params = sim::scenario(o.scenario);
+  } catch (const std::invalid_argument& e) {
+    throw std::runtime_error(std::string("--scenario: ") + e.what());
+  }
+  if (o.ray_step) params.camera.ray_step = *o.ray_step;
+  if (o.record_turns) params.survey.record_turns = true;
+  if (o.vo_drift) {
+    // LIBVISO2-like stereo VO on a short run: ~1 % of distance, ~0.02 deg/m heading.
+    params.pose_noise.translation_drift = 0.01;
+    params.pose_noise.height_drift = 0.003;
+    params.pose_noise.yaw_drift = 0.0004;
+    params.pose_noise.attitude_jitter = 0.002;
+  }
+  if (o.no_noise) {
+    params.stereo.enabled = false;
+    params.pose_noise = sim::PoseNoiseParams{};
+  }
+  sim::SimulationOptions options;
+  options.route = o.route;
+  options.start_frame = o.start_frame;
+  options.max_frames = o.frames ? *o.frames : -1;
+  options.threads = o.threads;
+  ProgressReporter progress("simulate", o.quiet);
+  options.progress = [&progress](std::size_t done, std::size_t total) {
+    progress.update(done, total);
+  };
+  sim::SimulationSummary summary;
+  try {
+    summary = sim::simulate_dataset(o.out, params, o.seed, options);
+  } catch (const std::invalid_argument& e) {
+    throw std::runtime_error(e.what());
+  }
+  progress.finish();
+  if (o.quiet) return;
+  fmt::print(
+      "simulate: {} '{}' seed {}: {} frames, {} points ({:.0f} per frame), ground truth "
+      "{} x {} cells at {} m; {:.1f} s\n",
+      o.route, o.scenario, o.seed, summary.frames, summary.points,
+      static_cast<double>(summary.points) / static_cast<double>(summary.frames),
+      summary.ground_truth.cols, summary.ground_truth.rows, summary.ground_truth.resolution,
+      summary.seconds);
+  fmt::print("simulate: wrote {}\n", std::filesystem::path(o.out).string());
+}
+
+}  // namespace
+
+void add_simulate_command(CLI::App& app) {
+  auto o = std::make_shared<SimulateOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "simulate",
+      "Simulate a field (terrain, vegetation, Gator-like vehicle, stereo rig) and write a "
+      "dataset folder with exact ground truth");
+  cmd->add_option("out", o->out, "Output folder (absent or empty)")->required();
+  cmd->add_option("--scenario", o->scenario, "stubble (default), bare, grass or tussock");
+  cmd->add_option("--seed", o->seed, "Random seed: the same seed writes identical files");
+  cmd->add_option("--route", o->route, "survey (default: passes over the 10 m region) or traverse")
+      ->check(CLI::IsMember({"survey", "traverse"}));
+  cmd->add_option("--frames", o->frames, "Write at most N frames of the route")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--start-frame", o->start_frame, "Skip the route's first K frames")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--ray-step", o->ray_step, "Cast one ray every N pixels (default 4)")
+      ->check(CLI::Range(1, 64));
+  cmd->add_flag("--no-noise", o->no_noise, "Exact geometry: no stereo error, no pose error");
+  cmd->add_flag("--vo-drift", o->vo_drift, "Add visual-odometry drift to the written poses");
+  cmd->add_flag("--record-turns", o->record_turns,
+                "Also record the turns between the survey passes (about twice the frames)");
+  cmd->add_option("--threads", o->threads, "Worker threads (output does not depend on it)")
+      ->check(CLI::Range(1, 64));
+  cmd->add_flag("--quiet,-q", o->quiet, "No progress or summary output");
+  cmd->callback([o] { simulate(*o); });
+}
 
 }  // namespace undergrowth::cli

@@ -1,6 +1,11 @@
-# Owner: simulator area.
+# Owner: simulator area. The field simulator: terrain, vegetation, vehicle, stereo sensor,
+# routes, and writing simulated datasets (format v1) through undergrowth_dataset.
 add_library(undergrowth_sim STATIC
-  sim.cpp)
+  terrain.cpp
+  vegetation.cpp
+  routes.cpp
+  field_simulator.cpp
+  simulate_dataset.cpp)
 target_include_directories(undergrowth_sim PUBLIC "${PROJECT_SOURCE_DIR}/apps")
-target_link_libraries(undergrowth_sim PUBLIC undergrowth::undergrowth undergrowth_dataset)
+target_link_libraries(undergrowth_sim PUBLIC undergrowth::undergrowth undergrowth_dataset Threads::Threads)
 undergrowth_target_defaults(undergrowth_sim)
