@@ -63,6 +63,12 @@ struct ModelBuilderParams {
   /// Half-life of the model's counts [s]: each update multiplies them by 0.5^(dt / half_life).
   /// +infinity disables forgetting. > 0.
   double forgetting_half_life = 30.0;
+  /// The forgetting clock runs only while the vehicle moves (some wheel moved at least
+  /// stationary_distance since the previous update): standing still brings no new samples, so it
+  /// must not wash out the model either. true: forget with wall time regardless.
+  bool forget_when_stationary = false;
+  /// [m] >= 0, see forget_when_stationary.
+  double stationary_distance = 1e-3;
   /// Between two updates each patch is swept along the motion (the interpolated poses lie at most
   /// half a patch length apart), unless a wheel moved farther than this: then the move is taken
   /// as a jump (relocalisation) and only the current patches apply. > 0.
@@ -88,6 +94,7 @@ struct ModelBuilderParams {
     require(finite_nonneg(drop_behind_margin), "drop_behind_margin must be finite and >= 0");
     require(finite_nonneg(retain_margin), "retain_margin must be finite and >= 0");
     require(forgetting_half_life > 0.0, "forgetting_half_life must be > 0 (+inf: never forget)");
+    require(finite_nonneg(stationary_distance), "stationary_distance must be finite and >= 0");
     require(std::isfinite(max_sweep_distance) && max_sweep_distance > 0.0,
             "max_sweep_distance must be finite and > 0");
   }
@@ -187,7 +194,8 @@ class WheelContactModelBuilder {
 
   /// Moves the vehicle to `T_world_base` at `time` [s] and learns from the wheels:
   /// 1. forgets: model.decay(0.5^(dt / half_life)) for the time since the previous update
-  ///    (nothing on the first update or when time did not advance);
+  ///    (nothing on the first update, when time did not advance, or, unless
+  ///    params.forget_when_stationary, when no wheel moved params.stationary_distance);
   /// 2. every tracked point under a contact patch anywhere along the motion from the previous
   ///    pose to this one (patches swept through interpolated poses at most half a patch length
   ///    apart) goes into the model as model.add(z_point - z_contact, weight) and is dropped;
@@ -201,12 +209,17 @@ class WheelContactModelBuilder {
     if (!T_world_base.matrix().allFinite()) {
       throw std::invalid_argument("WheelContactModelBuilder::update: pose must be finite");
     }
-    if (has_previous_ && time > previous_time_ && std::isfinite(params_.forgetting_half_life)) {
+    const double moved = has_previous_ ? wheel_displacement(T_world_base) : 0.0;
+    const bool moving = params_.forget_when_stationary || moved >= params_.stationary_distance;
+    if (has_previous_ && time > previous_time_ && moving &&
+        std::isfinite(params_.forgetting_half_life)) {
       const double factor = std::exp2(-(time - previous_time_) / params_.forgetting_half_life);
       model.decay(std::max(factor, 1e-12));  // 1e-12: forgotten, yet still a valid factor
     }
     std::size_t added = 0;
-    for (const Pose3& pose : sweep_poses(T_world_base)) added += consume_under_patches(pose, model);
+    for (const Pose3& pose : sweep_poses(T_world_base, moved)) {
+      added += consume_under_patches(pose, model);
+    }
     drop_outside(T_world_base);
     if (!has_previous_ || time > previous_time_) previous_time_ = time;
     previous_pose_ = T_world_base;
@@ -309,17 +322,23 @@ class WheelContactModelBuilder {
     return true;
   }
 
-  /// Poses along the motion since the previous update, the current one last.
-  std::vector<Pose3> sweep_poses(const Pose3& T_world_base) const {
+  /// Largest displacement of a wheel's contact point since the previous update [m].
+  [[nodiscard]] double wheel_displacement(const Pose3& T_world_base) const {
+    double moved = 0.0;
+    for (const Eigen::Vector2d& w : vehicle_.wheels) {
+      const Eigen::Vector3d c(w.x(), w.y(), 0.0);
+      const Eigen::Vector3d a = previous_pose_ * c;
+      const Eigen::Vector3d b = T_world_base * c;
+      moved = std::max(moved, (b - a).norm());
+    }
+    return moved;
+  }
+
+  /// Poses along the motion since the previous update (`moved`: wheel_displacement()), the
+  /// current one last.
+  std::vector<Pose3> sweep_poses(const Pose3& T_world_base, double moved) const {
     std::vector<Pose3> poses;
     if (has_previous_) {
-      double moved = 0.0;
-      for (const Eigen::Vector2d& w : vehicle_.wheels) {
-        const Eigen::Vector3d c(w.x(), w.y(), 0.0);
-        const Eigen::Vector3d a = previous_pose_ * c;
-        const Eigen::Vector3d b = T_world_base * c;
-        moved = std::max(moved, (b - a).norm());
-      }
       if (moved <= params_.max_sweep_distance) {
         const double step = 0.5 * vehicle_.contact_length;
         const auto n = static_cast<int>(std::ceil(moved / step));

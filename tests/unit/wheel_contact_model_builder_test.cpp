@@ -125,7 +125,7 @@ TEST_CASE("VehicleGeometry and ModelBuilderParams reject invalid values", "[mode
   REQUIRE_NOTHROW(p.validate());
   p.forgetting_half_life = inf;  // never forget: allowed
   REQUIRE_NOTHROW(p.validate());
-  const int field = GENERATE(range(0, 13));
+  const int field = GENERATE(range(0, 14));
   p = ModelBuilderParams{};
   switch (field) {
     case 0:
@@ -429,29 +429,48 @@ TEST_CASE("The swept patches match a brute-force sweep while turning", "[model_b
   CHECK(must_not > 750);  // ... and misses many
 }
 
-TEST_CASE("The model builder forgets with the configured half-life", "[model_builder]") {
+TEST_CASE("The model builder forgets with the configured half-life while moving",
+          "[model_builder]") {
   ModelBuilderParams params;
   params.forgetting_half_life = 2.0;
   WheelContactModelBuilder<RecordingModel> builder(undergrowth::example_vehicle(), params);
   RecordingModel model;
-  const Pose3 T = planar_pose(0.0, 0.0, 0.0);
-  builder.update(T, 10.0, model);
+  // Driving at 1 m/s: pose at time t is x = t.
+  const auto at = [](double t) {
+    return planar_pose(t, 0.0, 0.0);
+  };
+  builder.update(at(10.0), 10.0, model);
   CHECK(model.decay_product == 1.0);  // first update: nothing elapsed
-  builder.update(T, 11.0, model);
-  builder.update(T, 13.0, model);
+  builder.update(at(11.0), 11.0, model);
+  builder.update(at(13.0), 13.0, model);
   CHECK(model.decay_product == Approx(std::pow(0.5, 1.5)));
-  builder.update(T, 13.0, model);  // time did not advance
-  builder.update(T, 12.0, model);  // nor went back
+  builder.update(at(13.5), 13.0, model);  // time did not advance
+  builder.update(at(14.0), 12.0, model);  // nor went back
   CHECK(model.decay_product == Approx(std::pow(0.5, 1.5)));
-  builder.update(T, 15.0, model);  // from 13 s, the latest time seen
+  builder.update(at(15.0), 15.0, model);  // from 13 s, the latest time seen
   CHECK(model.decay_product == Approx(std::pow(0.5, 2.5)));
-  builder.update(T, 1e9, model);  // a huge gap forgets everything, still a valid factor
+  // Standing still for a minute forgets nothing ...
+  builder.update(at(15.0), 45.0, model);
+  builder.update(at(15.0), 75.0, model);
+  CHECK(model.decay_product == Approx(std::pow(0.5, 2.5)));
+  // ... and the clock restarts from the last stationary update.
+  builder.update(at(16.0), 76.0, model);
+  CHECK(model.decay_product == Approx(std::pow(0.5, 3.0)));
+  builder.update(at(1e6), 1e9, model);  // a huge gap forgets everything, still a valid factor
   CHECK(model.decay_product > 0.0);
-  CHECK_THROWS_AS(builder.update(T, std::numeric_limits<double>::quiet_NaN(), model),
+  CHECK_THROWS_AS(builder.update(at(0.0), std::numeric_limits<double>::quiet_NaN(), model),
                   std::invalid_argument);
-  Pose3 bad = T;
+  Pose3 bad = at(0.0);
   bad.translation().x() = std::numeric_limits<double>::infinity();
-  CHECK_THROWS_AS(builder.update(bad, 20.0, model), std::invalid_argument);
+  CHECK_THROWS_AS(builder.update(bad, 2e9, model), std::invalid_argument);
+
+  // forget_when_stationary: wall time counts even standing still.
+  params.forget_when_stationary = true;
+  WheelContactModelBuilder<RecordingModel> wall(undergrowth::example_vehicle(), params);
+  RecordingModel wall_model;
+  wall.update(at(0.0), 0.0, wall_model);
+  wall.update(at(0.0), 4.0, wall_model);
+  CHECK(wall_model.decay_product == Approx(0.25));
 }
 
 TEST_CASE("Forgetting lets the model follow a change of vegetation", "[model_builder]") {
