@@ -60,8 +60,8 @@ StalkLayer stubble_layer() {
   l.broken_fraction = 0.35;  // stalks snapped or trampled by the header, chaser bin, stock
   l.diameter_min = 0.003;    // wheat straw internode outer diameter ~3-5 mm
   l.diameter_max = 0.005;
-  l.lean_sd = 0.12;     // ~7 deg each way
-  l.lean_bias = 0.08;   // pushed over a little in the harvest direction by the header
+  l.lean_sd = 0.12;            // ~7 deg each way
+  l.lean_bias = 0.08;          // pushed over a little in the harvest direction by the header
   l.density_variation = 0.35;  // patchy establishment
   l.density_length = 3.0;
   l.track_flatten = 0.8;  // harvest traffic crushes most stubble in its ruts
@@ -97,7 +97,8 @@ StalkLayer understorey_layer() {
 
 void VehicleParams::validate() const {
   require(wheels.size() >= 3, "VehicleParams: at least 3 wheels are needed");
-  for (const Eigen::Vector2d& w : wheels) require(w.allFinite(), "VehicleParams: wheels must be finite");
+  for (const Eigen::Vector2d& w : wheels)
+    require(w.allFinite(), "VehicleParams: wheels must be finite");
   Eigen::Matrix3d a = Eigen::Matrix3d::Zero();
   for (const Eigen::Vector2d& w : wheels) {
     const Eigen::Vector3d row(1.0, w.x(), w.y());
@@ -131,7 +132,8 @@ void CameraParams::validate() const {
           "CameraParams: mount_height > 0 and |mount_pitch| < 1.5 rad");
   require(ray_step >= 1 && ray_step <= 64, "CameraParams: ray_step must be in [1, 64]");
   require(max_range > 0.0 && max_range <= 200.0, "CameraParams: max_range must be in (0, 200] m");
-  require(frame_rate > 0.0 && frame_rate <= 1000.0, "CameraParams: frame_rate must be in (0, 1000] Hz");
+  require(frame_rate > 0.0 && frame_rate <= 1000.0,
+          "CameraParams: frame_rate must be in (0, 1000] Hz");
 }
 
 void StereoNoiseParams::validate() const {
@@ -147,16 +149,16 @@ void StereoNoiseParams::validate() const {
   require(mismatch_far >= 0.0 && mismatch_far <= 1.0, "StereoNoiseParams: mismatch_far in [0, 1]");
   require(dropout >= 0.0 && dropout < 1.0 && far_dropout >= 0.0 && far_dropout <= 1.0,
           "StereoNoiseParams: dropout in [0, 1) and far_dropout in [0, 1]");
-  require(low_texture_fraction >= 0.0 && low_texture_fraction < 1.0 &&
-              low_texture_dropout >= 0.0 && low_texture_dropout <= 1.0 && low_texture_length > 0.0,
+  require(low_texture_fraction >= 0.0 && low_texture_fraction < 1.0 && low_texture_dropout >= 0.0 &&
+              low_texture_dropout <= 1.0 && low_texture_length > 0.0,
           "StereoNoiseParams: low-texture fraction in [0, 1), dropout in [0, 1], length > 0");
   require(min_disparity > 0.0, "StereoNoiseParams: min_disparity must be > 0");
 }
 
 void PoseNoiseParams::validate() const {
-  require(translation_drift >= 0.0 && height_drift >= 0.0 && yaw_drift >= 0.0 &&
-              attitude_jitter >= 0.0,
-          "PoseNoiseParams: drifts and jitter must be >= 0");
+  require(
+      translation_drift >= 0.0 && height_drift >= 0.0 && yaw_drift >= 0.0 && attitude_jitter >= 0.0,
+      "PoseNoiseParams: drifts and jitter must be >= 0");
 }
 
 void ScenarioParams::validate() const {
@@ -176,14 +178,17 @@ void ScenarioParams::validate() const {
   require(traverse.speed > 0.0 && traverse.corner_radius > 0.0,
           "TraverseParams: speed and corner_radius must be > 0");
   if (!extent.isEmpty()) {
-    require(extent.min().allFinite() && extent.max().allFinite(), "ScenarioParams: extent must be finite");
+    require(extent.min().allFinite() && extent.max().allFinite(),
+            "ScenarioParams: extent must be finite");
     require(extent.volume() <= 1.0e6, "ScenarioParams: extent larger than 1 km^2");
   }
 }
 
 // ---- scenarios --------------------------------------------------------------------------
 
-std::vector<std::string> scenario_names() { return {"stubble", "bare", "grass", "tussock"}; }
+std::vector<std::string> scenario_names() {
+  return {"stubble", "bare", "grass", "tussock"};
+}
 
 ScenarioParams scenario(const std::string& name) {
   ScenarioParams p;
@@ -284,7 +289,8 @@ Path survey_path(const ScenarioParams& params) {
   for (std::size_t i = 0; i < passes.size(); ++i) {
     const double len = (passes[i].end - passes[i].start).norm();
     if (!(len > 0.0)) throw std::invalid_argument("SurveyParams: a pass has zero length");
-    if (i > 0) path.connect(pass_start_pose(passes[i]), sp.turn_radius, sp.turn_speed, sp.record_turns);
+    if (i > 0)
+      path.connect(pass_start_pose(passes[i]), sp.turn_radius, sp.turn_speed, sp.record_turns);
     path.line(len, sp.pass_speed);
   }
   return path;
@@ -331,7 +337,8 @@ Eigen::AlignedBox2d route_extent(const ScenarioParams& params,
   double half_angle = 0.0;
   for (const double u : {0.0, static_cast<double>(cam.width)}) {
     for (const double v : {0.0, static_cast<double>(cam.height)}) {
-      const Eigen::Vector3d d = t_bs.linear() * Eigen::Vector3d((u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy, 1.0);
+      const Eigen::Vector3d d =
+          t_bs.linear() * Eigen::Vector3d((u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy, 1.0);
       half_angle = std::max(half_angle, std::abs(std::atan2(d.y(), std::max(d.x(), 1e-9))));
     }
   }
@@ -381,8 +388,8 @@ Field::Field(const ScenarioParams& params, std::uint64_t seed)
     : params_(params),
       seed_(seed),
       terrain_(params.terrain, params.rows, hash_key(seed, 1), resolve_extent(params)),
-      vegetation_(params.vegetation, params.rows, terrain_, hash_key(seed, 2),
-                  vegetation_grid(terrain_)),
+      vegetation_(
+          params.vegetation, params.rows, terrain_, hash_key(seed, 2), vegetation_grid(terrain_)),
       T_base_sensor_(params.camera.T_base_sensor()) {
   vehicle_.wheels = params_.vehicle.wheels;
   vehicle_.wheel_width = params_.vehicle.wheel_width;
@@ -401,7 +408,7 @@ void Field::update_clearance() {
       const double top = static_cast<double>(vegetation_.cell_top(ix, iy));
       if (!std::isfinite(top)) continue;
       clearance_ = std::max(clearance_, top - terrain_.block_max(ix / kVegetationCellsPerBlock,
-                                                                  iy / kVegetationCellsPerBlock));
+                                                                 iy / kVegetationCellsPerBlock));
     }
   }
   clearance_ += 1e-6;
@@ -412,11 +419,8 @@ void Field::add_stalk(const Eigen::Vector2d& base, double z_top, double radius) 
   update_clearance();
 }
 
-double Field::contact_height(double x,
-                             double y,
-                             double yaw,
-                             double slope_along,
-                             double slope_across) const {
+double Field::contact_height(
+    double x, double y, double yaw, double slope_along, double slope_across) const {
   const VehicleParams& v = params_.vehicle;
   const double c = std::cos(yaw);
   const double s = std::sin(yaw);

@@ -42,8 +42,8 @@ struct VehicleParams {
 /// The paper's stereo rig (section 4): Point Grey Grasshopper pair, 0.75 m baseline, 10 Hz,
 /// 1.55 m above the ground, pitched 15 degrees down; rectified pinhole intrinsics.
 struct CameraParams {
-  int width = 960;   ///< [px]
-  int height = 600;  ///< [px]
+  int width = 960;    ///< [px]
+  int height = 600;   ///< [px]
   double fx = 600.0;  ///< [px]
   double fy = 600.0;
   double cx = 480.0;
@@ -57,7 +57,7 @@ struct CameraParams {
   double mount_pitch = 0.2617993877991494;  ///< Downward pitch [rad] (15 degrees).
   /// One ray per `ray_step` pixels in u and v. 4 gives ~20-30k points per frame within 12 m.
   int ray_step = 4;
-  double max_range = 15.0;  ///< Points farther than this (Euclidean, after noise) dropped [m].
+  double max_range = 15.0;   ///< Points farther than this (Euclidean, after noise) dropped [m].
   double frame_rate = 10.0;  ///< [Hz]
 
   /// T_base_sensor from the mount fields.
@@ -78,14 +78,14 @@ struct StereoNoiseParams {
   double mismatch_fraction = 0.03;
   double streak_length_min = 15.0;  ///< [px] along image rows
   double streak_length_max = 80.0;
-  double streak_height_min = 2.0;   ///< [px] rows
+  double streak_height_min = 2.0;  ///< [px] rows
   double streak_height_max = 6.0;
   double mismatch_disparity_min = 3.0;  ///< |disparity error| in a streak [px]
   double mismatch_disparity_max = 15.0;
   /// Probability that a streak's disparity is too small (point too far: under the ground, the
   /// paper's deep stripes) rather than too large.
   double mismatch_far = 0.8;
-  double dropout = 0.03;  ///< Random invalid pixels (left-right check failures) [-].
+  double dropout = 0.03;      ///< Random invalid pixels (left-right check failures) [-].
   double far_dropout = 0.35;  ///< Extra dropout at max_range, growing as (range/max_range)^2.
   /// Low-texture patches of bare soil (smooth crust, shadow): a world-fixed field marks this
   /// fraction of the ground, where ground pixels drop out with probability low_texture_dropout.
@@ -126,10 +126,10 @@ struct SurveyParams {
   Eigen::Vector2d region_origin{0.0, 0.0};  ///< Lower-left corner of the survey region [m].
   double region_size = 10.0;                ///< Side [m]; ground truth covers it at 0.1 m.
   double resolution = 0.1;                  ///< Ground-truth cell size [m].
-  std::vector<SurveyPass> passes;  ///< Empty: default_passes() of the region.
-  double pass_speed = 2.5;   ///< [m/s] (9 km/h, a steady survey speed)
-  double turn_speed = 3.0;   ///< [m/s]
-  double turn_radius = 3.5;  ///< [m] (a Gator turns in ~3.5-4 m)
+  std::vector<SurveyPass> passes;           ///< Empty: default_passes() of the region.
+  double pass_speed = 2.5;                  ///< [m/s] (9 km/h, a steady survey speed)
+  double turn_speed = 3.0;                  ///< [m/s]
+  double turn_radius = 3.5;                 ///< [m] (a Gator turns in ~3.5-4 m)
   /// false (default): the turns between passes, all outside the region, are driven but not
   /// recorded, so the poses jump and the timestamps have gaps between passes (as the paper's
   /// survey was split into passes). This halves the frames; true records them too.
@@ -143,8 +143,8 @@ struct SurveyParams {
 /// The speed-control traverse of paper 4.2: along the rows, at an angle to them, across them,
 /// and over the washout. A polyline with rounded corners.
 struct TraverseParams {
-  std::vector<Eigen::Vector2d> waypoints{{-6.0, 5.0}, {12.0, 5.0}, {17.0, 10.0}, {17.0, 16.0},
-                                         {34.0, 16.0}};
+  std::vector<Eigen::Vector2d> waypoints{
+      {-6.0, 5.0}, {12.0, 5.0}, {17.0, 10.0}, {17.0, 16.0}, {34.0, 16.0}};
   double corner_radius = 3.0;  ///< [m]
   double speed = 2.0;          ///< Nominal speed for the recorded frames [m/s].
 };
@@ -229,11 +229,8 @@ class Field {
   /// metre along and across the heading) and is lowered onto the ground until it touches its
   /// highest point under the patch (sampled 5 across x 3 along). On a plane ground with the
   /// plane's slopes this is the ground height at (x, y); over a rut edge the tyre bridges.
-  [[nodiscard]] double contact_height(double x,
-                                      double y,
-                                      double yaw,
-                                      double slope_along = 0.0,
-                                      double slope_across = 0.0) const;
+  [[nodiscard]] double contact_height(
+      double x, double y, double yaw, double slope_along = 0.0, double slope_across = 0.0) const;
 
   /// T_world_base of the vehicle standing at base origin (x, y) with heading yaw: z, roll and
   /// pitch of the least-squares plane through the wheels' contact heights (a suspension shares
@@ -245,8 +242,8 @@ class Field {
   /// First surface hit by the ray from `origin` along `direction` (normalised here) within
   /// `max_range`, or nullopt (nothing, or the ray leaves the tabulated extent).
   [[nodiscard]] std::optional<RayHit> cast_ray(const Eigen::Vector3d& origin,
-                                                const Eigen::Vector3d& direction,
-                                                double max_range) const;
+                                               const Eigen::Vector3d& direction,
+                                               double max_range) const;
 
   /// One stereo frame seen from T_world_sensor: one ray per ray_step pixels, first hit, then the
   /// stereo error model (unless disabled), points in the SENSOR frame, those beyond max_range
@@ -325,9 +322,8 @@ struct RouteFrames {
 /// The poses written to poses.txt: the true T_world_base of each frame of `poses` with the
 /// visual-odometry error of params.pose_noise (a random walk over the distance driven from frame
 /// 0, so a frame's error does not depend on which frames are written). Deterministic in seed.
-[[nodiscard]] std::vector<Eigen::Isometry3d> written_poses(const Field& field,
-                                                           const std::vector<Eigen::Vector3d>& poses,
-                                                           std::uint64_t seed);
+[[nodiscard]] std::vector<Eigen::Isometry3d> written_poses(
+    const Field& field, const std::vector<Eigen::Vector3d>& poses, std::uint64_t seed);
 
 /// Simulates `params` with `seed` along options.route and writes a dataset folder (format v1,
 /// type points, clouds in the sensor frame, poses.txt, ground_truth.tif) to `out`, which must

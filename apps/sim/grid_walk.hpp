@@ -25,11 +25,8 @@ struct WalkGrid {
 
 /// Clips the ray o + t d, t in [t0, t1], to the grid's bounding box (horizontal slab test).
 /// Returns false when nothing is left.
-inline bool clip_to_grid(const WalkGrid& g,
-                         const Eigen::Vector3d& o,
-                         const Eigen::Vector3d& d,
-                         double& t0,
-                         double& t1) {
+inline bool clip_to_grid(
+    const WalkGrid& g, const Eigen::Vector3d& o, const Eigen::Vector3d& d, double& t0, double& t1) {
   const double lo[2] = {g.x0, g.y0};
   const double hi[2] = {g.x0 + g.nx * g.size, g.y0 + g.ny * g.size};
   for (int k = 0; k < 2; ++k) {

@@ -176,8 +176,8 @@ std::vector<Eigen::Vector3d> Path::sample_time(double rate, std::vector<double>*
     }
     seg_t0 = seg_t1;
   }
-  if (segments_.empty() || (segments_.back().recorded &&
-                            std::abs(static_cast<double>(k) * dt - seg_t0) < 1e-9)) {
+  if (segments_.empty() ||
+      (segments_.back().recorded && std::abs(static_cast<double>(k) * dt - seg_t0) < 1e-9)) {
     poses.push_back(end_pose());
     if (times != nullptr) times->push_back(static_cast<double>(k) * dt);
   }

@@ -47,8 +47,8 @@ class Path {
   /// Poses every 1/rate seconds of travel (at each segment's speed), on recorded segments
   /// only, starting at time 0 at the path start. `times` (optional) receives each pose's time
   /// [s]: gaps where unrecorded segments were driven.
-  [[nodiscard]] std::vector<Eigen::Vector3d> sample_time(double rate,
-                                                         std::vector<double>* times = nullptr) const;
+  [[nodiscard]] std::vector<Eigen::Vector3d> sample_time(
+      double rate, std::vector<double>* times = nullptr) const;
   /// Poses every `spacing` metres of arc length (the last one at the end).
   [[nodiscard]] std::vector<Eigen::Vector3d> sample_distance(double spacing) const;
 

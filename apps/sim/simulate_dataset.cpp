@@ -132,7 +132,8 @@ SimulationSummary simulate_dataset(const std::filesystem::path& out,
     std::vector<std::exception_ptr> errors(static_cast<std::size_t>(threads));
     auto work = [&](int w) {
       try {
-        for (std::size_t i = c0 + static_cast<std::size_t>(w); i < c1; i += static_cast<std::size_t>(threads)) {
+        for (std::size_t i = c0 + static_cast<std::size_t>(w); i < c1;
+             i += static_cast<std::size_t>(threads)) {
           const long k = first + static_cast<long>(i);
           const Eigen::Vector3d& p = route.poses[static_cast<std::size_t>(k)];
           const Eigen::Isometry3d t_world_sensor =

@@ -63,8 +63,7 @@ void TerrainParams::validate() const {
   require(ditch_width > 0.0 && ditch_depth >= 0.0, "ditch width > 0 and depth >= 0");
   require(ditch_meander >= 0.0 && ditch_meander_length > 0.0, "ditch meander >= 0, length > 0");
   require(roughness >= 0.0 && roughness_length > 0.0, "roughness >= 0, length > 0");
-  require(fine_roughness >= 0.0 && fine_roughness_length > 0.0,
-          "fine_roughness >= 0, length > 0");
+  require(fine_roughness >= 0.0 && fine_roughness_length > 0.0, "fine_roughness >= 0, length > 0");
 }
 
 Terrain::Terrain(const TerrainParams& params,
@@ -99,10 +98,10 @@ Terrain::Terrain(const TerrainParams& params,
   const auto j1 = static_cast<std::int64_t>(std::ceil(extent.max().y() / res));
   ni_ = static_cast<int>(std::max<std::int64_t>(i1 - i0_ + 1, 2));
   nj_ = static_cast<int>(std::max<std::int64_t>(j1 - j0_ + 1, 2));
-  extent_ = Eigen::AlignedBox2d(Eigen::Vector2d(static_cast<double>(i0_) * res,
-                                                static_cast<double>(j0_) * res),
-                                Eigen::Vector2d(static_cast<double>(i0_ + ni_ - 1) * res,
-                                                static_cast<double>(j0_ + nj_ - 1) * res));
+  extent_ = Eigen::AlignedBox2d(
+      Eigen::Vector2d(static_cast<double>(i0_) * res, static_cast<double>(j0_) * res),
+      Eigen::Vector2d(static_cast<double>(i0_ + ni_ - 1) * res,
+                      static_cast<double>(j0_ + nj_ - 1) * res));
   nodes_.resize(static_cast<std::size_t>(ni_) * static_cast<std::size_t>(nj_));
   // Two threads over interleaved rows; each node is a pure function, so the table does not
   // depend on the split.
@@ -363,7 +362,8 @@ Terrain::RayResult Terrain::intersect(const Eigen::Vector3d& o,
   auto visit_block = [&](int bx, int by, double ta, double tb) {
     if (bx >= blocks_.nx || by >= blocks_.ny) return false;
     const double zmin = std::min(o.z() + ta * d.z(), o.z() + tb * d.z());
-    const double bmax = static_cast<double>(block_max_[static_cast<std::size_t>(by) * blocks_.nx + bx]);
+    const double bmax =
+        static_cast<double>(block_max_[static_cast<std::size_t>(by) * blocks_.nx + bx]);
     if (zmin > bmax + clearance) return false;
     if (!std::isfinite(result.t_band)) result.t_band = ta;
     if (zmin > bmax) return false;
@@ -376,7 +376,8 @@ Terrain::RayResult Terrain::intersect(const Eigen::Vector3d& o,
   };
   detail::walk_cells(supers_, o, d, t0, t1, [&](int sx, int sy, double ta, double tb) {
     const double zmin = std::min(o.z() + ta * d.z(), o.z() + tb * d.z());
-    const double smax = static_cast<double>(super_max_[static_cast<std::size_t>(sy) * supers_.nx + sx]);
+    const double smax =
+        static_cast<double>(super_max_[static_cast<std::size_t>(sy) * supers_.nx + sx]);
     if (zmin > smax + clearance) return false;
     bool hit = false;
     detail::walk_cells(blocks_, o, d, ta, tb, [&](int bx, int by, double ba, double bb) {

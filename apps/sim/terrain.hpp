@@ -38,15 +38,15 @@ struct CropRows {
 
 /// One family of parallel wheel-track pairs (two ruts `gauge` apart per pair).
 struct TrackFamily {
-  double angle = 0.0;  ///< Heading of the tracks relative to the crop rows [rad].
+  double angle = 0.0;               ///< Heading of the tracks relative to the crop rows [rad].
   Eigen::Vector2d point{0.0, 0.0};  ///< A world point on the centre line of pair 0 [m].
-  double period = 0.0;  ///< Centre-to-centre spacing of successive pairs [m]; <= 0: one pair.
-  double gauge = 1.9;   ///< Centre-to-centre spacing of the two ruts of a pair [m].
+  double period = 0.0;      ///< Centre-to-centre spacing of successive pairs [m]; <= 0: one pair.
+  double gauge = 1.9;       ///< Centre-to-centre spacing of the two ruts of a pair [m].
   double depth_min = 0.10;  ///< Rut depth, drawn per pair uniformly in [min, max] [m].
   double depth_max = 0.20;
-  double depth_variation = 0.2;  ///< Relative along-track depth variation (+-) [-].
+  double depth_variation = 0.2;   ///< Relative along-track depth variation (+-) [-].
   double variation_length = 4.0;  ///< Correlation length of that variation [m].
-  double bottom_width = 0.24;  ///< Flat rut bottom (about a tyre width) [m].
+  double bottom_width = 0.24;     ///< Flat rut bottom (about a tyre width) [m].
   double wall_width = 0.10;    ///< Width of each raised-cosine wall [m]; total width bottom+2*wall.
   double berm_height = 0.02;   ///< Soil pushed up beside each rut [m].
   double berm_width = 0.15;    ///< [m]
@@ -192,8 +192,12 @@ class Terrain {
   void eval_family(int family, double x, double y, TrackEval& e) const;
   [[nodiscard]] double ditch_depression(double x, double y) const;
   [[nodiscard]] double node(std::int64_t i, std::int64_t j) const;
-  [[nodiscard]] bool intersect_cell(int ci, int cj, const Eigen::Vector3d& o,
-                                    const Eigen::Vector3d& d, double ta, double tb,
+  [[nodiscard]] bool intersect_cell(int ci,
+                                    int cj,
+                                    const Eigen::Vector3d& o,
+                                    const Eigen::Vector3d& d,
+                                    double ta,
+                                    double tb,
                                     double& t_hit) const;
 
   TerrainParams params_;

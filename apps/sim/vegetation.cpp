@@ -118,7 +118,9 @@ void Vegetation::generate(const Terrain& terrain, std::uint64_t seed) {
   const double cr = std::cos(rows_.direction);
   const double sr = std::sin(rows_.direction);
   const double noise_sd = ValueNoise::standard_deviation();
-  auto inside = [&](double x, double y) { return x >= x_lo && x < x_hi && y >= y_lo && y < y_hi; };
+  auto inside = [&](double x, double y) {
+    return x >= x_lo && x < x_hi && y >= y_lo && y < y_hi;
+  };
 
   auto add_straw = [&](const Eigen::Vector2d& a2, const Eigen::Vector2d& b2, double r) {
     const Eigen::Vector3d a(a2.x(), a2.y(), terrain.height(a2.x(), a2.y()) + r);
@@ -156,13 +158,13 @@ void Vegetation::generate(const Terrain& terrain, std::uint64_t seed) {
     auto emit_plant = [&](double px, double py, Stream& rng) {
       if (!rng.bernoulli(accept_probability(px, py))) return;
       const int n = 1 + rng.poisson(layer.stalks_per_plant - 1.0);
-      const double mean_h =
-          layer.height + layer.height_field_sd * height_field(px, py) / noise_sd;
+      const double mean_h = layer.height + layer.height_field_sd * height_field(px, py) / noise_sd;
       for (int s = 0; s < n; ++s) {
         const double x = px + layer.cluster_spread * rng.normal();
         const double y = py + layer.cluster_spread * rng.normal();
         double h = mean_h + layer.height_sd * rng.normal();
-        if (rng.bernoulli(layer.broken_fraction)) h = rng.uniform(layer.height_min, std::max(h, layer.height_min));
+        if (rng.bernoulli(layer.broken_fraction))
+          h = rng.uniform(layer.height_min, std::max(h, layer.height_min));
         h = std::clamp(h, layer.height_min, layer.height_max);
         const double r = 0.5 * rng.uniform(layer.diameter_min, layer.diameter_max);
         // Lean as a slope (horizontal offset per metre of height); for the small angles of
@@ -174,7 +176,8 @@ void Vegetation::generate(const Terrain& terrain, std::uint64_t seed) {
         if (crush < layer.track_flatten &&
             crush < layer.track_flatten * terrain.track_fraction(x, y)) {
           // Crushed by the traffic that made the rut: lies along the track, base where it stood.
-          const double ang = rows_.direction + 0.3 * rng.normal() + (rng.bernoulli(0.5) ? 0.0 : kPi);
+          const double ang =
+              rows_.direction + 0.3 * rng.normal() + (rng.bernoulli(0.5) ? 0.0 : kPi);
           const Eigen::Vector2d base(x, y);
           add_straw(base, base + h * Eigen::Vector2d(std::cos(ang), std::sin(ang)), r);
           ++counts_.crushed;
@@ -182,11 +185,10 @@ void Vegetation::generate(const Terrain& terrain, std::uint64_t seed) {
         }
         const double ground = terrain.height(x, y);
         // The base is sunk 2 cm so that no gap opens under it on sloping ground.
-        stalks_.push_back({static_cast<float>(x), static_cast<float>(y),
-                           static_cast<float>(ground - 0.02), static_cast<float>(ground + h),
-                           static_cast<float>(lean_along * cr - lean_across * sr),
-                           static_cast<float>(lean_along * sr + lean_across * cr),
-                           static_cast<float>(r)});
+        stalks_.push_back(
+            {static_cast<float>(x), static_cast<float>(y), static_cast<float>(ground - 0.02),
+             static_cast<float>(ground + h), static_cast<float>(lean_along * cr - lean_across * sr),
+             static_cast<float>(lean_along * sr + lean_across * cr), static_cast<float>(r)});
       }
     };
 
@@ -206,8 +208,10 @@ void Vegetation::generate(const Terrain& terrain, std::uint64_t seed) {
               cmax = std::max(cmax, c);
             }
           }
-          const auto k0 = static_cast<std::int64_t>(std::ceil((cmin - rows_.offset) / rows_.spacing));
-          const auto k1 = static_cast<std::int64_t>(std::floor((cmax - rows_.offset) / rows_.spacing));
+          const auto k0 =
+              static_cast<std::int64_t>(std::ceil((cmin - rows_.offset) / rows_.spacing));
+          const auto k1 =
+              static_cast<std::int64_t>(std::floor((cmax - rows_.offset) / rows_.spacing));
           for (std::int64_t k = k0; k <= k1; ++k) {
             const double c = rows_.offset + static_cast<double>(k) * rows_.spacing;
             // Row points: p(a) = a * (cr, sr) + c * (-sr, cr); clip a to the tile.
@@ -304,7 +308,10 @@ void Vegetation::generate(const Terrain& terrain, std::uint64_t seed) {
   counts_.lobes = lobes_.size();
 }
 
-void Vegetation::add_stalk(const Eigen::Vector2d& base, double z_bottom, double z_top, double radius) {
+void Vegetation::add_stalk(const Eigen::Vector2d& base,
+                           double z_bottom,
+                           double z_top,
+                           double radius) {
   stalks_.push_back({static_cast<float>(base.x()), static_cast<float>(base.y()),
                      static_cast<float>(z_bottom), static_cast<float>(z_top), 0.0F, 0.0F,
                      static_cast<float>(radius)});
@@ -325,9 +332,10 @@ void Vegetation::build_index() {
     const double tx = static_cast<double>(s.x) + static_cast<double>(s.lx) * h;
     const double ty = static_cast<double>(s.y) + static_cast<double>(s.ly) * h;
     const double r = static_cast<double>(s.r);
-    return Box{std::min(static_cast<double>(s.x), tx) - r, std::min(static_cast<double>(s.y), ty) - r,
-               std::max(static_cast<double>(s.x), tx) + r, std::max(static_cast<double>(s.y), ty) + r,
-               static_cast<double>(s.z1)};
+    return Box{std::min(static_cast<double>(s.x), tx) - r,
+               std::min(static_cast<double>(s.y), ty) - r,
+               std::max(static_cast<double>(s.x), tx) + r,
+               std::max(static_cast<double>(s.y), ty) + r, static_cast<double>(s.z1)};
   };
   auto straw_box = [](const Straw& s) {
     const double r = static_cast<double>(s.r);
@@ -335,9 +343,10 @@ void Vegetation::build_index() {
     const double bx = static_cast<double>(s.ax) + static_cast<double>(s.ux) * len;
     const double by = static_cast<double>(s.ay) + static_cast<double>(s.uy) * len;
     const double bz = static_cast<double>(s.az) + static_cast<double>(s.uz) * len;
-    return Box{std::min(static_cast<double>(s.ax), bx) - r, std::min(static_cast<double>(s.ay), by) - r,
-               std::max(static_cast<double>(s.ax), bx) + r, std::max(static_cast<double>(s.ay), by) + r,
-               std::max(static_cast<double>(s.az), bz) + r};
+    return Box{
+        std::min(static_cast<double>(s.ax), bx) - r, std::min(static_cast<double>(s.ay), by) - r,
+        std::max(static_cast<double>(s.ax), bx) + r, std::max(static_cast<double>(s.ay), by) + r,
+        std::max(static_cast<double>(s.az), bz) + r};
   };
   auto lobe_box = [](const Lobe& l) {
     const double a = static_cast<double>(l.a);
@@ -351,8 +360,10 @@ void Vegetation::build_index() {
   auto for_each_cell = [&](const Box& b, auto&& f) {
     const int ix0 = std::max(0, static_cast<int>(std::floor((b.x0 - grid_.x0) / grid_.size)));
     const int iy0 = std::max(0, static_cast<int>(std::floor((b.y0 - grid_.y0) / grid_.size)));
-    const int ix1 = std::min(grid_.nx - 1, static_cast<int>(std::floor((b.x1 - grid_.x0) / grid_.size)));
-    const int iy1 = std::min(grid_.ny - 1, static_cast<int>(std::floor((b.y1 - grid_.y0) / grid_.size)));
+    const int ix1 =
+        std::min(grid_.nx - 1, static_cast<int>(std::floor((b.x1 - grid_.x0) / grid_.size)));
+    const int iy1 =
+        std::min(grid_.ny - 1, static_cast<int>(std::floor((b.y1 - grid_.y0) / grid_.size)));
     for (int iy = iy0; iy <= iy1; ++iy) {
       for (int ix = ix0; ix <= ix1; ++ix) f(static_cast<std::size_t>(iy) * grid_.nx + ix);
     }
@@ -388,7 +399,9 @@ void Vegetation::build_index() {
   });
   for (std::size_t c = 0; c < cells; ++c) {
     std::sort(entries_.begin() + cell_start_[c], entries_.begin() + cell_start_[c + 1],
-              [](const Entry& a, const Entry& b) { return a.top > b.top || (a.top == b.top && a.id < b.id); });
+              [](const Entry& a, const Entry& b) {
+                return a.top > b.top || (a.top == b.top && a.id < b.id);
+              });
   }
 }
 
@@ -400,61 +413,61 @@ double Vegetation::intersect_primitive(std::uint32_t entry,
   const std::uint32_t index = entry & kIndexMask;
   const std::uint32_t kind = entry >> kKindShift;
   double t = std::numeric_limits<double>::infinity();
-      if (kind == 0) {
-        const Stalk& s = stalks_[index];
-        const double z0 = static_cast<double>(s.z0);
-        const double z1 = static_cast<double>(s.z1);
-        const double lx = static_cast<double>(s.lx);
-        const double ly = static_cast<double>(s.ly);
-        const double r = static_cast<double>(s.r);
-        // Sheared coordinates: q(t) = ray_xy - base - lean * (ray_z - z0) = q0 + t w.
-        const double qx = o.x() - static_cast<double>(s.x) - lx * (o.z() - z0);
-        const double qy = o.y() - static_cast<double>(s.y) - ly * (o.z() - z0);
-        const double wx = d.x() - lx * d.z();
-        const double wy = d.y() - ly * d.z();
-        const double a = wx * wx + wy * wy;
-        const double b = qx * wx + qy * wy;
-        const double c = qx * qx + qy * qy - r * r;
-        const double ts = entry_root(a, b, c, t0, t_lim);
-        if (std::isfinite(ts)) {
-          const double z = o.z() + ts * d.z();
-          if (z >= z0 && z <= z1) t = ts;
-        }
-        if (d.z() < 0.0) {  // through the cut top
-          const double tc = (z1 - o.z()) / d.z();
-          if (tc >= t0 && tc <= t_lim && tc < t) {
-            const double ex = qx + tc * wx;
-            const double ey = qy + tc * wy;
-            if (ex * ex + ey * ey <= r * r) t = tc;
-          }
-        }
-      } else if (kind == 1) {
-        const Straw& s = straws_[index];
-        const Eigen::Vector3d u(static_cast<double>(s.ux), static_cast<double>(s.uy),
-                                static_cast<double>(s.uz));
-        const Eigen::Vector3d m = o - Eigen::Vector3d(static_cast<double>(s.ax),
-                                                      static_cast<double>(s.ay),
-                                                      static_cast<double>(s.az));
-        const double md = m.dot(u);
-        const double dd = d.dot(u);
-        const Eigen::Vector3d mp = m - md * u;
-        const Eigen::Vector3d dp = d - dd * u;
-        const double r = static_cast<double>(s.r);
-        const double ts = entry_root(dp.squaredNorm(), mp.dot(dp), mp.squaredNorm() - r * r, t0, t_lim);
-        if (std::isfinite(ts)) {
-          const double axial = md + ts * dd;
-          if (axial >= 0.0 && axial <= static_cast<double>(s.len)) t = ts;
-        }
-      } else {
-        const Lobe& l = lobes_[index];
-        const double ia = 1.0 / static_cast<double>(l.a);
-        const double ib = 1.0 / static_cast<double>(l.b);
-        const Eigen::Vector3d m((o.x() - static_cast<double>(l.cx)) * ia,
-                                (o.y() - static_cast<double>(l.cy)) * ia,
-                                (o.z() - static_cast<double>(l.cz)) * ib);
-        const Eigen::Vector3d dd(d.x() * ia, d.y() * ia, d.z() * ib);
-        t = entry_root(dd.squaredNorm(), m.dot(dd), m.squaredNorm() - 1.0, t0, t_lim);
+  if (kind == 0) {
+    const Stalk& s = stalks_[index];
+    const double z0 = static_cast<double>(s.z0);
+    const double z1 = static_cast<double>(s.z1);
+    const double lx = static_cast<double>(s.lx);
+    const double ly = static_cast<double>(s.ly);
+    const double r = static_cast<double>(s.r);
+    // Sheared coordinates: q(t) = ray_xy - base - lean * (ray_z - z0) = q0 + t w.
+    const double qx = o.x() - static_cast<double>(s.x) - lx * (o.z() - z0);
+    const double qy = o.y() - static_cast<double>(s.y) - ly * (o.z() - z0);
+    const double wx = d.x() - lx * d.z();
+    const double wy = d.y() - ly * d.z();
+    const double a = wx * wx + wy * wy;
+    const double b = qx * wx + qy * wy;
+    const double c = qx * qx + qy * qy - r * r;
+    const double ts = entry_root(a, b, c, t0, t_lim);
+    if (std::isfinite(ts)) {
+      const double z = o.z() + ts * d.z();
+      if (z >= z0 && z <= z1) t = ts;
+    }
+    if (d.z() < 0.0) {  // through the cut top
+      const double tc = (z1 - o.z()) / d.z();
+      if (tc >= t0 && tc <= t_lim && tc < t) {
+        const double ex = qx + tc * wx;
+        const double ey = qy + tc * wy;
+        if (ex * ex + ey * ey <= r * r) t = tc;
       }
+    }
+  } else if (kind == 1) {
+    const Straw& s = straws_[index];
+    const Eigen::Vector3d u(static_cast<double>(s.ux), static_cast<double>(s.uy),
+                            static_cast<double>(s.uz));
+    const Eigen::Vector3d m =
+        o - Eigen::Vector3d(static_cast<double>(s.ax), static_cast<double>(s.ay),
+                            static_cast<double>(s.az));
+    const double md = m.dot(u);
+    const double dd = d.dot(u);
+    const Eigen::Vector3d mp = m - md * u;
+    const Eigen::Vector3d dp = d - dd * u;
+    const double r = static_cast<double>(s.r);
+    const double ts = entry_root(dp.squaredNorm(), mp.dot(dp), mp.squaredNorm() - r * r, t0, t_lim);
+    if (std::isfinite(ts)) {
+      const double axial = md + ts * dd;
+      if (axial >= 0.0 && axial <= static_cast<double>(s.len)) t = ts;
+    }
+  } else {
+    const Lobe& l = lobes_[index];
+    const double ia = 1.0 / static_cast<double>(l.a);
+    const double ib = 1.0 / static_cast<double>(l.b);
+    const Eigen::Vector3d m((o.x() - static_cast<double>(l.cx)) * ia,
+                            (o.y() - static_cast<double>(l.cy)) * ia,
+                            (o.z() - static_cast<double>(l.cz)) * ib);
+    const Eigen::Vector3d dd(d.x() * ia, d.y() * ia, d.z() * ib);
+    t = entry_root(dd.squaredNorm(), m.dot(dd), m.squaredNorm() - 1.0, t0, t_lim);
+  }
   return t;
 }
 

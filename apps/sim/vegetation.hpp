@@ -25,8 +25,8 @@ enum class SurfaceKind : std::uint8_t { kGround = 0, kStalk = 1, kStraw = 2, kTu
 /// process: in crop rows with clustered tillers, or uniformly in clusters; thinned by a smooth
 /// density field and, optionally, restricted to patches.
 struct StalkLayer {
-  double density = 0.0;         ///< Mean stalks per m^2 where present (0: layer off).
-  bool in_rows = false;         ///< Plants on the crop rows (CropRows) or uniformly placed.
+  double density = 0.0;           ///< Mean stalks per m^2 where present (0: layer off).
+  bool in_rows = false;           ///< Plants on the crop rows (CropRows) or uniformly placed.
   double stalks_per_plant = 1.0;  ///< Mean stalks per plant cluster (tillers), >= 1.
   double row_jitter = 0.015;      ///< Plant offset across the row, standard deviation [m].
   double cluster_spread = 0.008;  ///< Stalk offset from its plant centre, standard deviation [m].
@@ -34,13 +34,13 @@ struct StalkLayer {
   double height_sd = 0.025;       ///< Per-stalk height standard deviation [m].
   double height_field_sd = 0.03;  ///< Smooth spatial variation of the mean height, sd [m].
   double height_field_length = 4.0;  ///< Correlation length of that variation [m].
-  double height_min = 0.03;       ///< Heights are clamped to [min, max] [m].
+  double height_min = 0.03;          ///< Heights are clamped to [min, max] [m].
   double height_max = 0.40;
-  double broken_fraction = 0.0;   ///< Stalks broken off: height uniform in [height_min, height].
-  double diameter_min = 0.003;    ///< Stalk diameter, uniform in [min, max] [m].
+  double broken_fraction = 0.0;  ///< Stalks broken off: height uniform in [height_min, height].
+  double diameter_min = 0.003;   ///< Stalk diameter, uniform in [min, max] [m].
   double diameter_max = 0.005;
-  double lean_sd = 0.10;          ///< Lean per axis as a slope (offset/height), sd [-].
-  double lean_bias = 0.0;         ///< Mean lean slope along the +row direction [-].
+  double lean_sd = 0.10;           ///< Lean per axis as a slope (offset/height), sd [-].
+  double lean_bias = 0.0;          ///< Mean lean slope along the +row direction [-].
   double density_variation = 0.0;  ///< Smooth relative density modulation (+-), in [0, 1).
   double density_length = 3.0;     ///< Its correlation length [m].
   double patch_fraction = 1.0;     ///< < 1: stalks only in patches covering this area fraction.
@@ -57,12 +57,12 @@ struct StrawParams {
   double length_max = 0.30;
   double diameter_min = 0.003;  ///< [m]
   double diameter_max = 0.005;
-  double along_rows = 0.5;     ///< Fraction laid roughly along the rows (harvest direction).
+  double along_rows = 0.5;  ///< Fraction laid roughly along the rows (harvest direction).
 };
 
 /// Tussocks: clumps made of 1-3 solid half-ellipsoid lobes.
 struct TussockParams {
-  double per_m2 = 0.0;      ///< Mean tussocks per m^2 (0: none).
+  double per_m2 = 0.0;       ///< Mean tussocks per m^2 (0: none).
   double radius_min = 0.15;  ///< Horizontal radius of the main lobe [m].
   double radius_max = 0.35;
   double height_min = 0.25;  ///< Height above the ground [m].
@@ -116,7 +116,9 @@ class Vegetation {
                                           double t0,
                                           double t1) const;
 
-  [[nodiscard]] bool empty() const noexcept { return stalks_.empty() && straws_.empty() && lobes_.empty(); }
+  [[nodiscard]] bool empty() const noexcept {
+    return stalks_.empty() && straws_.empty() && lobes_.empty();
+  }
   [[nodiscard]] VegetationCounts counts() const noexcept { return counts_; }
   [[nodiscard]] const detail::WalkGrid& index_grid() const noexcept { return grid_; }
   /// Highest primitive point over index cell (ix, iy) [m]; -inf where the cell is empty.
@@ -145,8 +147,11 @@ class Vegetation {
 
   void generate(const Terrain& terrain, std::uint64_t seed);
   // Entry time of the ray into primitive `id` (kind in the top bits) within [t0, t1], or inf.
-  [[nodiscard]] double intersect_primitive(std::uint32_t id, const Eigen::Vector3d& o,
-                                           const Eigen::Vector3d& d, double t0, double t1) const;
+  [[nodiscard]] double intersect_primitive(std::uint32_t id,
+                                           const Eigen::Vector3d& o,
+                                           const Eigen::Vector3d& d,
+                                           double t0,
+                                           double t1) const;
   void build_index();
 
   VegetationParams params_;
