@@ -21,7 +21,10 @@ enum class DataWeighting {
   kTempered,       ///< min(n, tempering_count) * (normalised term): likelihood, capped.
 };
 
-/// Parameters of GroundGrid. Heights and lengths in metres, world frame (z up).
+/// Parameters of GroundGrid. Heights and lengths in metres, world frame (z up). The paper gives
+/// no values for its constants; the defaults below were chosen on the synthetic driving scene of
+/// `undergrowth bench` (stubble-like canopy noise, 30k points per frame at 10 Hz) and are to be
+/// re-tuned on real data.
 struct GroundGridParams {
   int cols = 100;           ///< Cells along world x (paper: 100). > 0.
   int rows = 100;           ///< Cells along world y (paper: 100). > 0.
@@ -31,12 +34,19 @@ struct GroundGridParams {
   /// lattice z = k * bin_size.
   double bin_size = 0.01;
 
-  double lambda_g = 2.0;  ///< Prior slope, Eq. (2): log P(h) = -lambda_g * h [1/m]. >= 0.
-  double sigma_g = 0.03;  ///< Smoothing std, Eq. (4) [m]. > 0.
+  /// Prior slope, Eq. (2): log P(h) = -lambda_g * h [1/m]. >= 0. Default 2: a weak downward
+  /// bias (5 cm lower costs 0.1 nat) that decides fully obscured cells without visibly sagging
+  /// bridged patches (a bridged cell sits lambda_g * sigma_g^2 = 1.8 mm below its neighbours).
+  double lambda_g = 2.0;
+  /// Smoothing std, Eq. (4) [m]. > 0. Default 3 cm: ground roughness between 0.1 m cells.
+  double sigma_g = 0.03;
   DataWeighting weighting = DataWeighting::kNormalised;  ///< Data term weighting (Eq. 3).
   double tempering_count = 10.0;                         ///< n0 of DataWeighting::kTempered. > 0.
 
-  double proposal_sigma = 0.05;  ///< Std of the Gaussian MH proposal [m]. > 0.
+  /// Std of the Gaussian MH proposal [m]. > 0. Default 0.1: under the normalised data term the
+  /// conditional is a few cm wide with heavy tails; on the bench, RMSE after 4-8 sweeps per update
+  /// is best for 0.1-0.13 m (0.02 m: +40 % RMSE at 4 sweeps).
+  double proposal_sigma = 0.1;
 
   /// Bounds of h for a cell with observations: [min - bound_below, max + bound_above] of the
   /// observed heights in the cells within bound_radius (Chebyshev distance, cells).
@@ -46,13 +56,17 @@ struct GroundGridParams {
   /// A cell without observations but with observations within bridge_radius cells is sampled
   /// from prior + smoothing only (bridging obscured patches), bounded by the min/max of the data
   /// within that radius (with the margins above). Farther from any data it is unknown (NaN).
-  int bridge_radius = 5;  ///< [cells] >= 0 (0: no bridging).
+  int bridge_radius = 5;  ///< [cells] >= 0 (0: no bridging). Default: patches up to ~1 m.
 
   /// Brute-force initialisation grid: heights h with (h + model min_offset) / bin_size a multiple
   /// of 1 / init_subdivisions (the lattice on which the data term has its kinks), within bounds.
-  int init_subdivisions = 1;  ///< >= 1.
+  /// >= 1. Default 1: data + prior are piecewise linear in h between lattice points, so their
+  /// maximum is on the lattice (up to the model's edge steps).
+  int init_subdivisions = 1;
 
-  int sweeps_per_update = 4;  ///< Sweeps per resample() when budget_ms == 0. >= 0.
+  /// Sweeps per resample() when budget_ms == 0. >= 0. Default 8: steady-state RMSE within 5 % of
+  /// a converged run (40 sweeps) on the paper-sized bench scene.
+  int sweeps_per_update = 8;
   /// Anytime mode when > 0: resample() sweeps while the next sweep is predicted to end within
   /// budget_ms of the call's start (at least one sweep) [ms]. Not reproducible by nature.
   double budget_ms = 0.0;
@@ -65,7 +79,9 @@ struct GroundGridParams {
   int average_window = 50;  ///< [samples] >= 1.
 
   /// Observations of the last horizon_frames add_frame() calls are kept (older ones are
-  /// subtracted); 0 keeps everything until the cell leaves the window.
+  /// subtracted exactly: a ring of per-frame records); 0 keeps everything until the cell leaves
+  /// the window. A cell whose own data all expired keeps its last estimate (frozen), see
+  /// GroundGrid.
   int horizon_frames = 0;
 
   int threads = 1;         ///< Worker threads (>= 1); results do not depend on it.
