@@ -103,6 +103,18 @@ struct EstimatorParams {
   }
 };
 
+/// Where the estimator wants its window centre for base pose T_world_base: `ahead` metres ahead
+/// of the base origin along its heading projected onto the horizontal (the base origin itself
+/// when the base x axis is vertical). World x, y [m].
+inline Position2 window_centre(const Pose3& T_world_base, double ahead) {
+  const Eigen::Vector3d ex = T_world_base.linear().col(0);
+  Position2 heading(ex.x(), ex.y());
+  const double norm = heading.norm();
+  heading = norm > 1e-6 ? Position2(heading / norm) : Position2::Zero();
+  const Position2 base = T_world_base.translation().head<2>();
+  return base + ahead * heading;
+}
+
 /// Wall-clock time of one update's stages [ms] (paper Table 2). other_ms is the rest (pose checks,
 /// recentring); total_ms is the whole update.
 struct UpdateTiming {
@@ -224,12 +236,7 @@ class OnlineGroundEstimator {
   /// Centres the window window_ahead metres ahead of the base along its horizontal heading,
   /// when that point has moved recenter_distance from the last centre (always the first time).
   void recenter(const Pose3& T_world_base) {
-    const Eigen::Vector3d ex = T_world_base.linear().col(0);
-    Position2 heading(ex.x(), ex.y());
-    const double norm = heading.norm();
-    heading = norm > 1e-6 ? Position2(heading / norm) : Position2::Zero();
-    const Position2 base = T_world_base.translation().head<2>();
-    const Position2 wanted = base + params_.window_ahead * heading;
+    const Position2 wanted = window_centre(T_world_base, params_.window_ahead);
     if (!centred_ || (wanted - centre_).norm() >= params_.recenter_distance) {
       grid_.center_on(wanted);
       centre_ = wanted;

@@ -228,6 +228,7 @@ TEST_CASE("The estimator places the window ahead of the vehicle", "[estimator]")
   const GridGeometry g = estimator.grid().geometry();
   const undergrowth::Position2 wanted(100.0 + p.window_ahead * std::cos(yaw),
                                       -20.0 + p.window_ahead * std::sin(yaw));
+  CHECK(undergrowth::window_centre(T, p.window_ahead).isApprox(wanted, 1e-12));
   const auto cell = g.cell_of(wanted);
   REQUIRE(cell.has_value());
   CHECK(cell->col == g.cols / 2);
