@@ -72,14 +72,30 @@ GridGeometry windows_union(const std::vector<apps::TimedPose>& poses, const Esti
   return g;
 }
 
-/// Copies every known cell of a window-geometry grid onto the output grid (by cell centre).
-void paint(const Grid<float>& window, Grid<float>& out) {
-  for (int r = 0; r < window.rows(); ++r) {
-    for (int c = 0; c < window.cols(); ++c) {
-      const float v = window(r, c);
+/// The output maps and, per cell, the observation weight behind the value painted there.
+struct PaintedMaps {
+  Grid<float> height;
+  Grid<float> std;
+  Grid<float> support;
+};
+
+/// Copies the window's estimate onto the output grid (by cell centre) wherever the window has at
+/// least as much data behind it as the value already there. A cell keeps the estimate of the
+/// window visit that saw it best: a later pass that glimpses it at the window's edge, with little
+/// data and few sweeps, does not overwrite it.
+void paint(const Grid<float>& height,
+           const Grid<float>& std,
+           const Grid<float>& count,
+           PaintedMaps& out) {
+  for (int r = 0; r < height.rows(); ++r) {
+    for (int c = 0; c < height.cols(); ++c) {
+      const float v = height(r, c);
       if (!std::isfinite(v)) continue;
-      const auto cell = out.geometry.cell_of(window.geometry.cell_center({c, r}));
-      if (cell) out.at(*cell) = v;
+      const auto cell = out.height.geometry.cell_of(height.geometry.cell_center({c, r}));
+      if (!cell || count(r, c) < out.support.at(*cell)) continue;
+      out.height.at(*cell) = v;
+      out.std.at(*cell) = std(r, c);
+      out.support.at(*cell) = count(r, c);
     }
   }
 }
@@ -123,8 +139,8 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
   result.truth = dataset.load_ground_truth();
   const GridGeometry out_geometry =
       result.truth ? result.truth->geometry : windows_union(dataset.poses(), params);
-  result.ground = make_unknown_grid<float>(out_geometry);
-  result.ground_std = make_unknown_grid<float>(out_geometry);
+  PaintedMaps painted{make_unknown_grid<float>(out_geometry),
+                      make_unknown_grid<float>(out_geometry), Grid<float>(out_geometry, 0.0F)};
   BaselineAccumulator baselines(out_geometry);
 
   OnlineGroundEstimator<HeightModel<double>> estimator =
@@ -166,14 +182,15 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
       if (window.slot_at(p.head<2>().cast<double>())) seen.push_back(p);
     }
     baselines.insert(seen);
-    paint(estimator.height(), result.ground);
-    paint(estimator.height_std(), result.ground_std);
+    paint(estimator.height(), estimator.height_std(), estimator.observation_count(), painted);
 
     ++result.frames;
     result.points += cloud.points.size();
     result.points_non_finite += cloud.dropped_non_finite;
     if (options.progress) options.progress(k + 1, n);
   }
+  result.ground = std::move(painted.height);
+  result.ground_std = std::move(painted.std);
   result.baselines = baselines.maps();
   result.model = estimator.model();
 
