@@ -11,3 +11,14 @@ target_link_libraries(undergrowth_adapters
   PUBLIC undergrowth::undergrowth undergrowth_dataset opencv_core
   PRIVATE opencv_imgproc opencv_calib3d opencv_features2d opencv_video yaml-cpp)
 undergrowth_target_defaults(undergrowth_adapters)
+
+# The simulator's stereo image renderer (apps/sim/stereo_renderer.cpp, owned by this area) is
+# built here until the sim area adds it to undergrowth_sim; only once the simulator's Field
+# exists.
+if(EXISTS "${PROJECT_SOURCE_DIR}/apps/sim/field_simulator.hpp" AND TARGET undergrowth_sim)
+  add_library(undergrowth_stereo_renderer STATIC
+    "${PROJECT_SOURCE_DIR}/apps/sim/stereo_renderer.cpp")
+  target_link_libraries(undergrowth_stereo_renderer
+    PUBLIC undergrowth_sim undergrowth_dataset opencv_core Threads::Threads)
+  undergrowth_target_defaults(undergrowth_stereo_renderer)
+endif()

@@ -14,3 +14,10 @@ undergrowth_add_test(vo_test
   apps/stereo_scene.cpp)
 target_link_libraries(vo_test PRIVATE undergrowth_adapters undergrowth_dataset opencv_core
                                       opencv_imgproc)
+if(TARGET undergrowth_stereo_renderer)
+  undergrowth_add_test(stereo_renderer_test
+    apps/stereo_renderer_test.cpp)
+  target_link_libraries(stereo_renderer_test PRIVATE undergrowth_stereo_renderer
+                                                     undergrowth_adapters opencv_core
+                                                     opencv_imgproc)
+endif()
