@@ -76,9 +76,10 @@ int drive_straight(WheelContactModelBuilder<Model>& builder,
                    std::size_t per_frame,
                    std::mt19937& rng,
                    double speed = 1.0) {
-  int frames = 0;
   const double dt = 0.1;
-  for (double x = x_begin; x <= x_end; x += speed * dt, ++frames) {
+  const int frames = static_cast<int>(std::floor((x_end - x_begin) / (speed * dt) + 1e-9)) + 1;
+  for (int k = 0; k < frames; ++k) {
+    const double x = x_begin + speed * dt * k;
     const Pose3 T = test::pose_on(terrain, x, 0.0, 0.0, 0.95);
     // Only the strips around the wheel tracks (|y| in [0.32, 0.92]): points elsewhere are never
     // tracked, and generating them would only slow the test down.
@@ -91,7 +92,7 @@ int drive_straight(WheelContactModelBuilder<Model>& builder,
         test::observe_field(terrain, vegetation_at, T, per_frame / 2, 2.5, 8.0, -0.92, -0.32, rng);
     points.insert(points.end(), right.begin(), right.end());
     builder.track(points, T);
-    builder.update(T, frames * dt, model);
+    builder.update(T, k * dt, model);
   }
   return frames;
 }
