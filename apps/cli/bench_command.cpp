@@ -10,7 +10,9 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
+#include <ctime>
 #include <memory>
 #include <random>
 #include <string>
@@ -36,6 +38,22 @@ using testing::SyntheticTerrain;
 
 double ms_since(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+/// Process CPU time since `c0` [ms] (all threads; equals the work for 1-thread runs and is less
+/// affected than wall time when other processes share the cores).
+double cpu_ms_since(std::clock_t c0) {
+  return 1000.0 * static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
+}
+
+/// The 1-minute load average (Linux), or NaN.
+double load_average() {
+  std::FILE* f = std::fopen("/proc/loadavg", "r");
+  if (f == nullptr) return std::nan("");
+  double load = std::nan("");
+  if (std::fscanf(f, "%lf", &load) != 1) load = std::nan("");
+  std::fclose(f);
+  return load;
 }
 
 double median(std::vector<double> v) {
@@ -72,6 +90,7 @@ struct Scene {
 /// Timings of one run [ms per update] and its accuracy.
 struct RunResult {
   std::vector<double> hist, init, resample, other, total;
+  std::vector<double> cpu_hist, cpu_init, cpu_resample, cpu_total;  ///< CPU time [ms]
   std::vector<double> rmse;  ///< Per update, over cells with observations and an estimate [m].
   double sweeps_per_update = 0.0;
   double bytes_per_cell = 0.0;
@@ -100,22 +119,30 @@ class SceneRunner {
       const Points pts = scene.drive ? stereo_frame(xv, half, scene.points, rng)
                                      : uniform_frame(centre, half, scene.points, rng);
       const Clock::time_point t0 = Clock::now();
+      const std::clock_t c0 = std::clock();
       grid.center_on(centre);
       const double t_scroll = ms_since(t0);
       Clock::time_point t = Clock::now();
+      std::clock_t c = std::clock();
       grid.add_frame(pts);
       out.hist.push_back(ms_since(t));
+      out.cpu_hist.push_back(cpu_ms_since(c));
       t = Clock::now();
+      c = std::clock();
       grid.initialise_new_cells(model_);
       out.init.push_back(ms_since(t));
+      out.cpu_init.push_back(cpu_ms_since(c));
       t = Clock::now();
+      c = std::clock();
       sweeps += grid.resample(model_);
       out.resample.push_back(ms_since(t));
+      out.cpu_resample.push_back(cpu_ms_since(c));
       t = Clock::now();
       const Grid<float> h = grid.height();
       const Grid<float> sd = grid.height_std();
       out.other.push_back(t_scroll + ms_since(t));
       out.total.push_back(ms_since(t0));
+      out.cpu_total.push_back(cpu_ms_since(c0));
       out.rmse.push_back(rmse(grid, h));
       (void)sd;
       if (u + 1 == updates) out.height = h;
@@ -193,8 +220,10 @@ void run_bench(const BenchOptions& opt) {
   const GroundGridParams defaults;
   fmt::print("undergrowth bench{}: synthetic field (canopy noise = the height model), seed {}\n",
              opt.quick ? " --quick" : "", opt.seed);
-  fmt::print("hardware threads: {}; timings are wall-clock medians [ms]\n",
-             std::thread::hardware_concurrency());
+  fmt::print(
+      "hardware threads: {}; load average at start {:.1f}; timings are medians [ms] of "
+      "wall-clock time (and of process CPU time where marked cpu)\n",
+      std::thread::hardware_concurrency(), load_average());
 
   // ---- Table 2: the paper's configuration ------------------------------------------------
   const int updates = opt.quick ? 30 : 150;
@@ -205,13 +234,18 @@ void run_bench(const BenchOptions& opt) {
   print_header("Table 2 analogue: 100 x 100 cells at 0.1 m, 30k points/frame, driving at 1.5 m/s");
   fmt::print("params: sweeps_per_update {}, horizon_frames {}, threads {}, weighting normalised\n",
              gp.sweeps_per_update, gp.horizon_frames, gp.threads);
-  fmt::print("{:<28}{:>12}{:>12}\n", "stage", "this [ms]", "paper [ms]");
-  fmt::print("{:<28}{:>12}{:>12}\n", "model construction", "n/a", "37.4");
-  fmt::print("{:<28}{:>12.2f}{:>12}\n", "histogram construction", median(r.hist), "16.2");
-  fmt::print("{:<28}{:>12.2f}{:>12}\n", "new sample initialisation", median(r.init), "9.8");
-  fmt::print("{:<28}{:>12.2f}{:>12}\n", "resampling", median(r.resample), "86.7");
-  fmt::print("{:<28}{:>12.2f}{:>12}\n", "other (scroll, map output)", median(r.other), "76.8");
-  fmt::print("{:<28}{:>12.2f}{:>12}\n", "total (excl. model)", median(r.total), "226.9");
+  fmt::print("{:<28}{:>12}{:>12}{:>12}\n", "stage", "wall [ms]", "cpu [ms]", "paper [ms]");
+  fmt::print("{:<28}{:>12}{:>12}{:>12}\n", "model construction", "n/a", "n/a", "37.4");
+  fmt::print("{:<28}{:>12.2f}{:>12.2f}{:>12}\n", "histogram construction", median(r.hist),
+             median(r.cpu_hist), "16.2");
+  fmt::print("{:<28}{:>12.2f}{:>12.2f}{:>12}\n", "new sample initialisation", median(r.init),
+             median(r.cpu_init), "9.8");
+  fmt::print("{:<28}{:>12.2f}{:>12.2f}{:>12}\n", "resampling", median(r.resample),
+             median(r.cpu_resample), "86.7");
+  fmt::print("{:<28}{:>12.2f}{:>12}{:>12}\n", "other (scroll, map output)", median(r.other), "",
+             "76.8");
+  fmt::print("{:<28}{:>12.2f}{:>12.2f}{:>12}\n", "total (excl. model)", median(r.total),
+             median(r.cpu_total), "226.9");
   fmt::print(
       "(model construction is the wheel-contact builder's: see `undergrowth run` "
       "timing.json)\n");
@@ -231,8 +265,8 @@ void run_bench(const BenchOptions& opt) {
 
   // ---- Reference vs fast, per sweep ------------------------------------------------------
   print_header("Per-sweep time: straightforward reference vs fast path (1 thread)");
-  fmt::print("{:<22}{:>10}{:>14}{:>14}{:>9}\n", "histogram", "bins/cell", "reference", "fast",
-             "ratio");
+  fmt::print("{:<22}{:>10}{:>14}{:>14}{:>9}{:>11}\n", "histogram", "bins/cell", "reference", "fast",
+             "ratio", "cpu ratio");
   for (const int frames : {1, 10}) {
     GroundGridParams p;
     p.sweeps_per_update = 10;
@@ -252,21 +286,27 @@ void run_bench(const BenchOptions& opt) {
     }
     bins /= static_cast<double>(grid.window().size());
     std::vector<double> t_ref;
+    std::vector<double> c_ref;
     std::mt19937_64 ref_rng(1);
     for (int k = 0; k < (opt.quick ? 2 : 5); ++k) {
       const Clock::time_point t0 = Clock::now();
+      const std::clock_t c0 = std::clock();
       ref.sweep(model, ref_rng);
       t_ref.push_back(ms_since(t0));
+      c_ref.push_back(cpu_ms_since(c0));
     }
     std::vector<double> t_fast;
+    std::vector<double> c_fast;
     for (int k = 0; k < (opt.quick ? 3 : 10); ++k) {
       const Clock::time_point t0 = Clock::now();
+      const std::clock_t c0 = std::clock();
       grid.resample(model);
       t_fast.push_back(ms_since(t0) / p.sweeps_per_update);
+      c_fast.push_back(cpu_ms_since(c0) / p.sweeps_per_update);
     }
-    fmt::print("{:<22}{:>10.1f}{:>11.2f} ms{:>11.3f} ms{:>8.1f}x\n",
+    fmt::print("{:<22}{:>10.1f}{:>11.2f} ms{:>11.3f} ms{:>8.1f}x{:>10.1f}x\n",
                fmt::format("{} frame(s) of 30k", frames), bins, median(t_ref), median(t_fast),
-               median(t_ref) / median(t_fast));
+               median(t_ref) / median(t_fast), median(c_ref) / median(c_fast));
   }
 
   // ---- Scaling: cells x threads ----------------------------------------------------------
