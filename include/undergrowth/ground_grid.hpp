@@ -109,8 +109,11 @@ class GroundGrid {
 
   /// Adds one frame of WORLD-frame points (any traits::PointSource; weights honoured, stored in
   /// single precision) to the histograms of the window's cells, then expires the frame that
-  /// falls out of the horizon and updates bounds and cell states. Points outside the window or
-  /// non-finite are ignored. Returns the number of points binned. O(points + cells).
+  /// falls out of the horizon and updates bounds and cell states. Points outside the window,
+  /// non-finite, or with a weight that is not > 0 are ignored. Returns the number of points
+  /// binned. O(points + cells). With params().threads > 1 the source's traits::point() and
+  /// weight() are called from several threads at once (they must be safe for concurrent const
+  /// reads, as every adaptor in undergrowth/traits is). Results do not depend on the thread count.
   template <typename Source>
   std::size_t add_frame(const Source& world_points);
 
