@@ -248,12 +248,12 @@ TEST_CASE("The estimator beats the per-cell median on a synthetic stubble field"
                        << " mm, P95 " << 1e3 * r.median.p95_abs_error << " mm");
   INFO("mean      ME " << 1e3 * r.mean.mean_error << " mm, RMSE " << 1e3 * r.mean.rmse << " mm");
   INFO("cells " << r.estimator.cells << ", model samples " << r.model_samples);
-  // Measured (gcc 12 Release, seed 11): estimator ME 5.8 / RMSE 32.3 / P95 58.1 mm, median
-  // 50.3 / 62.4 / 119.5 mm, mean 84.6 / 92.7 mm, over all 3600 cells of the final window. The
-  // newest cells (far ahead, few points each, few sweeps) carry most of the estimator's error.
+  // Measured (gcc 12 Release, seed 11, GroundGrid defaults of commit 7955d77): estimator ME -1.1
+  // / RMSE 19.6 / P95 36.3 mm, median 50.3 / 62.4 / 119.5 mm, mean 84.6 / 92.7 mm, over all 3600
+  // cells of the final window (earlier sampler defaults: estimator 5.8 / 32.3 / 58.1 mm).
   REQUIRE(r.estimator.cells > 2500);
   CHECK(r.model_samples > 1000.0);
-  CHECK(r.estimator.rmse < 0.75 * r.median.rmse);
+  CHECK(r.estimator.rmse < 0.6 * r.median.rmse);
   CHECK(std::abs(r.estimator.mean_error) < 0.25 * std::abs(r.median.mean_error));
   CHECK(std::abs(r.estimator.mean_error) < 0.015);
   CHECK(r.estimator.p95_abs_error < r.median.p95_abs_error);
