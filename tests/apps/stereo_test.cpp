@@ -19,6 +19,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "adapters/stereo_calibration.hpp"
+#include "adapters/stereo_dataset.hpp"
 #include "adapters/stereo_points.hpp"
 #include "apps/stereo_scene.hpp"
 #include "dataset/dataset.hpp"
@@ -150,6 +151,26 @@ TEST_CASE("The dataset's stereo block converts to a RectifiedStereo", "[stereo]"
   CHECK(rectifier.R_left_rect().isIdentity(0.0));
   block.baseline = -0.75;
   CHECK_THROWS_AS(undergrowth::apps::rectified_stereo(block), std::invalid_argument);
+}
+
+TEST_CASE("stereo_params_for sizes the SGBM search to the rig", "[stereo]") {
+  RectifiedStereo design = small_rig();
+  design.width = 960;
+  design.height = 600;
+  design.fx = design.fy = 600.0;
+  design.baseline = 0.75;
+  const StereoParams defaults;
+  const StereoParams fitted = undergrowth::apps::stereo_params_for(design);
+  CHECK(fitted.sgbm.min_disparity == defaults.sgbm.min_disparity);
+  CHECK(fitted.sgbm.num_disparities == defaults.sgbm.num_disparities);
+  // Any rig: the search covers fx B / max_depth .. fx B / min_depth.
+  const RectifiedStereo rig = small_rig();  // fx B = 50 px m
+  const StereoParams p = undergrowth::apps::stereo_params_for(rig, 1.0, 10.0);
+  CHECK(p.sgbm.min_disparity == 5);
+  CHECK(p.sgbm.num_disparities % 16 == 0);
+  CHECK(p.sgbm.min_disparity + p.sgbm.num_disparities >= 50);
+  CHECK_NOTHROW(p.validate());
+  CHECK_THROWS_AS(undergrowth::apps::stereo_params_for(rig, 2.0, 1.0), std::invalid_argument);
 }
 
 TEST_CASE("A fronto-parallel plane reprojects to its depth", "[stereo]") {

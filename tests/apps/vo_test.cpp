@@ -6,11 +6,14 @@
 #include <filesystem>
 #include <random>
 #include <stdexcept>
+#include <string>
 #include <vector>
 
 #include <catch2/catch.hpp>
 #include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 
+#include "adapters/stereo_dataset.hpp"
 #include "adapters/stereo_points.hpp"
 #include "adapters/visual_odometry.hpp"
 #include "apps/stereo_scene.hpp"
@@ -222,11 +225,11 @@ TEST_CASE("Stereo VO on a rendered field tracks the known motion", "[vo]") {
 }
 
 TEST_CASE("VO falls back to constant velocity over an unusable frame", "[vo]") {
-  const int n = 12;
+  const int n = 10;
   Sequence seq = render_sequence(n, 99);
-  // Frame 6 is blank (lens covered): no features, no disparity.
-  seq.frames[6].left.setTo(128);
-  seq.frames[6].right.setTo(128);
+  // Frame 5 is blank (lens covered): no features, no disparity.
+  seq.frames[5].left.setTo(128);
+  seq.frames[5].right.setTo(128);
   const StereoMatcher matcher(StereoRectifier(vo_rig()), vo_stereo_params());
   StereoVisualOdometry vo(vo_rig());
   for (int k = 0; k < n; ++k) {
@@ -235,8 +238,8 @@ TEST_CASE("VO falls back to constant velocity over an unusable frame", "[vo]") {
     vo.process(points.left_rectified, points.disparity);
   }
   CHECK(vo.fallback_frames() == 1);
-  CHECK_FALSE(vo.frames()[6].tracked);
-  CHECK(vo.frames()[7].tracked);  // tracked from frame 5 across the gap
+  CHECK_FALSE(vo.frames()[5].tracked);
+  CHECK(vo.frames()[6].tracked);  // tracked from frame 4 across the gap
   const Drift d = drift(vo.camera_poses(), camera_truth(seq));
   WARN("VO with a blank frame: final translation " << 100.0 * d.translation << " % of "
                                                    << d.distance << " m");
@@ -259,4 +262,93 @@ TEST_CASE("VO input errors throw", "[vo]") {
   vo.process(image, disparity);
   CHECK(vo.frames().size() == 2);
   CHECK(vo.fallback_frames() == 1);
+}
+
+// ---- the dataset front end of `undergrowth run` ----------------------------------------------
+
+namespace {
+
+namespace fs = std::filesystem;
+
+// Writes seq as a stereo dataset folder (true base poses in poses.txt) and returns its path.
+fs::path write_stereo_dataset(const Sequence& seq, const std::string& name, bool keep_poses) {
+  const fs::path dir = fs::temp_directory_path() / ("undergrowth_vo_test_" + name);
+  fs::remove_all(dir);
+  undergrowth::apps::DatasetDescription description;
+  description.vehicle.wheels = {{1.9, 0.62}, {1.9, -0.62}, {0.0, 0.62}, {0.0, -0.62}};
+  description.sensor.type = "stereo";
+  description.sensor.T_base_sensor = T_base_cam();
+  const RectifiedStereo rig = vo_rig();
+  undergrowth::apps::StereoCalibration block;
+  block.width = rig.width;
+  block.height = rig.height;
+  block.fx = rig.fx;
+  block.fy = rig.fy;
+  block.cx = rig.cx;
+  block.cy = rig.cy;
+  block.baseline = rig.baseline;
+  description.sensor.stereo = block;
+  undergrowth::apps::DatasetWriter writer(dir, description);
+  for (std::size_t k = 0; k < seq.frames.size(); ++k) {
+    undergrowth::apps::TimedPose pose;
+    pose.timestamp = 0.1 * static_cast<double>(k);
+    pose.T_world_base = seq.T_world_base[k];
+    writer.add_stereo_frame(pose, seq.frames[k].left, seq.frames[k].right);
+  }
+  writer.finish();
+  if (!keep_poses) fs::remove(dir / "poses.txt");
+  return dir;
+}
+
+}  // namespace
+
+TEST_CASE("The stereo front end turns dataset frames into points and VO poses", "[vo]") {
+  const Sequence seq = render_sequence(6, 7);
+  const fs::path with_poses = write_stereo_dataset(seq, "poses", true);
+  const fs::path without_poses = write_stereo_dataset(seq, "no_poses", false);
+  const undergrowth::apps::Dataset dataset = undergrowth::apps::Dataset::open(with_poses);
+  const StereoParams params = undergrowth::apps::stereo_params_for(vo_rig());
+
+  // With poses.txt and no VO: the dataset's poses, points in the sensor frame.
+  undergrowth::apps::StereoFrontEnd plain(dataset, params);
+  for (std::size_t k = 0; k < 2; ++k) {
+    const undergrowth::apps::StereoFrame frame = plain.process(k);
+    CHECK(frame.stereo.points.size() > 20000);
+    CHECK_FALSE(frame.vo.has_value());
+    CHECK(frame.T_world_base.isApprox(seq.T_world_base[k]));
+    // Sensor-frame points land on the world ground plane (z = 0) or on boxes (z > 0).
+    std::size_t on_ground = 0;
+    const Eigen::Isometry3d T_world_sensor = frame.T_world_base * T_base_cam();
+    for (const Eigen::Vector3f& p : frame.stereo.points) {
+      const Eigen::Vector3d w = T_world_sensor * p.cast<double>();
+      if (std::abs(w.z()) < 0.05) ++on_ground;
+    }
+    CHECK(static_cast<double>(on_ground) > 0.7 * static_cast<double>(frame.stereo.points.size()));
+  }
+  CHECK_THROWS_AS(plain.process(6), std::out_of_range);
+
+  // Without poses.txt: VO from identity.
+  undergrowth::apps::DatasetOpenOptions options;
+  options.require_poses = false;
+  const undergrowth::apps::Dataset no_poses =
+      undergrowth::apps::Dataset::open(without_poses, options);
+  CHECK_THROWS_AS(undergrowth::apps::StereoFrontEnd(no_poses, params), std::invalid_argument);
+  undergrowth::apps::StereoFrontEnd odometry(no_poses, params, VoParams{}, true);
+  Eigen::Isometry3d last = Eigen::Isometry3d::Identity();
+  for (std::size_t k = 0; k < 6; ++k) last = odometry.process(k).T_world_base;
+  const Eigen::Isometry3d truth = seq.T_world_base.front().inverse() * seq.T_world_base.back();
+  CHECK((last.translation() - truth.translation()).norm() < 0.03);
+  REQUIRE(odometry.vo().has_value());
+  CHECK(odometry.vo()->fallback_frames() == 0);
+  CHECK_THROWS_AS(odometry.process(3), std::logic_error);
+
+  // A broken image is named.
+  fs::resize_file(without_poses / "right" / "000002.png", 10);
+  undergrowth::apps::StereoFrontEnd again(no_poses, params, VoParams{}, true);
+  CHECK_THROWS_WITH(again.process(2), Catch::Matchers::Contains("right/000002.png"));
+  // An image of another size than the calibration is named too.
+  cv::imwrite((without_poses / "left" / "000004.png").string(),
+              seq.frames[4].left(cv::Rect(0, 0, 320, 200)));
+  CHECK_THROWS_WITH(again.process(4), Catch::Matchers::Contains("left/000004.png") &&
+                                          Catch::Matchers::Contains("320x200"));
 }

@@ -13,7 +13,7 @@ undergrowth_add_test(vo_test
   apps/vo_test.cpp
   apps/stereo_scene.cpp)
 target_link_libraries(vo_test PRIVATE undergrowth_adapters undergrowth_dataset opencv_core
-                                      opencv_imgproc)
+                                      opencv_imgproc opencv_imgcodecs)
 if(TARGET undergrowth_stereo_renderer)
   undergrowth_add_test(stereo_renderer_test
     apps/stereo_renderer_test.cpp)

@@ -1,0 +1,103 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "adapters/stereo_dataset.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+#include <opencv2/imgcodecs.hpp>
+
+namespace undergrowth::apps {
+namespace {
+
+StereoRectifier rectifier_of(const Dataset& dataset) {
+  if (!dataset.is_stereo() || !dataset.description().sensor.stereo) {
+    throw std::invalid_argument(dataset.root().string() +
+                                ": StereoFrontEnd needs a dataset of sensor type stereo");
+  }
+  return StereoRectifier(rectified_stereo(*dataset.description().sensor.stereo));
+}
+
+cv::Mat read_image(const std::filesystem::path& path) {
+  // Grey: SGBM and KLT work on intensity; OpenCV also maps 16-bit files to 8 bits here.
+  cv::Mat image;
+  try {
+    image = cv::imread(path.string(), cv::IMREAD_GRAYSCALE);
+  } catch (const cv::Exception& e) {
+    throw std::runtime_error(path.string() + ": cannot read image (" + e.msg + ")");
+  }
+  if (image.empty()) throw std::runtime_error(path.string() + ": cannot read image");
+  return image;
+}
+
+}  // namespace
+
+StereoParams stereo_params_for(const RectifiedStereo& rig, double min_depth, double max_depth) {
+  rig.validate();
+  if (!(min_depth > 0.0 && max_depth > min_depth) || !std::isfinite(max_depth)) {
+    throw std::invalid_argument("stereo_params_for: need 0 < min_depth < max_depth [m]");
+  }
+  const double fb = rig.fx * rig.baseline;
+  StereoParams params;
+  const int min_d = std::max(0, static_cast<int>(std::floor(fb / max_depth)));
+  const int max_d = static_cast<int>(std::ceil(fb / min_depth));
+  int num = ((max_d - min_d + 15) / 16) * 16;
+  const int widest = ((rig.width - min_d - 1) / 16) * 16;  // leave some columns matchable
+  num = std::clamp(num, 16, std::max(16, widest));
+  params.sgbm.min_disparity = min_d;
+  params.sgbm.num_disparities = num;
+  return params;
+}
+
+StereoFrontEnd::StereoFrontEnd(const Dataset& dataset,
+                               const StereoParams& params,
+                               const VoParams& vo_params,
+                               bool use_vo,
+                               const Eigen::Isometry3d& T_world_base0)
+    : dataset_(dataset),
+      matcher_(rectifier_of(dataset), params),
+      T_base_sensor_(dataset.description().sensor.T_base_sensor),
+      T_world_base0_(dataset.poses().empty() ? T_world_base0
+                                             : dataset.poses().front().T_world_base) {
+  if (!use_vo && dataset.poses().size() != dataset.num_frames()) {
+    throw std::invalid_argument(dataset.root().string() +
+                                ": no poses.txt; run with visual odometry");
+  }
+  if (use_vo) {
+    vo_.emplace(matcher_.rectifier().rectified(), vo_params, matcher_.rectifier().R_left_rect());
+  }
+}
+
+StereoFrame StereoFrontEnd::process(std::size_t k) {
+  if (k >= dataset_.num_frames()) {
+    throw std::out_of_range("StereoFrontEnd::process: frame " + std::to_string(k) + " of " +
+                            std::to_string(dataset_.num_frames()));
+  }
+  if (vo_ && last_vo_frame_ && k <= *last_vo_frame_) {
+    throw std::logic_error("StereoFrontEnd::process: visual odometry needs frames in order (" +
+                           std::to_string(k) + " after " + std::to_string(*last_vo_frame_) + ")");
+  }
+  const std::filesystem::path left_path = dataset_.left_path(k);
+  const std::filesystem::path right_path = dataset_.right_path(k);
+  const cv::Mat left = read_image(left_path);
+  const cv::Mat right = read_image(right_path);
+  // Size errors name the left file when both are wrong, else the one that is.
+  const cv::Size expected = matcher_.rectifier().input_size();
+  const std::string name = left.size() != expected    ? left_path.string()
+                           : right.size() != expected ? right_path.string()
+                                                      : left_path.string();
+  StereoFrame frame;
+  frame.stereo = matcher_.compute(left, right, name);
+  if (vo_) {
+    frame.vo = vo_->process(frame.stereo.left_rectified, frame.stereo.disparity);
+    last_vo_frame_ = k;
+    const Eigen::Isometry3d T_sensor_base = T_base_sensor_.inverse();
+    frame.T_world_base = T_world_base0_ * T_base_sensor_ * frame.vo->T_cam0_cam * T_sensor_base;
+  } else {
+    frame.T_world_base = dataset_.poses()[k].T_world_base;
+  }
+  return frame;
+}
+
+}  // namespace undergrowth::apps
