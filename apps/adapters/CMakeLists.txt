@@ -14,12 +14,18 @@ target_link_libraries(undergrowth_adapters
 undergrowth_target_defaults(undergrowth_adapters)
 
 # The simulator's stereo image renderer (apps/sim/stereo_renderer.cpp, owned by this area) is
-# built here until the sim area adds it to undergrowth_sim; only once the simulator's Field
-# exists.
+# compiled here until the sim area lists it in undergrowth_sim; from then on this target only
+# forwards to undergrowth_sim (so nothing is compiled twice).
 if(EXISTS "${PROJECT_SOURCE_DIR}/apps/sim/field_simulator.hpp" AND TARGET undergrowth_sim)
-  add_library(undergrowth_stereo_renderer STATIC
-    "${PROJECT_SOURCE_DIR}/apps/sim/stereo_renderer.cpp")
-  target_link_libraries(undergrowth_stereo_renderer
-    PUBLIC undergrowth_sim undergrowth_dataset opencv_core Threads::Threads)
-  undergrowth_target_defaults(undergrowth_stereo_renderer)
+  get_target_property(undergrowth_sim_sources undergrowth_sim SOURCES)
+  if(undergrowth_sim_sources MATCHES "stereo_renderer\\.cpp")
+    add_library(undergrowth_stereo_renderer INTERFACE)
+    target_link_libraries(undergrowth_stereo_renderer INTERFACE undergrowth_sim)
+  else()
+    add_library(undergrowth_stereo_renderer STATIC
+      "${PROJECT_SOURCE_DIR}/apps/sim/stereo_renderer.cpp")
+    target_link_libraries(undergrowth_stereo_renderer
+      PUBLIC undergrowth_sim undergrowth_dataset opencv_core Threads::Threads)
+    undergrowth_target_defaults(undergrowth_stereo_renderer)
+  endif()
 endif()
