@@ -62,8 +62,8 @@ StalkLayer stubble_layer() {
   l.diameter_max = 0.005;
   l.lean_sd = 0.12;            // ~7 deg each way
   l.lean_bias = 0.08;          // pushed over a little in the harvest direction by the header
-  l.density_variation = 0.35;  // patchy establishment
-  l.density_length = 3.0;
+  l.density_variation = 0.6;  // patchy establishment: sparse and dense patches of a few metres
+  l.density_length = 4.0;
   l.track_flatten = 0.8;  // harvest traffic crushes most stubble in its ruts
   return l;
 }
@@ -72,7 +72,7 @@ StalkLayer stubble_layer() {
 // bar, volunteer seedlings and broad-leaf weeds; short, thin and more lodged.
 StalkLayer understorey_layer() {
   StalkLayer l;
-  l.density = 150.0;
+  l.density = 100.0;
   l.in_rows = true;
   l.stalks_per_plant = 1.5;
   l.row_jitter = 0.03;
@@ -153,6 +153,11 @@ void StereoNoiseParams::validate() const {
               low_texture_dropout <= 1.0 && low_texture_length > 0.0,
           "StereoNoiseParams: low-texture fraction in [0, 1), dropout in [0, 1], length > 0");
   require(min_disparity > 0.0, "StereoNoiseParams: min_disparity must be > 0");
+  require(ambiguous_fraction >= 0.0 && ambiguous_fraction < 0.5 && ambiguous_length > 0.0 &&
+              ambiguous_probability >= 0.0 && ambiguous_probability <= 1.0 &&
+              ambiguous_min_range >= 0.0,
+          "StereoNoiseParams: ambiguous fraction in [0, 0.5), length > 0, probability in [0, 1], "
+          "min range >= 0");
 }
 
 void PoseNoiseParams::validate() const {
@@ -547,6 +552,13 @@ std::vector<SensedPoint> Field::sense_detailed(const Eigen::Isometry3d& T_world_
   const double texture_threshold =
       ValueNoise::standard_deviation() * upper_normal_quantile(1.0 - noise.low_texture_fraction);
   const double cast_range = cam.max_range + (noisy ? 1.0 : 0.0);
+  // Persistent-mismatch patches: membership, error magnitude and sign from world-fixed fields.
+  const ValueNoise ambiguous(hash_key(seed_, 502), noise.ambiguous_length);
+  const ValueNoise ambiguous_size(hash_key(seed_, 503), 2.0 * noise.ambiguous_length);
+  const ValueNoise ambiguous_sign(hash_key(seed_, 504), 2.0 * noise.ambiguous_length);
+  const double noise_sd = ValueNoise::standard_deviation();
+  const double ambiguous_threshold = noise_sd * upper_normal_quantile(noise.ambiguous_fraction);
+  const double sign_threshold = noise_sd * upper_normal_quantile(noise.mismatch_far);
 
   std::vector<SensedPoint> out;
   out.reserve(static_cast<std::size_t>(nu) * nv / 2);
@@ -584,6 +596,17 @@ std::vector<SensedPoint> Field::sense_detailed(const Eigen::Isometry3d& T_world_
       double measured = disparity + noise.disparity_sigma * rng.normal();
       if (!streak.empty() && streak[index] != 0.0F) {
         measured += static_cast<double>(streak[index]);
+        sp.mismatched = true;
+      } else if (noise.ambiguous_fraction > 0.0 && range >= noise.ambiguous_min_range &&
+                 ambiguous(hit->point.x(), hit->point.y()) > ambiguous_threshold &&
+                 rng.bernoulli(noise.ambiguous_probability)) {
+        // Magnitude: the size field's value mapped onto [min, max] through its ~normal CDF.
+        const double q =
+            0.5 * std::erfc(-ambiguous_size(hit->point.x(), hit->point.y()) / (noise_sd * std::sqrt(2.0)));
+        const double mag = noise.mismatch_disparity_min +
+                           q * (noise.mismatch_disparity_max - noise.mismatch_disparity_min);
+        const bool far = ambiguous_sign(hit->point.x(), hit->point.y()) > sign_threshold;
+        measured += far ? -mag : mag;
         sp.mismatched = true;
       }
       if (!(measured >= noise.min_disparity)) continue;

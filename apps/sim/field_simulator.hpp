@@ -85,6 +85,16 @@ struct StereoNoiseParams {
   /// Probability that a streak's disparity is too small (point too far: under the ground, the
   /// paper's deep stripes) rather than too large.
   double mismatch_far = 0.8;
+  /// Persistent mismatches: world-fixed patches of repetitive texture (stubble rows, straw)
+  /// where the matcher locks onto the wrong repetition whenever it sees them from beyond
+  /// ambiguous_min_range. A patch's disparity error is fixed (magnitude in the mismatch range,
+  /// sign as mismatch_far), so the same ground yields wrong depths frame after frame; as the
+  /// vehicle closes in, the displaced points sweep along the view ray, leaving deep stripes
+  /// along each pass's heading in a mean map (paper Figure 5, 45 degrees on diagonal passes).
+  double ambiguous_fraction = 0.05;   ///< Area fraction of the ground in such patches.
+  double ambiguous_length = 0.5;      ///< Patch size [m].
+  double ambiguous_probability = 0.8;  ///< Per pixel and frame, inside a patch.
+  double ambiguous_min_range = 3.0;   ///< Closer than this the texture is resolved [m].
   double dropout = 0.03;      ///< Random invalid pixels (left-right check failures) [-].
   double far_dropout = 0.35;  ///< Extra dropout at max_range, growing as (range/max_range)^2.
   /// Low-texture patches of bare soil (smooth crust, shadow): a world-fixed field marks this

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <stdexcept>
 #include <string>
+#include <thread>
 
 #include "sim/random.hpp"
 
@@ -121,78 +122,99 @@ void Vegetation::generate(const Terrain& terrain, std::uint64_t seed) {
   auto inside = [&](double x, double y) {
     return x >= x_lo && x < x_hi && y >= y_lo && y < y_hi;
   };
-
-  auto add_straw = [&](const Eigen::Vector2d& a2, const Eigen::Vector2d& b2, double r) {
-    const Eigen::Vector3d a(a2.x(), a2.y(), terrain.height(a2.x(), a2.y()) + r);
-    const Eigen::Vector3d b(b2.x(), b2.y(), terrain.height(b2.x(), b2.y()) + r);
-    const Eigen::Vector3d axis = b - a;
-    const double len = axis.norm();
-    if (!(len > 1e-6)) return;
-    const Eigen::Vector3d u = axis / len;
-    straws_.push_back({static_cast<float>(a.x()), static_cast<float>(a.y()),
-                       static_cast<float>(a.z()), static_cast<float>(u.x()),
-                       static_cast<float>(u.y()), static_cast<float>(u.z()),
-                       static_cast<float>(len), static_cast<float>(r)});
+  // Per-layer smooth fields: density modulation, mean height, patches.
+  struct LayerFields {
+    ValueNoise density;
+    ValueNoise height;
+    ValueNoise patch;
+    double patch_threshold;
   };
-
+  std::vector<LayerFields> fields;
   for (std::size_t li = 0; li < params_.layers.size(); ++li) {
     const StalkLayer& layer = params_.layers[li];
-    if (!(layer.density > 0.0)) continue;
     const auto salt = static_cast<std::int64_t>(li);
-    const ValueNoise density_field(hash_key(seed, 301, salt), layer.density_length);
-    const ValueNoise height_field(hash_key(seed, 302, salt), layer.height_field_length);
-    const ValueNoise patch_field(hash_key(seed, 303, salt), layer.patch_length);
-    const double patch_threshold =
-        layer.patch_fraction < 1.0 ? noise_sd * upper_normal_quantile(layer.patch_fraction) : 0.0;
-    const double max_mod = 1.0 + layer.density_variation;
-    // Acceptance of a candidate plant at (x, y): density modulation and patch membership.
-    auto accept_probability = [&](double x, double y) {
-      double p = (1.0 + layer.density_variation * density_field(x, y)) / max_mod;
-      if (layer.patch_fraction < 1.0) {
-        p *= smoothstep(patch_threshold - 0.05, patch_threshold + 0.05, patch_field(x, y));
-      }
-      return p;
+    fields.push_back({ValueNoise(hash_key(seed, 301, salt), layer.density_length),
+                      ValueNoise(hash_key(seed, 302, salt), layer.height_field_length),
+                      ValueNoise(hash_key(seed, 303, salt), layer.patch_length),
+                      layer.patch_fraction < 1.0
+                          ? noise_sd * upper_normal_quantile(layer.patch_fraction)
+                          : 0.0});
+  }
+  // One batch per row of tiles; rows are generated on two threads and concatenated in order,
+  // so the primitives (and their order) do not depend on the split.
+  struct Batch {
+    std::vector<Stalk> stalks;
+    std::vector<Straw> straws;
+    std::vector<Lobe> lobes;
+    std::size_t crushed = 0;
+  };
+  auto generate_row = [&](std::int64_t tj, Batch& out) {
+    auto add_straw = [&](const Eigen::Vector2d& a2, const Eigen::Vector2d& b2, double r) {
+      const Eigen::Vector3d a(a2.x(), a2.y(), terrain.height(a2.x(), a2.y()) + r);
+      const Eigen::Vector3d b(b2.x(), b2.y(), terrain.height(b2.x(), b2.y()) + r);
+      const Eigen::Vector3d axis = b - a;
+      const double len = axis.norm();
+      if (!(len > 1e-6)) return;
+      const Eigen::Vector3d u = axis / len;
+      out.straws.push_back({static_cast<float>(a.x()), static_cast<float>(a.y()),
+                            static_cast<float>(a.z()), static_cast<float>(u.x()),
+                            static_cast<float>(u.y()), static_cast<float>(u.z()),
+                            static_cast<float>(len), static_cast<float>(r)});
     };
-    const double plants_per_m2 = layer.density / layer.stalks_per_plant;
-
-    auto emit_plant = [&](double px, double py, Stream& rng) {
-      if (!rng.bernoulli(accept_probability(px, py))) return;
-      const int n = 1 + rng.poisson(layer.stalks_per_plant - 1.0);
-      const double mean_h = layer.height + layer.height_field_sd * height_field(px, py) / noise_sd;
-      for (int s = 0; s < n; ++s) {
-        const double x = px + layer.cluster_spread * rng.normal();
-        const double y = py + layer.cluster_spread * rng.normal();
-        double h = mean_h + layer.height_sd * rng.normal();
-        if (rng.bernoulli(layer.broken_fraction))
-          h = rng.uniform(layer.height_min, std::max(h, layer.height_min));
-        h = std::clamp(h, layer.height_min, layer.height_max);
-        const double r = 0.5 * rng.uniform(layer.diameter_min, layer.diameter_max);
-        // Lean as a slope (horizontal offset per metre of height); for the small angles of
-        // standing stubble the slope and the angle agree within 1 %.
-        const double lean_along = layer.lean_bias + layer.lean_sd * rng.normal();
-        const double lean_across = layer.lean_sd * rng.normal();
-        const double crush = rng.uniform();
-        if (!inside(x, y)) continue;
-        if (crush < layer.track_flatten &&
-            crush < layer.track_flatten * terrain.track_fraction(x, y)) {
-          // Crushed by the traffic that made the rut: lies along the track, base where it stood.
-          const double ang =
-              rows_.direction + 0.3 * rng.normal() + (rng.bernoulli(0.5) ? 0.0 : kPi);
-          const Eigen::Vector2d base(x, y);
-          add_straw(base, base + h * Eigen::Vector2d(std::cos(ang), std::sin(ang)), r);
-          ++counts_.crushed;
-          continue;
+    for (std::size_t li = 0; li < params_.layers.size(); ++li) {
+      const StalkLayer& layer = params_.layers[li];
+      if (!(layer.density > 0.0)) continue;
+      const auto salt = static_cast<std::int64_t>(li);
+      const LayerFields& field = fields[li];
+      const double max_mod = 1.0 + layer.density_variation;
+      // Acceptance of a candidate plant at (x, y): density modulation and patch membership.
+      auto accept_probability = [&](double x, double y) {
+        double p = (1.0 + layer.density_variation * field.density(x, y)) / max_mod;
+        if (layer.patch_fraction < 1.0) {
+          p *= smoothstep(field.patch_threshold - 0.05, field.patch_threshold + 0.05,
+                          field.patch(x, y));
         }
-        const double ground = terrain.height(x, y);
-        // The base is sunk 2 cm so that no gap opens under it on sloping ground.
-        stalks_.push_back(
-            {static_cast<float>(x), static_cast<float>(y), static_cast<float>(ground - 0.02),
-             static_cast<float>(ground + h), static_cast<float>(lean_along * cr - lean_across * sr),
-             static_cast<float>(lean_along * sr + lean_across * cr), static_cast<float>(r)});
-      }
-    };
-
-    for (std::int64_t tj = tj0; tj <= tj1; ++tj) {
+        return p;
+      };
+      const double plants_per_m2 = layer.density / layer.stalks_per_plant;
+      auto emit_plant = [&](double px, double py, Stream& rng) {
+        if (!rng.bernoulli(accept_probability(px, py))) return;
+        const int n = 1 + rng.poisson(layer.stalks_per_plant - 1.0);
+        const double mean_h =
+            layer.height + layer.height_field_sd * field.height(px, py) / noise_sd;
+        for (int s = 0; s < n; ++s) {
+          const double x = px + layer.cluster_spread * rng.normal();
+          const double y = py + layer.cluster_spread * rng.normal();
+          double h = mean_h + layer.height_sd * rng.normal();
+          if (rng.bernoulli(layer.broken_fraction))
+            h = rng.uniform(layer.height_min, std::max(h, layer.height_min));
+          h = std::clamp(h, layer.height_min, layer.height_max);
+          const double r = 0.5 * rng.uniform(layer.diameter_min, layer.diameter_max);
+          // Lean as a slope (horizontal offset per metre of height); for the small angles of
+          // standing stubble the slope and the angle agree within 1 %.
+          const double lean_along = layer.lean_bias + layer.lean_sd * rng.normal();
+          const double lean_across = layer.lean_sd * rng.normal();
+          const double crush = rng.uniform();
+          if (!inside(x, y)) continue;
+          if (crush < layer.track_flatten &&
+              crush < layer.track_flatten * terrain.track_fraction(x, y)) {
+            // Crushed by the traffic that made the rut: lies along the track, base where it stood.
+            const double ang =
+                rows_.direction + 0.3 * rng.normal() + (rng.bernoulli(0.5) ? 0.0 : kPi);
+            const Eigen::Vector2d base(x, y);
+            add_straw(base, base + h * Eigen::Vector2d(std::cos(ang), std::sin(ang)), r);
+            ++out.crushed;
+            continue;
+          }
+          const double ground = terrain.height(x, y);
+          // The base is sunk 2 cm so that no gap opens under it on sloping ground.
+          out.stalks.push_back({static_cast<float>(x), static_cast<float>(y),
+                                static_cast<float>(ground - 0.02), static_cast<float>(ground + h),
+                                static_cast<float>(lean_along * cr - lean_across * sr),
+                                static_cast<float>(lean_along * sr + lean_across * cr),
+                                static_cast<float>(r)});
+        }
+      };
       for (std::int64_t ti = ti0; ti <= ti1; ++ti) {
         const double bx0 = static_cast<double>(ti) * tile;
         const double by0 = static_cast<double>(tj) * tile;
@@ -254,9 +276,6 @@ void Vegetation::generate(const Terrain& terrain, std::uint64_t seed) {
         }
       }
     }
-  }
-
-  for (std::int64_t tj = tj0; tj <= tj1; ++tj) {
     for (std::int64_t ti = ti0; ti <= ti1; ++ti) {
       const double bx0 = static_cast<double>(ti) * tile;
       const double by0 = static_cast<double>(tj) * tile;
@@ -295,13 +314,30 @@ void Vegetation::generate(const Terrain& terrain, std::uint64_t seed) {
             // Centre a little below the ground so the lobe meets it with a steep flank.
             const double ground = terrain.height(lx, ly);
             const double b = 1.1 * height * scale;
-            lobes_.push_back({static_cast<float>(lx), static_cast<float>(ly),
-                              static_cast<float>(ground + height * scale - b),
-                              static_cast<float>(radius * scale), static_cast<float>(b)});
+            out.lobes.push_back({static_cast<float>(lx), static_cast<float>(ly),
+                                 static_cast<float>(ground + height * scale - b),
+                                 static_cast<float>(radius * scale), static_cast<float>(b)});
           }
         }
       }
     }
+  };
+  const auto num_rows = static_cast<std::size_t>(tj1 - tj0 + 1);
+  std::vector<Batch> batches(num_rows);
+  auto worker = [&](std::size_t first) {
+    for (std::size_t r = first; r < num_rows; r += 2) {
+      generate_row(tj0 + static_cast<std::int64_t>(r), batches[r]);
+    }
+  };
+  std::thread helper(worker, 1);
+  worker(0);
+  helper.join();
+  for (Batch& b : batches) {
+    stalks_.insert(stalks_.end(), b.stalks.begin(), b.stalks.end());
+    straws_.insert(straws_.end(), b.straws.begin(), b.straws.end());
+    lobes_.insert(lobes_.end(), b.lobes.begin(), b.lobes.end());
+    counts_.crushed += b.crushed;
+    b = Batch{};
   }
   counts_.stalks = stalks_.size();
   counts_.straws = straws_.size();
@@ -405,70 +441,86 @@ void Vegetation::build_index() {
   }
 }
 
+// The per-kind tests are defined before their uses so that the compiler inlines them into the
+// cell walk.
+inline double Vegetation::hit_stalk(
+    const Stalk& s, const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t0, double t1) {
+  double t = std::numeric_limits<double>::infinity();
+  const double z0 = static_cast<double>(s.z0);
+  const double z1 = static_cast<double>(s.z1);
+  const double lx = static_cast<double>(s.lx);
+  const double ly = static_cast<double>(s.ly);
+  const double r = static_cast<double>(s.r);
+  // Sheared coordinates: q(t) = ray_xy - base - lean * (ray_z - z0) = q0 + t w.
+  const double qx = o.x() - static_cast<double>(s.x) - lx * (o.z() - z0);
+  const double qy = o.y() - static_cast<double>(s.y) - ly * (o.z() - z0);
+  const double wx = d.x() - lx * d.z();
+  const double wy = d.y() - ly * d.z();
+  const double a = wx * wx + wy * wy;
+  const double b = qx * wx + qy * wy;
+  const double c = qx * qx + qy * qy - r * r;
+  const double ts = entry_root(a, b, c, t0, t1);
+  if (std::isfinite(ts)) {
+    const double z = o.z() + ts * d.z();
+    if (z >= z0 && z <= z1) t = ts;
+  }
+  if (d.z() < 0.0) {  // through the cut top
+    const double tc = (z1 - o.z()) / d.z();
+    if (tc >= t0 && tc <= t1 && tc < t) {
+      const double ex = qx + tc * wx;
+      const double ey = qy + tc * wy;
+      if (ex * ex + ey * ey <= r * r) t = tc;
+    }
+  }
+  return t;
+}
+
+inline double Vegetation::hit_straw(
+    const Straw& s, const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t0, double t1) {
+  double t = std::numeric_limits<double>::infinity();
+  const Eigen::Vector3d u(static_cast<double>(s.ux), static_cast<double>(s.uy),
+                          static_cast<double>(s.uz));
+  const Eigen::Vector3d m =
+      o - Eigen::Vector3d(static_cast<double>(s.ax), static_cast<double>(s.ay),
+                          static_cast<double>(s.az));
+  const double md = m.dot(u);
+  const double dd = d.dot(u);
+  const Eigen::Vector3d mp = m - md * u;
+  const Eigen::Vector3d dp = d - dd * u;
+  const double r = static_cast<double>(s.r);
+  const double ts = entry_root(dp.squaredNorm(), mp.dot(dp), mp.squaredNorm() - r * r, t0, t1);
+  if (std::isfinite(ts)) {
+    const double axial = md + ts * dd;
+    if (axial >= 0.0 && axial <= static_cast<double>(s.len)) t = ts;
+  }
+  return t;
+}
+
+inline double Vegetation::hit_lobe(
+    const Lobe& l, const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t0, double t1) {
+  const double ia = 1.0 / static_cast<double>(l.a);
+  const double ib = 1.0 / static_cast<double>(l.b);
+  const Eigen::Vector3d m((o.x() - static_cast<double>(l.cx)) * ia,
+                          (o.y() - static_cast<double>(l.cy)) * ia,
+                          (o.z() - static_cast<double>(l.cz)) * ib);
+  const Eigen::Vector3d dd(d.x() * ia, d.y() * ia, d.z() * ib);
+  return entry_root(dd.squaredNorm(), m.dot(dd), m.squaredNorm() - 1.0, t0, t1);
+}
+
 double Vegetation::intersect_primitive(std::uint32_t entry,
                                        const Eigen::Vector3d& o,
                                        const Eigen::Vector3d& d,
                                        double t0,
-                                       double t_lim) const {
+                                       double t1) const {
   const std::uint32_t index = entry & kIndexMask;
-  const std::uint32_t kind = entry >> kKindShift;
-  double t = std::numeric_limits<double>::infinity();
-  if (kind == 0) {
-    const Stalk& s = stalks_[index];
-    const double z0 = static_cast<double>(s.z0);
-    const double z1 = static_cast<double>(s.z1);
-    const double lx = static_cast<double>(s.lx);
-    const double ly = static_cast<double>(s.ly);
-    const double r = static_cast<double>(s.r);
-    // Sheared coordinates: q(t) = ray_xy - base - lean * (ray_z - z0) = q0 + t w.
-    const double qx = o.x() - static_cast<double>(s.x) - lx * (o.z() - z0);
-    const double qy = o.y() - static_cast<double>(s.y) - ly * (o.z() - z0);
-    const double wx = d.x() - lx * d.z();
-    const double wy = d.y() - ly * d.z();
-    const double a = wx * wx + wy * wy;
-    const double b = qx * wx + qy * wy;
-    const double c = qx * qx + qy * qy - r * r;
-    const double ts = entry_root(a, b, c, t0, t_lim);
-    if (std::isfinite(ts)) {
-      const double z = o.z() + ts * d.z();
-      if (z >= z0 && z <= z1) t = ts;
-    }
-    if (d.z() < 0.0) {  // through the cut top
-      const double tc = (z1 - o.z()) / d.z();
-      if (tc >= t0 && tc <= t_lim && tc < t) {
-        const double ex = qx + tc * wx;
-        const double ey = qy + tc * wy;
-        if (ex * ex + ey * ey <= r * r) t = tc;
-      }
-    }
-  } else if (kind == 1) {
-    const Straw& s = straws_[index];
-    const Eigen::Vector3d u(static_cast<double>(s.ux), static_cast<double>(s.uy),
-                            static_cast<double>(s.uz));
-    const Eigen::Vector3d m =
-        o - Eigen::Vector3d(static_cast<double>(s.ax), static_cast<double>(s.ay),
-                            static_cast<double>(s.az));
-    const double md = m.dot(u);
-    const double dd = d.dot(u);
-    const Eigen::Vector3d mp = m - md * u;
-    const Eigen::Vector3d dp = d - dd * u;
-    const double r = static_cast<double>(s.r);
-    const double ts = entry_root(dp.squaredNorm(), mp.dot(dp), mp.squaredNorm() - r * r, t0, t_lim);
-    if (std::isfinite(ts)) {
-      const double axial = md + ts * dd;
-      if (axial >= 0.0 && axial <= static_cast<double>(s.len)) t = ts;
-    }
-  } else {
-    const Lobe& l = lobes_[index];
-    const double ia = 1.0 / static_cast<double>(l.a);
-    const double ib = 1.0 / static_cast<double>(l.b);
-    const Eigen::Vector3d m((o.x() - static_cast<double>(l.cx)) * ia,
-                            (o.y() - static_cast<double>(l.cy)) * ia,
-                            (o.z() - static_cast<double>(l.cz)) * ib);
-    const Eigen::Vector3d dd(d.x() * ia, d.y() * ia, d.z() * ib);
-    t = entry_root(dd.squaredNorm(), m.dot(dd), m.squaredNorm() - 1.0, t0, t_lim);
+  switch (entry >> kKindShift) {
+    case 0:
+      return hit_stalk(stalks_[index], o, d, t0, t1);
+    case 1:
+      return hit_straw(straws_[index], o, d, t0, t1);
+    default:
+      return hit_lobe(lobes_[index], o, d, t0, t1);
   }
-  return t;
 }
 
 Vegetation::Hit Vegetation::intersect_brute_force(const Eigen::Vector3d& o,
@@ -513,7 +565,9 @@ Vegetation::Hit Vegetation::intersect(const Eigen::Vector3d& o,
       if (static_cast<double>(entries_[e].top) < z_skip) break;  // all later ones are lower
       const std::uint32_t entry = entries_[e].id;
       const std::uint32_t kind = entry >> kKindShift;
-      const double t = intersect_primitive(entry, o, d, t0, t_lim);
+      const std::uint32_t index = entry & kIndexMask;
+      const double t = kind == 0 ? hit_stalk(stalks_[index], o, d, t0, t_lim)
+                                 : intersect_primitive(entry, o, d, t0, t_lim);
       if (t < best.t) {
         best.t = t;
         best.kind = kind == 0 ? SurfaceKind::kStalk

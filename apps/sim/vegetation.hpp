@@ -152,6 +152,13 @@ class Vegetation {
                                            const Eigen::Vector3d& d,
                                            double t0,
                                            double t1) const;
+  // Entry time into one primitive within [t0, t1], or inf (the per-kind tests).
+  [[nodiscard]] static double hit_stalk(
+      const Stalk& s, const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t0, double t1);
+  [[nodiscard]] static double hit_straw(
+      const Straw& s, const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t0, double t1);
+  [[nodiscard]] static double hit_lobe(
+      const Lobe& l, const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t0, double t1);
   void build_index();
 
   VegetationParams params_;

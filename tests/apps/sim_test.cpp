@@ -54,6 +54,7 @@ sim::ScenarioParams plane_params(double slope_x, double slope_y) {
 void only_disparity_noise(sim::StereoNoiseParams& n) {
   n.enabled = true;
   n.mismatch_fraction = 0.0;
+  n.ambiguous_fraction = 0.0;
   n.dropout = 0.0;
   n.far_dropout = 0.0;
   n.low_texture_fraction = 0.0;
