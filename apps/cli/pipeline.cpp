@@ -30,16 +30,6 @@ double ms_since(Clock::time_point start) {
   return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
 }
 
-/// Where OnlineGroundEstimator wants its window: window_ahead metres ahead of the base along its
-/// horizontal heading.
-Eigen::Vector2d window_center(const Eigen::Isometry3d& T_world_base, const EstimatorParams& p) {
-  const Eigen::Vector3d ex = T_world_base.linear().col(0);
-  Eigen::Vector2d heading(ex.x(), ex.y());
-  const double norm = heading.norm();
-  heading = norm > 1e-6 ? Eigen::Vector2d(heading / norm) : Eigen::Vector2d::Zero();
-  return T_world_base.translation().head<2>() + p.window_ahead * heading;
-}
-
 /// Output geometry without ground truth: the union of every window the estimator can use (its
 /// wanted centres, widened by the recentring hysteresis and a cell), snapped to the lattice.
 GridGeometry windows_union(const std::vector<apps::TimedPose>& poses, const EstimatorParams& p) {
@@ -50,7 +40,7 @@ GridGeometry windows_union(const std::vector<apps::TimedPose>& poses, const Esti
   Eigen::Vector2d lo = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity());
   Eigen::Vector2d hi = -lo;
   for (const apps::TimedPose& pose : poses) {
-    const Eigen::Vector2d centre = window_center(pose.T_world_base, p);
+    const Eigen::Vector2d centre = window_centre(pose.T_world_base, p.window_ahead);
     lo = lo.cwiseMin(centre - Eigen::Vector2d(half_x, half_y));
     hi = hi.cwiseMax(centre + Eigen::Vector2d(half_x, half_y));
   }

@@ -34,10 +34,12 @@ struct GroundGridParams {
   /// lattice z = k * bin_size.
   double bin_size = 0.01;
 
-  /// Prior slope, Eq. (2): log P(h) = -lambda_g * h [1/m]. >= 0. Default 2: a weak downward
-  /// bias (5 cm lower costs 0.1 nat) that decides fully obscured cells without visibly sagging
-  /// bridged patches (a bridged cell sits lambda_g * sigma_g^2 = 1.8 mm below its neighbours).
-  double lambda_g = 2.0;
+  /// Prior slope, Eq. (2): log P(h) = -lambda_g * h [1/m]. >= 0. Default 3: a weak downward
+  /// bias (5 cm lower costs 0.15 nat) that decides fully obscured cells without visibly sagging
+  /// bridged patches (a bridged cell sits lambda_g * sigma_g^2 = 2.7 mm below its neighbours).
+  /// 3 is the middle of a sweep over the simulated stubble, grass, tussock and bare fields: the
+  /// best value differs by vegetation (about 5 for stubble, 2 for dense grass).
+  double lambda_g = 3.0;
   /// Smoothing std, Eq. (4) [m]. > 0. Default 3 cm: ground roughness between 0.1 m cells.
   double sigma_g = 0.03;
   DataWeighting weighting = DataWeighting::kNormalised;  ///< Data term weighting (Eq. 3).

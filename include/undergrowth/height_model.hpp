@@ -284,6 +284,9 @@ class HeightModel {
     }
     std::string extra;
     if (in >> extra) throw fail("unexpected data after the counts");
+    if (!std::isfinite(sample_weight) || sample_weight < 0.0) {
+      throw fail("sample_weight is negative or not finite");
+    }
     model.sample_weight_ = sample_weight;
     model.dirty_ = true;
     return model;
