@@ -65,3 +65,7 @@ add_test(NAME package.find_package
                           "-Dundergrowth_DIR=${PROJECT_BINARY_DIR}"
                           "-DCMAKE_BUILD_TYPE=${CMAKE_BUILD_TYPE}"
           --test-command consumer)
+
+if(UNDERGROWTH_BUILD_APPS AND EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/cmake/drive.cmake")
+  include(cmake/drive.cmake)
+endif()
