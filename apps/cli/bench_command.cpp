@@ -17,6 +17,7 @@
 #include <random>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -92,6 +93,7 @@ struct RunResult {
   std::vector<double> hist, init, resample, other, total;
   std::vector<double> cpu_hist, cpu_init, cpu_resample, cpu_total;  ///< CPU time [ms]
   std::vector<double> rmse;  ///< Per update, over cells with observations and an estimate [m].
+  std::vector<double> me;    ///< Mean error (bias) over the same cells [m].
   double sweeps_per_update = 0.0;
   double bytes_per_cell = 0.0;
   Grid<float> height;  ///< Final map.
@@ -143,7 +145,9 @@ class SceneRunner {
       out.other.push_back(t_scroll + ms_since(t));
       out.total.push_back(ms_since(t0));
       out.cpu_total.push_back(cpu_ms_since(c0));
-      out.rmse.push_back(rmse(grid, h));
+      const std::pair<double, double> err = errors(grid, h);
+      out.me.push_back(err.first);
+      out.rmse.push_back(err.second);
       (void)sd;
       if (u + 1 == updates) out.height = h;
     }
@@ -175,9 +179,11 @@ class SceneRunner {
     }
     return pts;
   }
-  double rmse(const GroundGrid<>& grid, const Grid<float>& h) const {
+  /// (mean error, RMSE) [m] over the cells with observations and an estimate.
+  std::pair<double, double> errors(const GroundGrid<>& grid, const Grid<float>& h) const {
     const Grid<float> count = grid.observation_count();
     double se = 0.0;
+    double sum = 0.0;
     std::size_t n = 0;
     for (int r = 0; r < h.rows(); ++r) {
       for (int c = 0; c < h.cols(); ++c) {
@@ -185,10 +191,12 @@ class SceneRunner {
         const Position2 p = h.geometry.cell_center({c, r});
         const double e = static_cast<double>(h(r, c)) - terrain_.ground(p.x(), p.y());
         se += e * e;
+        sum += e;
         ++n;
       }
     }
-    return n > 0 ? std::sqrt(se / static_cast<double>(n)) : std::nan("");
+    if (n == 0) return {std::nan(""), std::nan("")};
+    return {sum / static_cast<double>(n), std::sqrt(se / static_cast<double>(n))};
   }
 
   const SyntheticTerrain& terrain_;
@@ -262,6 +270,25 @@ void run_bench(const BenchOptions& opt) {
       "with 40 (converged): {:+.1f} %; update {:.2f} ms vs {:.2f} ms\n",
       steady, 1000 * rmse_default, gp.sweeps_per_update, 1000 * rmse_conv,
       100.0 * (rmse_default / rmse_conv - 1.0), median(r.total), median(c.total));
+
+  // ---- Data-term weightings ------------------------------------------------------------------
+  print_header("Data-term weighting (paper config, default sweeps; steady state)");
+  fmt::print("{:<34}{:>10}{:>11}{:>12}\n", "weighting", "ME [mm]", "RMSE [mm]", "update [ms]");
+  struct Weighting {
+    DataWeighting w;
+    const char* name;
+  };
+  for (const Weighting& w :
+       {Weighting{DataWeighting::kNormalised, "normalised (paper, default)"},
+        Weighting{DataWeighting::kCountWeighted, "count-weighted (likelihood)"},
+        Weighting{DataWeighting::kTempered, "tempered (n0 = 10)"}}) {
+    GroundGridParams p = gp;
+    p.weighting = w.w;
+    const RunResult rw =
+        w.w == DataWeighting::kNormalised ? r : runner.run(paper, p, updates, opt.seed);
+    fmt::print("{:<34}{:>10.1f}{:>11.1f}{:>12.2f}\n", w.name, 1000 * tail_mean(rw.me, steady),
+               1000 * tail_mean(rw.rmse, steady), median(rw.total));
+  }
 
   // ---- Reference vs fast, per sweep ------------------------------------------------------
   print_header("Per-sweep time: straightforward reference vs fast path (1 thread)");
