@@ -34,8 +34,8 @@ class Path {
   /// Appends the shortest arc-line-arc (Dubins CSC) connection to `goal` (x, y, yaw) with
   /// turning `radius`. @throws std::invalid_argument when no CSC word exists (goal too close).
   void connect(const Eigen::Vector3d& goal, double radius, double speed, bool recorded = true);
-  /// Appends a straight segment to the point `p`, first turning in place is NOT possible:
-  /// requires `p` to lie ahead on the current heading (within 1e-6 rad). @throws otherwise.
+  /// Appends a straight segment to the point `p`, which must lie ahead on the current heading
+  /// (vehicles cannot turn in place). @throws std::invalid_argument otherwise.
   void line_to(const Eigen::Vector2d& p, double speed, bool recorded = true);
 
   [[nodiscard]] double length() const noexcept { return length_; }

@@ -104,22 +104,25 @@ SimulationSummary simulate_dataset(const std::filesystem::path& out,
   }
   const std::vector<Eigen::Vector3d> selected(route.poses.begin() + first,
                                               route.poses.begin() + last);
-  ScenarioParams sim_params = params;
-  if (sim_params.extent.isEmpty()) sim_params.extent = route_extent(params, selected);
-  const Field field(sim_params, seed);
-  // VO error is a walk over the whole route from frame 0, so compute it for all frames.
-  const std::vector<Eigen::Isometry3d> truth_and_written = written_poses(field, route.poses, seed);
-
+  // The writer first: a bad output folder fails before the field is built.
   apps::DatasetDescription description;
-  description.vehicle = field.vehicle();
+  description.vehicle.wheels = params.vehicle.wheels;
+  description.vehicle.wheel_width = params.vehicle.wheel_width;
+  description.vehicle.contact_length = params.vehicle.contact_length;
   description.sensor.type = "points";
-  description.sensor.T_base_sensor = field.T_base_sensor();
+  description.sensor.T_base_sensor = params.camera.T_base_sensor();
   const GridGeometry gt_geometry = ground_truth_geometry(params, options.route, route.poses);
   apps::GroundTruthDescription gt;
   gt.origin = gt_geometry.origin;
   gt.resolution = gt_geometry.resolution;
   description.ground_truth = gt;
   apps::DatasetWriter writer(out, description);
+
+  ScenarioParams sim_params = params;
+  if (sim_params.extent.isEmpty()) sim_params.extent = route_extent(params, selected);
+  const Field field(sim_params, seed);
+  // VO error is a walk over the whole route from frame 0, so compute it for all frames.
+  const std::vector<Eigen::Isometry3d> truth_and_written = written_poses(field, route.poses, seed);
 
   const std::size_t count = static_cast<std::size_t>(last - first);
   const int threads = options.threads;
