@@ -7,7 +7,7 @@ build_dir=${1:-build/release}
 shift || true
 
 packages=(cmake ninja-build g++ pkg-config libeigen3-dev catch2 libfmt-dev libcli11-dev
-          libyaml-cpp-dev libopencv-dev libbenchmark-dev)
+          libyaml-cpp-dev libopencv-dev libbenchmark-dev opencv-doc)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -14,6 +14,8 @@
 #include <Eigen/Core>
 #include <fmt/format.h>
 
+#include "adapters/stereo_dataset.hpp"
+#include "adapters/visual_odometry.hpp"
 #include "dataset/atomic_file.hpp"
 #include "dataset/image_file.hpp"
 #include "dataset/json_writer.hpp"
@@ -127,8 +129,20 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
 
   PipelineResult result(HeightModel<double>(params.model));
   result.truth = dataset.load_ground_truth();
-  const GridGeometry out_geometry =
-      result.truth ? result.truth->geometry : windows_union(dataset.poses(), params);
+  GridGeometry out_geometry;
+  if (result.truth) {
+    out_geometry = result.truth->geometry;
+  } else if (!dataset.poses().empty()) {
+    out_geometry = windows_union(dataset.poses(), params);
+  } else {
+    // Visual odometry without ground truth: poses are unknown until the run, so the output is
+    // a fixed kVoRegion x kVoRegion square centred on the start (where VO places frame 0).
+    constexpr double kVoRegion = 100.0;  // [m]
+    out_geometry.resolution = params.grid.resolution;
+    out_geometry.cols = out_geometry.rows =
+        static_cast<int>(std::ceil(kVoRegion / params.grid.resolution));
+    out_geometry.origin = Eigen::Vector2d::Constant(-0.5 * kVoRegion);
+  }
   PaintedMaps painted{make_unknown_grid<float>(out_geometry),
                       make_unknown_grid<float>(out_geometry), Grid<float>(out_geometry, 0.0F)};
   BaselineAccumulator baselines(out_geometry);
@@ -140,11 +154,32 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
   const Eigen::Isometry3d& T_base_sensor = desc.sensor.T_base_sensor;
   std::vector<Eigen::Vector3f> world;
   std::vector<Eigen::Vector3f> seen;
+  std::optional<apps::StereoFrontEnd> stereo;
+  if (dataset.is_stereo()) {
+    stereo.emplace(dataset, apps::stereo_params_for(apps::rectified_stereo(*desc.sensor.stereo)),
+                   apps::VoParams{}, options.visual_odometry);
+  } else if (options.visual_odometry) {
+    throw std::runtime_error(dataset.root().string() +
+                             ": visual odometry needs a stereo dataset (sensor type: stereo)");
+  }
+  constexpr double kAssumedFrameRate = 10.0;  // [Hz] frame times when there is no poses.txt
+
   const std::size_t n = dataset.num_frames();
   for (std::size_t k = 0; k < n; ++k) {
     io::PointCloudData cloud;
+    apps::TimedPose pose;
     try {
-      cloud = dataset.load_cloud(k);
+      if (stereo) {
+        apps::StereoFrame frame = stereo->process(k);
+        cloud.points = std::move(frame.stereo.points);
+        pose.T_world_base = frame.T_world_base;
+        pose.timestamp = dataset.poses().empty() ? static_cast<double>(k) / kAssumedFrameRate
+                                                 : dataset.poses()[k].timestamp;
+        if (frame.vo) result.vo_poses.push_back(pose);
+      } else {
+        cloud = dataset.load_cloud(k);
+        pose = dataset.poses()[k];
+      }
     } catch (const std::exception& e) {
       if (!options.skip_bad_frames) throw;
       ++result.frames_skipped;
@@ -152,7 +187,6 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
       if (options.progress) options.progress(k + 1, n);
       continue;
     }
-    const apps::TimedPose& pose = dataset.poses()[k];
     const Clock::time_point start = Clock::now();
     const Eigen::Isometry3f T_world_sensor = (pose.T_world_base * T_base_sensor).cast<float>();
     world.resize(cloud.points.size());
@@ -179,6 +213,7 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
     result.points_non_finite += cloud.dropped_non_finite;
     if (options.progress) options.progress(k + 1, n);
   }
+  if (stereo && stereo->vo()) result.vo_fallback_frames = stereo->vo()->fallback_frames();
   result.ground = std::move(painted.height);
   result.ground_std = std::move(painted.std);
   result.baselines = baselines.maps();
@@ -275,6 +310,7 @@ void write_run_outputs(const std::filesystem::path& out, const PipelineResult& r
   apps::write_text_atomically(out / "timing.json", timing_json(result.timings));
   result.model.save(out / "height_model.txt");
   if (result.truth) apps::write_text_atomically(out / "metrics.json", metrics_json(result));
+  if (!result.vo_poses.empty()) apps::write_tum_poses(out / "poses_vo.txt", result.vo_poses);
 }
 
 }  // namespace undergrowth::cli

@@ -28,6 +28,8 @@ struct PipelineOptions {
   EstimatorParams params;
   bool skip_bad_frames = false;                     ///< Skip unreadable frames instead of failing.
   std::optional<std::filesystem::path> warm_start;  ///< Height model file to start from.
+  /// Stereo datasets: estimate the base poses by visual odometry instead of reading poses.txt.
+  bool visual_odometry = false;
   /// Called after each frame with (frames done, total); may print progress.
   std::function<void(std::size_t, std::size_t)> progress;
 };
@@ -50,6 +52,8 @@ struct PipelineResult {
   /// cells with ground truth, at least one observation, and every method finite.
   std::map<std::string, ErrorMetrics> metrics;
   std::size_t cells_observed_without_estimate = 0;  ///< Observed truth cells the sampler left NaN.
+  std::vector<apps::TimedPose> vo_poses;  ///< The poses visual odometry estimated (--vo runs).
+  std::size_t vo_fallback_frames = 0;     ///< Frames VO could not track (constant velocity).
 };
 
 /// Runs the estimator and the baselines over every frame of `dataset`.
@@ -57,7 +61,8 @@ struct PipelineResult {
 PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions& options);
 
 /// Writes ground.tif, ground_std.tif, baseline_{mean,median,min}.tif, ground.yaml, ground.png,
-/// timing.json, height_model.txt and (with ground truth) metrics.json into `out`, each atomically.
+/// timing.json, height_model.txt, (with ground truth) metrics.json and (with visual odometry)
+/// poses_vo.txt into `out`, each atomically.
 void write_run_outputs(const std::filesystem::path& out, const PipelineResult& result);
 
 /// The per-stage timing summary as JSON (medians, means, p95 in ms, and every update).

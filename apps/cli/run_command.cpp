@@ -29,17 +29,21 @@ struct RunOptions {
   std::optional<int> sweeps;
   std::string warm_start;
   bool skip_bad_frames = false;
+  bool visual_odometry = false;
   bool quiet = false;
 };
 
 void run(const RunOptions& o) {
   EstimatorParams params = o.config.empty() ? EstimatorParams{} : read_estimator_config(o.config);
   apply_overrides(params, o.seed, o.threads, o.budget_ms, o.sweeps);
-  const apps::Dataset dataset = apps::Dataset::open(o.dataset);
+  apps::DatasetOpenOptions open_options;
+  open_options.require_poses = !o.visual_odometry;
+  const apps::Dataset dataset = apps::Dataset::open(o.dataset, open_options);
 
   PipelineOptions options;
   options.params = params;
   options.skip_bad_frames = o.skip_bad_frames;
+  options.visual_odometry = o.visual_odometry;
   if (!o.warm_start.empty()) options.warm_start = o.warm_start;
   ProgressReporter progress("run", o.quiet);
   options.progress = [&progress](std::size_t done, std::size_t total) {
@@ -53,6 +57,10 @@ void run(const RunOptions& o) {
   fmt::print("run: {} frames ({} skipped), {} points ({} non-finite dropped)\n", result.frames,
              result.frames_skipped, result.points, result.points_non_finite);
   for (const std::string& m : result.skipped_messages) fmt::print("  skipped: {}\n", m);
+  if (!result.vo_poses.empty()) {
+    fmt::print("run: visual odometry over {} frames ({} untracked, constant velocity)\n",
+               result.vo_poses.size(), result.vo_fallback_frames);
+  }
   if (!result.metrics.empty()) {
     fmt::print("{:<10} {:>9} {:>9} {:>9}   (mm, over {} cells)\n", "method", "ME", "RMSE", "P95",
                result.metrics.begin()->second.cells);
@@ -91,6 +99,9 @@ void add_run_command(CLI::App& app) {
       ->check(CLI::ExistingFile);
   cmd->add_flag("--skip-bad-frames", o->skip_bad_frames,
                 "Skip frames whose file cannot be read (listed at the end) instead of failing");
+  cmd->add_flag("--vo", o->visual_odometry,
+                "Stereo datasets: estimate the poses by visual odometry instead of reading "
+                "poses.txt (written to OUT/poses_vo.txt)");
   cmd->add_flag("--quiet,-q", o->quiet, "No progress and no summary");
   cmd->callback([o]() { run(*o); });
 }
