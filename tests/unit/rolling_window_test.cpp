@@ -91,3 +91,29 @@ TEST_CASE("Geometry and positions agree with the global lattice", "[grid][rollin
   CHECK(w.slot_of_local(*local) == *slot);
   CHECK_FALSE(w.slot_at(undergrowth::Position2(30.0, -2.0)));
 }
+
+TEST_CASE("Entered slots equal a brute-force set difference for random moves", "[grid][rolling]") {
+  RollingWindow w(0.1, 7, 5);
+  w.move_to({3, -2});
+  std::uint64_t state = 12345;
+  const auto next = [&state](int span) {  // small deterministic LCG: moves in [-span, span]
+    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+    return static_cast<std::int64_t>((state >> 33) % static_cast<std::uint64_t>(2 * span + 1)) -
+           span;
+  };
+  for (int trial = 0; trial < 200; ++trial) {
+    const GlobalCell old = w.first_cell();
+    const GlobalCell target{old.col + next(9), old.row + next(7)};
+    const auto entered = w.move_to(target);
+    std::vector<std::size_t> expected;
+    for (std::size_t s = 0; s < w.size(); ++s) {
+      const GlobalCell g = w.cell_in_slot(s);
+      const bool was_inside =
+          g.col >= old.col && g.col < old.col + 7 && g.row >= old.row && g.row < old.row + 5;
+      if (!was_inside) expected.push_back(s);
+    }
+    INFO("move from (" << old.col << ", " << old.row << ") to (" << target.col << ", " << target.row
+                       << ")");
+    CHECK(entered == expected);
+  }
+}

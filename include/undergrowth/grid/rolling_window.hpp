@@ -12,6 +12,7 @@
 /// moving the window moves no data: cells that stay keep their slot, and each cell that enters
 /// takes the slot of one that left. move_to() reports those slots so the owner can reset them.
 
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -123,12 +124,18 @@ class RollingWindow {
       return entered;
     }
     if (!was_placed || old == first) return entered;
-    for (std::size_t s = 0; s < size(); ++s) {
-      const GlobalCell g = cell_in_slot(s);
-      const bool was_inside = g.col >= old.col && g.col < old.col + cols_ && g.row >= old.row &&
-                              g.row < old.row + rows_;
-      if (!was_inside) entered.push_back(s);
+    // Entered = new rectangle minus old rectangle, visited directly: O(cells that entered).
+    for (std::int64_t r = first.row; r < first.row + rows_; ++r) {
+      const bool row_was_inside = r >= old.row && r < old.row + rows_;
+      for (std::int64_t c = first.col; c < first.col + cols_; ++c) {
+        if (row_was_inside && c >= old.col && c < old.col + cols_) {
+          c = old.col + cols_ - 1;  // skip the columns that stayed
+          continue;
+        }
+        entered.push_back(slot_of({c, r}));
+      }
     }
+    std::sort(entered.begin(), entered.end());
     return entered;
   }
 
