@@ -42,11 +42,12 @@ void simulate(const SimulateOptions& o) {
   if (o.ray_step) params.camera.ray_step = *o.ray_step;
   if (o.record_turns) params.survey.record_turns = true;
   if (o.vo_drift) {
-    // LIBVISO2-like stereo VO on a short run: ~1 % of distance, ~0.02 deg/m heading.
-    params.pose_noise.translation_drift = 0.01;
-    params.pose_noise.height_drift = 0.003;
-    params.pose_noise.yaw_drift = 0.0004;
-    params.pose_noise.attitude_jitter = 0.002;
+    // LIBVISO2-like stereo VO: after a 16 m pass about 12 cm (0.75 %) horizontally, 4 cm in
+    // height and 0.5 deg in heading (random walks per sqrt(metre)), 0.1 deg attitude jitter.
+    params.pose_noise.translation_drift = 0.03;
+    params.pose_noise.height_drift = 0.01;
+    params.pose_noise.yaw_drift = 0.002;
+    params.pose_noise.attitude_jitter = 0.0017;
   }
   if (o.no_noise) {
     params.stereo.enabled = false;

@@ -55,7 +55,8 @@ struct CameraParams {
   double mount_y = 0.375;
   double mount_height = 1.55;
   double mount_pitch = 0.2617993877991494;  ///< Downward pitch [rad] (15 degrees).
-  /// One ray per `ray_step` pixels in u and v. 4 gives ~20-30k points per frame within 12 m.
+  /// One ray per `ray_step` pixels in u and v: 4 casts 36,000 rays and returns ~20,000 points
+  /// per frame of stubble (after dropouts), nearly all within 12 m.
   int ray_step = 4;
   double max_range = 15.0;   ///< Points farther than this (Euclidean, after noise) dropped [m].
   double frame_rate = 10.0;  ///< [Hz]
@@ -91,11 +92,11 @@ struct StereoNoiseParams {
   /// sign as mismatch_far), so the same ground yields wrong depths frame after frame; as the
   /// vehicle closes in, the displaced points sweep along the view ray, leaving deep stripes
   /// along each pass's heading in a mean map (paper Figure 5, 45 degrees on diagonal passes).
-  double ambiguous_fraction = 0.05;   ///< Area fraction of the ground in such patches.
-  double ambiguous_length = 0.5;      ///< Patch size [m].
+  double ambiguous_fraction = 0.05;    ///< Area fraction of the ground in such patches.
+  double ambiguous_length = 0.5;       ///< Patch size [m].
   double ambiguous_probability = 0.8;  ///< Per pixel and frame, inside a patch.
-  double ambiguous_min_range = 3.0;   ///< Closer than this the texture is resolved [m].
-  double dropout = 0.03;      ///< Random invalid pixels (left-right check failures) [-].
+  double ambiguous_min_range = 3.0;    ///< Closer than this the texture is resolved [m].
+  double dropout = 0.03;               ///< Random invalid pixels (left-right check failures) [-].
   double far_dropout = 0.35;  ///< Extra dropout at max_range, growing as (range/max_range)^2.
   /// Low-texture patches of bare soil (smooth crust, shadow): a world-fixed field marks this
   /// fraction of the ground, where ground pixels drop out with probability low_texture_dropout.

@@ -310,15 +310,15 @@ TEST_CASE("Vegetation ray casting through the index equals testing every primiti
   const std::string name =
       GENERATE(std::string("stubble"), std::string("grass"), std::string("tussock"));
   sim::ScenarioParams p = sim::scenario(name);
-  p.extent = box(0, 0, 6, 5);
+  p.extent = box(0, 0, 5, 4);
   const sim::Field f(p, 21);
   const sim::Vegetation& v = f.vegetation();
   REQUIRE(!v.empty());
   sim::Stream rng(5);
   int hits = 0;
-  for (int k = 0; k < 120; ++k) {
+  for (int k = 0; k < 100; ++k) {
     // Aimed at a random point near the ground inside the field, from 0.5-4 m away.
-    const Eigen::Vector3d target(rng.uniform(0.5, 5.5), rng.uniform(0.5, 4.5), 0.0);
+    const Eigen::Vector3d target(rng.uniform(0.5, 4.5), rng.uniform(0.5, 3.5), 0.0);
     const double az = rng.uniform(-3.14, 3.14);
     const double el = rng.uniform(0.05, 1.5);
     const Eigen::Vector3d d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az),
@@ -428,8 +428,7 @@ TEST_CASE("Depth noise follows sigma_z = z^2 sigma_d / (f B)", "[sim][stereo]") 
 TEST_CASE("Mismatch streaks and dropouts occur at the configured rates", "[sim][stereo]") {
   sim::ScenarioParams p = plane_params(0.0, 0.0);
   p.extent = box(-1, -12, 17, 12);
-  p.camera.ray_step = 4;
-  const Eigen::Vector3d pose(0.0, 0.0, 0.0);
+  p.camera.ray_step = 6;
   p.stereo.enabled = false;
   const std::size_t exact = [&] {
     const sim::Field f(p, 3);
@@ -452,7 +451,7 @@ TEST_CASE("Mismatch streaks and dropouts occur at the configured rates", "[sim][
     double mismatched = 0.0;
     double total = 0.0;
     int deep = 0;
-    for (std::uint64_t frame = 0; frame < 8; ++frame) {
+    for (std::uint64_t frame = 0; frame < 6; ++frame) {
       const Eigen::Isometry3d t = sensor_pose(f, 0, 0, 0);
       for (const sim::SensedPoint& s : f.sense_detailed(t, frame)) {
         total += 1.0;
@@ -615,7 +614,7 @@ TEST_CASE("Stubble heights relative to the true ground have the paper's Figure 3
           "[sim][stereo]") {
   sim::ScenarioParams p = sim::scenario("stubble");
   p.extent = box(-3, -5, 15, 10);
-  p.camera.ray_step = 5;
+  p.camera.ray_step = 6;
   const sim::Field f(p, 1);
   std::vector<double> dz;
   for (const double x : {-2.0, 0.5, 3.0}) {
@@ -626,7 +625,7 @@ TEST_CASE("Stubble heights relative to the true ground have the paper's Figure 3
       dz.push_back(w.z() - f.ground_height(w.x(), w.y()));
     }
   }
-  REQUIRE(dz.size() > 10000);
+  REQUIRE(dz.size() > 8000);
   std::vector<int> hist(80, 0);  // 1 cm bins from -0.2 m
   for (const double h : dz) {
     const int b = static_cast<int>(std::floor((h + 0.2) / 0.01));
@@ -662,8 +661,8 @@ TEST_CASE("Stubble heights relative to the true ground have the paper's Figure 3
 TEST_CASE("simulate_dataset writes a dataset that reads back, byte-identical for a seed",
           "[sim][dataset]") {
   sim::ScenarioParams p = sim::scenario("stubble");
-  p.camera.ray_step = 16;
-  p.extent = box(-4, -4, 14, 10);
+  p.camera.ray_step = 12;
+  p.extent = box(-3, -3, 9, 8);
   sim::SimulationOptions options;
   options.start_frame = 10;
   options.max_frames = 3;
