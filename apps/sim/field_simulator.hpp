@@ -96,8 +96,8 @@ struct StereoNoiseParams {
   double ambiguous_length = 0.5;       ///< Patch size [m].
   double ambiguous_probability = 0.8;  ///< Per pixel and frame, inside a patch.
   double ambiguous_min_range = 3.0;    ///< Closer than this the texture is resolved [m].
-  double dropout = 0.03;               ///< Random invalid pixels (left-right check failures) [-].
-  double far_dropout = 0.35;  ///< Extra dropout at max_range, growing as (range/max_range)^2.
+  double dropout = 0.02;               ///< Random invalid pixels (left-right check failures) [-].
+  double far_dropout = 0.25;  ///< Extra dropout at max_range, growing as (range/max_range)^2.
   /// Low-texture patches of bare soil (smooth crust, shadow): a world-fixed field marks this
   /// fraction of the ground, where ground pixels drop out with probability low_texture_dropout.
   double low_texture_fraction = 0.10;
