@@ -1,6 +1,6 @@
 # Runs one CLI command and checks its exit code and output.
 #   cmake -DEXPECT_RC=1 [-DEXPECT_STDERR=regex] [-DEXPECT_STDOUT=regex]
-#         [-DEXPECT_FILES="f1;f2"] [-DABSENT_FILES="f1"] -P expect_cli.cmake -- <command> <args...>
+#         [-DEXPECT_FILES="f1|f2"] [-DABSENT_FILES="f1"] -P expect_cli.cmake -- <command> <args...>
 set(cmd "")
 set(after_separator FALSE)
 math(EXPR last "${CMAKE_ARGC} - 1")
@@ -21,6 +21,8 @@ endif()
 if(DEFINED EXPECT_STDOUT AND NOT out MATCHES "${EXPECT_STDOUT}")
   message(FATAL_ERROR "stdout does not match '${EXPECT_STDOUT}':\n${out}")
 endif()
+string(REPLACE "|" ";" EXPECT_FILES "${EXPECT_FILES}")
+string(REPLACE "|" ";" ABSENT_FILES "${ABSENT_FILES}")
 foreach(f IN LISTS EXPECT_FILES)
   if(NOT EXISTS "${f}")
     message(FATAL_ERROR "expected output file missing: ${f}")

@@ -15,8 +15,9 @@ function(undergrowth_cli_test name rc)
   if(DEFINED T_STDOUT)
     list(APPEND defs "-DEXPECT_STDOUT=${T_STDOUT}")
   endif()
-  string(REPLACE ";" "\\;" files "${T_FILES}")
-  string(REPLACE ";" "\\;" absent "${T_ABSENT}")
+  # File lists travel as one argument joined by '|' (a ';' would split the argument).
+  string(REPLACE ";" "|" files "${T_FILES}")
+  string(REPLACE ";" "|" absent "${T_ABSENT}")
   add_test(NAME cli.${name}
     COMMAND "${CMAKE_COMMAND}" ${defs} "-DEXPECT_FILES=${files}" "-DABSENT_FILES=${absent}"
             -P "${expect}" -- $<TARGET_FILE:undergrowth_cli> ${T_ARGS}
@@ -60,10 +61,9 @@ function(broken_copy name)
 endfunction()
 
 broken_copy(poses)
-file(STRINGS "${broken}/poses.txt" lines)
-list(POP_BACK lines)
-list(JOIN lines "\n" text)
-file(WRITE "${broken}/poses.txt" "${text}\n")
+file(READ "${broken}/poses.txt" text)
+string(REGEX REPLACE "[^\n]*\n$" "" text "${text}")  # drop the last pose line
+file(WRITE "${broken}/poses.txt" "${text}")
 undergrowth_cli_test(run_rejects_pose_count_mismatch 1
   ARGS run "${broken}" --out "${broken}_out"
   STDERR "poses\\.txt.*poses but.*frames" ABSENT "${broken}_out/ground.tif")
