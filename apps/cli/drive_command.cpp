@@ -33,12 +33,12 @@ struct DriveCommandOptions {
   std::string out;
   std::string scenario = "stubble";
   std::uint64_t seed = 1;
-  double speed = 3.0;
-  double a_max = 6.0;
-  double smoothing = 0.5;
-  double look_ahead = 6.0;
+  double speed = DriveParams{}.planner_speed;
+  double a_max = default_drive_limiter().a_max;
+  double smoothing = default_drive_limiter().smoothing_length;
+  double look_ahead = DriveParams{}.look_ahead;
   std::optional<double> unknown_speed;
-  double wheel_radius = 0.3;
+  double wheel_radius = DriveParams{}.wheel_radius;
   int ray_step = 4;
   int threads = 2;
   double max_filter = 0.5;
@@ -154,7 +154,10 @@ std::string drive_json(const DriveCommandOptions& o,
   json.key("scenario").value(o.scenario);
   json.key("seed").value(o.seed);
   json.key("route_length_m").value(route.length());
-  json.key("units").value("SI: m, s, m/s, m/s^2; accelerations are |body vertical| at the INS");
+  json.key("units").value(
+      "SI: m, s, m/s, m/s^2; accelerations are the body's vertical acceleration at the INS "
+      "(statistics of its magnitude, p95 weighted by distance); reduction_percent = 100 (1 - run "
+      "/ constant), positive when lower than at constant speed");
   json.key("parameters").begin_object();
   json.key("planner_speed").value(params.planner_speed);
   json.key("a_max").value(params.limiter.a_max);

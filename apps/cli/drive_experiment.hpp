@@ -10,8 +10,10 @@
 /// origin is on the route at arc length s, heading along it). Per dynamics step dt:
 ///   - the longitudinal speed moves towards the commanded speed within the vehicle's own
 ///     acceleration / braking limits, and s advances by the trapezoidal rule;
-///   - each corner's quarter-car (sim/quarter_car.hpp) is driven by the true height its wheel
-///     rests on (Field::contact_height: the highest ground under the contact patch);
+///   - each corner's quarter-car (sim/quarter_car.hpp) is driven by the true ground under its
+///     wheel: the envelope of a rigid wheel of radius wheel_radius rolling over Field's exact
+///     terrain (wheel_road_height), so a wheel spans a rut narrower than itself instead of
+///     dropping into it;
 ///   - the body's vertical acceleration at the INS (gravity removed, what an INS reads minus g)
 ///     is logged.
 /// At the camera rate a stereo frame is simulated from where the vehicle actually is (pose from
@@ -89,18 +91,24 @@ enum class SpeedControl {
           SpeedControl::kOracle};
 }
 
-/// Limiter parameters tuned for the drive (see DriveParams::limiter).
+/// Limiter parameters for the drive (see DriveParams::limiter), chosen on the stubble traverse's
+/// true ground at the 3 m/s planner speed:
+///  - smoothing_length 0.5 m: wider than the 0.2 m default floor, which turns the 0.1 m map's
+///    cell-to-cell noise, the 0.27 m seed furrows and the 0.35 m clods into curvature (a 0.6 m
+///    wheel rolls over them); narrower than the features that shake the vehicle (ruts 0.44 m
+///    wide, the washout 0.7 m).
+///  - a_max 6 m/s^2 (wheel contact, Eq. 6): on the true ground the smooth stretches then allow
+///    2.5-3 m/s while the ruts and the washout bind at 1.0-1.3 m/s. 4 m/s^2 slows the smooth
+///    stretches to ~1.9 m/s as well; 8 m/s^2 barely slows for the ruts.
+///  - decel 2 m/s^2 (planning; the vehicle brakes at 3), accel 1 m/s^2.
 [[nodiscard]] inline SpeedLimiterParams default_drive_limiter() {
   SpeedLimiterParams p;
-  p.a_max = 4.0;
+  p.a_max = 6.0;
   p.v_cap = 3.0;
   p.accel = 1.0;
   p.decel = 2.0;
   p.ds = 0.05;
-  // The default window (the 0.15 m contact length, floored at 0.2 m) turns the estimator's
-  // cell-to-cell noise into curvature; 0.4 m is about the footprint of a 0.6 m tyre rolling over
-  // a step (the limiter's author suggests 0.3-0.5 m).
-  p.smoothing_length = 0.4;
+  p.smoothing_length = 0.5;
   p.unknown_speed = 3.0;
   return p;
 }
@@ -134,9 +142,12 @@ struct DriveParams {
   double pre_roll = 4.0;
   /// INS position in the base frame [m]; unset: the wheels' centroid (body heave).
   std::optional<Position2> ins;
+  /// The median map fills holes from observed cells within this many cells (OnlineMedianMap);
+  /// 2 cells (0.2 m) closes the gaps between sparse stereo points and small shadows. [0, 100].
+  int median_fill_radius = 2;
   /// The proposed map's estimator (grid.threads is forced to 1: runs go in parallel instead).
   EstimatorParams estimator;
-  /// A run that has not finished after max_time_factor * (route length / planner_speed) + 10 s
+  /// A run that has not finished after max_time_factor * (route length / planner_speed + 1 s)
   /// fails (the vehicle stalled). > 1.
   double max_time_factor = 20.0;
 
@@ -173,6 +184,9 @@ struct DriveParams {
     suspension.validate();
     if (!(wheel_radius >= 0.0) || !(wheel_radius <= 2.0)) {
       throw std::invalid_argument("DriveParams.wheel_radius must be in [0, 2] m");
+    }
+    if (median_fill_radius < 0 || median_fill_radius > 100) {
+      throw std::invalid_argument("DriveParams.median_fill_radius must be in [0, 100]");
     }
     if (!(pre_roll >= 0.0) || !(pre_roll <= 60.0)) {
       throw std::invalid_argument("DriveParams.pre_roll must be in [0, 60] s");
@@ -231,16 +245,25 @@ struct TrueGround {
 /// Per-cell median of every observed point height, maintained online on a fixed world grid: the
 /// paper's median baseline as a map a controller can read at any time. insert() appends each point
 /// to its cell (O(n)); a cell's median is recomputed only when it is read after new points arrived
-/// (O(points in the cell)), so reading the cells along the route ahead stays cheap. Not
-/// thread-safe (reads update the cache).
+/// (O(points in the cell)), so reading the cells along the route ahead stays cheap.
+/// Small holes can be filled (fill_radius > 0): value() of a cell without observations is the
+/// mean of the medians of the observed cells within fill_radius cells (Chebyshev), the way the
+/// proposed map bridges obscured cells; otherwise NaN. Without it, every unobserved cell (the
+/// shadowed near wall of a ditch, say) makes the limiter treat the ground under a wheel as
+/// unknown. Not thread-safe (reads update the cache).
 class OnlineMedianMap {
  public:
-  /// @throws std::invalid_argument for an invalid geometry.
-  explicit OnlineMedianMap(const GridGeometry& geometry)
+  /// @throws std::invalid_argument for an invalid geometry or fill_radius outside [0, 100].
+  explicit OnlineMedianMap(const GridGeometry& geometry, int fill_radius = 0)
       : geometry_((geometry.validate(), geometry)),
+        fill_radius_(fill_radius),
         heights_(geometry.size()),
         median_(geometry.size(), std::numeric_limits<float>::quiet_NaN()),
-        dirty_(geometry.size(), 0) {}
+        dirty_(geometry.size(), 0) {
+    if (fill_radius < 0 || fill_radius > 100) {
+      throw std::invalid_argument("OnlineMedianMap: fill_radius must be in [0, 100]");
+    }
+  }
 
   /// Adds points in the WORLD frame; non-finite points and points outside the grid are ignored.
   /// Returns how many were added.
@@ -281,8 +304,28 @@ class OnlineMedianMap {
     return static_cast<double>(median_[k]);
   }
 
-  /// Bilinear between cell centres, as traits::HeightField<Grid<float>>: NaN unless the four
-  /// surrounding cells all have observations.
+  /// The map's value of a cell [m]: its median, or (without observations) the hole filling
+  /// described above; NaN when neither exists or outside the grid.
+  [[nodiscard]] double value(int row, int col) const {
+    const double m = cell(row, col);
+    if (!std::isnan(m) || fill_radius_ == 0 || !geometry_.contains({col, row})) return m;
+    double sum = 0.0;
+    int count = 0;
+    for (int r = std::max(0, row - fill_radius_);
+         r <= std::min(geometry_.rows - 1, row + fill_radius_); ++r) {
+      for (int c = std::max(0, col - fill_radius_);
+           c <= std::min(geometry_.cols - 1, col + fill_radius_); ++c) {
+        const double v = cell(r, c);
+        if (std::isnan(v)) continue;
+        sum += v;
+        ++count;
+      }
+    }
+    return count > 0 ? sum / count : std::numeric_limits<double>::quiet_NaN();
+  }
+
+  /// Bilinear between cell values (value()) at cell centres, as traits::HeightField<Grid<float>>:
+  /// NaN unless the four surrounding cells all have a value.
   [[nodiscard]] double height(const Position2& p) const {
     const GridGeometry& g = geometry_;
     const double u = (p.x() - g.origin.x()) / g.resolution - 0.5;
@@ -296,23 +339,25 @@ class OnlineMedianMap {
     const int r1 = std::min(r0 + 1, g.rows - 1);
     const double fu = u - c0;
     const double fv = v - r0;
-    return (1.0 - fv) * ((1.0 - fu) * cell(r0, c0) + fu * cell(r0, c1)) +
-           fv * ((1.0 - fu) * cell(r1, c0) + fu * cell(r1, c1));
+    return (1.0 - fv) * ((1.0 - fu) * value(r0, c0) + fu * value(r0, c1)) +
+           fv * ((1.0 - fu) * value(r1, c0) + fu * value(r1, c1));
   }
 
-  /// The whole map (medians; NaN where unobserved).
+  /// The whole map (value() of every cell).
   [[nodiscard]] Grid<float> grid() const {
     Grid<float> out(geometry_);
     for (int r = 0; r < geometry_.rows; ++r) {
-      for (int c = 0; c < geometry_.cols; ++c) out(r, c) = static_cast<float>(cell(r, c));
+      for (int c = 0; c < geometry_.cols; ++c) out(r, c) = static_cast<float>(value(r, c));
     }
     return out;
   }
 
   [[nodiscard]] const GridGeometry& geometry() const noexcept { return geometry_; }
+  [[nodiscard]] int fill_radius() const noexcept { return fill_radius_; }
 
  private:
   GridGeometry geometry_;
+  int fill_radius_ = 0;
   std::vector<std::vector<float>> heights_;
   mutable std::vector<float> median_;
   mutable std::vector<std::uint8_t> dirty_;
@@ -452,7 +497,7 @@ inline DriveRun simulate_drive(const sim::Field& field,
     ep.grid.seed = detail::mix_seed(seed, 17);
     estimator.emplace(geometry, ep);
   } else if (control == SpeedControl::kMedian) {
-    median.emplace(median_map_geometry(route));
+    median.emplace(median_map_geometry(route), params.median_fill_radius);
   }
   const TrueGround truth{&field};
   const double frame_rate = field.params().camera.frame_rate;
@@ -504,7 +549,7 @@ inline DriveRun simulate_drive(const sim::Field& field,
       {0.0, 0.0, v, command,
        sim::body_vertical_acceleration(wheels, dynamics.corner_accelerations(), ins)});
 
-  const double max_time = params.max_time_factor * length / params.planner_speed + 10.0;
+  const double max_time = params.max_time_factor * (length / params.planner_speed + 1.0);
   std::size_t plan_segment = 0;
   long step = 0;
   long next_frame = 0;  // frame k is taken at the first step with time >= k / frame_rate

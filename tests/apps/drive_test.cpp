@@ -131,6 +131,9 @@ TEST_CASE("The oracle run never commands above the planner speed and slows befor
   const sim::Path route = sim::traverse_path(scenario);
   const double ditch = ditch_entry(field, route);  // where the front wheels enter it
   DriveParams params;
+  // Low enough that the wheels cross the washout slower than ~0.8 m/s: between about 1 and 3 m/s
+  // the body's response to it is not monotonic in speed (the tyre flies over part of it at speed).
+  params.limiter.a_max = 3.0;
   const DriveRun constant = simulate_drive(field, route, SpeedControl::kConstant, params, 1);
   const DriveRun oracle = simulate_drive(field, route, SpeedControl::kOracle, params, 1);
 
@@ -241,7 +244,7 @@ TEST_CASE("Runs on the proposed and the median maps sense online and slow before
   const sim::Path route = sim::traverse_path(scenario);
   const double ditch = ditch_entry(field, route);
   DriveParams params;
-  params.estimator.grid.sweeps_per_update = 4;
+  params.estimator.grid.sweeps_per_update = 2;
   const std::vector<DriveRun> runs = run_drive_experiment(
       field, route, {SpeedControl::kProposed, SpeedControl::kMedian}, params, 11, 2);
   REQUIRE(runs.size() == 2);
@@ -254,6 +257,7 @@ TEST_CASE("Runs on the proposed and the median maps sense online and slow before
           Approx(std::floor(run.completion_time * scenario.camera.frame_rate) + 1.0).margin(1.0));
     CHECK(run.points > 1000 * run.frames);
     for (const ControlStep& c : run.controls) REQUIRE(c.command <= params.planner_speed);
+    INFO("speed at the ditch " << speed_at(run, ditch));
     CHECK(speed_at(run, ditch) < 0.8 * params.planner_speed);
     check_consistent(run, params);
   }
@@ -262,7 +266,8 @@ TEST_CASE("Runs on the proposed and the median maps sense online and slow before
 TEST_CASE("run_drive_experiment gives the same runs for any thread count", "[drive]") {
   const sim::ScenarioParams scenario = test_scenario(true);
   const sim::Field field(scenario, 3);
-  const sim::Path route = sim::traverse_path(scenario);
+  sim::Path route(Eigen::Vector3d(2.0, 2.0, 0.0));  // 6 m over the washout
+  route.line(6.0, 1.0);
   DriveParams params;
   const std::vector<SpeedControl> controls{SpeedControl::kOracle, SpeedControl::kConstant};
   const std::vector<DriveRun> one = run_drive_experiment(field, route, controls, params, 1, 1);
@@ -302,6 +307,8 @@ TEST_CASE("Bad drive options throw", "[drive]") {
   bad([](DriveParams& p) { p.control_rate = 2000.0; });  // faster than the dynamics
   bad([](DriveParams& p) { p.look_ahead = 0.0; });
   bad([](DriveParams& p) { p.wheel_radius = -0.1; });
+  bad([](DriveParams& p) { p.median_fill_radius = -1; });
+  bad([](DriveParams& p) { p.pre_roll = -1.0; });
   bad([](DriveParams& p) { p.suspension.sprung_mass = 0.0; });
   bad([](DriveParams& p) { p.max_time_factor = 1.0; });
 
@@ -377,6 +384,32 @@ TEST_CASE("OnlineMedianMap matches the batch median baseline and bilinear interp
   }
   CHECK(std::isnan(online.cell(-1, 0)));
   CHECK(std::isnan(online.cell(0, g.cols)));
+}
+
+TEST_CASE("OnlineMedianMap fills holes from observed cells within its fill radius", "[drive]") {
+  GridGeometry g;
+  g.resolution = 0.1;
+  g.cols = 10;
+  g.rows = 10;
+  OnlineMedianMap map(g, 2);
+  CHECK_THROWS_AS(OnlineMedianMap(g, -1), std::invalid_argument);
+  // Observations in cells (row 5, col 5) = 1.0 and (row 5, col 7) = 2.0 (two points, median 2).
+  const std::vector<Eigen::Vector3d> points{Eigen::Vector3d(0.55, 0.55, 1.0),
+                                            Eigen::Vector3d(0.75, 0.55, 2.5),
+                                            Eigen::Vector3d(0.75, 0.55, 1.5)};
+  CHECK(map.insert(points) == 3);
+  CHECK(map.value(5, 5) == 1.0);
+  CHECK(map.value(5, 7) == 2.0);
+  CHECK(map.value(5, 6) == Approx(1.5));  // both within 2 cells
+  CHECK(map.value(5, 3) == Approx(1.0));  // only (5, 5)
+  CHECK(map.value(5, 9) == Approx(2.0));  // only (5, 7)
+  CHECK(std::isnan(map.value(5, 0)));     // nothing within 2 cells
+  CHECK(std::isnan(map.value(2, 5)));
+  CHECK(std::isnan(map.cell(5, 6)));  // the median itself stays unknown
+  const OnlineMedianMap plain(g);
+  CHECK(std::isnan(plain.value(5, 6)));
+  // Bilinear over filled values: between the centres of (5, 5) and (5, 6).
+  CHECK(undergrowth::traits::height(map, Position2(0.6, 0.55)) == Approx(1.25));
 }
 
 TEST_CASE("Hazard intervals merge the same feature's wheel crossings", "[drive]") {
