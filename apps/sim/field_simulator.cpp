@@ -20,20 +20,6 @@ void require(bool ok, const std::string& what) {
   if (!ok) throw std::invalid_argument(what);
 }
 
-double upper_normal_quantile(double p) {
-  double lo = -10.0;
-  double hi = 10.0;
-  for (int it = 0; it < 100; ++it) {
-    const double mid = 0.5 * (lo + hi);
-    if (0.5 * std::erfc(mid / std::sqrt(2.0)) > p) {
-      lo = mid;
-    } else {
-      hi = mid;
-    }
-  }
-  return 0.5 * (lo + hi);
-}
-
 Eigen::Vector3d pass_start_pose(const SurveyPass& pass) {
   const Eigen::Vector2d d = pass.end - pass.start;
   return {pass.start.x(), pass.start.y(), std::atan2(d.y(), d.x())};
@@ -60,8 +46,8 @@ StalkLayer stubble_layer() {
   l.broken_fraction = 0.35;  // stalks snapped or trampled by the header, chaser bin, stock
   l.diameter_min = 0.003;    // wheat straw internode outer diameter ~3-5 mm
   l.diameter_max = 0.005;
-  l.lean_sd = 0.12;            // ~7 deg each way
-  l.lean_bias = 0.08;          // pushed over a little in the harvest direction by the header
+  l.lean_sd = 0.12;           // ~7 deg each way
+  l.lean_bias = 0.08;         // pushed over a little in the harvest direction by the header
   l.density_variation = 0.6;  // patchy establishment: sparse and dense patches of a few metres
   l.density_length = 4.0;
   l.track_flatten = 0.8;  // harvest traffic crushes most stubble in its ruts
@@ -601,8 +587,8 @@ std::vector<SensedPoint> Field::sense_detailed(const Eigen::Isometry3d& T_world_
                  ambiguous(hit->point.x(), hit->point.y()) > ambiguous_threshold &&
                  rng.bernoulli(noise.ambiguous_probability)) {
         // Magnitude: the size field's value mapped onto [min, max] through its ~normal CDF.
-        const double q =
-            0.5 * std::erfc(-ambiguous_size(hit->point.x(), hit->point.y()) / (noise_sd * std::sqrt(2.0)));
+        const double q = 0.5 * std::erfc(-ambiguous_size(hit->point.x(), hit->point.y()) /
+                                         (noise_sd * std::sqrt(2.0)));
         const double mag = noise.mismatch_disparity_min +
                            q * (noise.mismatch_disparity_max - noise.mismatch_disparity_min);
         const bool far = ambiguous_sign(hit->point.x(), hit->point.y()) > sign_threshold;

@@ -14,6 +14,22 @@
 
 namespace undergrowth::sim {
 
+/// x such that P(N(0, 1) > x) = p, by bisection to double precision (called a few times per
+/// field, not per ray).
+inline double upper_normal_quantile(double p) {
+  double lo = -10.0;
+  double hi = 10.0;
+  for (int it = 0; it < 100; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    if (0.5 * std::erfc(mid / std::sqrt(2.0)) > p) {
+      lo = mid;
+    } else {
+      hi = mid;
+    }
+  }
+  return 0.5 * (lo + hi);
+}
+
 /// SplitMix64 finaliser: a bijective 64-bit mix with good avalanche.
 [[nodiscard]] inline std::uint64_t mix64(std::uint64_t z) noexcept {
   z += 0x9e3779b97f4a7c15ULL;

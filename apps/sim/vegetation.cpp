@@ -21,21 +21,6 @@ void require(bool ok, const std::string& what) {
   if (!ok) throw std::invalid_argument("VegetationParams: " + what);
 }
 
-// x such that P(N(0,1) > x) = p, by bisection (called a few times per field).
-double upper_normal_quantile(double p) {
-  double lo = -10.0;
-  double hi = 10.0;
-  for (int it = 0; it < 100; ++it) {
-    const double mid = 0.5 * (lo + hi);
-    if (0.5 * std::erfc(mid / std::sqrt(2.0)) > p) {
-      lo = mid;
-    } else {
-      hi = mid;
-    }
-  }
-  return 0.5 * (lo + hi);
-}
-
 double smoothstep(double e0, double e1, double x) {
   const double t = std::clamp((x - e0) / (e1 - e0), 0.0, 1.0);
   return t * t * (3.0 - 2.0 * t);
