@@ -245,6 +245,9 @@ TEST_CASE("Runs on the proposed and the median maps sense online and slow before
   const double ditch = ditch_entry(field, route);
   DriveParams params;
   params.estimator.grid.sweeps_per_update = 2;
+  params.estimator.grid.cols = 80;  // an 8 m window from 1 m behind the base
+  params.estimator.grid.rows = 80;
+  params.estimator.window_ahead = 3.0;
   const std::vector<DriveRun> runs = run_drive_experiment(
       field, route, {SpeedControl::kProposed, SpeedControl::kMedian}, params, 11, 2);
   REQUIRE(runs.size() == 2);
@@ -257,7 +260,7 @@ TEST_CASE("Runs on the proposed and the median maps sense online and slow before
           Approx(std::floor(run.completion_time * scenario.camera.frame_rate) + 1.0).margin(1.0));
     CHECK(run.points > 1000 * run.frames);
     for (const ControlStep& c : run.controls) REQUIRE(c.command <= params.planner_speed);
-    INFO("speed at the ditch " << speed_at(run, ditch));
+    INFO(to_string(run.control) << ": speed at the ditch " << speed_at(run, ditch));
     CHECK(speed_at(run, ditch) < 0.8 * params.planner_speed);
     check_consistent(run, params);
   }
