@@ -1,5 +1,9 @@
 # CLI smoke and bad-input tests: run the `undergrowth` executable on data/tiny_stubble and on
 # broken copies of it made at configure time, checking exit codes, messages and outputs.
+# The opt-in OpenCV point-source adaptor (the caller links OpenCV).
+undergrowth_add_test(opencv_traits_test apps/opencv_point_image_test.cpp)
+target_link_libraries(opencv_traits_test PRIVATE undergrowth_adapters)  # brings OpenCV core
+
 set(cli_dir "${CMAKE_CURRENT_BINARY_DIR}/cli")
 set(expect "${CMAKE_CURRENT_SOURCE_DIR}/apps/expect_cli.cmake")
 set(tiny "${PROJECT_SOURCE_DIR}/data/tiny_stubble")
