@@ -327,20 +327,7 @@ class OnlineMedianMap {
   /// Bilinear between cell values (value()) at cell centres, as traits::HeightField<Grid<float>>:
   /// NaN unless the four surrounding cells all have a value.
   [[nodiscard]] double height(const Position2& p) const {
-    const GridGeometry& g = geometry_;
-    const double u = (p.x() - g.origin.x()) / g.resolution - 0.5;
-    const double v = (p.y() - g.origin.y()) / g.resolution - 0.5;
-    if (!(u >= 0.0 && v >= 0.0 && u <= g.cols - 1 && v <= g.rows - 1)) {
-      return std::numeric_limits<double>::quiet_NaN();
-    }
-    const int c0 = std::min(static_cast<int>(u), std::max(g.cols - 2, 0));
-    const int r0 = std::min(static_cast<int>(v), std::max(g.rows - 2, 0));
-    const int c1 = std::min(c0 + 1, g.cols - 1);
-    const int r1 = std::min(r0 + 1, g.rows - 1);
-    const double fu = u - c0;
-    const double fv = v - r0;
-    return (1.0 - fv) * ((1.0 - fu) * value(r0, c0) + fu * value(r0, c1)) +
-           fv * ((1.0 - fu) * value(r1, c0) + fu * value(r1, c1));
+    return bilinear(geometry_, p, [this](int row, int col) { return value(row, col); });
   }
 
   /// The whole map (value() of every cell).

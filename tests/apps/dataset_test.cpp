@@ -24,6 +24,7 @@
 #include "dataset/image_file.hpp"
 #include "dataset/json_writer.hpp"
 #include "dataset/raster.hpp"
+#include "support/temp_dir.hpp"
 
 namespace fs = std::filesystem;
 namespace ua = undergrowth::apps;
@@ -32,31 +33,10 @@ namespace {
 
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 
-class TempDir {
+// A fresh temporary directory per test, removed with its contents.
+class TempDir : public undergrowth::test::TempDir {
  public:
-  TempDir() {
-    std::random_device device;
-    const fs::path base = fs::temp_directory_path();
-    for (int attempt = 0; attempt < 100; ++attempt) {
-      const fs::path candidate = base / ("undergrowth_dataset_test_" + std::to_string(device()));
-      if (fs::create_directory(candidate)) {
-        path_ = candidate;
-        return;
-      }
-    }
-    throw std::runtime_error("cannot create a temporary directory");
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-  [[nodiscard]] const fs::path& path() const { return path_; }
-  [[nodiscard]] fs::path operator/(const std::string& name) const { return path_ / name; }
-
- private:
-  fs::path path_;
+  TempDir() : undergrowth::test::TempDir("undergrowth_dataset_test_") {}
 };
 
 void write_text(const fs::path& file, const std::string& text) {

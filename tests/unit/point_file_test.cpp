@@ -19,6 +19,8 @@
 #include <Eigen/Core>
 #include <catch2/catch.hpp>
 
+#include "support/temp_dir.hpp"
+
 namespace fs = std::filesystem;
 using undergrowth::io::PointCloudData;
 
@@ -27,31 +29,10 @@ namespace {
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 constexpr float kInf = std::numeric_limits<float>::infinity();
 
-// A fresh, uniquely named directory under the system temp dir, removed with its contents.
-class TempDir {
+// A fresh temporary directory per test, removed with its contents.
+class TempDir : public undergrowth::test::TempDir {
  public:
-  TempDir() {
-    std::random_device device;
-    const fs::path base = fs::temp_directory_path();
-    for (int attempt = 0; attempt < 100; ++attempt) {
-      const fs::path candidate = base / ("undergrowth_io_test_" + std::to_string(device()));
-      if (fs::create_directory(candidate)) {
-        path_ = candidate;
-        return;
-      }
-    }
-    throw std::runtime_error("cannot create a temporary directory");
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-  [[nodiscard]] fs::path operator/(const std::string& name) const { return path_ / name; }
-
- private:
-  fs::path path_;
+  TempDir() : undergrowth::test::TempDir("undergrowth_io_test_") {}
 };
 
 fs::path fixture(const std::string& name) {

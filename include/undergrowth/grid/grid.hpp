@@ -48,13 +48,12 @@ Grid<T> make_unknown_grid(const GridGeometry& g) {
   return Grid<T>(g, std::numeric_limits<T>::quiet_NaN());
 }
 
-/// Bilinear interpolation between cell centres at world position `p`. Returns NaN when `p` is
-/// not surrounded by four cell centres inside the grid, or when any of the four is NaN
-/// (unknown ground is never interpolated into a value). Exactly at a cell centre it returns that
-/// cell's value.
-template <typename T>
-double bilinear(const Grid<T>& grid, const Position2& p) {
-  const GridGeometry& g = grid.geometry;
+/// Bilinear interpolation between cell centres at world position `p`, reading cell (row, col)
+/// through `value_at(row, col)` (so any storage can use it). Returns NaN when `p` is not
+/// surrounded by four cell centres inside the grid, or when any of the four is NaN (unknown ground
+/// is never interpolated into a value). Exactly at a cell centre it returns that cell's value.
+template <typename ValueAt>
+double bilinear(const GridGeometry& g, const Position2& p, ValueAt&& value_at) {
   const double u = (p.x() - g.origin.x()) / g.resolution - 0.5;
   const double v = (p.y() - g.origin.y()) / g.resolution - 0.5;
   if (!(u >= 0.0 && v >= 0.0 && u <= g.cols - 1 && v <= g.rows - 1)) {
@@ -66,11 +65,17 @@ double bilinear(const Grid<T>& grid, const Position2& p) {
   const int r1 = std::min(r0 + 1, g.rows - 1);
   const double fu = u - c0;
   const double fv = v - r0;
-  const double h00 = static_cast<double>(grid(r0, c0));
-  const double h01 = static_cast<double>(grid(r0, c1));
-  const double h10 = static_cast<double>(grid(r1, c0));
-  const double h11 = static_cast<double>(grid(r1, c1));
+  const double h00 = static_cast<double>(value_at(r0, c0));
+  const double h01 = static_cast<double>(value_at(r0, c1));
+  const double h10 = static_cast<double>(value_at(r1, c0));
+  const double h11 = static_cast<double>(value_at(r1, c1));
   return (1.0 - fv) * ((1.0 - fu) * h00 + fu * h01) + fv * ((1.0 - fu) * h10 + fu * h11);
+}
+
+/// bilinear() over a Grid's own values.
+template <typename T>
+double bilinear(const Grid<T>& grid, const Position2& p) {
+  return bilinear(grid.geometry, p, [&grid](int row, int col) { return grid(row, col); });
 }
 
 }  // namespace undergrowth
