@@ -57,13 +57,17 @@ add_test(NAME headers.self_contained COMMAND undergrowth_header_check)
 
 # Consumer test: configure, build and run a small outside project against the build tree's
 # undergrowthConfig.cmake.
+set(consumer_options "-DCMAKE_CXX_COMPILER=${CMAKE_CXX_COMPILER}"
+    "-Dundergrowth_DIR=${PROJECT_BINARY_DIR}" "-DCMAKE_BUILD_TYPE=${CMAKE_BUILD_TYPE}")
+if(UNDERGROWTH_SANITIZE)
+  # undergrowth_io is compiled with the sanitizers here, so the consumer must link their runtimes.
+  list(APPEND consumer_options "-DCMAKE_EXE_LINKER_FLAGS=-fsanitize=${UNDERGROWTH_SANITIZE}")
+endif()
 add_test(NAME package.find_package
   COMMAND "${CMAKE_CTEST_COMMAND}" --build-and-test
           "${CMAKE_CURRENT_SOURCE_DIR}/package" "${CMAKE_CURRENT_BINARY_DIR}/package"
           --build-generator "${CMAKE_GENERATOR}"
-          --build-options "-DCMAKE_CXX_COMPILER=${CMAKE_CXX_COMPILER}"
-                          "-Dundergrowth_DIR=${PROJECT_BINARY_DIR}"
-                          "-DCMAKE_BUILD_TYPE=${CMAKE_BUILD_TYPE}"
+          --build-options ${consumer_options}
           --test-command consumer)
 
 if(UNDERGROWTH_BUILD_APPS AND EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/cmake/drive.cmake")
