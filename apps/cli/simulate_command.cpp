@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// `undergrowth simulate OUT`: write a simulated dataset folder (format v1) with ground truth.
+// `undergrowth simulate OUT`: write a simulated dataset folder (format v1) with ground truth:
+// point clouds, or with --images rendered stereo pairs and their true disparity.
 
 #include <cstdint>
 #include <filesystem>
@@ -29,6 +30,9 @@ struct SimulateOptions {
   bool vo_drift = false;
   bool record_turns = false;
   int threads = 2;
+  bool images = false;
+  int image_downscale = 1;
+  int supersample = 2;
   bool quiet = false;
 };
 
@@ -58,6 +62,9 @@ void simulate(const SimulateOptions& o) {
   options.start_frame = o.start_frame;
   options.max_frames = o.frames ? *o.frames : -1;
   options.threads = o.threads;
+  options.images.enabled = o.images;
+  options.images.downscale = o.image_downscale;
+  options.images.supersample = o.supersample;
   ProgressReporter progress("simulate", o.quiet);
   options.progress = [&progress](std::size_t done, std::size_t total) {
     progress.update(done, total);
@@ -70,13 +77,24 @@ void simulate(const SimulateOptions& o) {
   }
   progress.finish();
   if (o.quiet) return;
-  fmt::print(
-      "simulate: {} '{}' seed {}: {} frames, {} points ({:.0f} per frame), ground truth "
-      "{} x {} cells at {} m; {:.1f} s\n",
-      o.route, o.scenario, o.seed, summary.frames, summary.points,
-      static_cast<double>(summary.points) / static_cast<double>(summary.frames),
-      summary.ground_truth.cols, summary.ground_truth.rows, summary.ground_truth.resolution,
-      summary.seconds);
+  if (o.images) {
+    fmt::print(
+        "simulate: {} '{}' seed {}: {} frames, {} x {} stereo pairs (fx {} px, {} rays per "
+        "pixel), {:.1f} % of pixels with true disparity, ground truth {} x {} cells at {} m; "
+        "{:.1f} s ({:.2f} s per frame)\n",
+        o.route, o.scenario, o.seed, summary.frames, summary.camera.width, summary.camera.height,
+        summary.camera.fx, o.supersample * o.supersample, 100.0 * summary.truth_density,
+        summary.ground_truth.cols, summary.ground_truth.rows, summary.ground_truth.resolution,
+        summary.seconds, summary.seconds / static_cast<double>(summary.frames));
+  } else {
+    fmt::print(
+        "simulate: {} '{}' seed {}: {} frames, {} points ({:.0f} per frame), ground truth "
+        "{} x {} cells at {} m; {:.1f} s\n",
+        o.route, o.scenario, o.seed, summary.frames, summary.points,
+        static_cast<double>(summary.points) / static_cast<double>(summary.frames),
+        summary.ground_truth.cols, summary.ground_truth.rows, summary.ground_truth.resolution,
+        summary.seconds);
+  }
   fmt::print("simulate: wrote {}\n", std::filesystem::path(o.out).string());
 }
 
@@ -103,6 +121,18 @@ void add_simulate_command(CLI::App& app) {
   cmd->add_flag("--vo-drift", o->vo_drift, "Add visual-odometry drift to the written poses");
   cmd->add_flag("--record-turns", o->record_turns,
                 "Also record the turns between the survey passes (about twice the frames)");
+  CLI::Option* images =
+      cmd->add_flag("--images", o->images,
+                    "Render rectified stereo pairs (left/, right/, sensor type stereo) with their "
+                    "true disparity (disparity_true/) instead of point clouds");
+  cmd->add_option("--image-downscale", o->image_downscale,
+                  "--images: render at 1/N of the rig's 960x600 (1, 2 or 4; default 1)")
+      ->check(CLI::IsMember({1, 2, 4}))
+      ->needs(images);
+  cmd->add_option("--supersample", o->supersample,
+                  "--images: N x N rays per pixel (1 or 2; default 2, anti-aliases thin stalks)")
+      ->check(CLI::IsMember({1, 2}))
+      ->needs(images);
   cmd->add_option("--threads", o->threads, "Worker threads (output does not depend on it)")
       ->check(CLI::Range(1, 64));
   cmd->add_flag("--quiet,-q", o->quiet, "No progress or summary output");

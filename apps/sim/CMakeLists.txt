@@ -1,11 +1,15 @@
 # Owner: simulator area. The field simulator: terrain, vegetation, vehicle, stereo sensor,
-# routes, and writing simulated datasets (format v1) through undergrowth_dataset.
+# routes, the rendered stereo images of the field (stereo_renderer, OpenCV), and writing simulated
+# datasets (format v1) through undergrowth_dataset.
 add_library(undergrowth_sim STATIC
   terrain.cpp
   vegetation.cpp
   routes.cpp
   field_simulator.cpp
+  stereo_renderer.cpp
   simulate_dataset.cpp)
 target_include_directories(undergrowth_sim PUBLIC "${PROJECT_SOURCE_DIR}/apps")
-target_link_libraries(undergrowth_sim PUBLIC undergrowth::undergrowth undergrowth_dataset Threads::Threads)
+# opencv_core is PUBLIC: sim/stereo_renderer.hpp returns cv::Mat.
+target_link_libraries(undergrowth_sim
+  PUBLIC undergrowth::undergrowth undergrowth_dataset opencv_core Threads::Threads)
 undergrowth_target_defaults(undergrowth_sim)

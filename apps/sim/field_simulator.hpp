@@ -298,12 +298,27 @@ class Field {
   double clearance_ = 0.0;  // vegetation tops above the terrain block maxima [m]
 };
 
+/// Rendered stereo images instead of point clouds (`undergrowth simulate --images`): a dataset of
+/// sensor type stereo, rendered by StereoRenderer (sim/stereo_renderer.hpp) from the true poses.
+struct ImageOptions {
+  bool enabled = false;  ///< false: point clouds (the default).
+  /// Render at 1/downscale of CameraParams' resolution (1, 2 or 4); the stereo block says so.
+  int downscale = 1;
+  int supersample = 2;  ///< Rays per pixel side (1 or 2); 2 anti-aliases thin stalks.
+  bool colour = true;   ///< BGR PNGs; false: grey.
+  /// Also write the evaluation extras (docs/dataset-format.md): disparity_true/NNNNNN.tif, the
+  /// true disparity of each left image (float32 [px], NaN where no surface is within range), and
+  /// poses_true.txt, the exact T_world_base each pair was rendered from (TUM).
+  bool disparity_truth = true;
+};
+
 /// Options of simulate_dataset beyond the scenario.
 struct SimulationOptions {
   std::string route = "survey";  ///< "survey" or "traverse".
   long start_frame = 0;          ///< First frame of the route to write.
   long max_frames = -1;          ///< < 0: all frames from start_frame.
   int threads = 2;               ///< Worker threads; the output does not depend on it.
+  ImageOptions images;           ///< Rendered stereo pairs instead of clouds when enabled.
   /// Called after each frame written: (frames done, frames total). May be empty.
   std::function<void(std::size_t, std::size_t)> progress;
 };
@@ -311,7 +326,11 @@ struct SimulationOptions {
 /// What simulate_dataset wrote.
 struct SimulationSummary {
   std::size_t frames = 0;
-  std::size_t points = 0;
+  std::size_t points = 0;  ///< Points written (0 for images).
+  /// Rendered images: their rectified camera (width 0 for point clouds), and the share of left
+  /// pixels with a true disparity (a surface within range), over all frames.
+  apps::StereoCalibration camera;
+  double truth_density = 0.0;
   GridGeometry ground_truth;
   double seconds = 0.0;  ///< Wall time [s].
 };
@@ -338,8 +357,11 @@ struct RouteFrames {
 
 /// Simulates `params` with `seed` along options.route and writes a dataset folder (format v1,
 /// type points, clouds in the sensor frame, poses.txt, ground_truth.tif) to `out`, which must
-/// be absent or empty. Frame k's randomness is keyed by (seed, k), so the same inputs give
-/// byte-identical files, whatever options.threads.
+/// be absent or empty. With options.images enabled the dataset is of type stereo instead:
+/// left/ + right/ PNGs rendered from the true sensor poses, the renderer's camera in the stereo
+/// block and disparity_true/ beside them; poses.txt and ground_truth.tif are those of the points
+/// dataset of the same (params, seed, route, frames). Frame k's randomness is keyed by (seed, k),
+/// so the same inputs give byte-identical files, whatever options.threads.
 /// @throws std::invalid_argument for bad params/options; std::runtime_error for I/O problems
 /// (from DatasetWriter, naming the file) or when the selection has no frames.
 SimulationSummary simulate_dataset(const std::filesystem::path& out,

@@ -4,15 +4,22 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <exception>
+#include <filesystem>
 #include <stdexcept>
 #include <string>
+#include <system_error>
 #include <thread>
 #include <vector>
 
+#include <opencv2/core.hpp>
+
 #include "dataset/dataset.hpp"
+#include "dataset/image_file.hpp"
 #include "sim/field_simulator.hpp"
 #include "sim/random.hpp"
+#include "sim/stereo_renderer.hpp"
 
 namespace undergrowth::sim {
 
@@ -85,6 +92,68 @@ std::vector<Eigen::Isometry3d> written_poses(const Field& field,
   return out;
 }
 
+namespace {
+
+// The image path of simulate_dataset: frames [first, last) of the route rendered as stereo
+// pairs from the true sensor poses, written with the (noisy) written poses; the evaluation
+// extras disparity_true/NNNNNN.tif and poses_true.txt beside them.
+void write_rendered_frames(apps::DatasetWriter& writer,
+                           const Field& field,
+                           const RouteFrames& route,
+                           const std::vector<Eigen::Isometry3d>& written,
+                           long first,
+                           long last,
+                           std::uint64_t seed,
+                           const SimulationOptions& options,
+                           SimulationSummary& summary) {
+  StereoRenderParams render_params;
+  render_params.downscale = options.images.downscale;
+  render_params.supersample = options.images.supersample;
+  render_params.colour = options.images.colour;
+  render_params.threads = options.threads;
+  const StereoRenderer renderer(field, render_params);
+  const std::filesystem::path truth_dir = writer.root() / "disparity_true";
+  if (options.images.disparity_truth) {
+    std::error_code ec;
+    std::filesystem::create_directory(truth_dir, ec);
+    if (ec) throw std::runtime_error(truth_dir.string() + ": cannot create (" + ec.message() + ")");
+  }
+  const auto count = static_cast<std::size_t>(last - first);
+  std::size_t with_truth = 0, pixels = 0;
+  std::vector<apps::TimedPose> true_poses;
+  for (long k = first; k < last; ++k) {
+    const auto i = static_cast<std::size_t>(k);
+    const Eigen::Vector3d& p = route.poses[i];
+    const Eigen::Isometry3d t_world_base = field.settle_vehicle(p.x(), p.y(), p.z());
+    const Eigen::Isometry3d t_world_sensor = t_world_base * field.T_base_sensor();
+    const RenderedStereo pair = renderer.render(t_world_sensor, hash_key(seed, 9, k));
+    const int n = cv::countNonZero(pair.disparity == pair.disparity);  // not NaN
+    with_truth += static_cast<std::size_t>(n);
+    pixels += pair.disparity.total();
+    if (options.images.disparity_truth) {
+      char name[32];
+      std::snprintf(name, sizeof name, "%06zu.tif", writer.num_frames());
+      apps::write_image_atomically(truth_dir / name, pair.disparity, ".tif");
+    }
+    apps::TimedPose pose;
+    pose.timestamp = route.times[i];
+    pose.T_world_base = written[i];
+    writer.add_stereo_frame(pose, pair.left, pair.right);
+    pose.T_world_base = t_world_base;
+    true_poses.push_back(pose);
+    ++summary.frames;
+    if (options.progress) options.progress(summary.frames, count);
+  }
+  // The exact poses the images were rendered from (poses.txt may carry pose noise).
+  if (options.images.disparity_truth) {
+    apps::write_tum_poses(writer.root() / "poses_true.txt", true_poses);
+  }
+  summary.camera = renderer.camera();
+  summary.truth_density = static_cast<double>(with_truth) / static_cast<double>(pixels);
+}
+
+}  // namespace
+
 SimulationSummary simulate_dataset(const std::filesystem::path& out,
                                    const ScenarioParams& params,
                                    std::uint64_t seed,
@@ -111,6 +180,13 @@ SimulationSummary simulate_dataset(const std::filesystem::path& out,
   description.vehicle.contact_length = params.vehicle.contact_length;
   description.sensor.type = "points";
   description.sensor.T_base_sensor = params.camera.T_base_sensor();
+  if (options.images.enabled) {
+    if (options.images.supersample != 1 && options.images.supersample != 2) {
+      throw std::invalid_argument("simulate_dataset: image supersample must be 1 or 2");
+    }
+    description.sensor.type = "stereo";
+    description.sensor.stereo = rendered_camera(params.camera, options.images.downscale);
+  }
   const GridGeometry gt_geometry = ground_truth_geometry(params, options.route, route.poses);
   apps::GroundTruthDescription gt;
   gt.origin = gt_geometry.origin;
@@ -124,11 +200,15 @@ SimulationSummary simulate_dataset(const std::filesystem::path& out,
   // VO error is a walk over the whole route from frame 0, so compute it for all frames.
   const std::vector<Eigen::Isometry3d> truth_and_written = written_poses(field, route.poses, seed);
 
-  const std::size_t count = static_cast<std::size_t>(last - first);
+  SimulationSummary summary;
+  if (options.images.enabled) {
+    write_rendered_frames(writer, field, route, truth_and_written, first, last, seed, options,
+                          summary);
+  }
+  const std::size_t count = options.images.enabled ? 0 : static_cast<std::size_t>(last - first);
   const int threads = options.threads;
   const std::size_t chunk = static_cast<std::size_t>(4 * threads);
   std::vector<std::vector<Eigen::Vector3f>> clouds(chunk);
-  SimulationSummary summary;
   for (std::size_t c0 = 0; c0 < count; c0 += chunk) {
     const std::size_t c1 = std::min(count, c0 + chunk);
     // Frames of the chunk over the workers; each frame is a pure function of (field, k).

@@ -149,20 +149,27 @@ void StereoRenderParams::validate() const {
   require(threads >= 0, "StereoRenderParams: threads must be >= 0");
 }
 
+apps::StereoCalibration rendered_camera(const CameraParams& cam, int downscale) {
+  require(downscale == 1 || downscale == 2 || downscale == 4,
+          "StereoRenderParams: downscale must be 1, 2 or 4");
+  const int k = downscale;
+  apps::StereoCalibration camera;
+  camera.width = cam.width / k;
+  camera.height = cam.height / k;
+  require(camera.width > 0 && camera.height > 0, "StereoRenderParams: downscale too large");
+  camera.fx = cam.fx / k;
+  camera.fy = cam.fy / k;
+  // Pixel centres: full-resolution pixel c covers [c - 0.5, c + 0.5).
+  camera.cx = (cam.cx + 0.5) / k - 0.5;
+  camera.cy = (cam.cy + 0.5) / k - 0.5;
+  camera.baseline = cam.baseline;
+  return camera;
+}
+
 StereoRenderer::StereoRenderer(const Field& field, const StereoRenderParams& params)
     : field_(field), params_(params), texture_seed_(hash_key(field.seed(), 0x5e7e0)) {
   params_.validate();
-  const CameraParams& cam = field.params().camera;
-  const int k = params_.downscale;
-  camera_.width = cam.width / k;
-  camera_.height = cam.height / k;
-  require(camera_.width > 0 && camera_.height > 0, "StereoRenderParams: downscale too large");
-  camera_.fx = cam.fx / k;
-  camera_.fy = cam.fy / k;
-  // Pixel centres: full-resolution pixel c covers [c - 0.5, c + 0.5).
-  camera_.cx = (cam.cx + 0.5) / k - 0.5;
-  camera_.cy = (cam.cy + 0.5) / k - 0.5;
-  camera_.baseline = cam.baseline;
+  camera_ = rendered_camera(field.params().camera, params_.downscale);
 }
 
 RenderedStereo StereoRenderer::render(const Eigen::Isometry3d& T_world_sensor,

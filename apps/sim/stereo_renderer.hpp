@@ -42,6 +42,12 @@ struct StereoRenderParams {
   void validate() const;
 };
 
+/// The rectified camera of pairs rendered at 1/downscale of `camera` (the dataset's `stereo`
+/// block): size and focal lengths divided by downscale, principal point moved so that pixel
+/// centres stay aligned. @throws std::invalid_argument when downscale is not 1, 2 or 4 or the
+/// image would be empty.
+[[nodiscard]] apps::StereoCalibration rendered_camera(const CameraParams& camera, int downscale);
+
 /// One rendered pair.
 struct RenderedStereo {
   cv::Mat left;   ///< Rectified left image: CV_8UC3 (BGR) or CV_8UC1.

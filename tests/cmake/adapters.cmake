@@ -14,10 +14,44 @@ undergrowth_add_test(vo_test
   apps/stereo_scene.cpp)
 target_link_libraries(vo_test PRIVATE undergrowth_adapters undergrowth_dataset opencv_core
                                       opencv_imgproc opencv_imgcodecs)
-if(TARGET undergrowth_stereo_renderer)
-  undergrowth_add_test(stereo_renderer_test
-    apps/stereo_renderer_test.cpp)
-  target_link_libraries(stereo_renderer_test PRIVATE undergrowth_stereo_renderer
-                                                     undergrowth_adapters opencv_core
-                                                     opencv_imgproc)
-endif()
+undergrowth_add_test(stereo_renderer_test
+  apps/stereo_renderer_test.cpp)
+target_link_libraries(stereo_renderer_test PRIVATE undergrowth_sim undergrowth_adapters opencv_core
+                                                   opencv_imgproc)
+# `simulate --images` datasets (apps/sim simulate_dataset with ImageOptions) and the adapter's
+# disparity against their rendered truth; a hidden [figures] case scores a rendered dataset.
+undergrowth_add_test(sim_images_test
+  apps/sim_images_test.cpp)
+target_link_libraries(sim_images_test PRIVATE undergrowth_sim undergrowth_adapters
+                                              undergrowth_dataset opencv_core opencv_imgcodecs)
+
+# `undergrowth simulate --images` then `undergrowth run` (poses.txt) and `run --vo` on it, through
+# undergrowth_cli_test() of tests/cmake/apps.cmake (included before this file). Quarter
+# resolution, one ray per pixel: seconds even under sanitizers.
+set(images_cli_dir "${CMAKE_CURRENT_BINARY_DIR}/images_cli")
+add_test(NAME cli.simulate_images_clean COMMAND "${CMAKE_COMMAND}" -E rm -rf "${images_cli_dir}")
+set_tests_properties(cli.simulate_images_clean PROPERTIES FIXTURES_SETUP images_cli_clean)
+undergrowth_cli_test(simulate_images_writes_a_stereo_dataset 0
+  ARGS simulate "${images_cli_dir}/ds" --images --image-downscale 4 --supersample 1 --frames 4
+       --start-frame 30 --seed 3 --threads 2
+  STDOUT "4 frames, 240 x 150 stereo pairs"
+  FILES "${images_cli_dir}/ds/dataset.yaml" "${images_cli_dir}/ds/left/000003.png"
+        "${images_cli_dir}/ds/right/000003.png" "${images_cli_dir}/ds/disparity_true/000003.tif"
+        "${images_cli_dir}/ds/poses_true.txt" "${images_cli_dir}/ds/ground_truth.tif"
+  ABSENT "${images_cli_dir}/ds/clouds")
+set_tests_properties(cli.simulate_images_writes_a_stereo_dataset PROPERTIES
+  FIXTURES_REQUIRED images_cli_clean FIXTURES_SETUP images_cli_ds)
+undergrowth_cli_test(run_on_simulated_images 0
+  ARGS run "${images_cli_dir}/ds" --out "${images_cli_dir}/run" --seed 3 --threads 1
+  STDOUT "proposed"
+  FILES "${images_cli_dir}/run/ground.tif" "${images_cli_dir}/run/metrics.json"
+  ABSENT "${images_cli_dir}/run/poses_vo.txt")
+set_tests_properties(cli.run_on_simulated_images PROPERTIES FIXTURES_REQUIRED images_cli_ds)
+undergrowth_cli_test(run_vo_on_simulated_images 0
+  ARGS run "${images_cli_dir}/ds" --out "${images_cli_dir}/run_vo" --vo --seed 3 --threads 1
+  STDOUT "visual odometry over 4 frames"
+  FILES "${images_cli_dir}/run_vo/ground.tif" "${images_cli_dir}/run_vo/metrics.json"
+        "${images_cli_dir}/run_vo/poses_vo.txt")
+set_tests_properties(cli.run_vo_on_simulated_images PROPERTIES FIXTURES_REQUIRED images_cli_ds)
+undergrowth_cli_test(simulate_image_options_need_images 107
+  ARGS simulate "${images_cli_dir}/never" --supersample 1)

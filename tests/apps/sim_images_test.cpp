@@ -1,0 +1,305 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// `undergrowth simulate --images` (sim::simulate_dataset with ImageOptions): the stereo dataset it
+// writes is readable and self-consistent (yaml stereo block = renderer camera, image sizes,
+// disparity_true, poses), shares its ground truth and poses with the points dataset of the same
+// seed, does not depend on the thread count, and the adapter's SGBM disparity on a rendered
+// stubble pair agrees with the rendered truth. A hidden [figures] case scores a whole rendered
+// dataset (disparity error, VO drift) for the README.
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include <catch2/catch.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "adapters/stereo_calibration.hpp"
+#include "adapters/stereo_dataset.hpp"
+#include "adapters/stereo_points.hpp"
+#include "dataset/dataset.hpp"
+#include "dataset/image_file.hpp"
+#include "sim/field_simulator.hpp"
+#include "sim/stereo_renderer.hpp"
+#include "support/temp_dir.hpp"
+
+namespace fs = std::filesystem;
+using undergrowth::apps::Dataset;
+using undergrowth::apps::DatasetOpenOptions;
+using undergrowth::apps::RectifiedStereo;
+using undergrowth::apps::StereoMatcher;
+using undergrowth::apps::StereoParams;
+using undergrowth::apps::StereoPoints;
+using undergrowth::apps::StereoRectifier;
+using undergrowth::apps::TimedPose;
+using undergrowth::sim::ScenarioParams;
+using undergrowth::sim::SimulationOptions;
+using undergrowth::sim::SimulationSummary;
+
+namespace {
+
+std::string file_bytes(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  REQUIRE(in);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
+  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+  std::nth_element(v.begin(), mid, v.end());
+  return *mid;
+}
+
+// SGBM (the settings `undergrowth run` uses for this rig) against the true disparity. Scored
+// pixels: the truth lies inside the search [min_d, min_d + num) and the range window of the
+// points, and the column is far enough right for the whole search (u >= min_d + num).
+struct DisparityScore {
+  std::size_t considered = 0;  // pixels with a scorable truth
+  std::vector<double> abs_error;
+  std::size_t bad3 = 0;
+
+  void add(const StereoMatcher& matcher,
+           const cv::Mat& truth,
+           const cv::Mat& left,
+           const cv::Mat& right) {
+    const StereoParams& p = matcher.params();
+    const RectifiedStereo& rig = matcher.rectifier().rectified();
+    const StereoPoints out = matcher.compute(left, right);
+    const double fb = rig.fx * rig.baseline;
+    const double d_lo = std::max<double>(p.sgbm.min_disparity, fb / p.max_range);
+    const double d_hi =
+        std::min<double>(p.sgbm.min_disparity + p.sgbm.num_disparities - 1, fb / p.min_range);
+    for (int v = 0; v < truth.rows; ++v) {
+      for (int u = p.sgbm.min_disparity + p.sgbm.num_disparities; u < truth.cols; ++u) {
+        const double t = static_cast<double>(truth.at<float>(v, u));
+        if (!(t >= d_lo && t <= d_hi)) continue;
+        ++considered;
+        const double d = static_cast<double>(out.disparity.at<float>(v, u));
+        if (!std::isfinite(d)) continue;
+        abs_error.push_back(std::abs(d - t));
+        bad3 += abs_error.back() > 3.0 ? 1 : 0;
+      }
+    }
+  }
+  [[nodiscard]] double density() const {
+    return static_cast<double>(abs_error.size()) / static_cast<double>(considered);
+  }
+  [[nodiscard]] double bad3_rate() const {
+    return static_cast<double>(bad3) / static_cast<double>(abs_error.size());
+  }
+};
+
+SimulationOptions image_options(int frames, int threads) {
+  SimulationOptions options;
+  options.start_frame = 30;  // well into the first pass, stubble ahead
+  options.max_frames = frames;
+  options.threads = threads;
+  options.images.enabled = true;
+  options.images.downscale = 4;
+  options.images.supersample = 1;
+  return options;
+}
+
+}  // namespace
+
+TEST_CASE("simulate --images writes a consistent stereo dataset", "[sim_images]") {
+  const undergrowth::test::TempDir tmp("undergrowth_sim_images_");
+  const ScenarioParams params = undergrowth::sim::scenario("stubble");
+  const SimulationSummary summary =
+      undergrowth::sim::simulate_dataset(tmp / "images", params, 4, image_options(2, 2));
+  CHECK(summary.frames == 2);
+  CHECK(summary.points == 0);
+  CHECK(summary.truth_density > 0.3);
+  CHECK(summary.truth_density < 1.0);  // the sky above the horizon
+
+  const Dataset dataset = Dataset::open(tmp / "images");
+  REQUIRE(dataset.is_stereo());
+  REQUIRE(dataset.num_frames() == 2);
+  REQUIRE(dataset.description().sensor.stereo);
+  const undergrowth::apps::StereoCalibration& block = *dataset.description().sensor.stereo;
+  const undergrowth::apps::StereoCalibration camera =
+      undergrowth::sim::rendered_camera(params.camera, 4);
+  CHECK(block.width == 240);
+  CHECK(block.height == 150);
+  CHECK(block.fx == camera.fx);
+  CHECK(block.fy == camera.fy);
+  CHECK(block.cx == camera.cx);
+  CHECK(block.cy == camera.cy);
+  CHECK(block.baseline == params.camera.baseline);
+  CHECK(summary.camera.width == block.width);
+  CHECK(dataset.description().sensor.T_base_sensor.isApprox(params.camera.T_base_sensor()));
+
+  // Images and truth: sizes and types; the truth's NaNs are the sky, the bottom row is ground at
+  // the disparity a pixel ray meets (positive, within the rig's near range).
+  for (std::size_t k = 0; k < dataset.num_frames(); ++k) {
+    const cv::Mat left = undergrowth::apps::read_image(dataset.left_path(k));
+    const cv::Mat right = undergrowth::apps::read_image(dataset.right_path(k));
+    const cv::Mat truth = undergrowth::apps::read_image(
+        tmp / "images" / "disparity_true" /
+        (fs::path(dataset.frame_names()[k]).stem().string() + ".tif"));
+    CHECK(left.type() == CV_8UC3);
+    CHECK(right.type() == CV_8UC3);
+    REQUIRE(truth.type() == CV_32FC1);
+    CHECK(left.size() == cv::Size(block.width, block.height));
+    CHECK(truth.size() == left.size());
+    CHECK(std::isnan(truth.at<float>(0, block.width / 2)));  // sky
+    const double bottom = static_cast<double>(truth.at<float>(block.height - 1, block.width / 2));
+    // Bottom row: the ray 37 deg below the horizon meets the ground 2-3 m away.
+    CHECK(bottom > block.fx * block.baseline / 3.5);
+    CHECK(bottom < block.fx * block.baseline / 1.5);
+  }
+
+  // poses_true.txt: the render poses, one per frame, within the written poses' attitude jitter.
+  const std::vector<TimedPose> written = dataset.poses();
+  const std::vector<TimedPose> exact =
+      undergrowth::apps::read_tum_poses(tmp / "images" / "poses_true.txt");
+  REQUIRE(exact.size() == written.size());
+  for (std::size_t k = 0; k < exact.size(); ++k) {
+    CHECK(exact[k].timestamp == written[k].timestamp);
+    CHECK((exact[k].T_world_base.translation() - written[k].T_world_base.translation()).norm() <
+          1e-9);
+  }
+
+  // The points dataset of the same seed, route and frames: identical ground truth and poses.
+  SimulationOptions points = image_options(2, 1);
+  points.images.enabled = false;
+  undergrowth::sim::simulate_dataset(tmp / "points", params, 4, points);
+  CHECK(file_bytes(tmp / "points" / "ground_truth.tif") ==
+        file_bytes(tmp / "images" / "ground_truth.tif"));
+  CHECK(file_bytes(tmp / "points" / "poses.txt") == file_bytes(tmp / "images" / "poses.txt"));
+
+  // One thread writes the same files as two.
+  undergrowth::sim::simulate_dataset(tmp / "one_thread", params, 4, image_options(2, 1));
+  for (const char* file : {"left/000001.png", "right/000001.png", "disparity_true/000001.tif",
+                           "dataset.yaml", "poses_true.txt"}) {
+    CAPTURE(file);
+    CHECK(file_bytes(tmp / "one_thread" / file) == file_bytes(tmp / "images" / file));
+  }
+}
+
+TEST_CASE("simulate --images rejects bad image options before writing", "[sim_images]") {
+  const undergrowth::test::TempDir tmp("undergrowth_sim_images_");
+  const ScenarioParams params = undergrowth::sim::scenario("stubble");
+  SimulationOptions options = image_options(1, 1);
+  options.images.downscale = 3;
+  CHECK_THROWS_AS(undergrowth::sim::simulate_dataset(tmp / "a", params, 1, options),
+                  std::invalid_argument);
+  options = image_options(1, 1);
+  options.images.supersample = 3;
+  CHECK_THROWS_AS(undergrowth::sim::simulate_dataset(tmp / "b", params, 1, options),
+                  std::invalid_argument);
+  CHECK_FALSE(fs::exists(tmp / "a" / "dataset.yaml"));
+  CHECK_FALSE(fs::exists(tmp / "b" / "dataset.yaml"));
+}
+
+// The adapter's disparity on a rendered stubble pair (quarter resolution, 2x2 rays per pixel,
+// matched with the settings `run` uses) against the rendered truth. At 240x150 a stalk is a
+// tenth of a pixel and the truth is that of the pixel-centre ray, so a mixed pixel's truth may
+// be a stalk while it looks like the soil behind: measured density 53 %, bad(>3 px) 19 %,
+// median 0.83 px (seed 2, frame 30). The bounds leave margin for that and still fail for a
+// misaligned pair or truth (errors of tens of pixels).
+TEST_CASE("Adapter disparity on a rendered stubble pair agrees with the truth", "[sim_images]") {
+  const undergrowth::test::TempDir tmp("undergrowth_sim_images_");
+  SimulationOptions options = image_options(1, 2);
+  options.images.supersample = 2;
+  undergrowth::sim::simulate_dataset(tmp / "pair", undergrowth::sim::scenario("stubble"), 2,
+                                     options);
+  const Dataset dataset = Dataset::open(tmp / "pair");
+  const RectifiedStereo rig =
+      undergrowth::apps::rectified_stereo(*dataset.description().sensor.stereo);
+  const StereoMatcher matcher(StereoRectifier(rig), undergrowth::apps::stereo_params_for(rig));
+  DisparityScore score;
+  score.add(matcher, undergrowth::apps::read_image(tmp / "pair" / "disparity_true" / "000000.tif"),
+            undergrowth::apps::read_image(dataset.left_path(0)),
+            undergrowth::apps::read_image(dataset.right_path(0)));
+  REQUIRE(score.considered > 5000);
+  CAPTURE(score.density(), score.bad3_rate(), median(score.abs_error));
+  CHECK(score.density() > 0.4);
+  CHECK(score.bad3_rate() < 0.25);
+  CHECK(median(score.abs_error) < 1.2);
+}
+
+// Figures, hidden: `sim_images_test "[figures]"` with UNDERGROWTH_FIGURES_DATASET set to a
+// dataset written by `undergrowth simulate --images` (and optionally UNDERGROWTH_FIGURES_VO to
+// the poses_vo.txt of `undergrowth run --vo` on it, and UNDERGROWTH_FIGURES_STRIDE to score
+// every N-th frame's disparity). Prints SGBM's disparity error against disparity_true, and the
+// VO drift against poses_true.txt: the end point's error, and KITTI-style averages over every
+// 10 m stretch (translation % of distance, rotation deg/m).
+TEST_CASE("Figures: adapter disparity and VO drift on a rendered dataset", "[.][figures]") {
+  const char* dir = std::getenv("UNDERGROWTH_FIGURES_DATASET");
+  if (dir == nullptr) {
+    WARN("set UNDERGROWTH_FIGURES_DATASET to a dataset written by simulate --images");
+    return;
+  }
+  const char* stride_env = std::getenv("UNDERGROWTH_FIGURES_STRIDE");
+  const std::size_t stride = stride_env ? std::max(1, std::atoi(stride_env)) : 1;
+  DatasetOpenOptions open;
+  open.require_poses = false;
+  const Dataset dataset = Dataset::open(dir, open);
+  const RectifiedStereo rig =
+      undergrowth::apps::rectified_stereo(*dataset.description().sensor.stereo);
+  const StereoParams stereo = undergrowth::apps::stereo_params_for(rig);
+  const StereoMatcher matcher(StereoRectifier(rig), stereo);
+  DisparityScore score;
+  for (std::size_t k = 0; k < dataset.num_frames(); k += stride) {
+    const fs::path truth = fs::path(dir) / "disparity_true" /
+                           (fs::path(dataset.frame_names()[k]).stem().string() + ".tif");
+    score.add(matcher, undergrowth::apps::read_image(truth),
+              undergrowth::apps::read_image(dataset.left_path(k)),
+              undergrowth::apps::read_image(dataset.right_path(k)));
+  }
+  WARN(dir << ": " << (dataset.num_frames() + stride - 1) / stride << " frames " << rig.width << "x"
+           << rig.height << ", SGBM d in [" << stereo.sgbm.min_disparity << ", "
+           << stereo.sgbm.min_disparity + stereo.sgbm.num_disparities << "): density "
+           << 100.0 * score.density() << " %, bad(>3px) " << 100.0 * score.bad3_rate()
+           << " %, median |error| " << median(score.abs_error) << " px");
+
+  const char* vo_file = std::getenv("UNDERGROWTH_FIGURES_VO");
+  if (vo_file == nullptr) return;
+  const std::vector<TimedPose> vo = undergrowth::apps::read_tum_poses(vo_file);
+  const std::vector<TimedPose> truth =
+      undergrowth::apps::read_tum_poses(fs::path(dir) / "poses_true.txt");
+  REQUIRE(vo.size() == truth.size());
+  std::vector<double> s(truth.size(), 0.0);  // distance driven [m]
+  for (std::size_t k = 1; k < truth.size(); ++k) {
+    s[k] = s[k - 1] +
+           (truth[k].T_world_base.translation() - truth[k - 1].T_world_base.translation()).norm();
+  }
+  auto error = [&](std::size_t i, std::size_t j, double& translation, double& rotation_deg) {
+    const Eigen::Isometry3d true_motion = truth[i].T_world_base.inverse() * truth[j].T_world_base;
+    const Eigen::Isometry3d vo_motion = vo[i].T_world_base.inverse() * vo[j].T_world_base;
+    const Eigen::Isometry3d e = true_motion.inverse() * vo_motion;
+    translation = e.translation().norm();
+    rotation_deg =
+        Eigen::AngleAxisd(Eigen::Matrix3d(e.linear())).angle() * 180.0 / 3.14159265358979323846;
+  };
+  double t_end = 0.0, r_end = 0.0;
+  error(0, truth.size() - 1, t_end, r_end);
+  double t_sum = 0.0, r_sum = 0.0;
+  std::size_t segments = 0;
+  const double length = 10.0;
+  for (std::size_t i = 0; i < truth.size(); ++i) {
+    std::size_t j = i;
+    while (j < truth.size() && s[j] - s[i] < length) ++j;
+    if (j == truth.size()) break;
+    double t = 0.0, r = 0.0;
+    error(i, j, t, r);
+    t_sum += t / (s[j] - s[i]);
+    r_sum += r / (s[j] - s[i]);
+    ++segments;
+  }
+  WARN("VO over " << s.back() << " m (" << truth.size() << " frames): end point "
+                  << 100.0 * t_end / s.back() << " % of distance, " << r_end / s.back()
+                  << " deg/m; over " << segments << " 10 m stretches: "
+                  << 100.0 * t_sum / static_cast<double>(std::max<std::size_t>(1, segments))
+                  << " %, " << r_sum / static_cast<double>(std::max<std::size_t>(1, segments))
+                  << " deg/m");
+}
