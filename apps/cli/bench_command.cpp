@@ -292,8 +292,12 @@ void run_bench(const BenchOptions& opt) {
 
   // ---- Reference vs fast, per sweep ------------------------------------------------------
   print_header("Per-sweep time: straightforward reference vs fast path (1 thread)");
-  fmt::print("{:<22}{:>10}{:>14}{:>14}{:>9}{:>11}\n", "histogram", "bins/cell", "reference", "fast",
-             "ratio", "cpu ratio");
+  fmt::print(
+      "reference: dense histograms, -KL of Eq. 3 recomputed in full (entropy + cross-entropy) "
+      "at the current and the proposed height of every step;\n"
+      "reference (CE only): the same without the h-independent entropy term\n");
+  fmt::print("{:<20}{:>10}{:>12}{:>12}{:>11}{:>9}{:>11}{:>11}\n", "histogram", "bins/cell",
+             "reference", "ref (CE)", "fast", "ratio", "cpu ratio", "ratio (CE)");
   for (const int frames : {1, 10}) {
     GroundGridParams p;
     p.sweeps_per_update = 10;
@@ -312,16 +316,22 @@ void run_bench(const BenchOptions& opt) {
       bins += static_cast<double>(grid.histogram(s).size());
     }
     bins /= static_cast<double>(grid.window().size());
-    std::vector<double> t_ref;
-    std::vector<double> c_ref;
-    std::mt19937_64 ref_rng(1);
-    for (int k = 0; k < (opt.quick ? 2 : 5); ++k) {
-      const Clock::time_point t0 = Clock::now();
-      const std::clock_t c0 = std::clock();
-      ref.sweep(model, ref_rng);
-      t_ref.push_back(ms_since(t0));
-      c_ref.push_back(cpu_ms_since(c0));
-    }
+    const int ref_sweeps = opt.quick ? 2 : 5;
+    const auto time_reference = [&](bool full_kl, std::vector<double>& wall,
+                                    std::vector<double>& cpu) {
+      ref.set_full_kl(full_kl);
+      std::mt19937_64 ref_rng(1);
+      for (int k = 0; k < ref_sweeps; ++k) {
+        const Clock::time_point t0 = Clock::now();
+        const std::clock_t c0 = std::clock();
+        ref.sweep(model, ref_rng);
+        wall.push_back(ms_since(t0));
+        cpu.push_back(cpu_ms_since(c0));
+      }
+    };
+    std::vector<double> t_ref, c_ref, t_ce, c_ce;
+    time_reference(true, t_ref, c_ref);
+    time_reference(false, t_ce, c_ce);
     std::vector<double> t_fast;
     std::vector<double> c_fast;
     for (int k = 0; k < (opt.quick ? 3 : 10); ++k) {
@@ -331,10 +341,15 @@ void run_bench(const BenchOptions& opt) {
       t_fast.push_back(ms_since(t0) / p.sweeps_per_update);
       c_fast.push_back(cpu_ms_since(c0) / p.sweeps_per_update);
     }
-    fmt::print("{:<22}{:>10.1f}{:>11.2f} ms{:>11.3f} ms{:>8.1f}x{:>10.1f}x\n",
-               fmt::format("{} frame(s) of 30k", frames), bins, median(t_ref), median(t_fast),
-               median(t_ref) / median(t_fast), median(c_ref) / median(c_fast));
+    fmt::print("{:<20}{:>10.1f}{:>9.2f} ms{:>9.2f} ms{:>8.3f} ms{:>8.1f}x{:>10.1f}x{:>10.1f}x\n",
+               fmt::format("{} frame(s) of 30k", frames), bins, median(t_ref), median(t_ce),
+               median(t_fast), median(t_ref) / median(t_fast), median(c_ref) / median(c_fast),
+               median(t_ce) / median(t_fast));
   }
+  fmt::print(
+      "(fast: sparse incremental histograms, shift tables, exact early rejection; its time "
+      "includes "
+      "the per-update work of resample())\n");
 
   // ---- Scaling: cells x threads ----------------------------------------------------------
   print_header("Scaling with cells (static window, every cell observed, horizon 10 frames)");

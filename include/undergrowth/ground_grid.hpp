@@ -205,12 +205,20 @@ class GroundGrid {
 
   /// Mean of the neighbours with a state; false when there is none.
   bool neighbour_mean(int r, int c, double& mean) const noexcept;
+  /// Data term at h (Eq. 3 with the weighting c(n)); 0 for a cell without observations.
+  [[nodiscard]] double data_term(std::size_t s, double h, const detail::ShiftTables& t) const {
+    const std::vector<detail::HistogramEntry>& e = hist_[s];
+    return e.empty() ? 0.0
+                     : factor_[s] * t.cross_sum(e.data(), e.size(), h, own_min_[s], own_max_[s]);
+  }
+  /// An upper bound of data_term(s, h) over all h: c(n) n max log M, plus a margin for rounding.
+  [[nodiscard]] double data_cap(std::size_t s) const noexcept {
+    const double cap = factor_[s] * weight_[s] * tables_.max_log();
+    return cap + 1e-9 * (cap < 0.0 ? -cap : cap) + 1e-12;
+  }
   /// Prior + data term at h (Eq. 2 + 3).
   [[nodiscard]] double prior_data(std::size_t s, double h, const detail::ShiftTables& t) const {
-    const std::vector<detail::HistogramEntry>& e = hist_[s];
-    const double data =
-        e.empty() ? 0.0 : factor_[s] * t.cross_sum(e.data(), e.size(), h, own_min_[s], own_max_[s]);
-    return -params_.lambda_g * h + data;
+    return -params_.lambda_g * h + data_term(s, h, t);
   }
   /// Brute-force argmax over the lattice grid in the cell's bounds.
   [[nodiscard]] double brute_force(std::size_t s, int r, int c) const;
@@ -241,7 +249,7 @@ class GroundGrid {
   std::vector<double> h_;   ///< Current MH state [m]; NaN without a state.
   std::vector<double> lo_;  ///< Bounds [m].
   std::vector<double> hi_;
-  std::vector<double> base_;    ///< prior_data(h_) when kBaseValid.
+  std::vector<double> base_;    ///< data_term(h_) when kBaseValid.
   std::vector<double> factor_;  ///< Data weighting c(n).
   std::vector<double> weight_;  ///< n: sum of histogram weights.
   std::vector<double> mean_;    ///< Averaged samples.
@@ -279,6 +287,7 @@ class GroundGrid {
   std::vector<std::int32_t> point_bin_;
   std::vector<float> point_weight_;
   std::vector<std::uint32_t> slot_start_;
+  std::vector<std::uint32_t> range_total_;  ///< Points per participant's slot range (prefix).
   std::vector<std::uint32_t> order_;
   std::vector<double> init_result_;
   /// States in local order, padded by a NaN border: (rows + 2) x (cols + 2), read and written by
@@ -455,23 +464,45 @@ std::size_t GroundGrid<Model>::add_frame(const Source& world_points) {
     }
   });
   // 2. Stable counting sort by slot: cells are then filled in storage order (cache friendly)
-  // and each participant owns a contiguous slot range.
+  // and each participant owns a contiguous slot range. Each participant counts and scatters
+  // only the points of its own slot range (reading every point's slot), so the sort runs in
+  // parallel without merging and its output does not depend on the thread count.
   const std::size_t cells = window_.size();
-  slot_start_.assign(cells + 1, 0U);
-  for (std::size_t i = 0; i < n; ++i) {
-    if (point_slot_[i] != kNoSlot) ++slot_start_[point_slot_[i] + 1];
-  }
-  for (std::size_t s = 0; s < cells; ++s) slot_start_[s + 1] += slot_start_[s];
-  const std::size_t binned = slot_start_[cells];
-  order_.resize(binned);
-  {
-    std::vector<std::uint32_t>& cursor = scratch_[0].list;  // reused as the scatter cursor
-    cursor.assign(slot_start_.begin(), slot_start_.end() - 1);
+  slot_start_.resize(cells + 1);
+  const auto parts = static_cast<std::size_t>(participants());
+  range_total_.assign(parts + 1, 0U);
+  parallel([&](int t) {
+    const detail::Range slots = detail::split_range(cells, participants(), t);
+    for (std::size_t s = slots.begin; s < slots.end; ++s) slot_start_[s + 1] = 0U;
     for (std::size_t i = 0; i < n; ++i) {
-      if (point_slot_[i] != kNoSlot)
-        order_[cursor[point_slot_[i]]++] = static_cast<std::uint32_t>(i);
+      const std::uint32_t s = point_slot_[i];
+      if (s >= slots.begin && s < slots.end) ++slot_start_[s + 1];
     }
-  }
+    std::uint32_t total = 0;  // exclusive prefix within the range, relative to its start
+    for (std::size_t s = slots.begin; s < slots.end; ++s) {
+      const std::uint32_t k = slot_start_[s + 1];
+      slot_start_[s + 1] = total;
+      total += k;
+    }
+    range_total_[static_cast<std::size_t>(t) + 1] = total;
+  });
+  for (std::size_t t = 0; t < parts; ++t) range_total_[t + 1] += range_total_[t];
+  const std::size_t binned = range_total_[parts];
+  order_.resize(binned);
+  parallel([&](int t) {
+    const detail::Range slots = detail::split_range(cells, participants(), t);
+    const std::uint32_t offset = range_total_[static_cast<std::size_t>(t)];
+    // slot_start_[s + 1] holds the relative start of slot s: used as its cursor, it ends as the
+    // relative end of s = the start of s + 1; then the range's starts are made absolute.
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::uint32_t s = point_slot_[i];
+      if (s >= slots.begin && s < slots.end) {
+        order_[offset + slot_start_[s + 1]++] = static_cast<std::uint32_t>(i);
+      }
+    }
+    for (std::size_t s = slots.begin + 1; s <= slots.end; ++s) slot_start_[s] += offset;
+    if (t == 0) slot_start_[0] = 0U;
+  });
   // 3. Expire the oldest frame (its records are in slot order), then add the new points; each
   // participant handles a contiguous range of slots, so every cell sees the same sequence of
   // operations for any thread count.
@@ -800,7 +831,7 @@ std::size_t GroundGrid<Model>::initialise_pending() {
         const std::size_t s = list[i];
         const CellIndex lc = local_of_slot(s);
         init_result_[i] = brute_force(s, lc.row, lc.col);
-        base[i] = prior_data(s, init_result_[i], tables_);
+        base[i] = data_term(s, init_result_[i], tables_);
       }
     });
     for (std::size_t i = 0; i < list.size(); ++i) {
@@ -849,7 +880,7 @@ void GroundGrid<Model>::compute_bases() {
     const detail::Range range = detail::split_range(h_.size(), participants(), t);
     for (std::size_t s = range.begin; s < range.end; ++s) {
       if (!sampled(s) || (flags_[s] & kBaseValid) != 0) continue;
-      base_[s] = prior_data(s, h_[s], tables_);
+      base_[s] = data_term(s, h_[s], tables_);
       flags_[s] = static_cast<std::uint8_t>(flags_[s] | kBaseValid);
     }
   });
@@ -896,8 +927,14 @@ void GroundGrid<Model>::mh_step(std::size_t s,
   const double h = *p;
   const double hp = h + params_.proposal_sigma * normal_(rng);  // symmetric proposal
   if (!(hp >= lo_[s] && hp <= hi_[s])) return;  // outside the bounds: probability 0, reject
-  const double new_base = prior_data(s, hp, tables_);
-  double delta = new_base - base_[s];
+  // Metropolis acceptance with probability min(1, exp(d)), d = d1 + d2: accept iff d > -E for
+  // E ~ Exp(1). d1, the change of prior (Eq. 2) + smoothing (Eq. 4), is cheap; d2, the change of
+  // the O(bins) data term (Eq. 3), is bounded above by data_cap - base_ (data_cap: the largest
+  // value the data term can take). When d1 + that bound <= -E the step is rejected without
+  // evaluating the data term: the same decision as computing d2 (exact early rejection), taken
+  // for most proposals, which the 3 cm smoothing makes unlikely.
+  const double e = exponential_(rng);
+  double d1 = -params_.lambda_g * (hp - h);
   // Eq. (4): mean of the 8 neighbours that have a state (not NaN; the border is NaN), summed
   // in a fixed order.
   const auto w = static_cast<std::ptrdiff_t>(params_.cols) + 2;
@@ -919,14 +956,16 @@ void GroundGrid<Model>::mh_step(std::size_t s,
   take(p[w + 1]);
   if (count > 0) {
     const double m = sum / static_cast<double>(count);
-    const double d0 = h - m;
-    const double d1 = hp - m;
-    delta += (d0 * d0 - d1 * d1) * inv_two_sigma2_;
+    const double e0 = h - m;
+    const double e1 = hp - m;
+    d1 += (e0 * e0 - e1 * e1) * inv_two_sigma2_;
   }
-  // MH acceptance with probability min(1, exp(delta)): E > -delta for E ~ Exp(1).
-  if (delta >= 0.0 || exponential_(rng) > -delta) {
+  const double old_data = base_[s];
+  if (d1 + data_cap(s) - old_data <= -e) return;
+  const double new_data = data_term(s, hp, tables_);
+  if (d1 + (new_data - old_data) > -e) {
     *p = hp;
-    base_[s] = new_base;
+    base_[s] = new_data;
   }
 }
 
@@ -937,12 +976,15 @@ void GroundGrid<Model>::sweep_once() {
   const int rows = params_.rows;
   const int cols = params_.cols;
   const auto w = static_cast<std::size_t>(cols) + 2;
-  for (int colour = 0; colour < 4; ++colour) {
-    // Colour = (global column parity, global row parity): same-colour cells are >= 2 apart.
-    const int px = colour & 1;
-    const int py = colour >> 1;
+  // Colour = (global column parity px, global row parity py), visited in the order (0,0),
+  // (1,0), (0,1), (1,1): same-colour cells are >= 2 apart, so each colour could be swept in any
+  // order. The cells of colour (1, py) in row r depend on colour (0, py) only through row r
+  // itself (their other neighbours are in rows of the other parity), so each row does its px = 0
+  // cells and then its px = 1 cells: the same result as two full colour passes, with one pass
+  // over the row's memory and one barrier per row parity.
+  const int c_even = static_cast<int>(((0 - f.col) % 2 + 2) % 2);  // first local column, px = 0
+  for (int py = 0; py < 2; ++py) {
     const int r0 = static_cast<int>(((py - f.row) % 2 + 2) % 2);
-    const int c0 = static_cast<int>(((px - f.col) % 2 + 2) % 2);
     const std::size_t nr = r0 < rows ? static_cast<std::size_t>((rows - r0 + 1) / 2) : 0;
     parallel([&](int t) {
       const detail::Range range = detail::split_range(nr, participants(), t);
@@ -951,9 +993,14 @@ void GroundGrid<Model>::sweep_once() {
         const std::size_t base = row_base_[static_cast<std::size_t>(r)];
         const std::size_t row_i = (static_cast<std::size_t>(r) + 1) * w + 1;
         const std::uint64_t key = detail::row_key(seed_key_, f.row + r, sweep);
-        for (int c = c0; c < cols; c += 2) {
-          const std::size_t s = base + col_slot_[static_cast<std::size_t>(c)];
-          if (sampled(s)) mh_step(s, row_i + static_cast<std::size_t>(c), f.col + c, key);
+        for (const int c0 : {c_even, 1 - c_even}) {
+          for (int c = c0; c < cols; c += 2) {
+            const std::size_t s = base + col_slot_[static_cast<std::size_t>(c)];
+            if (c + 2 < cols) {  // the next cell's histogram is a separate allocation
+              detail::prefetch(hist_[base + col_slot_[static_cast<std::size_t>(c + 2)]].data());
+            }
+            if (sampled(s)) mh_step(s, row_i + static_cast<std::size_t>(c), f.col + c, key);
+          }
         }
       }
     });

@@ -4,8 +4,8 @@
 /// @file
 /// The slow oracle for GroundGrid: the same model (paper Eq. 1-4) written the straightforward
 /// way, on a fixed (non-scrolling) grid. Dense per-cell histograms (every bin between the cell's
-/// lowest and highest observation), Eq. (3) through HeightModel::cross_entropy() (so through
-/// HeightModel::log_density() for every bin of every evaluation), bounds by brute-force
+/// lowest and highest observation), Eq. (3) as -KL through HeightModel::kl_divergence() (so a
+/// log and a HeightModel::log_density() for every bin of every evaluation), bounds by brute-force
 /// neighbourhood scans, both the current and the proposed state evaluated in full at every MH
 /// step, std::mt19937_64 + std::normal_distribution. Used by the tests (conditional, bounds) and
 /// by `undergrowth bench` (per-sweep time of a straightforward implementation).
@@ -114,19 +114,42 @@ class ReferenceSampler {
     }
   }
 
-  /// Eq. (3) with the configured weighting, straight from HeightModel::cross_entropy().
+  /// Eq. (3) as the paper writes it, -KL(O || M_h), recomputed in full from the dense histogram
+  /// (HeightModel::kl_divergence(): the entropy of O and the cross-entropy, a log and a model
+  /// lookup per bin), scaled by the configured weighting's n * c(n).
+  /// With set_full_kl(false) only the h-dependent part, the cross-entropy, is evaluated (a
+  /// faster baseline that still walks the dense histogram; the entropy offset then is 0).
   [[nodiscard]] double data_term(const Cell& cell, double h, const Model& model) const {
     if (!(cell.total > 0.0)) return 0.0;
-    const double ce = model.cross_entropy(cell.z, cell.w, h);
+    if (!full_kl_) return weighting_scale(cell) * model.cross_entropy(cell.z, cell.w, h);
+    return -weighting_scale(cell) * model.kl_divergence(cell.z, cell.w, h);
+  }
+  void set_full_kl(bool full) { full_kl_ = full; }
+
+  /// The h-independent part of data_term(): n c(n) sum_b o_b log o_b with o = O / n. The fast
+  /// path (GroundGrid::conditional_log_prob) leaves it out, so
+  ///     GroundGrid::conditional_log_prob(h) == log_conditional(h) + entropy_offset().
+  [[nodiscard]] double entropy_offset(int r, int c) const {
+    const Cell& cl = cell(r, c);
+    if (!(cl.total > 0.0) || !full_kl_) return 0.0;
+    double sum = 0.0;
+    for (const double wi : cl.w) {
+      if (wi > 0.0) sum += (wi / cl.total) * std::log(wi / cl.total);
+    }
+    return weighting_scale(cl) * sum;
+  }
+
+  /// n c(n): 1 for the normalised form, n count-weighted, min(n, n0) tempered.
+  [[nodiscard]] double weighting_scale(const Cell& cell) const {
     switch (params_.weighting) {
       case DataWeighting::kNormalised:
-        return ce;
+        return 1.0;
       case DataWeighting::kCountWeighted:
-        return cell.total * ce;
+        return cell.total;
       case DataWeighting::kTempered:
-        return std::min(cell.total, params_.tempering_count) * ce;
+        return std::min(cell.total, params_.tempering_count);
     }
-    return ce;
+    return 1.0;
   }
 
   /// Mean of the 8 neighbours' states that are not NaN; false when none.
@@ -147,7 +170,7 @@ class ReferenceSampler {
     return true;
   }
 
-  /// log P(h | h_N, O) of Eq. (1) up to a constant: Eq. (2) + (3) + (4); -inf out of bounds.
+  /// log P(h | h_N, O) of Eq. (1) up to the normaliser: Eq. (2) + (3) + (4); -inf out of bounds.
   [[nodiscard]] double log_conditional(int r, int c, double h, const Model& model) const {
     const Cell& cl = cell(r, c);
     if (std::isnan(cl.lo)) return std::numeric_limits<double>::quiet_NaN();
@@ -195,6 +218,7 @@ class ReferenceSampler {
   GroundGridParams params_;
   GridGeometry geometry_;
   std::vector<Cell> cells_;
+  bool full_kl_ = true;
 };
 
 }  // namespace undergrowth::testing

@@ -222,7 +222,7 @@ TEST_CASE("Fast conditional log-probabilities equal the reference implementation
               h = std::round((h + mp.min_offset) / mp.bin_size) * mp.bin_size - mp.min_offset;
             if (h < cell.lo || h > cell.hi) continue;
             const double fast = grid.conditional_log_prob(s, h, model);
-            const double slow = ref.log_conditional(r, c, h, model);
+            const double slow = ref.log_conditional(r, c, h, model) + ref.entropy_offset(r, c);
             REQUIRE(std::isfinite(fast));
             CHECK(std::abs(fast - slow) <= 1e-9 * std::max(std::abs(slow), 1e-3));
             ++compared;
@@ -234,6 +234,108 @@ TEST_CASE("Fast conditional log-probabilities equal the reference implementation
       CHECK(compared > 500);
     }
   }
+}
+
+TEST_CASE("The fast sampler and the reference give statistically indistinguishable maps",
+          "[ground_grid][oracle][mcmc]") {
+  // K independent chains of each sampler from the same initial state (the fast grid's brute-force
+  // initialisation) on the same observations; per cell, the mean over a chain's samples. The
+  // fast path (sparse histograms, shift tables, early rejection, counter-based streams) and
+  // the reference (dense histograms, full -KL, plain Metropolis, std::mt19937_64) target the same
+  // posterior, so their chain means differ only by Monte Carlo error: the Welch statistics z of
+  // the cells have E[z^2] ~ 1.3 for 10 chains each. A sampler off by a few mm fails (control).
+  undergrowth::testing::SyntheticTerrain terrain;
+  std::mt19937_64 rng(11);
+  const HeightModel<> model = terrain.model(50000, rng);
+  GroundGridParams p = small_params(12, 10);
+  p.average_window = 1 << 20;  // plain running mean of every sample
+  p.bridge_radius = 2;
+  Points pts;
+  for (int f = 0; f < 3; ++f) {
+    GroundGrid<> shape(p);
+    const Points frame = terrain.frame(shape.geometry(), 500, rng);
+    pts.insert(pts.end(), frame.begin(), frame.end());
+  }
+  constexpr int kChains = 10;
+  constexpr int kSweeps = 300;
+  const std::size_t cells = static_cast<std::size_t>(p.cols * p.rows);
+  const auto fast_means = [&](const GroundGridParams& q, std::vector<double>& start) {
+    std::vector<std::vector<double>> means;
+    for (int k = 0; k < kChains; ++k) {
+      GroundGridParams pk = q;
+      pk.seed = 100 + static_cast<std::uint64_t>(k);
+      pk.sweeps_per_update = kSweeps;
+      GroundGrid<> grid(pk);
+      grid.add_frame(pts);
+      grid.initialise_new_cells(model);
+      if (k == 0) {
+        start.resize(cells);
+        for (int r = 0; r < p.rows; ++r) {
+          for (int c = 0; c < p.cols; ++c) start[r * p.cols + c] = grid.sample(slot(grid, c, r));
+        }
+      }
+      grid.resample(model);
+      const undergrowth::Grid<float> h = grid.height();
+      means.emplace_back(h.data.begin(), h.data.end());
+    }
+    return means;
+  };
+  const auto reference_means = [&](const GroundGridParams& q, const std::vector<double>& start) {
+    std::vector<std::vector<double>> means;
+    for (int k = 0; k < kChains; ++k) {
+      GroundGrid<> shape(q);
+      undergrowth::testing::ReferenceSampler<HeightModel<>> ref(q, shape.geometry());
+      ref.add(pts);
+      for (int r = 0; r < p.rows; ++r) {
+        for (int c = 0; c < p.cols; ++c) ref.cell(r, c).h = start[r * p.cols + c];
+      }
+      std::mt19937_64 chain_rng(500 + static_cast<std::uint64_t>(k));
+      std::vector<double> sum(cells, 0.0);
+      for (int i = 0; i < kSweeps; ++i) {
+        ref.sweep(model, chain_rng);
+        const undergrowth::Grid<float> h = ref.heights();
+        for (std::size_t j = 0; j < cells; ++j) sum[j] += static_cast<double>(h.data[j]);
+      }
+      for (double& v : sum) v /= kSweeps;
+      means.push_back(sum);
+    }
+    return means;
+  };
+  // Mean of the cells' Welch z^2 and the RMS difference of the chain-averaged maps [m].
+  const auto compare = [&](const std::vector<std::vector<double>>& a,
+                           const std::vector<std::vector<double>>& b) {
+    double z2 = 0.0;
+    int n = 0;
+    for (std::size_t j = 0; j < cells; ++j) {
+      if (std::isnan(a[0][j]) || std::isnan(b[0][j])) continue;
+      const auto moments = [&](const std::vector<std::vector<double>>& m) {
+        double mean = 0.0;
+        for (const auto& chain : m) mean += chain[j];
+        mean /= kChains;
+        double var = 0.0;
+        for (const auto& chain : m) var += (chain[j] - mean) * (chain[j] - mean);
+        return std::pair<double, double>(mean, var / (kChains - 1) / kChains);
+      };
+      const auto [ma, va] = moments(a);
+      const auto [mb, vb] = moments(b);
+      z2 += (ma - mb) * (ma - mb) / (va + vb + 1e-12);
+      ++n;
+    }
+    return std::pair<double, int>(z2 / n, n);
+  };
+  std::vector<double> start;
+  const auto fast = fast_means(p, start);
+  const auto reference = reference_means(p, start);
+  const auto [z2, n] = compare(fast, reference);
+  INFO("cells compared " << n << ", mean z^2 " << z2);
+  CHECK(n > 100);
+  CHECK(z2 < 2.0);
+  // Control: the reference with a smoothing std 20 % wider is told apart.
+  GroundGridParams wider = p;
+  wider.sigma_g = 1.2 * p.sigma_g;
+  const auto [z2_wrong, n_wrong] = compare(fast, reference_means(wider, start));
+  INFO("control: mean z^2 " << z2_wrong << " over " << n_wrong << " cells");
+  CHECK(z2_wrong > 4.0);
 }
 
 TEST_CASE("MH samples of an isolated cell follow its exact conditional", "[ground_grid][mcmc]") {

@@ -29,6 +29,15 @@
 
 namespace undergrowth::detail {
 
+/// Hint that `p` will be read soon (no effect where the compiler has no prefetch builtin).
+inline void prefetch(const void* p) noexcept {
+#if defined(__GNUC__) || defined(__clang__)
+  __builtin_prefetch(p);
+#else
+  (void)p;
+#endif
+}
+
 /// One non-empty bin of a cell's observation histogram.
 struct HistogramEntry {
   std::int32_t bin = 0;     ///< Absolute bin k: heights in [k * bin, (k + 1) * bin).
@@ -72,6 +81,10 @@ class ShiftTables {
   [[nodiscard]] bool empty() const noexcept { return table_.empty(); }
   [[nodiscard]] double min_offset() const noexcept { return min_offset_; }
   [[nodiscard]] double bin_size() const noexcept { return bin_size_; }
+  /// The largest log M value any shift can give: an upper bound of log M(z - h) for every z, h
+  /// (every value is a convex combination of table entries or the floor), so
+  /// sum_e w_e log M <= max_log * sum_e w_e.
+  [[nodiscard]] double max_log() const noexcept { return max_log_; }
 
   /// sum_e w_e * log M(z_e - h) over the entries (z_e the bin centres) [nats * weight].
   /// kmin, kmax: the lowest and highest entry bin (only used to skip index clamping).
@@ -155,6 +168,8 @@ class ShiftTables {
 
   void build() {
     const std::size_t bins = table_.size();
+    max_log_ = floor_;
+    for (const double v : table_) max_log_ = v > max_log_ ? v : max_log_;
     const auto pad = static_cast<std::size_t>(kPad);
     stride_ = bins + 3 + 2 * pad;
     tables_.assign(3 * stride_, ShiftTableEntry{floor_, 0.0});
@@ -173,6 +188,7 @@ class ShiftTables {
   double min_offset_ = 0.0;
   double bin_size_ = 1.0;
   double inv_bin_ = 1.0;
+  double max_log_ = 0.0;
   std::size_t stride_ = 0;
   std::vector<ShiftTableEntry> tables_;
 };
