@@ -86,6 +86,8 @@ struct Scene {
   bool drive = true;
   double speed = 1.5;     ///< [m/s]
   double rate_hz = 10.0;  ///< Frame rate.
+  /// Width of the sensor's footprint across the track [m]; 0: the window's width.
+  double footprint_width = 0.0;
 };
 
 /// Timings of one run [ms per update] and its accuracy.
@@ -118,7 +120,8 @@ class SceneRunner {
     for (int u = 0; u < updates; ++u) {
       const double xv = scene.drive ? scene.speed * u / scene.rate_hz : 0.0;
       const Position2 centre(scene.drive ? xv + 4.0 : half, scene.drive ? 0.0 : half);
-      const Points pts = scene.drive ? stereo_frame(xv, half, scene.points, rng)
+      const double half_width = scene.footprint_width > 0.0 ? 0.5 * scene.footprint_width : half;
+      const Points pts = scene.drive ? stereo_frame(xv, half_width, scene.points, rng)
                                      : uniform_frame(centre, half, scene.points, rng);
       const Clock::time_point t0 = Clock::now();
       const std::clock_t c0 = std::clock();
@@ -158,14 +161,15 @@ class SceneRunner {
   }
 
  private:
-  Points stereo_frame(double xv, double half, std::size_t n, std::mt19937_64& rng) const {
+  /// Points [2, 9] m ahead of the vehicle at x = xv, |y| <= half_width [m].
+  Points stereo_frame(double xv, double half_width, std::size_t n, std::mt19937_64& rng) const {
     Points pts(n);
     constexpr double kNear = 2.0;
     constexpr double kFar = 9.0;
     for (Eigen::Vector3d& p : pts) {
       const double d = kNear * std::pow(kFar / kNear, SyntheticTerrain::uniform(rng));
       const double x = xv + d;
-      const double y = -half + 2.0 * half * SyntheticTerrain::uniform(rng);
+      const double y = -half_width + 2.0 * half_width * SyntheticTerrain::uniform(rng);
       p = Eigen::Vector3d(x, y, terrain_.ground(x, y) + terrain_.draw_offset(rng));
     }
     return pts;
@@ -397,6 +401,46 @@ void run_bench(const BenchOptions& opt) {
       " medians after 3 warm-up updates (1 for 1000^2 with --quick), which initialise most "
       "cells)\n",
       defaults.sweeps_per_update);
+
+  // ---- Large maps: a 100 m x 100 m window while driving -----------------------------------
+  print_header(
+      "Large map: 1000 x 1000 cells at 0.1 m, driving at 1.5 m/s, 30k points/frame in a 7 m x 10 m "
+      "stereo footprint");
+  fmt::print("{:<24}{:>8}{:>10}{:>10}{:>10}{:>11}{:>10}{:>9}{:>10}{:>11}\n", "horizon", "threads",
+             "hist", "init", "resample", "total", "upd/s", "speedup", "B/cell", "identical");
+  for (const int horizon : {10, 0}) {
+    Scene scene;
+    scene.cells = 1000;
+    scene.footprint_width = 10.0;
+    const int warmup = 10;
+    const int n = opt.quick ? 20 : 150;  // 3 m or 22.5 m of driving after the warm-up
+    RunResult one;
+    for (const int threads : {1, 2}) {
+      GroundGridParams p;
+      p.horizon_frames = horizon;
+      p.threads = threads;
+      const RunResult rr = runner.run(scene, p, warmup + n, opt.seed);
+      // With horizon 0 every observed cell stays sampled: the cost grows with the driven
+      // distance, so the last quarter of the updates is reported (the largest area).
+      const std::size_t from =
+          horizon == 0 ? rr.total.size() - rr.total.size() / 4 : static_cast<std::size_t>(warmup);
+      const auto sm = [&](const std::vector<double>& v) {
+        return median(std::vector<double>(v.begin() + static_cast<std::ptrdiff_t>(from), v.end()));
+      };
+      const double total = sm(rr.total);
+      if (threads == 1) one = rr;
+      fmt::print(
+          "{:<24}{:>8}{:>10.2f}{:>10.2f}{:>10.2f}{:>11.2f}{:>10.1f}{:>9}{:>10.0f}{:>11}\n",
+          horizon == 0 ? std::string("0 (keep all), last 1/4") : fmt::format("{} frames", horizon),
+          threads, sm(rr.hist), sm(rr.init), sm(rr.resample), total, 1000.0 / total,
+          threads == 1 ? std::string("-") : fmt::format("{:.2f}x", sm(one.total) / total),
+          rr.bytes_per_cell,
+          threads == 1 ? std::string("-") : (same_bits(one.height, rr.height) ? "yes" : "NO"));
+    }
+  }
+  fmt::print(
+      "(only the cells with data in the horizon are sampled: the update costs in proportion to "
+      "the observed area; the window-wide passes (bounds, scroll, map output) remain O(cells))\n");
 
   // ---- Scaling: points per frame ---------------------------------------------------------
   print_header("Scaling with points per frame (100 x 100 cells, horizon 10 frames)");

@@ -225,6 +225,8 @@ class GroundGrid {
   /// One MH step of slot s (global column gc; row_key from detail::row_key()), working on the
   /// padded local copy hl_ at index i.
   void mh_step(std::size_t s, std::size_t i, std::int64_t gc, std::uint64_t row_key);
+  /// Sets active_ to the local bounding box of the sampled cells (O(cells / 8) per row scan).
+  void update_active_box();
   void gather_local();
   void scatter_local();
 
@@ -287,12 +289,20 @@ class GroundGrid {
   std::vector<std::int32_t> point_bin_;
   std::vector<float> point_weight_;
   std::vector<std::uint32_t> slot_start_;
-  std::vector<std::uint32_t> range_total_;  ///< Points per participant's slot range (prefix).
+  std::vector<std::uint32_t> range_total_;
+  std::vector<int> row_first_, row_last_;  ///< update_active_box() scratch.  ///< Points per
+                                           ///< participant's slot range (prefix).
   std::vector<std::uint32_t> order_;
   std::vector<double> init_result_;
   /// States in local order, padded by a NaN border: (rows + 2) x (cols + 2), read and written by
   /// the sweeps (neighbours at fixed offsets), copied from / to h_ around them.
   std::vector<double> hl_;
+  /// Local rows [r0, r1) and columns [c0, c1) holding every sampled cell: the sweeps, the
+  /// sample averaging and the copies to / from hl_ (box plus a 1-cell margin) visit only these, so
+  /// an update costs in proportion to the observed area, not to the window.
+  struct Box {
+    int r0 = 0, r1 = 0, c0 = 0, c1 = 0;
+  } active_;
 
   std::uint64_t sweeps_ = 0;
   std::uint64_t frames_added_ = 0;
@@ -887,15 +897,66 @@ void GroundGrid<Model>::compute_bases() {
 }
 
 template <typename Model>
+void GroundGrid<Model>::update_active_box() {
+  const int rows = params_.rows;
+  const int cols = params_.cols;
+  // Per row: first and last sampled column (cols / -1 when none), in parallel over rows.
+  row_first_.resize(static_cast<std::size_t>(rows));
+  row_last_.resize(static_cast<std::size_t>(rows));
+  parallel([&](int t) {
+    const detail::Range range =
+        detail::split_range(static_cast<std::size_t>(rows), participants(), t);
+    for (std::size_t r = range.begin; r < range.end; ++r) {
+      const std::size_t base = row_base_[r];
+      int first = cols;
+      int last = -1;
+      for (int c = 0; c < cols; ++c) {
+        if (sampled(base + col_slot_[static_cast<std::size_t>(c)])) {
+          first = c;
+          break;
+        }
+      }
+      for (int c = cols - 1; c >= first; --c) {
+        if (sampled(base + col_slot_[static_cast<std::size_t>(c)])) {
+          last = c;
+          break;
+        }
+      }
+      row_first_[r] = first;
+      row_last_[r] = last;
+    }
+  });
+  Box box{rows, 0, cols, 0};
+  for (int r = 0; r < rows; ++r) {
+    const auto i = static_cast<std::size_t>(r);
+    if (row_last_[i] < 0) continue;
+    box.r0 = std::min(box.r0, r);
+    box.r1 = r + 1;
+    box.c0 = std::min(box.c0, row_first_[i]);
+    box.c1 = std::max(box.c1, row_last_[i] + 1);
+  }
+  if (box.r1 <= box.r0) box = Box{};
+  active_ = box;
+}
+
+template <typename Model>
 void GroundGrid<Model>::gather_local() {
   const auto cols = static_cast<std::size_t>(params_.cols);
   const auto rows = static_cast<std::size_t>(params_.rows);
   const std::size_t w = cols + 2;
-  hl_.assign(w * (rows + 2), std::numeric_limits<double>::quiet_NaN());
+  // The border stays NaN; inside, only the active box and its 1-cell margin are read by the
+  // sweeps, so only they are copied (the rest of hl_ may hold stale states).
+  if (hl_.size() != w * (rows + 2))
+    hl_.assign(w * (rows + 2), std::numeric_limits<double>::quiet_NaN());
+  if (active_.r1 <= active_.r0) return;
+  const auto r0 = static_cast<std::size_t>(std::max(active_.r0 - 1, 0));
+  const auto r1 = static_cast<std::size_t>(std::min(active_.r1 + 1, params_.rows));
+  const auto c0 = static_cast<std::size_t>(std::max(active_.c0 - 1, 0));
+  const auto c1 = static_cast<std::size_t>(std::min(active_.c1 + 1, params_.cols));
   parallel([&](int t) {
-    const detail::Range range = detail::split_range(rows, participants(), t);
-    for (std::size_t r = range.begin; r < range.end; ++r) {
-      for (std::size_t c = 0; c < cols; ++c) {
+    const detail::Range range = detail::split_range(r1 - r0, participants(), t);
+    for (std::size_t r = r0 + range.begin; r < r0 + range.end; ++r) {
+      for (std::size_t c = c0; c < c1; ++c) {
         hl_[(r + 1) * w + c + 1] = h_[row_base_[r] + col_slot_[c]];
       }
     }
@@ -905,13 +966,18 @@ void GroundGrid<Model>::gather_local() {
 template <typename Model>
 void GroundGrid<Model>::scatter_local() {
   const auto cols = static_cast<std::size_t>(params_.cols);
-  const auto rows = static_cast<std::size_t>(params_.rows);
   const std::size_t w = cols + 2;
+  if (active_.r1 <= active_.r0) return;
+  const auto r0 = static_cast<std::size_t>(active_.r0);
+  const auto c0 = static_cast<std::size_t>(active_.c0);
+  const auto c1 = static_cast<std::size_t>(active_.c1);
   parallel([&](int t) {
-    const detail::Range range = detail::split_range(rows, participants(), t);
-    for (std::size_t r = range.begin; r < range.end; ++r) {
-      for (std::size_t c = 0; c < cols; ++c) {
-        h_[row_base_[r] + col_slot_[c]] = hl_[(r + 1) * w + c + 1];
+    const detail::Range range =
+        detail::split_range(static_cast<std::size_t>(active_.r1) - r0, participants(), t);
+    for (std::size_t r = r0 + range.begin; r < r0 + range.end; ++r) {
+      for (std::size_t c = c0; c < c1; ++c) {
+        const std::size_t s = row_base_[r] + col_slot_[c];
+        if (sampled(s)) h_[s] = hl_[(r + 1) * w + c + 1];
       }
     }
   });
@@ -973,19 +1039,27 @@ template <typename Model>
 void GroundGrid<Model>::sweep_once() {
   const std::uint64_t sweep = sweeps_;
   const GlobalCell f = window_.first_cell();
-  const int rows = params_.rows;
-  const int cols = params_.cols;
-  const auto w = static_cast<std::size_t>(cols) + 2;
+  const auto w = static_cast<std::size_t>(params_.cols) + 2;
   // Colour = (global column parity px, global row parity py), visited in the order (0,0),
   // (1,0), (0,1), (1,1): same-colour cells are >= 2 apart, so each colour could be swept in any
   // order. The cells of colour (1, py) in row r depend on colour (0, py) only through row r
   // itself (their other neighbours are in rows of the other parity), so each row does its px = 0
   // cells and then its px = 1 cells: the same result as two full colour passes, with one pass
   // over the row's memory and one barrier per row parity.
-  const int c_even = static_cast<int>(((0 - f.col) % 2 + 2) % 2);  // first local column, px = 0
+  // Only the active box holds sampled cells (first row / column of each parity inside it).
+  const Box& box = active_;
+  if (box.r1 <= box.r0) {
+    ++sweeps_;
+    return;
+  }
+  const auto first_of_parity = [](int from, std::int64_t origin, int parity) {
+    return from + static_cast<int>((((parity - origin - from) % 2) + 2) % 2);
+  };
+  const int c_even = first_of_parity(box.c0, f.col, 0);  // first box column with px = 0
+  const int c_odd = first_of_parity(box.c0, f.col, 1);
   for (int py = 0; py < 2; ++py) {
-    const int r0 = static_cast<int>(((py - f.row) % 2 + 2) % 2);
-    const std::size_t nr = r0 < rows ? static_cast<std::size_t>((rows - r0 + 1) / 2) : 0;
+    const int r0 = first_of_parity(box.r0, f.row, py);
+    const std::size_t nr = r0 < box.r1 ? static_cast<std::size_t>((box.r1 - r0 + 1) / 2) : 0;
     parallel([&](int t) {
       const detail::Range range = detail::split_range(nr, participants(), t);
       for (std::size_t k = range.begin; k < range.end; ++k) {
@@ -993,10 +1067,10 @@ void GroundGrid<Model>::sweep_once() {
         const std::size_t base = row_base_[static_cast<std::size_t>(r)];
         const std::size_t row_i = (static_cast<std::size_t>(r) + 1) * w + 1;
         const std::uint64_t key = detail::row_key(seed_key_, f.row + r, sweep);
-        for (const int c0 : {c_even, 1 - c_even}) {
-          for (int c = c0; c < cols; c += 2) {
+        for (const int c0 : {c_even, c_odd}) {
+          for (int c = c0; c < box.c1; c += 2) {
             const std::size_t s = base + col_slot_[static_cast<std::size_t>(c)];
-            if (c + 2 < cols) {  // the next cell's histogram is a separate allocation
+            if (c + 2 < box.c1) {  // the next cell's histogram is a separate allocation
               detail::prefetch(hist_[base + col_slot_[static_cast<std::size_t>(c + 2)]].data());
             }
             if (sampled(s)) mh_step(s, row_i + static_cast<std::size_t>(c), f.col + c, key);
@@ -1014,11 +1088,15 @@ void GroundGrid<Model>::accumulate_samples() {
   const auto window = static_cast<std::uint32_t>(params_.average_window);
   const auto cols = static_cast<std::size_t>(params_.cols);
   const std::size_t w = cols + 2;
+  if (active_.r1 <= active_.r0) return;
+  const auto r0 = static_cast<std::size_t>(active_.r0);
+  const auto c0 = static_cast<std::size_t>(active_.c0);
+  const auto c1 = static_cast<std::size_t>(active_.c1);
   parallel([&](int t) {
     const detail::Range range =
-        detail::split_range(static_cast<std::size_t>(params_.rows), participants(), t);
-    for (std::size_t r = range.begin; r < range.end; ++r) {
-      for (std::size_t c = 0; c < cols; ++c) {
+        detail::split_range(static_cast<std::size_t>(active_.r1) - r0, participants(), t);
+    for (std::size_t r = r0 + range.begin; r < r0 + range.end; ++r) {
+      for (std::size_t c = c0; c < c1; ++c) {
         const std::size_t s = row_base_[r] + col_slot_[c];
         if (!sampled(s)) continue;
         const std::uint32_t n = nsamp_[s] < 0x7FFFFFFFU ? nsamp_[s] + 1U : nsamp_[s];
@@ -1041,6 +1119,7 @@ std::size_t GroundGrid<Model>::resample(const Model& model) {
   update_dirty_cells();
   refresh_structure();
   initialise_pending();
+  update_active_box();
   compute_bases();
   gather_local();
   std::size_t done = 0;
