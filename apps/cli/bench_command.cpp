@@ -29,6 +29,9 @@
 #include "undergrowth/ground_grid.hpp"
 #include "undergrowth/height_model.hpp"
 #include "undergrowth/traits/eigen.hpp"
+#include "undergrowth/types.hpp"
+#include "undergrowth/vehicle.hpp"
+#include "undergrowth/wheel_contact_model_builder.hpp"
 
 namespace undergrowth::cli {
 namespace {
@@ -88,11 +91,16 @@ struct Scene {
   double rate_hz = 10.0;  ///< Frame rate.
   /// Width of the sensor's footprint across the track [m]; 0: the window's width.
   double footprint_width = 0.0;
+  /// Learn the height model from wheel contacts while driving, as OnlineGroundEstimator does
+  /// (WheelContactModelBuilder with example_vehicle(), warm-started from the scene's model; the
+  /// grid samples with the learned model, so the model changes every update). drive only.
+  bool learn_model = false;
 };
 
 /// Timings of one run [ms per update] and its accuracy.
 struct RunResult {
-  std::vector<double> hist, init, resample, other, total;
+  std::vector<double> model, hist, init, resample, other, total;
+  std::vector<double> cpu_model;
   std::vector<double> cpu_hist, cpu_init, cpu_resample, cpu_total;  ///< CPU time [ms]
   std::vector<double> rmse;  ///< Per update, over cells with observations and an estimate [m].
   std::vector<double> me;    ///< Mean error (bias) over the same cells [m].
@@ -117,6 +125,10 @@ class SceneRunner {
     RunResult out;
     const double half = 0.5 * scene.cells * scene.resolution;
     std::size_t sweeps = 0;
+    HeightModel<> learned = model_;
+    (void)learned.log_table();
+    WheelContactModelBuilder<HeightModel<>> builder(example_vehicle(), ModelBuilderParams{});
+    const HeightModel<>& grid_model = scene.learn_model ? learned : model_;
     for (int u = 0; u < updates; ++u) {
       const double xv = scene.drive ? scene.speed * u / scene.rate_hz : 0.0;
       const Position2 centre(scene.drive ? xv + 4.0 : half, scene.drive ? 0.0 : half);
@@ -125,8 +137,19 @@ class SceneRunner {
                                      : uniform_frame(centre, half, scene.points, rng);
       const Clock::time_point t0 = Clock::now();
       const std::clock_t c0 = std::clock();
+      if (scene.learn_model && scene.drive) {
+        // Base on the ground at the vehicle, level (the synthetic ground is gently sloped).
+        Pose3 T_world_base = Pose3::Identity();
+        T_world_base.translation() = Eigen::Vector3d(xv, 0.0, terrain_.ground(xv, 0.0));
+        builder.track(pts, T_world_base);
+        builder.update(T_world_base, u / scene.rate_hz, learned);
+        (void)learned.log_table();  // the table rebuild belongs to model construction
+        out.model.push_back(ms_since(t0));
+        out.cpu_model.push_back(cpu_ms_since(c0));
+      }
+      const Clock::time_point t_scroll0 = Clock::now();
       grid.center_on(centre);
-      const double t_scroll = ms_since(t0);
+      const double t_scroll = ms_since(t_scroll0);
       Clock::time_point t = Clock::now();
       std::clock_t c = std::clock();
       grid.add_frame(pts);
@@ -134,12 +157,12 @@ class SceneRunner {
       out.cpu_hist.push_back(cpu_ms_since(c));
       t = Clock::now();
       c = std::clock();
-      grid.initialise_new_cells(model_);
+      grid.initialise_new_cells(grid_model);
       out.init.push_back(ms_since(t));
       out.cpu_init.push_back(cpu_ms_since(c));
       t = Clock::now();
       c = std::clock();
-      sweeps += grid.resample(model_);
+      sweeps += grid.resample(grid_model);
       out.resample.push_back(ms_since(t));
       out.cpu_resample.push_back(cpu_ms_since(c));
       t = Clock::now();
@@ -240,6 +263,7 @@ void run_bench(const BenchOptions& opt) {
   // ---- Table 2: the paper's configuration ------------------------------------------------
   const int updates = opt.quick ? 30 : 150;
   Scene paper;
+  paper.learn_model = true;
   GroundGridParams gp;
   gp.horizon_frames = 10;
   const RunResult r = runner.run(paper, gp, updates, opt.seed);
@@ -247,7 +271,8 @@ void run_bench(const BenchOptions& opt) {
   fmt::print("params: sweeps_per_update {}, horizon_frames {}, threads {}, weighting normalised\n",
              gp.sweeps_per_update, gp.horizon_frames, gp.threads);
   fmt::print("{:<28}{:>12}{:>12}{:>12}\n", "stage", "wall [ms]", "cpu [ms]", "paper [ms]");
-  fmt::print("{:<28}{:>12}{:>12}{:>12}\n", "model construction", "n/a", "n/a", "37.4");
+  fmt::print("{:<28}{:>12.2f}{:>12.2f}{:>12}\n", "model construction", median(r.model),
+             median(r.cpu_model), "37.4");
   fmt::print("{:<28}{:>12.2f}{:>12.2f}{:>12}\n", "histogram construction", median(r.hist),
              median(r.cpu_hist), "16.2");
   fmt::print("{:<28}{:>12.2f}{:>12.2f}{:>12}\n", "new sample initialisation", median(r.init),
@@ -256,11 +281,11 @@ void run_bench(const BenchOptions& opt) {
              median(r.cpu_resample), "86.7");
   fmt::print("{:<28}{:>12.2f}{:>12}{:>12}\n", "other (scroll, map output)", median(r.other), "",
              "76.8");
-  fmt::print("{:<28}{:>12.2f}{:>12.2f}{:>12}\n", "total (excl. model)", median(r.total),
-             median(r.cpu_total), "226.9");
+  fmt::print("{:<28}{:>12.2f}{:>12.2f}{:>12}\n", "total", median(r.total), median(r.cpu_total),
+             "226.9");
   fmt::print(
-      "(model construction is the wheel-contact builder's: see `undergrowth run` "
-      "timing.json)\n");
+      "(model construction: WheelContactModelBuilder track + update from the vehicle's wheels "
+      "(example_vehicle), and the model's table; the grid samples with the learned model)\n");
 
   // Accuracy against a converged run on the same frames.
   GroundGridParams conv = gp;
