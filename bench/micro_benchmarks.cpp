@@ -1,7 +1,9 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // Micro-benchmarks of the sampler's kernels: the cross-entropy term of Eq. (3) (fast shift
 // tables against HeightModel::cross_entropy), histogram insertion (GroundGrid::add_frame), grid
-// scrolling (GroundGrid::center_on) and one Metropolis-within-Gibbs sweep.
+// scrolling (GroundGrid::center_on), one Metropolis-within-Gibbs sweep of the fast path and of
+// the straightforward reference (tests/support/reference_sampler.hpp), and the grid's memory per
+// cell (a counter) at several sizes.
 
 #include <cstddef>
 #include <cstdint>
@@ -11,6 +13,7 @@
 #include <Eigen/Core>
 #include <benchmark/benchmark.h>
 
+#include "support/reference_sampler.hpp"
 #include "support/synthetic_terrain.hpp"
 #include "undergrowth/detail/histogram_shift.hpp"
 #include "undergrowth/ground_grid.hpp"
@@ -126,6 +129,51 @@ void BM_Sweep(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * 10000);
 }
 BENCHMARK(BM_Sweep)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
+
+/// One sweep of the reference sampler on the BM_Sweep scene (1 thread): the ratio of the two
+/// is the fast path's speed-up per sweep.
+void BM_ReferenceSweep(benchmark::State& state) {
+  const SyntheticTerrain terrain;
+  const HeightModel<> model = bench_model();
+  GroundGridParams p;
+  GroundGrid<> shape(p);
+  undergrowth::testing::ReferenceSampler<HeightModel<>> ref(p, shape.geometry());
+  std::mt19937_64 rng(3);
+  for (int i = 0; i < 10; ++i) ref.add(terrain.frame(shape.geometry(), 30000, rng));
+  ref.initialise_midpoints();
+  std::mt19937_64 sweep_rng(1);
+  for (auto _ : state) ref.sweep(model, sweep_rng);
+  state.SetItemsProcessed(state.iterations() * 10000);
+}
+BENCHMARK(BM_ReferenceSweep)->Unit(benchmark::kMillisecond);
+
+/// Memory of an N x N grid holding 10 frames (horizon 10) of 3 points per cell, every cell
+/// observed: counter bytes_per_cell (GroundGrid::memory_bytes(), capacities included). The timed
+/// part is one update (add_frame + resample).
+void BM_MemoryPerCell(benchmark::State& state) {
+  const SyntheticTerrain terrain;
+  const HeightModel<> model = bench_model();
+  GroundGridParams p;
+  p.cols = static_cast<int>(state.range(0));
+  p.rows = p.cols;
+  p.horizon_frames = 10;
+  GroundGrid<> grid(p);
+  grid.center_on(Position2(0.5 * p.cols * p.resolution, 0.5 * p.rows * p.resolution));
+  std::mt19937_64 rng(4);
+  const auto points = static_cast<std::size_t>(3 * p.cols * p.rows);
+  std::vector<Points> frames;
+  for (int i = 0; i < 3; ++i) frames.push_back(terrain.frame(grid.geometry(), points, rng));
+  for (int i = 0; i < 10; ++i) grid.add_frame(frames[static_cast<std::size_t>(i) % frames.size()]);
+  grid.initialise_new_cells(model);
+  std::size_t f = 0;
+  for (auto _ : state) {
+    grid.add_frame(frames[f++ % frames.size()]);
+    benchmark::DoNotOptimize(grid.resample(model));
+  }
+  state.counters["bytes_per_cell"] =
+      static_cast<double>(grid.memory_bytes()) / static_cast<double>(grid.window().size());
+}
+BENCHMARK(BM_MemoryPerCell)->Arg(100)->Arg(400)->Arg(1000)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
