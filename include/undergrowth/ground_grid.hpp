@@ -191,10 +191,27 @@ class GroundGrid {
                     float weight,
                     std::vector<std::uint32_t>& dirty);
   void mark_dirty(std::size_t s, std::vector<std::uint32_t>& dirty);
+  /// Classifies local row r, columns [c0, c1), from the filtered bounds (local order, row
+  /// stride cols); appends newly pending slots.
   void classify_row(std::size_t r,
+                    std::size_t c0,
+                    std::size_t c1,
                     std::size_t cols,
                     double bin,
                     std::vector<std::uint32_t>& pending);
+  /// A rectangle of GLOBAL cells [c0, c1) x [r0, r1).
+  struct GlobalRect {
+    std::int64_t c0 = 0, c1 = 0, r0 = 0, r1 = 0;
+  };
+  /// A rectangle of LOCAL cells [c0, c1) x [r0, r1).
+  struct LocalRect {
+    std::size_t c0 = 0, c1 = 0, r0 = 0, r1 = 0;
+    [[nodiscard]] std::size_t size() const noexcept { return (c1 - c0) * (r1 - r0); }
+  };
+  /// Records that the own data of the cells in `g` changed (or that they entered / left).
+  void mark_changed(const GlobalRect& g);
+  /// Recomputes bounds and states of the cells in `q` (local) from own_min_ / own_max_.
+  void refresh_region(const LocalRect& q, std::vector<std::uint32_t>& pending);
   void update_dirty_cells();
   void refresh_structure();
   void prepare_model(const Model& model);
@@ -271,6 +288,10 @@ class GroundGrid {
   std::vector<std::uint32_t> dirty_;    ///< Slots whose histogram changed.
   std::vector<std::uint32_t> pending_;  ///< Pending slots, local row-major order.
   bool structure_dirty_ = true;
+  /// Cells whose own data changed since the last refresh_structure() (global rectangles); the
+  /// bounds and states of those within max(bound_radius, bridge_radius) are recomputed.
+  std::vector<GlobalRect> changed_;
+  bool changed_all_ = true;  ///< Recompute every cell (first refresh, big jumps, many changes).
 
   std::vector<std::vector<FrameRecord>> ring_;  ///< horizon_frames frames (if > 0).
   std::size_t ring_head_ = 0;                   ///< Oldest frame.
@@ -366,9 +387,37 @@ void GroundGrid<Model>::update_maps() {
 template <typename Model>
 void GroundGrid<Model>::center_on(const Position2& xy) {
   if (!xy.allFinite()) throw std::invalid_argument("GroundGrid::center_on: non-finite position");
+  const GlobalCell before = window_.first_cell();
   const std::vector<std::size_t> entered = window_.center_on(xy);
   for (const std::size_t s : entered) reset_slot(s);
-  if (!entered.empty()) structure_dirty_ = true;
+  if (!entered.empty()) {
+    structure_dirty_ = true;
+    // The cells that entered and those that left: the symmetric difference of the two windows,
+    // as a column band and a row band of each (overlapping at the corners).
+    const GlobalCell after = window_.first_cell();
+    const std::int64_t cols = params_.cols;
+    const std::int64_t rows = params_.rows;
+    const std::int64_t dx = after.col - before.col;
+    const std::int64_t dy = after.row - before.row;
+    if (std::abs(dx) >= cols || std::abs(dy) >= rows) {
+      changed_all_ = true;
+    } else {
+      for (int k = 0; k < 2; ++k) {
+        const GlobalCell& f = k == 0 ? before : after;  // this window
+        const GlobalCell& o = k == 0 ? after : before;  // the other one
+        if (dx != 0) {                                  // f's columns outside o
+          const std::int64_t c0 = f.col < o.col ? f.col : o.col + cols;
+          const std::int64_t c1 = f.col < o.col ? o.col : f.col + cols;
+          mark_changed({c0, c1, f.row, f.row + rows});
+        }
+        if (dy != 0) {  // f's rows outside o
+          const std::int64_t r0 = f.row < o.row ? f.row : o.row + rows;
+          const std::int64_t r1 = f.row < o.row ? o.row : f.row + rows;
+          mark_changed({f.col, f.col + cols, r0, r1});
+        }
+      }
+    }
+  }
   update_maps();
 }
 
@@ -599,8 +648,33 @@ void GroundGrid<Model>::update_dirty_cells() {
       flags_[s] = static_cast<std::uint8_t>(flags_[s] & ~(kDirty | kBaseValid));
     }
   });
-  if (!dirty_.empty()) structure_dirty_ = true;
+  if (!dirty_.empty()) {
+    structure_dirty_ = true;
+    GlobalRect box{
+        std::numeric_limits<std::int64_t>::max(), std::numeric_limits<std::int64_t>::min(),
+        std::numeric_limits<std::int64_t>::max(), std::numeric_limits<std::int64_t>::min()};
+    for (const std::uint32_t s : dirty_) {
+      const GlobalCell g = window_.cell_in_slot(s);
+      box.c0 = std::min(box.c0, g.col);
+      box.c1 = std::max(box.c1, g.col + 1);
+      box.r0 = std::min(box.r0, g.row);
+      box.r1 = std::max(box.r1, g.row + 1);
+    }
+    mark_changed(box);
+  }
   dirty_.clear();
+}
+
+template <typename Model>
+void GroundGrid<Model>::mark_changed(const GlobalRect& g) {
+  if (changed_all_ || g.c0 >= g.c1 || g.r0 >= g.r1) return;
+  constexpr std::size_t kMaxRects = 16;  // beyond: one full refresh is simpler and as fast
+  if (changed_.size() >= kMaxRects) {
+    changed_all_ = true;
+    changed_.clear();
+    return;
+  }
+  changed_.push_back(g);
 }
 
 template <typename Model>
@@ -609,8 +683,6 @@ void GroundGrid<Model>::refresh_structure() {
   const auto cols = static_cast<std::size_t>(params_.cols);
   const auto rows = static_cast<std::size_t>(params_.rows);
   const std::size_t n = cols * rows;
-  constexpr std::int32_t kMax = std::numeric_limits<std::int32_t>::max();
-  constexpr std::int32_t kMin = std::numeric_limits<std::int32_t>::min();
   local_min_.resize(n);
   local_max_.resize(n);
   min_a_.resize(n);
@@ -618,10 +690,62 @@ void GroundGrid<Model>::refresh_structure() {
   min_b_.resize(n);
   max_b_.resize(n);
   tmp_.resize(n);
+  // A cell's bounds and state depend on the own data of the cells within R of it: only the
+  // changed rectangles dilated by R are recomputed (the same result as recomputing all).
+  const auto radius =
+      static_cast<std::int64_t>(std::max(params_.bound_radius, params_.bridge_radius));
+  std::vector<LocalRect> regions;
+  std::size_t area = 0;
+  if (!changed_all_) {
+    const GlobalCell f = window_.first_cell();
+    for (const GlobalRect& g : changed_) {
+      const std::int64_t c0 = std::max<std::int64_t>(g.c0 - radius - f.col, 0);
+      const std::int64_t c1 = std::min<std::int64_t>(g.c1 + radius - f.col, params_.cols);
+      const std::int64_t r0 = std::max<std::int64_t>(g.r0 - radius - f.row, 0);
+      const std::int64_t r1 = std::min<std::int64_t>(g.r1 + radius - f.row, params_.rows);
+      if (c0 >= c1 || r0 >= r1) continue;
+      regions.push_back({static_cast<std::size_t>(c0), static_cast<std::size_t>(c1),
+                         static_cast<std::size_t>(r0), static_cast<std::size_t>(r1)});
+      area += regions.back().size();
+    }
+  }
+  if (changed_all_ || area >= n / 2) regions.assign(1, LocalRect{0, cols, 0, rows});
+  std::vector<std::uint32_t> pending;
+  if (regions.size() == 1 && regions.front().size() == n) {
+    pending_.clear();  // every cell is reclassified
+  } else {
+    for (const std::uint32_t sl : pending_) {  // keep the still-pending ones from before
+      if (state_[sl] == CellState::kPending) pending.push_back(sl);
+    }
+  }
+  for (const LocalRect& q : regions) refresh_region(q, pending);
+  // A cell in several regions is listed once; the order does not matter (initialisation is a
+  // Jacobi pass per stage), so the slot order is used.
+  std::sort(pending.begin(), pending.end());
+  pending.erase(std::unique(pending.begin(), pending.end()), pending.end());
+  pending_.swap(pending);
+  changed_.clear();
+  changed_all_ = false;
+  structure_dirty_ = false;
+}
+
+template <typename Model>
+void GroundGrid<Model>::refresh_region(const LocalRect& q, std::vector<std::uint32_t>& pending) {
+  const auto cols = static_cast<std::size_t>(params_.cols);
+  const auto rows = static_cast<std::size_t>(params_.rows);
+  constexpr std::int32_t kMax = std::numeric_limits<std::int32_t>::max();
+  constexpr std::int32_t kMin = std::numeric_limits<std::int32_t>::min();
+  const auto radius =
+      static_cast<std::size_t>(std::max(params_.bound_radius, params_.bridge_radius));
+  // Input region: q dilated by the radius, within the window (whose edges are real edges).
+  const std::size_t ic0 = q.c0 > radius ? q.c0 - radius : 0;
+  const std::size_t ic1 = std::min(q.c1 + radius, cols);
+  const std::size_t ir0 = q.r0 > radius ? q.r0 - radius : 0;
+  const std::size_t ir1 = std::min(q.r1 + radius, rows);
   parallel([&](int t) {
-    const detail::Range range = detail::split_range(rows, participants(), t);
-    for (std::size_t r = range.begin; r < range.end; ++r) {
-      for (std::size_t c = 0; c < cols; ++c) {
+    const detail::Range range = detail::split_range(ir1 - ir0, participants(), t);
+    for (std::size_t r = ir0 + range.begin; r < ir0 + range.end; ++r) {
+      for (std::size_t c = ic0; c < ic1; ++c) {
         const std::size_t s = row_base_[r] + col_slot_[c];
         local_min_[r * cols + c] = own_min_[s];
         local_max_[r * cols + c] = own_max_[s];
@@ -634,23 +758,24 @@ void GroundGrid<Model>::refresh_structure() {
   const auto max_op = [](std::int32_t a, std::int32_t b) {
     return a > b ? a : b;
   };
-  // Separable box filters: rows pass into tmp_, then columns pass (each in parallel).
-  const auto filter = [&](const std::vector<std::int32_t>& in, std::size_t radius,
+  // Separable box filters: the row pass over the input rows and columns into tmp_ (valid in
+  // q's columns), then the column pass over q's columns (valid in q's rows), each in parallel.
+  const auto filter = [&](const std::vector<std::int32_t>& in, std::size_t r_filter,
                           std::int32_t identity, auto op, std::vector<std::int32_t>& out) {
     parallel([&](int t) {
       ThreadScratch& sc = scratch_[static_cast<std::size_t>(t)];
-      const detail::Range range = detail::split_range(rows, participants(), t);
-      for (std::size_t r = range.begin; r < range.end; ++r) {
-        detail::line_filter(in.data() + r * cols, 1, tmp_.data() + r * cols, 1, cols, radius,
-                            identity, op, sc.g, sc.h);
+      const detail::Range range = detail::split_range(ir1 - ir0, participants(), t);
+      for (std::size_t r = ir0 + range.begin; r < ir0 + range.end; ++r) {
+        detail::line_filter(in.data() + r * cols + ic0, 1, tmp_.data() + r * cols + ic0, 1,
+                            ic1 - ic0, r_filter, identity, op, sc.g, sc.h);
       }
     });
     parallel([&](int t) {
       ThreadScratch& sc = scratch_[static_cast<std::size_t>(t)];
-      const detail::Range range = detail::split_range(cols, participants(), t);
-      for (std::size_t c = range.begin; c < range.end; ++c) {
-        detail::line_filter(tmp_.data() + c, cols, out.data() + c, cols, rows, radius, identity, op,
-                            sc.g, sc.h);
+      const detail::Range range = detail::split_range(q.c1 - q.c0, participants(), t);
+      for (std::size_t c = q.c0 + range.begin; c < q.c0 + range.end; ++c) {
+        detail::line_filter(tmp_.data() + ir0 * cols + c, cols, out.data() + ir0 * cols + c, cols,
+                            ir1 - ir0, r_filter, identity, op, sc.g, sc.h);
       }
     });
   };
@@ -663,26 +788,26 @@ void GroundGrid<Model>::refresh_structure() {
 
   const double bin = params_.bin_size;
   parallel([&](int t) {
-    std::vector<std::uint32_t>& pending = scratch_[static_cast<std::size_t>(t)].list;
-    pending.clear();
-    const detail::Range range = detail::split_range(rows, participants(), t);
-    for (std::size_t r = range.begin; r < range.end; ++r) {
-      classify_row(r, cols, bin, pending);
+    std::vector<std::uint32_t>& list = scratch_[static_cast<std::size_t>(t)].list;
+    list.clear();
+    const detail::Range range = detail::split_range(q.r1 - q.r0, participants(), t);
+    for (std::size_t r = q.r0 + range.begin; r < q.r0 + range.end; ++r) {
+      classify_row(r, q.c0, q.c1, cols, bin, list);
     }
   });
-  pending_.clear();  // concatenated in thread order = local row-major order (deterministic)
   for (const ThreadScratch& sc : scratch_)
-    pending_.insert(pending_.end(), sc.list.begin(), sc.list.end());
-  structure_dirty_ = false;
+    pending.insert(pending.end(), sc.list.begin(), sc.list.end());
 }
 
 template <typename Model>
 void GroundGrid<Model>::classify_row(std::size_t r,
+                                     std::size_t c0,
+                                     std::size_t c1,
                                      std::size_t cols,
                                      double bin,
                                      std::vector<std::uint32_t>& pending) {
   constexpr std::int32_t kMax = std::numeric_limits<std::int32_t>::max();
-  for (std::size_t c = 0; c < cols; ++c) {
+  for (std::size_t c = c0; c < c1; ++c) {
     const std::size_t li = r * cols + c;
     const std::size_t s = row_base_[r] + col_slot_[c];
     const bool own = !hist_[s].empty();

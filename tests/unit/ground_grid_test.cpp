@@ -555,6 +555,88 @@ TEST_CASE("A fully obscured patch is bridged from the surrounding ground; no dat
   }
 }
 
+TEST_CASE("Bounds and states equal brute force while scrolling, adding and expiring data",
+          "[ground_grid][oracle]") {
+  // The grid recomputes bounds and states only around the cells whose data changed (and the
+  // window's entering and leaving edges). After every update, every cell is checked against a
+  // brute-force scan of the histograms around it: own data <=> observed with bounds from the
+  // bound_radius neighbourhood; otherwise data within bridge_radius => bridged (those bounds) or
+  // frozen; none => unknown or frozen.
+  undergrowth::testing::SyntheticTerrain terrain;
+  std::mt19937_64 rng(23);
+  const HeightModel<> model = terrain.model(20000, rng);
+  for (const int threads : {1, 2}) {
+    GroundGridParams p = small_params(40, 31);
+    p.horizon_frames = 3;
+    p.bridge_radius = 3;
+    p.bound_radius = 1;
+    p.threads = threads;
+    GroundGrid<> grid(p, Position2(0.13, -0.21));
+    Position2 centre(2.0, 1.5);
+    int checked_cells = 0;
+    for (int u = 0; u < 40; ++u) {
+      // Small steps in any direction, now and then a jump of more than the window.
+      const double jump = uniform(rng, 0.0, 1.0) < 0.05 ? 6.0 : 0.35;
+      centre += Position2(uniform(rng, -jump, jump), uniform(rng, -jump, jump));
+      grid.center_on(centre);
+      // Points over a random sub-rectangle of the window (some frames empty).
+      const undergrowth::GridGeometry g = grid.geometry();
+      const double x0 = g.origin.x() + uniform(rng, 0.0, 0.8) * g.cols * g.resolution;
+      const double y0 = g.origin.y() + uniform(rng, 0.0, 0.8) * g.rows * g.resolution;
+      const double wx = uniform(rng, 0.2, 1.5);
+      const double wy = uniform(rng, 0.2, 1.5);
+      Points pts;
+      const int n = uniform(rng, 0.0, 1.0) < 0.1 ? 0 : 300;
+      for (int i = 0; i < n; ++i) {
+        const double x = x0 + wx * uniform(rng, 0.0, 1.0);
+        const double y = y0 + wy * uniform(rng, 0.0, 1.0);
+        pts.emplace_back(x, y, terrain.ground(x, y) + terrain.draw_offset(rng));
+      }
+      grid.add_frame(pts);
+      grid.resample(model);
+      const auto range_of = [&](int c, int r, int radius, std::int64_t& lo, std::int64_t& hi) {
+        lo = std::numeric_limits<std::int64_t>::max();
+        hi = std::numeric_limits<std::int64_t>::min();
+        for (int rr = std::max(r - radius, 0); rr <= std::min(r + radius, p.rows - 1); ++rr) {
+          for (int cc = std::max(c - radius, 0); cc <= std::min(c + radius, p.cols - 1); ++cc) {
+            for (const undergrowth::ObservationBin& b : grid.histogram(slot(grid, cc, rr))) {
+              lo = std::min(lo, b.bin);
+              hi = std::max(hi, b.bin);
+            }
+          }
+        }
+        return lo <= hi;
+      };
+      for (int r = 0; r < p.rows; ++r) {
+        for (int c = 0; c < p.cols; ++c) {
+          const std::size_t sl = slot(grid, c, r);
+          const CellState st = grid.cell_state(sl);
+          std::int64_t lo = 0;
+          std::int64_t hi = 0;
+          INFO("update " << u << " threads " << threads << " cell " << c << "," << r);
+          if (!grid.histogram(sl).empty()) {
+            REQUIRE(st == CellState::kObserved);
+            REQUIRE(range_of(c, r, p.bound_radius, lo, hi));
+          } else if (range_of(c, r, p.bridge_radius, lo, hi)) {
+            REQUIRE((st == CellState::kBridged || st == CellState::kFrozen));
+            if (st == CellState::kFrozen) continue;
+          } else {
+            REQUIRE((st == CellState::kUnknown || st == CellState::kFrozen));
+            continue;
+          }
+          const undergrowth::HeightBounds b = grid.bounds(sl);
+          REQUIRE(b.lo ==
+                  Approx(static_cast<double>(lo) * p.bin_size - p.bound_below).margin(1e-12));
+          REQUIRE(b.hi ==
+                  Approx(static_cast<double>(hi + 1) * p.bin_size + p.bound_above).margin(1e-12));
+          ++checked_cells;
+        }
+      }
+    }
+    CHECK(checked_cells > 5000);
+  }
+}
+
 TEST_CASE("Maps are bit-identical for the same seed and any thread count", "[ground_grid]") {
   undergrowth::testing::SyntheticTerrain terrain;
   std::mt19937_64 model_rng(1);
