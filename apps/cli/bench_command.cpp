@@ -21,6 +21,7 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <fmt/core.h>
 
 #include "../../tests/support/reference_sampler.hpp"
@@ -138,9 +139,30 @@ class SceneRunner {
       const Clock::time_point t0 = Clock::now();
       const std::clock_t c0 = std::clock();
       if (scene.learn_model && scene.drive) {
-        // Base on the ground at the vehicle, level (the synthetic ground is gently sloped).
+        // Base (rear axle) on the plane through the ground under the four wheels, heading +x.
+        const VehicleGeometry& vehicle = builder.vehicle();
+        double z_mean = 0.0;
+        double sxz = 0.0, syz = 0.0, sxx = 0.0, syy = 0.0, x_mean = 0.0, y_mean = 0.0;
+        for (const Eigen::Vector2d& w : vehicle.wheels) {
+          x_mean += w.x() / static_cast<double>(vehicle.wheels.size());
+          y_mean += w.y() / static_cast<double>(vehicle.wheels.size());
+        }
+        for (const Eigen::Vector2d& w : vehicle.wheels) {
+          const double z = terrain_.ground(xv + w.x(), w.y());
+          z_mean += z / static_cast<double>(vehicle.wheels.size());
+          sxz += (w.x() - x_mean) * z;
+          syz += (w.y() - y_mean) * z;
+          sxx += (w.x() - x_mean) * (w.x() - x_mean);
+          syy += (w.y() - y_mean) * (w.y() - y_mean);
+        }
+        const double gx = sxz / sxx;  // least-squares slopes (the wheels form a rectangle)
+        const double gy = syz / syy;
         Pose3 T_world_base = Pose3::Identity();
-        T_world_base.translation() = Eigen::Vector3d(xv, 0.0, terrain_.ground(xv, 0.0));
+        T_world_base.linear() =
+            Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(),
+                                               Eigen::Vector3d(-gx, -gy, 1.0).normalized())
+                .toRotationMatrix();
+        T_world_base.translation() = Eigen::Vector3d(xv, 0.0, z_mean - gx * x_mean - gy * y_mean);
         builder.track(pts, T_world_base);
         builder.update(T_world_base, u / scene.rate_hz, learned);
         (void)learned.log_table();  // the table rebuild belongs to model construction
