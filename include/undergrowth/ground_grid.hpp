@@ -33,6 +33,13 @@
 /// The estimate is the average of periodic samples (GroundGridParams::sample_period,
 /// average_window), its uncertainty their standard deviation.
 ///
+/// Cost (see `undergrowth bench`): an MH step evaluates the O(bins) data term only when the
+/// cheap prior + smoothing change, plus an upper bound of the data term's change, could still
+/// accept (exact early rejection: the same decisions as evaluating it every time). Sweeps visit
+/// only the bounding box of the sampled cells, and bounds and states are recomputed only around
+/// the cells whose data changed and the window's moving edges, so an update costs in proportion
+/// to the observed area, not to the window (plus O(cells / 8) for the box scan).
+///
 /// Typical update: center_on(vehicle_xy); add_frame(points); initialise_new_cells(model);
 /// resample(model); then height() / height_std().
 ///
