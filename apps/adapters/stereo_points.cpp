@@ -72,6 +72,8 @@ void StereoParams::validate() const {
           "StereoParams: max_range must be finite and > min_range");
   require(border >= 0, "StereoParams: border must be >= 0");
   require(stride >= 1, "StereoParams: stride must be >= 1");
+  require(std::isfinite(min_texture) && min_texture >= 0.0,
+          "StereoParams: min_texture must be >= 0");
 }
 
 cv::Mat to_gray8(const cv::Mat& image, const std::string& name) {
@@ -125,15 +127,29 @@ cv::Mat StereoMatcher::disparity(const cv::Mat& left_rectified,
   cv::Mat raw;  // CV_16S, disparity * 16; (min_disparity - 1) * 16 where invalid
   sgbm_->compute(left_small, right_small, raw);
 
+  // Local grey-level variance over the SGBM block, for the texture filter.
+  cv::Mat variance;
+  const double min_variance = params_.min_texture * params_.min_texture;
+  if (min_variance > 0.0) {
+    const cv::Size block(params_.sgbm.block_size, params_.sgbm.block_size);
+    cv::Mat grey, mean, mean_sq;
+    left_small.convertTo(grey, CV_32F);
+    cv::boxFilter(grey, mean, CV_32F, block);
+    cv::boxFilter(grey.mul(grey), mean_sq, CV_32F, block);
+    variance = mean_sq - mean.mul(mean);
+  }
+
   const int min_d = sgbm_->getMinDisparity();
   const float nan = std::numeric_limits<float>::quiet_NaN();
   cv::Mat small_disparity(raw.size(), CV_32FC1);
   for (int r = 0; r < raw.rows; ++r) {
     const auto* in = raw.ptr<short>(r);
+    const float* var = variance.empty() ? nullptr : variance.ptr<float>(r);
     auto* out = small_disparity.ptr<float>(r);
     for (int c = 0; c < raw.cols; ++c) {
       const float d = static_cast<float>(in[c]) / 16.0f;
-      out[c] = (in[c] < min_d * 16 || d <= 0.0f) ? nan : d * static_cast<float>(k);
+      const bool blank = var != nullptr && static_cast<double>(var[c]) < min_variance;
+      out[c] = (in[c] < min_d * 16 || d <= 0.0f || blank) ? nan : d * static_cast<float>(k);
     }
   }
   if (k == 1) return small_disparity;

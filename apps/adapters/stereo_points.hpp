@@ -63,6 +63,14 @@ struct StereoParams {
   int border = 0;           ///< Ignore this many pixels at each image border [px]. >= 0.
   int stride = 1;           ///< Keep every stride-th pixel in x and y for the points (not the
                             ///< disparity image). >= 1.
+  /// Texture filter: a pixel whose grey-level standard deviation over the SGBM block (of the
+  /// image SGBM sees) is below this gets no disparity [grey levels, 0..255]. Blank areas (sky,
+  /// saturation, dark corners) give SGBM nothing to match, and what survives its filters there
+  /// is noise. Measured: on rendered stubble fields (sky with 1 grey level of noise) 6.5 % of
+  /// the sky pixels came back as points within 20 m, floating over the field; with 1.5, 0.4 %,
+  /// and no surface matches lost. On Middlebury Aloe it costs 5 points of density (87.9 % to
+  /// 82.7 %, its smoothest background) and leaves the bad-pixel rate at 2.2 %. 0 disables.
+  double min_texture = 1.5;
 
   /// @throws std::invalid_argument naming the offending field.
   void validate() const;
@@ -99,7 +107,8 @@ class StereoMatcher {
                                      const std::string& name = "stereo pair") const;
 
   /// Disparity only, for an already rectified pair (no rectification, no range filter):
-  /// CV_32FC1 [px] at the input resolution, NaN where SGBM found none.
+  /// CV_32FC1 [px] at the input resolution, NaN where SGBM found none or the texture filter
+  /// (StereoParams::min_texture) removed it.
   /// @throws std::runtime_error naming `name` on empty images, a wrong type or a size mismatch
   /// between the two images.
   [[nodiscard]] cv::Mat disparity(const cv::Mat& left_rectified,

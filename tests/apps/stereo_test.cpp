@@ -741,7 +741,8 @@ TEST_CASE("SGBM on Middlebury Aloe (opencv-doc) against its ground truth", "[ste
   WARN("Aloe matched at 1/2 resolution: bad(>3px) "
        << 100.0 * h.bad << " %, median |error| " << h.median << " px, density " << 100.0 * h.density
        << " %, bad incl. missing " << 100.0 * h.bad_with_missing << " %");
-  // Measured (gcc 12, OpenCV 4.6, x86-64): full 2.2 % bad, 0.25 px median, 87.9 % dense,
+  // Measured (gcc 12, OpenCV 4.6, x86-64; before the texture filter, which costs ~5 points of
+  // density, 82.7 % at full resolution): full 2.2 % bad, 0.25 px median, 87.9 % dense,
   // 14.1 % bad or missing; half 3.8 %, 0.375 px, 88.5 %, 14.9 %. Bounds leave ~2x margin.
   CHECK(f.bad < 0.06);
   CHECK(f.median < 0.6);
