@@ -15,6 +15,7 @@
 #include <ctime>
 #include <memory>
 #include <random>
+#include <stdexcept>
 #include <string>
 #include <thread>
 #include <utility>
@@ -270,6 +271,14 @@ void print_header(const char* title) {
 
 void run_bench(const BenchOptions& opt) {
   const Clock::time_point start = Clock::now();
+  // Maps must be bit-identical for any thread count (a contract of GroundGrid): the bench fails
+  // when one is not.
+  std::size_t mismatches = 0;
+  const auto identical = [&mismatches](const Grid<float>& a, const Grid<float>& b) {
+    if (same_bits(a, b)) return std::string("yes");
+    ++mismatches;
+    return std::string("NO");
+  };
   const SyntheticTerrain terrain;
   std::mt19937_64 model_rng(opt.seed);
   const HeightModel<> model = terrain.model(200000, model_rng);
@@ -439,8 +448,7 @@ void run_bench(const BenchOptions& opt) {
           steady_median(rr.init), steady_median(rr.resample), total, 1000.0 / total,
           threads == 1 ? std::string("-")
                        : fmt::format("{:.2f}x", steady_median(one.total) / total),
-          rr.bytes_per_cell,
-          threads == 1 ? std::string("-") : (same_bits(one.height, rr.height) ? "yes" : "NO"));
+          rr.bytes_per_cell, threads == 1 ? std::string("-") : identical(one.height, rr.height));
     }
   }
   fmt::print(
@@ -481,8 +489,7 @@ void run_bench(const BenchOptions& opt) {
           horizon == 0 ? std::string("0 (keep all), last 1/4") : fmt::format("{} frames", horizon),
           threads, sm(rr.hist), sm(rr.init), sm(rr.resample), total, 1000.0 / total,
           threads == 1 ? std::string("-") : fmt::format("{:.2f}x", sm(one.total) / total),
-          rr.bytes_per_cell,
-          threads == 1 ? std::string("-") : (same_bits(one.height, rr.height) ? "yes" : "NO"));
+          rr.bytes_per_cell, threads == 1 ? std::string("-") : identical(one.height, rr.height));
     }
   }
   fmt::print(
@@ -529,6 +536,11 @@ void run_bench(const BenchOptions& opt) {
       "frames)\n",
       r.bytes_per_cell, gp.horizon_frames);
   fmt::print("\nbench took {:.1f} s\n", ms_since(start) / 1000.0);
+  if (mismatches > 0) {
+    throw std::runtime_error("bench: " + std::to_string(mismatches) +
+                             " map(s) differ between 1 and 2 threads");
+  }
+  fmt::print("maps bit-identical for 1 and 2 threads in every configuration\n");
 }
 
 }  // namespace
