@@ -298,7 +298,11 @@ class GroundGrid {
   /// Cells whose own data changed since the last refresh_structure() (global rectangles); the
   /// bounds and states of those within max(bound_radius, bridge_radius) are recomputed.
   std::vector<GlobalRect> changed_;
-  bool changed_all_ = true;  ///< Recompute every cell (first refresh, big jumps, many changes).
+  bool changed_all_ = true;
+  std::vector<LocalRect> regions_;  ///< refresh_structure() scratch.
+  std::vector<std::uint32_t>
+      pending_next_;  ///< refresh_structure() scratch (swapped).  ///< Recompute every cell (first
+                      ///< refresh, big jumps, many changes).
 
   std::vector<std::vector<FrameRecord>> ring_;  ///< horizon_frames frames (if > 0).
   std::size_t ring_head_ = 0;                   ///< Oldest frame.
@@ -701,7 +705,8 @@ void GroundGrid<Model>::refresh_structure() {
   // changed rectangles dilated by R are recomputed (the same result as recomputing all).
   const auto radius =
       static_cast<std::int64_t>(std::max(params_.bound_radius, params_.bridge_radius));
-  std::vector<LocalRect> regions;
+  std::vector<LocalRect>& regions = regions_;
+  regions.clear();
   std::size_t area = 0;
   if (!changed_all_) {
     const GlobalCell f = window_.first_cell();
@@ -717,7 +722,8 @@ void GroundGrid<Model>::refresh_structure() {
     }
   }
   if (changed_all_ || area >= n / 2) regions.assign(1, LocalRect{0, cols, 0, rows});
-  std::vector<std::uint32_t> pending;
+  std::vector<std::uint32_t>& pending = pending_next_;
+  pending.clear();
   if (regions.size() == 1 && regions.front().size() == n) {
     pending_.clear();  // every cell is reclassified
   } else {
@@ -1355,7 +1361,9 @@ std::size_t GroundGrid<Model>::memory_bytes() const noexcept {
                       bytes(dirty_) + bytes(pending_) + bytes(local_min_) + bytes(local_max_) +
                       bytes(min_a_) + bytes(max_a_) + bytes(min_b_) + bytes(max_b_) + bytes(tmp_) +
                       bytes(init_result_) + bytes(hl_) + bytes(point_slot_) + bytes(point_bin_) +
-                      bytes(point_weight_) + bytes(slot_start_) + bytes(order_);
+                      bytes(point_weight_) + bytes(slot_start_) + bytes(order_) +
+                      bytes(range_total_) + bytes(row_first_) + bytes(row_last_) + bytes(changed_) +
+                      bytes(regions_) + bytes(pending_next_);
   for (const ThreadScratch& sc : scratch_) {
     total += bytes(sc.list) + bytes(sc.g) + bytes(sc.h);
   }
