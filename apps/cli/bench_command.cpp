@@ -493,8 +493,9 @@ void run_bench(const BenchOptions& opt) {
     }
   }
   fmt::print(
-      "(only the cells with data in the horizon are sampled: the update costs in proportion to "
-      "the observed area; the window-wide passes (bounds, scroll, map output) remain O(cells))\n");
+      "(only the cells with data in the horizon are sampled and only bounds around changed cells "
+      "are recomputed: the update costs in proportion to the observed area, plus O(cells) map "
+      "output and a 1-byte-per-cell scan)\n");
 
   // ---- Scaling: points per frame ---------------------------------------------------------
   print_header("Scaling with points per frame (100 x 100 cells, horizon 10 frames)");
