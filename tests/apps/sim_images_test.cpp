@@ -229,8 +229,9 @@ TEST_CASE("Adapter disparity on a rendered stubble pair agrees with the truth", 
 
 // Figures, hidden: `sim_images_test "[figures]"` with UNDERGROWTH_FIGURES_DATASET set to a
 // dataset written by `undergrowth simulate --images` (and optionally UNDERGROWTH_FIGURES_VO to
-// the poses_vo.txt of `undergrowth run --vo` on it, and UNDERGROWTH_FIGURES_STRIDE to score
-// every N-th frame's disparity). Prints SGBM's disparity error against disparity_true, and the
+// the poses_vo.txt of `undergrowth run --vo` on it, UNDERGROWTH_FIGURES_VO_FRAMES="FIRST LAST"
+// to score the VO over those frames only, and UNDERGROWTH_FIGURES_STRIDE to score every N-th
+// frame's disparity). Prints SGBM's disparity error against disparity_true, and the
 // VO drift against poses_true.txt: the end point's error, and KITTI-style averages over every
 // 10 m stretch (translation % of distance, rotation deg/m).
 TEST_CASE("Figures: adapter disparity and VO drift on a rendered dataset", "[.][figures]") {
@@ -264,10 +265,21 @@ TEST_CASE("Figures: adapter disparity and VO drift on a rendered dataset", "[.][
 
   const char* vo_file = std::getenv("UNDERGROWTH_FIGURES_VO");
   if (vo_file == nullptr) return;
-  const std::vector<TimedPose> vo = undergrowth::apps::read_tum_poses(vo_file);
-  const std::vector<TimedPose> truth =
+  std::vector<TimedPose> vo = undergrowth::apps::read_tum_poses(vo_file);
+  std::vector<TimedPose> truth =
       undergrowth::apps::read_tum_poses(fs::path(dir) / "poses_true.txt");
   REQUIRE(vo.size() == truth.size());
+  // Optional UNDERGROWTH_FIGURES_VO_FRAMES="FIRST LAST": score frames FIRST..LAST only.
+  if (const char* range = std::getenv("UNDERGROWTH_FIGURES_VO_FRAMES")) {
+    char* end = nullptr;
+    const auto first = static_cast<std::size_t>(std::strtoul(range, &end, 10));
+    const auto last = static_cast<std::size_t>(std::strtoul(end, nullptr, 10));
+    REQUIRE(first < last);
+    REQUIRE(last < truth.size());
+    const auto b = static_cast<std::ptrdiff_t>(first), e = static_cast<std::ptrdiff_t>(last) + 1;
+    vo = std::vector<TimedPose>(vo.begin() + b, vo.begin() + e);
+    truth = std::vector<TimedPose>(truth.begin() + b, truth.begin() + e);
+  }
   std::vector<double> s(truth.size(), 0.0);  // distance driven [m]
   for (std::size_t k = 1; k < truth.size(); ++k) {
     s[k] = s[k - 1] +
