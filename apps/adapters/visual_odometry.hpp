@@ -31,11 +31,14 @@ namespace undergrowth::apps {
 
 /// Visual-odometry parameters. Pixels are those of the rectified images.
 struct VoParams {
-  int max_features = 500;                  ///< Corners detected per keyframe. > 0.
-  double feature_quality = 0.01;           ///< goodFeaturesToTrack quality level, (0, 1).
-  double min_feature_distance = 8.0;       ///< Minimum corner spacing [px]. > 0.
-  int klt_window = 21;                     ///< KLT window side [px]; odd, >= 5.
-  int klt_levels = 3;                      ///< KLT pyramid levels above the image. >= 0.
+  int max_features = 500;             ///< Corners detected per keyframe. > 0.
+  double feature_quality = 0.01;      ///< goodFeaturesToTrack quality level, (0, 1).
+  double min_feature_distance = 8.0;  ///< Minimum corner spacing [px]. > 0.
+  int klt_window = 21;                ///< KLT window side [px]; odd, >= 5.
+  /// KLT pyramid levels above the image. >= 0. 4 follows image motion of ~100 px per frame at
+  /// 960 px width (a 3 m/s, 3.5 m-radius turn at 10 Hz moves the view ~50 px): with 3, rendered
+  /// stubble lost track at every turn entry (32 of 200 frames on constant velocity), with 4 none.
+  int klt_levels = 4;
   double max_flow_error = 0.5;             ///< Forward-backward KLT disagreement allowed [px]. > 0.
   double min_depth = 1.0;                  ///< Landmarks nearer than this are not used [m]. > 0.
   double max_depth = 20.0;                 ///< Landmarks farther than this are not used [m].
