@@ -55,3 +55,9 @@ undergrowth_cli_test(run_vo_on_simulated_images 0
 set_tests_properties(cli.run_vo_on_simulated_images PROPERTIES FIXTURES_REQUIRED images_cli_ds)
 undergrowth_cli_test(simulate_image_options_need_images 107
   ARGS simulate "${images_cli_dir}/never" --supersample 1)
+if(DEFINED sim_cli_dir)  # tests/cmake/sim.cmake's non-empty folder
+  undergrowth_cli_test(simulate_images_refuses_a_non_empty_folder 1
+    ARGS simulate "${sim_cli_dir}/not_empty" --images --frames 1
+    STDERR "not_empty: exists and is not empty"
+    ABSENT "${sim_cli_dir}/not_empty/dataset.yaml" "${sim_cli_dir}/not_empty/left")
+endif()
