@@ -140,6 +140,9 @@ cv::Mat StereoMatcher::disparity(const cv::Mat& left_rectified,
   }
 
   const int min_d = sgbm_->getMinDisparity();
+  // Left-border filter (StereoParams::drop_unchecked_left): x - d >= num_disparities.
+  const bool check_left = params_.drop_unchecked_left && params_.sgbm.disp12_max_diff >= 0;
+  const float full_search = static_cast<float>(sgbm_->getNumDisparities());
   const float nan = std::numeric_limits<float>::quiet_NaN();
   cv::Mat small_disparity(raw.size(), CV_32FC1);
   for (int r = 0; r < raw.rows; ++r) {
@@ -149,7 +152,9 @@ cv::Mat StereoMatcher::disparity(const cv::Mat& left_rectified,
     for (int c = 0; c < raw.cols; ++c) {
       const float d = static_cast<float>(in[c]) / 16.0f;
       const bool blank = var != nullptr && static_cast<double>(var[c]) < min_variance;
-      out[c] = (in[c] < min_d * 16 || d <= 0.0f || blank) ? nan : d * static_cast<float>(k);
+      const bool unchecked = check_left && static_cast<float>(c) - d < full_search;
+      out[c] =
+          (in[c] < min_d * 16 || d <= 0.0f || blank || unchecked) ? nan : d * static_cast<float>(k);
     }
   }
   if (k == 1) return small_disparity;

@@ -3,7 +3,8 @@
 
 /// @file
 /// Stereo pairs to point clouds: rectification (StereoRectifier), cv::StereoSGBM disparity,
-/// filtering (SGBM's uniqueness and speckle filters, left-right check, a range window) and
+/// filtering (SGBM's uniqueness and speckle filters, left-right check, a texture and a
+/// left-border filter, a range window) and
 /// reprojection to 3-D points in the LEFT camera frame (OpenCV: x right, y down, z forward).
 ///
 /// The returned `std::vector<Eigen::Vector3f>` is a point source through
@@ -59,7 +60,7 @@ struct StereoParams {
   /// disparity limits are divided by `downscale` (rounded so the search still covers them).
   int downscale = 1;
   double min_range = 0.5;   ///< Points closer than this to the left camera centre are dropped [m].
-  double max_range = 20.0;  ///< Points farther than this are dropped [m]. > min_range.
+  double max_range = 20.0;  /// Points farther than this are dropped [m]. > min_range.
   int border = 0;           ///< Ignore this many pixels at each image border [px]. >= 0.
   int stride = 1;           ///< Keep every stride-th pixel in x and y for the points (not the
                             ///< disparity image). >= 1.
@@ -71,6 +72,16 @@ struct StereoParams {
   /// and no surface matches lost. On Middlebury Aloe it costs 5 points of density (87.9 % to
   /// 82.7 %, its smoothest background) and leaves the bad-pixel rate at 2.2 %. 0 disables.
   double min_texture = 1.5;
+  /// Left-border filter, with SGBM's left-right check on (SgbmParams::disp12_max_diff >= 0):
+  /// drops a left pixel at column x with disparity d unless x - d >= num_disparities (of the
+  /// image SGBM sees). SGBM matches only left columns x >= min_disparity + num_disparities, so
+  /// the right pixel x - d of a match closer to the border than that is checked against a
+  /// truncated search that cannot contain its true, smaller disparity: a wrong match with too
+  /// large a disparity (a point in front of the surface) passes the check there. Measured on
+  /// rendered stubble (600 px, 0.75 m, search [16, 240)): in left columns 240-255 the median
+  /// disparity error was +82 px (the rest of the image: -0.2 px), a 0.6 m high false patch in
+  /// the ground map. Costs a wedge of x < num_disparities + d at the left edge.
+  bool drop_unchecked_left = true;
 
   /// @throws std::invalid_argument naming the offending field.
   void validate() const;
@@ -108,7 +119,7 @@ class StereoMatcher {
 
   /// Disparity only, for an already rectified pair (no rectification, no range filter):
   /// CV_32FC1 [px] at the input resolution, NaN where SGBM found none or the texture filter
-  /// (StereoParams::min_texture) removed it.
+  /// (StereoParams::min_texture) or the left-border filter (drop_unchecked_left) removed it.
   /// @throws std::runtime_error naming `name` on empty images, a wrong type or a size mismatch
   /// between the two images.
   [[nodiscard]] cv::Mat disparity(const cv::Mat& left_rectified,
