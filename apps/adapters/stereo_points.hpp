@@ -60,7 +60,7 @@ struct StereoParams {
   /// disparity limits are divided by `downscale` (rounded so the search still covers them).
   int downscale = 1;
   double min_range = 0.5;   ///< Points closer than this to the left camera centre are dropped [m].
-  double max_range = 20.0;  /// Points farther than this are dropped [m]. > min_range.
+  double max_range = 20.0;  ///< Points farther than this are dropped [m]. > min_range.
   int border = 0;           ///< Ignore this many pixels at each image border [px]. >= 0.
   int stride = 1;           ///< Keep every stride-th pixel in x and y for the points (not the
                             ///< disparity image). >= 1.
