@@ -5,6 +5,7 @@
 #include <cmath>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include <opencv2/imgcodecs.hpp>
 
@@ -33,6 +34,15 @@ cv::Mat read_image(const std::filesystem::path& path) {
 
 }  // namespace
 
+void BelowGroundFilter::validate() const {
+  if (!(std::isfinite(margin) && margin >= 0.0)) {
+    throw std::invalid_argument("BelowGroundFilter: margin must be >= 0 [m]");
+  }
+  if (!(max_grade_deg > 0.0 && max_grade_deg < 90.0)) {
+    throw std::invalid_argument("BelowGroundFilter: max_grade_deg must be in (0, 90)");
+  }
+}
+
 StereoParams stereo_params_for(const RectifiedStereo& rig, double min_depth, double max_depth) {
   rig.validate();
   if (!(min_depth > 0.0 && max_depth > min_depth) || !std::isfinite(max_depth)) {
@@ -54,12 +64,15 @@ StereoFrontEnd::StereoFrontEnd(const Dataset& dataset,
                                const StereoParams& params,
                                const VoParams& vo_params,
                                bool use_vo,
-                               const Eigen::Isometry3d& T_world_base0)
+                               const Eigen::Isometry3d& T_world_base0,
+                               const BelowGroundFilter& below_ground)
     : dataset_(dataset),
       matcher_(rectifier_of(dataset), params),
       T_base_sensor_(dataset.description().sensor.T_base_sensor),
       T_world_base0_(dataset.poses().empty() ? T_world_base0
-                                             : dataset.poses().front().T_world_base) {
+                                             : dataset.poses().front().T_world_base),
+      below_ground_(below_ground) {
+  below_ground_.validate();
   if (!use_vo && dataset.poses().size() != dataset.num_frames()) {
     throw std::invalid_argument(dataset.root().string() +
                                 ": no poses.txt; run with visual odometry");
@@ -89,6 +102,24 @@ StereoFrame StereoFrontEnd::process(std::size_t k) {
                                                       : left_path.string();
   StereoFrame frame;
   frame.stereo = matcher_.compute(left, right, name);
+  if (below_ground_.enabled) {
+    // z_base = row 2 of T_base_sensor applied to the sensor-frame point.
+    const Eigen::Matrix<double, 3, 4> T = T_base_sensor_.matrix().topRows<3>();
+    const double grade = std::tan(below_ground_.max_grade_deg * 3.14159265358979323846 / 180.0);
+    const double margin = below_ground_.margin;
+    std::vector<Eigen::Vector3f>& points = frame.stereo.points;
+    const auto below = [&](const Eigen::Vector3f& p) {
+      const double x = static_cast<double>(p.x()), y = static_cast<double>(p.y()),
+                   z = static_cast<double>(p.z());
+      const double bx = T(0, 0) * x + T(0, 1) * y + T(0, 2) * z + T(0, 3);
+      const double by = T(1, 0) * x + T(1, 1) * y + T(1, 2) * z + T(1, 3);
+      const double bz = T(2, 0) * x + T(2, 1) * y + T(2, 2) * z + T(2, 3);
+      return bz < -(margin + grade * std::sqrt(bx * bx + by * by));
+    };
+    const std::size_t before = points.size();
+    points.erase(std::remove_if(points.begin(), points.end(), below), points.end());
+    frame.points_below_ground = before - points.size();
+  }
   if (vo_) {
     frame.vo = vo_->process(frame.stereo.left_rectified, frame.stereo.disparity);
     last_vo_frame_ = k;

@@ -140,9 +140,6 @@ cv::Mat StereoMatcher::disparity(const cv::Mat& left_rectified,
   }
 
   const int min_d = sgbm_->getMinDisparity();
-  // Left-border filter (StereoParams::drop_unchecked_left): x - d >= num_disparities.
-  const bool check_left = params_.drop_unchecked_left && params_.sgbm.disp12_max_diff >= 0;
-  const float full_search = static_cast<float>(sgbm_->getNumDisparities());
   const float nan = std::numeric_limits<float>::quiet_NaN();
   cv::Mat small_disparity(raw.size(), CV_32FC1);
   for (int r = 0; r < raw.rows; ++r) {
@@ -152,9 +149,7 @@ cv::Mat StereoMatcher::disparity(const cv::Mat& left_rectified,
     for (int c = 0; c < raw.cols; ++c) {
       const float d = static_cast<float>(in[c]) / 16.0f;
       const bool blank = var != nullptr && static_cast<double>(var[c]) < min_variance;
-      const bool unchecked = check_left && static_cast<float>(c) - d < full_search;
-      out[c] =
-          (in[c] < min_d * 16 || d <= 0.0f || blank || unchecked) ? nan : d * static_cast<float>(k);
+      out[c] = (in[c] < min_d * 16 || d <= 0.0f || blank) ? nan : d * static_cast<float>(k);
     }
   }
   if (k == 1) return small_disparity;
@@ -182,6 +177,11 @@ StereoPoints StereoMatcher::reproject(cv::Mat disparity) const {
   const double max2 = params_.max_range * params_.max_range;
   const int b = params_.border;
   const int stride = params_.stride;
+  // Left-border filter (StereoParams::drop_unchecked_left), at full resolution: x - d >= k * num
+  // with num SGBM's search width at the matching resolution 1/k.
+  const bool check_left = params_.drop_unchecked_left && params_.sgbm.disp12_max_diff >= 0;
+  const double full_search =
+      static_cast<double>(params_.downscale) * static_cast<double>(sgbm_->getNumDisparities());
   result.points.reserve(static_cast<std::size_t>(disparity.total() / (stride * stride) / 2));
   for (int r = 0; r < disparity.rows; ++r) {
     auto* row = disparity.ptr<float>(r);
@@ -202,6 +202,10 @@ StereoPoints StereoMatcher::reproject(cv::Mat disparity) const {
       if (range2 < min2 || range2 > max2) {
         row[c] = nan;
         ++result.pixels_out_of_range;
+        continue;
+      }
+      if (check_left && c - static_cast<double>(d) < full_search) {
+        ++result.pixels_unchecked;  // kept in `disparity` for the visual odometry
         continue;
       }
       if (r % stride != 0 || c % stride != 0) continue;

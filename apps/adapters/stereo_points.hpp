@@ -80,7 +80,10 @@ struct StereoParams {
   /// large a disparity (a point in front of the surface) passes the check there. Measured on
   /// rendered stubble (600 px, 0.75 m, search [16, 240)): in left columns 240-255 the median
   /// disparity error was +82 px (the rest of the image: -0.2 px), a 0.6 m high false patch in
-  /// the ground map. Costs a wedge of x < num_disparities + d at the left edge.
+  /// the ground map. Costs a wedge of x < num_disparities + d at the left edge. Applies to the
+  /// points only: the wedge stays in StereoPoints::disparity, whose reader (the visual
+  /// odometry) rejects outliers by RANSAC and loses features without it (200-frame drive with
+  /// the wedge dropped there too: an untracked frame, ground RMSE 138 instead of 123 mm).
   bool drop_unchecked_left = true;
 
   /// @throws std::invalid_argument naming the offending field.
@@ -93,12 +96,14 @@ struct StereoPoints {
   /// frame; for already rectified input the two coincide), row-major pixel order.
   std::vector<Eigen::Vector3f> points;
   /// Disparity of the rectified left image at full rectified resolution, CV_32FC1 [px];
-  /// NaN where SGBM found none or the pixel was filtered (border, range).
+  /// NaN where SGBM found none or the pixel was filtered (texture, border, range; not the
+  /// left-border filter, which removes points only).
   cv::Mat disparity;
   /// The rectified left image, 8-bit gray (what the visual odometry tracks features in).
   cv::Mat left_rectified;
   std::size_t pixels_matched = 0;       ///< Pixels inside the border SGBM gave a disparity.
   std::size_t pixels_out_of_range = 0;  ///< Of those, the ones min_range/max_range dropped.
+  std::size_t pixels_unchecked = 0;     ///< In range, dropped by drop_unchecked_left.
 };
 
 /// Computes disparities and points for a stream of pairs from one rig. Holds the rectifier and
@@ -119,7 +124,7 @@ class StereoMatcher {
 
   /// Disparity only, for an already rectified pair (no rectification, no range filter):
   /// CV_32FC1 [px] at the input resolution, NaN where SGBM found none or the texture filter
-  /// (StereoParams::min_texture) or the left-border filter (drop_unchecked_left) removed it.
+  /// (StereoParams::min_texture) removed it.
   /// @throws std::runtime_error naming `name` on empty images, a wrong type or a size mismatch
   /// between the two images.
   [[nodiscard]] cv::Mat disparity(const cv::Mat& left_rectified,
@@ -127,7 +132,8 @@ class StereoMatcher {
                                   const std::string& name = "stereo pair") const;
 
   /// Reprojects a disparity image of the rectified model into left-camera points, applying the
-  /// range, border and stride filters; pixels it drops are set to NaN in `disparity`.
+  /// range, border, left-border and stride filters; pixels the range and border filters drop
+  /// are set to NaN in `disparity` (left-border ones are kept there, see drop_unchecked_left).
   [[nodiscard]] StereoPoints reproject(cv::Mat disparity) const;
 
   [[nodiscard]] const StereoRectifier& rectifier() const noexcept { return rectifier_; }

@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/Geometry>
 #include <catch2/catch.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -29,6 +30,7 @@
 #include "sim/field_simulator.hpp"
 #include "sim/stereo_renderer.hpp"
 #include "support/temp_dir.hpp"
+#include "undergrowth/grid/grid.hpp"
 
 namespace fs = std::filesystem;
 using undergrowth::apps::Dataset;
@@ -225,6 +227,60 @@ TEST_CASE("Adapter disparity on a rendered stubble pair agrees with the truth", 
   CHECK(score.density() > 0.4);
   CHECK(score.bad3_rate() < 0.25);
   CHECK(median(score.abs_error) < 1.2);
+}
+
+// The front end's below-ground filter on a rendered dataset: the points it drops are exactly
+// those under the bound (brute-force oracle in the base frame), it keeps every point within
+// 0.1 m of the true ground, and it drops nothing when disabled.
+TEST_CASE("The stereo front end drops points far below the wheel plane", "[sim_images]") {
+  const undergrowth::test::TempDir tmp("undergrowth_sim_images_");
+  undergrowth::sim::simulate_dataset(tmp / "ds", undergrowth::sim::scenario("stubble"), 3,
+                                     image_options(1, 2));
+  const Dataset dataset = Dataset::open(tmp / "ds");
+  const RectifiedStereo rig =
+      undergrowth::apps::rectified_stereo(*dataset.description().sensor.stereo);
+  const StereoParams params = undergrowth::apps::stereo_params_for(rig);
+  const auto truth = dataset.load_ground_truth();
+  REQUIRE(truth);
+  const Eigen::Isometry3d T_base_sensor = dataset.description().sensor.T_base_sensor;
+  const Eigen::Isometry3d T_world_sensor = dataset.poses()[0].T_world_base * T_base_sensor;
+
+  undergrowth::apps::BelowGroundFilter off;
+  off.enabled = false;
+  undergrowth::apps::StereoFrontEnd all(dataset, params, {}, false, Eigen::Isometry3d::Identity(),
+                                        off);
+  const std::vector<Eigen::Vector3f> unfiltered = all.process(0).stereo.points;
+  REQUIRE(unfiltered.size() > 1000);
+
+  for (const double grade : {15.0, 2.0}) {  // the default, and one that drops many
+    undergrowth::apps::BelowGroundFilter filter;
+    filter.max_grade_deg = grade;
+    filter.margin = grade == 15.0 ? 0.5 : 0.0;
+    undergrowth::apps::StereoFrontEnd front(dataset, params, {}, false,
+                                            Eigen::Isometry3d::Identity(), filter);
+    const undergrowth::apps::StereoFrame frame = front.process(0);
+    std::size_t below = 0, near_ground_below = 0;
+    const double t = std::tan(grade * 3.14159265358979323846 / 180.0);
+    for (const Eigen::Vector3f& p : unfiltered) {
+      const Eigen::Vector3d b = T_base_sensor * p.cast<double>();
+      if (!(b.z() < -(filter.margin + t * b.head<2>().norm()))) continue;
+      ++below;
+      const Eigen::Vector3d w = T_world_sensor * p.cast<double>();
+      const double g = undergrowth::bilinear(*truth, undergrowth::Position2(w.x(), w.y()));
+      if (std::isfinite(g) && std::abs(w.z() - g) < 0.1) ++near_ground_below;
+    }
+    CAPTURE(grade, below, near_ground_below);
+    CHECK(frame.points_below_ground == below);
+    CHECK(frame.stereo.points.size() == unfiltered.size() - below);
+    if (grade == 15.0) CHECK(near_ground_below == 0);
+    if (grade == 2.0) CHECK(below > 0);
+  }
+  undergrowth::apps::BelowGroundFilter bad;
+  bad.max_grade_deg = 90.0;
+  CHECK_THROWS_AS(bad.validate(), std::invalid_argument);
+  bad.max_grade_deg = 10.0;
+  bad.margin = -0.1;
+  CHECK_THROWS_AS(bad.validate(), std::invalid_argument);
 }
 
 // Figures, hidden: `sim_images_test "[figures]"` with UNDERGROWTH_FIGURES_DATASET set to a

@@ -173,43 +173,36 @@ TEST_CASE("stereo_params_for sizes the SGBM search to the rig", "[stereo]") {
   CHECK_THROWS_AS(undergrowth::apps::stereo_params_for(rig, 2.0, 1.0), std::invalid_argument);
 }
 
-TEST_CASE("The left-border filter drops matches whose left-right check was truncated", "[stereo]") {
-  // SGBM matches left columns x >= 48 (search [0, 48)); the right pixel x - d of a match is
-  // checked only against left columns >= 48, a complete search only when x - d >= 48.
+TEST_CASE("The left-border filter drops points whose left-right check was truncated", "[stereo]") {
+  // Search [0, 48): SGBM matches left columns x >= 48 and checks the right pixel x - d of a
+  // match only against left columns >= 48, a complete search only when x - d >= 48.
   const RectifiedStereo rig = small_rig();
   StereoParams params = small_params();
-  const double d = 20.0;
-  const PlanePair pair = plane_pair(rig, d, 7);
-  const cv::Mat on =
-      StereoMatcher(StereoRectifier(rig), params).compute(pair.left, pair.right).disparity;
-  params.drop_unchecked_left = false;
-  const cv::Mat off =
-      StereoMatcher(StereoRectifier(rig), params).compute(pair.left, pair.right).disparity;
-  std::size_t wedge_on = 0, wedge_off = 0, rest_on = 0, rest_off = 0;
-  for (int r = 0; r < rig.height; ++r) {
-    for (int c = 0; c < rig.width; ++c) {
-      const float v_on = on.at<float>(r, c), v_off = off.at<float>(r, c);
-      if (std::isfinite(v_on)) CHECK(static_cast<float>(c) - v_on >= 48.0f);
-      // Sub-pixel disparities near 20 px blur the wedge's edge by a column or two.
-      if (c < 48 + static_cast<int>(d) - 1) {
-        wedge_on += std::isfinite(v_on) ? 1 : 0;
-        wedge_off += std::isfinite(v_off) ? 1 : 0;
-      } else if (c > 48 + static_cast<int>(d) + 1) {
-        rest_on += std::isfinite(v_on) ? 1 : 0;
-        rest_off += std::isfinite(v_off) ? 1 : 0;
-      }
-    }
+  const cv::Mat disparity(rig.height, rig.width, CV_32FC1, cv::Scalar(20.0f));  // z = 2.5 m
+  const StereoPoints on = StereoMatcher(StereoRectifier(rig), params).reproject(disparity.clone());
+  const auto wedge = static_cast<std::size_t>(rig.height * (48 + 20));  // x < 68
+  const auto all = static_cast<std::size_t>(rig.height * rig.width);
+  CHECK(on.points.size() == all - wedge);
+  CHECK(on.pixels_unchecked == wedge);
+  // Points only: the visual odometry still reads the wedge's disparities.
+  CHECK(cv::countNonZero(on.disparity == 20.0f) == rig.height * rig.width);
+  for (const Eigen::Vector3f& p : on.points) {
+    // Column of the point: u = fx x / z + cx.
+    CHECK(rig.fx * static_cast<double>(p.x() / p.z()) + rig.cx > 67.5);
   }
-  CHECK(wedge_on == 0);
-  CHECK(wedge_off > static_cast<std::size_t>(rig.height * 10));  // the band 48..66 is matched
-  CHECK(rest_on == rest_off);                                    // nothing else changes
+  params.drop_unchecked_left = false;
+  CHECK(StereoMatcher(StereoRectifier(rig), params).reproject(disparity.clone()).points.size() ==
+        all);
   // Without the left-right check there is nothing to complete: the filter is off.
   params.drop_unchecked_left = true;
   params.sgbm.disp12_max_diff = -1;
-  const cv::Mat unchecked =
-      StereoMatcher(StereoRectifier(rig), params).compute(pair.left, pair.right).disparity;
-  CHECK(cv::countNonZero(unchecked.colRange(48, 48 + static_cast<int>(d)) ==
-                         unchecked.colRange(48, 48 + static_cast<int>(d))) > rig.height * 10);
+  CHECK(StereoMatcher(StereoRectifier(rig), params).reproject(disparity.clone()).points.size() ==
+        all);
+  // At 1/2 resolution the 24 px search is rounded up to 32: the bound is x - d >= 2 * 32.
+  params.sgbm.disp12_max_diff = 1;
+  params.downscale = 2;
+  CHECK(StereoMatcher(StereoRectifier(rig), params).reproject(disparity.clone()).points.size() ==
+        all - static_cast<std::size_t>(rig.height * (64 + 20)));
 }
 
 TEST_CASE("A fronto-parallel plane reprojects to its depth", "[stereo]") {
@@ -223,7 +216,8 @@ TEST_CASE("A fronto-parallel plane reprojects to its depth", "[stereo]") {
     const StereoPoints out = matcher.compute(pair.left, pair.right);
     CAPTURE(d, out.points.size());
     // SGBM cannot match the left min+num disparities columns, and the left-border filter drops
-    // columns x < num + d (StereoParams::drop_unchecked_left); past them the plane is dense.
+    // the points of columns x < num + d (StereoParams::drop_unchecked_left); past them the
+    // plane is dense.
     const double matchable = static_cast<double>(rig.height) * (rig.width - 48 - d);
     CHECK(static_cast<double>(out.points.size()) > 0.85 * matchable);
     REQUIRE(out.disparity.type() == CV_32FC1);
@@ -259,15 +253,23 @@ TEST_CASE("A fronto-parallel plane reprojects to its depth", "[stereo]") {
   }
 }
 
+// small_params() without the left-border filter, so that the range, border and stride oracles
+// below see every matched pixel (that filter has its own test).
+StereoParams range_params() {
+  StereoParams params = small_params();
+  params.drop_unchecked_left = false;
+  return params;
+}
+
 TEST_CASE("The range filter drops exactly the pixels outside [min_range, max_range]", "[stereo]") {
   const RectifiedStereo rig = small_rig();
   const double d = 25.0;  // depth 2 m; ranges 2 .. ~2.9 m towards the corners
   const PlanePair pair = plane_pair(rig, d, 11);
 
-  StereoParams all = small_params();
+  StereoParams all = range_params();
   const StereoPoints unfiltered =
       StereoMatcher(StereoRectifier(rig), all).compute(pair.left, pair.right);
-  StereoParams window = small_params();
+  StereoParams window = range_params();
   window.min_range = 2.1;
   window.max_range = 2.5;
   const StereoPoints filtered =
@@ -300,7 +302,7 @@ TEST_CASE("The range filter drops exactly the pixels outside [min_range, max_ran
   }
 
   SECTION("nothing survives a window in front of the plane") {
-    StereoParams near = small_params();
+    StereoParams near = range_params();
     near.max_range = 1.9;
     const StereoPoints none =
         StereoMatcher(StereoRectifier(rig), near).compute(pair.left, pair.right);
@@ -308,7 +310,7 @@ TEST_CASE("The range filter drops exactly the pixels outside [min_range, max_ran
     CHECK(none.pixels_out_of_range == none.pixels_matched);
   }
   SECTION("stride and border thin the points, not the disparity") {
-    StereoParams thin = small_params();
+    StereoParams thin = range_params();
     thin.stride = 2;
     thin.border = 10;
     const StereoPoints out =
@@ -660,15 +662,13 @@ TEST_CASE("SGBM on a rendered field scene agrees with the true disparity", "[ste
   params.max_range = 25.0;
   const StereoPoints out =
       StereoMatcher(StereoRectifier(rig), params).compute(frame.left, frame.right, "rendered");
-  // Over truly visible pixels within 2-25 m whose left-right check SGBM can complete
-  // (x - d >= num_disparities, StereoParams::drop_unchecked_left).
+  // Over truly visible pixels within 2-25 m, right of the unmatchable band.
   std::vector<double> error;
   std::size_t considered = 0, bad = 0;
   for (int r = 0; r < rig.height; ++r) {
     for (int c = 120; c < rig.width; ++c) {
       const float truth = frame.disparity.at<float>(r, c);
       if (!(truth >= 9.0f && truth <= 112.0f)) continue;
-      if (static_cast<float>(c) - truth < 112.0f) continue;
       ++considered;
       const float d = out.disparity.at<float>(r, c);
       if (!std::isfinite(d)) continue;
@@ -752,8 +752,6 @@ TEST_CASE("SGBM on Middlebury Aloe (opencv-doc) against its ground truth", "[ste
       for (int c = unmatchable_columns; c < truth.cols; ++c) {
         const int g = truth.at<unsigned char>(r, c);
         if (g == 0) continue;
-        // The left-border filter's wedge (StereoParams::drop_unchecked_left): x - d < 224.
-        if (c - g < unmatchable_columns) continue;
         ++considered;
         const float d = disparity.at<float>(r, c);
         if (!std::isfinite(d)) {
@@ -788,8 +786,6 @@ TEST_CASE("SGBM on Middlebury Aloe (opencv-doc) against its ground truth", "[ste
   // Measured (gcc 12, OpenCV 4.6, x86-64; before the texture filter, which costs ~5 points of
   // density, 82.7 % at full resolution): full 2.2 % bad, 0.25 px median, 87.9 % dense,
   // 14.1 % bad or missing; half 3.8 %, 0.375 px, 88.5 %, 14.9 %. Bounds leave ~2x margin.
-  // Since the left-border filter, scored over the pixels it keeps checkable (x - d >= 224):
-  // full 2.2 %, 0.19 px, 81.7 %, 20.1 %; half 3.8 %, 0.375 px, 86.1 %, 17.2 %.
   CHECK(f.bad < 0.06);
   CHECK(f.median < 0.6);
   CHECK(f.density > 0.80);
