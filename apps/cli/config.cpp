@@ -65,6 +65,20 @@ void visit_fields(GroundGridParams& p, Visitor&& v) {
 }
 
 template <typename Visitor>
+void visit_fields(StereoRunSettings& p, Visitor&& v) {
+  v("min_range", p.min_range);
+  v("max_range", p.max_range);
+  v("border", p.border);
+  v("min_texture", p.min_texture);
+  v("drop_unchecked_left", p.drop_unchecked_left);
+  v("uniqueness_ratio", p.uniqueness_ratio);
+  v("speckle_window_size", p.speckle_window_size);
+  v("below_ground_filter", p.below_ground.enabled);
+  v("below_ground_margin", p.below_ground.margin);
+  v("below_ground_max_grade_deg", p.below_ground.max_grade_deg);
+}
+
+template <typename Visitor>
 void visit_top_level(EstimatorParams& p, Visitor&& v) {
   v("window_ahead", p.window_ahead);
   v("recenter_distance", p.recenter_distance);
@@ -185,7 +199,17 @@ void read_section(const std::string& file, const YAML::Node& root, const char* n
 
 }  // namespace
 
-EstimatorParams read_estimator_config(const std::filesystem::path& file) {
+void StereoRunSettings::apply(apps::StereoParams& params) const {
+  params.min_range = min_range;
+  params.max_range = max_range;
+  params.border = border;
+  params.min_texture = min_texture;
+  params.drop_unchecked_left = drop_unchecked_left;
+  params.sgbm.uniqueness_ratio = uniqueness_ratio;
+  params.sgbm.speckle_window_size = speckle_window_size;
+}
+
+RunConfig read_run_config(const std::filesystem::path& file) {
   const std::string name = file.string();
   YAML::Node root;
   try {
@@ -196,21 +220,40 @@ EstimatorParams read_estimator_config(const std::filesystem::path& file) {
     throw std::runtime_error(
         fmt::format("{}: line {}: invalid YAML: {}", name, e.mark.line + 1, e.msg));
   }
-  EstimatorParams p;
-  if (root.IsNull()) return p;  // an empty file keeps every default
+  RunConfig config;
+  if (root.IsNull()) return config;  // an empty file keeps every default
   if (!root.IsMap()) throw std::runtime_error(name + ": expected a mapping of parameters");
+  EstimatorParams& p = config.estimator;
   Reader top(name, root, "");
   visit_top_level(p, top);
-  top.reject_unknown({"model", "builder", "grid"});
+  top.reject_unknown({"model", "builder", "grid", "stereo"});
   read_section(name, root, "model", p.model);
   read_section(name, root, "builder", p.builder);
   read_section(name, root, "grid", p.grid);
+  read_section(name, root, "stereo", config.stereo);
   try {
     p.validate();
+    apps::StereoParams stereo;  // the settings must make valid front-end parameters
+    config.stereo.apply(stereo);
+    stereo.validate();
+    config.stereo.below_ground.validate();
   } catch (const std::invalid_argument& e) {
     throw std::runtime_error(name + ": " + e.what());
   }
-  return p;
+  return config;
+}
+
+EstimatorParams read_estimator_config(const std::filesystem::path& file) {
+  return read_run_config(file).estimator;
+}
+
+std::string run_config_yaml(const RunConfig& config) {
+  StereoRunSettings stereo = config.stereo;
+  std::ostringstream out;
+  out << estimator_config_yaml(config.estimator) << "stereo:\n";
+  Writer writer(out, "  ");
+  visit_fields(stereo, writer);
+  return out.str();
 }
 
 std::string estimator_config_yaml(const EstimatorParams& params) {

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// `undergrowth config [--config FILE]`: prints the estimator parameters (the defaults, or FILE's
-// after validation) as YAML that --config reads back.
+// `undergrowth config [--config FILE]`: prints the estimator and stereo front-end parameters (the
+// defaults, or FILE's after validation) as YAML that --config reads back.
 
 #include <memory>
 #include <string>
@@ -19,8 +19,8 @@ void add_config_command(CLI::App& app) {
   cmd->add_option("--config", *file, "Parameter file to validate and print in full")
       ->check(CLI::ExistingFile);
   cmd->callback([file]() {
-    const EstimatorParams params = file->empty() ? EstimatorParams{} : read_estimator_config(*file);
-    fmt::print("{}", estimator_config_yaml(params));
+    const RunConfig config = file->empty() ? RunConfig{} : read_run_config(*file);
+    fmt::print("{}", run_config_yaml(config));
   });
 }
 

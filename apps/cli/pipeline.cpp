@@ -156,8 +156,11 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
   std::vector<Eigen::Vector3f> seen;
   std::optional<apps::StereoFrontEnd> stereo;
   if (dataset.is_stereo()) {
-    stereo.emplace(dataset, apps::stereo_params_for(apps::rectified_stereo(*desc.sensor.stereo)),
-                   apps::VoParams{}, options.visual_odometry);
+    apps::StereoParams stereo_params =
+        apps::stereo_params_for(apps::rectified_stereo(*desc.sensor.stereo));
+    options.stereo.apply(stereo_params);
+    stereo.emplace(dataset, stereo_params, apps::VoParams{}, options.visual_odometry,
+                   Eigen::Isometry3d::Identity(), options.stereo.below_ground);
   } else if (options.visual_odometry) {
     throw std::runtime_error(dataset.root().string() +
                              ": visual odometry needs a stereo dataset (sensor type: stereo)");

@@ -16,6 +16,7 @@
 #include <utility>
 #include <vector>
 
+#include "config.hpp"
 #include "dataset/dataset.hpp"
 #include "undergrowth/baselines.hpp"
 #include "undergrowth/height_model.hpp"
@@ -26,7 +27,8 @@ namespace undergrowth::cli {
 
 struct PipelineOptions {
   EstimatorParams params;
-  bool skip_bad_frames = false;                     ///< Skip unreadable frames instead of failing.
+  StereoRunSettings stereo;      ///< Front-end settings for `sensor: stereo` datasets.
+  bool skip_bad_frames = false;  ///< Skip unreadable frames instead of failing.
   std::optional<std::filesystem::path> warm_start;  ///< Height model file to start from.
   /// Stereo datasets: estimate the base poses by visual odometry instead of reading poses.txt.
   bool visual_odometry = false;

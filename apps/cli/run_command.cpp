@@ -34,7 +34,8 @@ struct RunOptions {
 };
 
 void run(const RunOptions& o) {
-  EstimatorParams params = o.config.empty() ? EstimatorParams{} : read_estimator_config(o.config);
+  const RunConfig config = o.config.empty() ? RunConfig{} : read_run_config(o.config);
+  EstimatorParams params = config.estimator;
   apply_overrides(params, o.seed, o.threads, o.budget_ms, o.sweeps);
   apps::DatasetOpenOptions open_options;
   open_options.require_poses = !o.visual_odometry;
@@ -42,6 +43,7 @@ void run(const RunOptions& o) {
 
   PipelineOptions options;
   options.params = params;
+  options.stereo = config.stereo;
   options.skip_bad_frames = o.skip_bad_frames;
   options.visual_odometry = o.visual_odometry;
   if (!o.warm_start.empty()) options.warm_start = o.warm_start;

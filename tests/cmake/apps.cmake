@@ -41,6 +41,17 @@ undergrowth_cli_test(config_rejects_unknown_keys 1 ARGS config --config "${cli_d
 file(WRITE "${cli_dir}/bad_type.yaml" "grid:\n  sigma_g: wide\n")
 undergrowth_cli_test(config_rejects_bad_values 1 ARGS config --config "${cli_dir}/bad_type.yaml"
                      STDERR "bad_type\\.yaml: grid\\.sigma_g: expected a finite number")
+# The stereo front-end section: printed with the defaults, typos and invalid settings rejected.
+undergrowth_cli_test(config_prints_the_stereo_section 0 ARGS config
+                     STDOUT "stereo:.*min_range: 0\\.5.*max_range: 20.*below_ground_max_grade_deg: 15")
+file(WRITE "${cli_dir}/stereo_typo.yaml" "stereo:\n  max_rnage: 7\n")
+undergrowth_cli_test(config_rejects_unknown_stereo_keys 1
+                     ARGS config --config "${cli_dir}/stereo_typo.yaml"
+                     STDERR "stereo_typo\\.yaml: unknown key 'stereo\\.max_rnage'")
+file(WRITE "${cli_dir}/stereo_bad_range.yaml" "stereo:\n  min_range: 2\n  max_range: 1\n")
+undergrowth_cli_test(config_rejects_invalid_stereo_settings 1
+                     ARGS config --config "${cli_dir}/stereo_bad_range.yaml"
+                     STDERR "stereo_bad_range\\.yaml: StereoParams: max_range must be")
 
 if(NOT EXISTS "${tiny}/dataset.yaml")
   return()
