@@ -298,11 +298,9 @@ class GroundGrid {
   /// Cells whose own data changed since the last refresh_structure() (global rectangles); the
   /// bounds and states of those within max(bound_radius, bridge_radius) are recomputed.
   std::vector<GlobalRect> changed_;
-  bool changed_all_ = true;
-  std::vector<LocalRect> regions_;  ///< refresh_structure() scratch.
-  std::vector<std::uint32_t>
-      pending_next_;  ///< refresh_structure() scratch (swapped).  ///< Recompute every cell (first
-                      ///< refresh, big jumps, many changes).
+  bool changed_all_ = true;  ///< Recompute every cell (first refresh, big jumps, many changes).
+  std::vector<LocalRect> regions_;           ///< refresh_structure() scratch.
+  std::vector<std::uint32_t> pending_next_;  ///< refresh_structure() scratch (swapped).
 
   std::vector<std::vector<FrameRecord>> ring_;  ///< horizon_frames frames (if > 0).
   std::size_t ring_head_ = 0;                   ///< Oldest frame.
