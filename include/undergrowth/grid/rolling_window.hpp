@@ -35,6 +35,12 @@ struct GlobalCell {
   }
 };
 
+/// A rectangle of global lattice cells: columns [c0, c1) x rows [r0, r1).
+struct GlobalRect {
+  std::int64_t c0 = 0, c1 = 0, r0 = 0, r1 = 0;
+  [[nodiscard]] bool empty() const noexcept { return c0 >= c1 || r0 >= r1; }
+};
+
 class RollingWindow {
  public:
   /// @throws std::invalid_argument for a non-positive resolution or size.
@@ -45,6 +51,9 @@ class RollingWindow {
     }
     if (cols <= 0 || rows <= 0) throw std::invalid_argument("RollingWindow: size must be > 0");
     if (!anchor.allFinite()) throw std::invalid_argument("RollingWindow: anchor must be finite");
+    row_base_.resize(static_cast<std::size_t>(rows_));
+    col_slot_.resize(static_cast<std::size_t>(cols_));
+    update_slot_tables();
   }
 
   [[nodiscard]] int cols() const noexcept { return cols_; }
@@ -56,6 +65,7 @@ class RollingWindow {
   /// False until the first move_to() / center_on().
   [[nodiscard]] bool placed() const noexcept { return placed_; }
   [[nodiscard]] GlobalCell first_cell() const noexcept { return first_; }
+  [[nodiscard]] const Position2& anchor() const noexcept { return anchor_; }
 
   /// The window's current geometry in the world frame (cell (0, 0) = global cell first_cell()).
   [[nodiscard]] GridGeometry geometry() const noexcept {
@@ -97,7 +107,42 @@ class RollingWindow {
 
   /// Storage slot of window-local cell `c` (c.col in [0, cols), c.row in [0, rows)).
   [[nodiscard]] std::size_t slot_of_local(const CellIndex& c) const noexcept {
-    return slot_of({first_.col + c.col, first_.row + c.row});
+    return slot_of_local(c.row, c.col);
+  }
+  /// Storage slot of window-local row r in [0, rows), column c in [0, cols) (table lookups).
+  [[nodiscard]] std::size_t slot_of_local(int r, int c) const noexcept {
+    return row_slot_base(r) + col_slot_offset(c);
+  }
+  /// The slot of local (r, c) is row_slot_base(r) + col_slot_offset(c); loops over a row hoist
+  /// the first term.
+  [[nodiscard]] std::size_t row_slot_base(std::size_t r) const noexcept { return row_base_[r]; }
+  [[nodiscard]] std::size_t col_slot_offset(std::size_t c) const noexcept { return col_slot_[c]; }
+  [[nodiscard]] std::size_t row_slot_base(int r) const noexcept {
+    return row_base_[static_cast<std::size_t>(r)];
+  }
+  [[nodiscard]] std::size_t col_slot_offset(int c) const noexcept {
+    return col_slot_[static_cast<std::size_t>(c)];
+  }
+
+  /// Window-local cell of the world point (x, y) [m], without bounds check against the window:
+  /// (floor((x - anchor.x) / res) - first.col, likewise for y). False (and no output) for a
+  /// non-finite point or one beyond +-2^61 cells of the anchor.
+  [[nodiscard]] bool local_cell_of(double x,
+                                   double y,
+                                   std::int64_t& col,
+                                   std::int64_t& row) const noexcept {
+    const double gx = (x - anchor_.x()) / resolution_;
+    const double gy = (y - anchor_.y()) / resolution_;
+    if (!(std::abs(gx) < 0x1.0p61 && std::abs(gy) < 0x1.0p61)) return false;
+    col = floor_to_int64(gx) - first_.col;
+    row = floor_to_int64(gy) - first_.row;
+    return true;
+  }
+
+  /// Window-local cell (row, col) of storage slot `slot` at the window's current position.
+  [[nodiscard]] CellIndex local_of_slot(std::size_t slot) const noexcept {
+    const GlobalCell g = cell_in_slot(slot);
+    return {static_cast<int>(g.col - first_.col), static_cast<int>(g.row - first_.row)};
   }
 
   /// Global cell held in storage slot `slot` at the window's current position.
@@ -118,6 +163,7 @@ class RollingWindow {
     first_ = first;
     const bool was_placed = placed_;
     placed_ = true;
+    update_slot_tables();
     if (all_new) {
       entered.resize(size());
       for (std::size_t s = 0; s < entered.size(); ++s) entered[s] = s;
@@ -151,6 +197,22 @@ class RollingWindow {
     const std::int64_t m = a % n;
     return m < 0 ? m + n : m;
   }
+  /// floor(v) as an integer without a libm call; exact for |v| < 2^62.
+  static std::int64_t floor_to_int64(double v) noexcept {
+    auto i = static_cast<std::int64_t>(v);
+    if (static_cast<double>(i) > v) --i;
+    return i;
+  }
+  void update_slot_tables() {
+    for (std::int64_t r = 0; r < rows_; ++r) {
+      row_base_[static_cast<std::size_t>(r)] =
+          static_cast<std::size_t>(positive_mod(first_.row + r, rows_) * cols_);
+    }
+    for (std::int64_t c = 0; c < cols_; ++c) {
+      col_slot_[static_cast<std::size_t>(c)] =
+          static_cast<std::size_t>(positive_mod(first_.col + c, cols_));
+    }
+  }
 
   double resolution_;
   int cols_;
@@ -158,6 +220,9 @@ class RollingWindow {
   Position2 anchor_;
   GlobalCell first_{};
   bool placed_ = false;
+  std::vector<std::size_t>
+      row_base_;  ///< Local row -> slot of its local column 0 minus its offset.
+  std::vector<std::size_t> col_slot_;  ///< Local column -> slot offset within a row.
 };
 
 }  // namespace undergrowth

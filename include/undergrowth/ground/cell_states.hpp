@@ -1,0 +1,400 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+
+/// @file
+/// CellStates: each window cell's state (see CellState) and its height bounds [lo, hi], with the
+/// regional refresh that keeps them current as data arrives, expires and scrolls.
+///
+/// Bounds of a cell with observations: [lowest bin - bound_below, highest bin + 1 + bound_above]
+/// (bin edges, world z [m]) over the cells within bound_radius (Chebyshev, inside the window);
+/// of a cell without: the same over bridge_radius. A cell's bounds and state depend only on the
+/// own data of the cells within R = max(bound_radius, bridge_radius), so refresh() recomputes
+/// only the changed cells' rectangles dilated by R (the same result as recomputing all).
+///
+/// State transitions (refresh() applies them to the chains: a frozen cell keeps its estimate,
+/// a pending or unknown one loses its state, a sampled one is clamped into its bounds):
+/// - own data            -> observed (if it was observed, or frozen after being observed), else
+///                          pending;
+/// - data within radius  -> frozen if it was observed; bridged if bridged, or frozen without
+///                          ever being observed; else pending;
+/// - nothing             -> frozen if it has a state, else unknown.
+
+#include <algorithm>
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <vector>
+
+#include "undergrowth/detail/grid_filter.hpp"
+#include "undergrowth/detail/workers.hpp"
+#include "undergrowth/grid/rolling_window.hpp"
+#include "undergrowth/ground/cell_chains.hpp"
+#include "undergrowth/ground/cell_histograms.hpp"
+#include "undergrowth/ground_grid_params.hpp"
+
+namespace undergrowth {
+
+/// State of one cell.
+/// - observed: the cell has observations; sampled, bounds from the observations within
+///   bound_radius.
+/// - bridged: no observations of its own (never, since it entered the window) but observations
+///   within bridge_radius: sampled from prior + smoothing only, so fully obscured patches are
+///   bridged from the surrounding ground.
+/// - frozen: all of its data (own, or within the radius for a bridged cell) expired or left the
+///   window: keeps its last estimate and stays a neighbour, but is not resampled.
+/// - unknown: no data within bridge_radius and no state: NaN.
+/// - pending: new (entering the window, or a cell's first own observations), waiting for its
+///   brute-force initialisation.
+enum class CellState : std::uint8_t { kUnknown, kPending, kObserved, kBridged, kFrozen };
+
+class CellStates {
+ public:
+  /// States of `cells` slots, all unknown. Uses bin_size, bound_below / above, bound_radius,
+  /// bridge_radius and threads of `params` (validated by the caller).
+  CellStates(const GroundGridParams& params, std::size_t cells)
+      : params_(params),
+        lo_(cells, kNaN),
+        hi_(cells, kNaN),
+        state_(cells, CellState::kUnknown),
+        ever_observed_(cells, 0U),
+        scratch_(static_cast<std::size_t>(params.threads)) {}
+
+  [[nodiscard]] CellState state(std::size_t s) const noexcept { return state_[s]; }
+  /// Observed, bridged or frozen: the cell has a height (and is a neighbour in Eq. 4).
+  [[nodiscard]] bool has_state(std::size_t s) const noexcept {
+    const CellState st = state_[s];
+    return st == CellState::kObserved || st == CellState::kBridged || st == CellState::kFrozen;
+  }
+  /// Observed or bridged: the sweeps resample the cell.
+  [[nodiscard]] bool sampled(std::size_t s) const noexcept {
+    const CellState st = state_[s];
+    return st == CellState::kObserved || st == CellState::kBridged;
+  }
+  [[nodiscard]] double lo(std::size_t s) const noexcept { return lo_[s]; }
+  [[nodiscard]] double hi(std::size_t s) const noexcept { return hi_[s]; }
+
+  /// Pending slots after the last refresh(), in slot order.
+  [[nodiscard]] const std::vector<std::uint32_t>& pending() const noexcept { return pending_; }
+  /// Replaces the pending list (the initialisation keeps the cells it could not reach).
+  void set_pending(std::vector<std::uint32_t> pending) { pending_ = std::move(pending); }
+  /// Marks an initialised pending cell as sampled: observed with own data, else bridged.
+  void set_initialised(std::size_t s, bool has_own_data) noexcept {
+    state_[s] = has_own_data ? CellState::kObserved : CellState::kBridged;
+  }
+
+  /// Slot s was emptied (a cell entered the window): unknown, no bounds.
+  void reset(std::size_t s) noexcept {
+    lo_[s] = kNaN;
+    hi_[s] = kNaN;
+    state_[s] = CellState::kUnknown;
+    ever_observed_[s] = 0U;
+  }
+
+  /// Records that the own data of the cells in `g` changed (or that they entered / left).
+  void mark_changed(const GlobalRect& g);
+  /// Records the cells that entered and left when the window moved from `before` to `after`
+  /// (its first cells): the symmetric difference of the two windows.
+  void mark_moved(const GlobalCell& before, const GlobalCell& after);
+
+  /// Recomputes bounds and states of every cell within R of a changed one (see the file comment)
+  /// and applies the transitions to `chains`. No-op when nothing changed.
+  void refresh(const CellHistograms& hist,
+               const RollingWindow& window,
+               CellChains& chains,
+               detail::Workers& workers);
+
+  [[nodiscard]] std::size_t memory_bytes() const noexcept;
+
+ private:
+  static constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  /// A rectangle of LOCAL cells [c0, c1) x [r0, r1).
+  struct LocalRect {
+    std::size_t c0 = 0, c1 = 0, r0 = 0, r1 = 0;
+    [[nodiscard]] std::size_t size() const noexcept { return (c1 - c0) * (r1 - r0); }
+  };
+  /// Per-participant scratch: newly pending slots and the filter buffers.
+  struct Scratch {
+    std::vector<std::uint32_t> list;
+    std::vector<std::int32_t> g, h;
+  };
+
+  void refresh_region(const LocalRect& q,
+                      const CellHistograms& hist,
+                      const RollingWindow& window,
+                      CellChains& chains,
+                      detail::Workers& workers,
+                      std::vector<std::uint32_t>& pending);
+  /// Classifies local row r, columns [c0, c1), from the filtered bin ranges (local order);
+  /// appends newly pending slots.
+  void classify_row(std::size_t r,
+                    std::size_t c0,
+                    std::size_t c1,
+                    const CellHistograms& hist,
+                    const RollingWindow& window,
+                    CellChains& chains,
+                    std::vector<std::uint32_t>& pending);
+
+  GroundGridParams params_;
+  std::vector<double> lo_;  ///< Bounds [m] (NaN for an unknown cell).
+  std::vector<double> hi_;
+  std::vector<CellState> state_;
+  std::vector<std::uint8_t> ever_observed_;  ///< Had own data since it entered the window.
+  std::vector<std::uint32_t> pending_;       ///< Pending slots, slot order.
+
+  bool dirty_ = true;  ///< Something changed since the last refresh().
+  /// Cells whose own data changed since the last refresh() (global rectangles).
+  std::vector<GlobalRect> changed_;
+  bool changed_all_ = true;  ///< Recompute every cell (first refresh, big jumps, many changes).
+
+  // refresh() scratch (local order, rows x cols) and per-participant buffers.
+  std::vector<LocalRect> regions_;
+  std::vector<std::uint32_t> pending_next_;
+  std::vector<std::int32_t> local_min_, local_max_, min_a_, max_a_, min_b_, max_b_, tmp_;
+  std::vector<Scratch> scratch_;
+};
+
+// ---- definitions ------------------------------------------------------------------------
+
+inline void CellStates::mark_changed(const GlobalRect& g) {
+  dirty_ = true;
+  if (changed_all_ || g.empty()) return;
+  constexpr std::size_t kMaxRects = 16;  // beyond: one full refresh is simpler and as fast
+  if (changed_.size() >= kMaxRects) {
+    changed_all_ = true;
+    changed_.clear();
+    return;
+  }
+  changed_.push_back(g);
+}
+
+inline void CellStates::mark_moved(const GlobalCell& before, const GlobalCell& after) {
+  dirty_ = true;
+  const std::int64_t cols = params_.cols;
+  const std::int64_t rows = params_.rows;
+  const std::int64_t dx = after.col - before.col;
+  const std::int64_t dy = after.row - before.row;
+  if (std::abs(dx) >= cols || std::abs(dy) >= rows) {
+    changed_all_ = true;
+    return;
+  }
+  for (int k = 0; k < 2; ++k) {
+    const GlobalCell& f = k == 0 ? before : after;  // this window
+    const GlobalCell& o = k == 0 ? after : before;  // the other one
+    if (dx != 0) {                                  // f's columns outside o
+      const std::int64_t c0 = f.col < o.col ? f.col : o.col + cols;
+      const std::int64_t c1 = f.col < o.col ? o.col : f.col + cols;
+      mark_changed({c0, c1, f.row, f.row + rows});
+    }
+    if (dy != 0) {  // f's rows outside o
+      const std::int64_t r0 = f.row < o.row ? f.row : o.row + rows;
+      const std::int64_t r1 = f.row < o.row ? o.row : f.row + rows;
+      mark_changed({f.col, f.col + cols, r0, r1});
+    }
+  }
+}
+
+inline void CellStates::refresh(const CellHistograms& hist,
+                                const RollingWindow& window,
+                                CellChains& chains,
+                                detail::Workers& workers) {
+  if (!dirty_) return;
+  const auto cols = static_cast<std::size_t>(params_.cols);
+  const auto rows = static_cast<std::size_t>(params_.rows);
+  const std::size_t n = cols * rows;
+  for (std::vector<std::int32_t>* v :
+       {&local_min_, &local_max_, &min_a_, &max_a_, &min_b_, &max_b_, &tmp_}) {
+    v->resize(n);
+  }
+  const auto radius =
+      static_cast<std::int64_t>(std::max(params_.bound_radius, params_.bridge_radius));
+  std::vector<LocalRect>& regions = regions_;
+  regions.clear();
+  std::size_t area = 0;
+  if (!changed_all_) {
+    const GlobalCell f = window.first_cell();
+    for (const GlobalRect& g : changed_) {
+      const std::int64_t c0 = std::max<std::int64_t>(g.c0 - radius - f.col, 0);
+      const std::int64_t c1 = std::min<std::int64_t>(g.c1 + radius - f.col, params_.cols);
+      const std::int64_t r0 = std::max<std::int64_t>(g.r0 - radius - f.row, 0);
+      const std::int64_t r1 = std::min<std::int64_t>(g.r1 + radius - f.row, params_.rows);
+      if (c0 >= c1 || r0 >= r1) continue;
+      regions.push_back({static_cast<std::size_t>(c0), static_cast<std::size_t>(c1),
+                         static_cast<std::size_t>(r0), static_cast<std::size_t>(r1)});
+      area += regions.back().size();
+    }
+  }
+  if (changed_all_ || area >= n / 2) regions.assign(1, LocalRect{0, cols, 0, rows});
+  std::vector<std::uint32_t>& pending = pending_next_;
+  pending.clear();
+  if (regions.size() == 1 && regions.front().size() == n) {
+    pending_.clear();  // every cell is reclassified
+  } else {
+    for (const std::uint32_t sl : pending_) {  // keep the still-pending ones from before
+      if (state_[sl] == CellState::kPending) pending.push_back(sl);
+    }
+  }
+  for (const LocalRect& q : regions) refresh_region(q, hist, window, chains, workers, pending);
+  // A cell in several regions is listed once; the order does not matter (initialisation is a
+  // Jacobi pass per stage), so the slot order is used.
+  std::sort(pending.begin(), pending.end());
+  pending.erase(std::unique(pending.begin(), pending.end()), pending.end());
+  pending_.swap(pending);
+  changed_.clear();
+  changed_all_ = false;
+  dirty_ = false;
+}
+
+inline void CellStates::refresh_region(const LocalRect& q,
+                                       const CellHistograms& hist,
+                                       const RollingWindow& window,
+                                       CellChains& chains,
+                                       detail::Workers& workers,
+                                       std::vector<std::uint32_t>& pending) {
+  const auto cols = static_cast<std::size_t>(params_.cols);
+  const auto rows = static_cast<std::size_t>(params_.rows);
+  constexpr std::int32_t kMax = std::numeric_limits<std::int32_t>::max();
+  constexpr std::int32_t kMin = std::numeric_limits<std::int32_t>::min();
+  const auto radius =
+      static_cast<std::size_t>(std::max(params_.bound_radius, params_.bridge_radius));
+  // Input region: q dilated by the radius, within the window (whose edges are real edges).
+  const std::size_t ic0 = q.c0 > radius ? q.c0 - radius : 0;
+  const std::size_t ic1 = std::min(q.c1 + radius, cols);
+  const std::size_t ir0 = q.r0 > radius ? q.r0 - radius : 0;
+  const std::size_t ir1 = std::min(q.r1 + radius, rows);
+  const std::vector<std::int32_t>& own_min = hist.min_bins();
+  const std::vector<std::int32_t>& own_max = hist.max_bins();
+  workers.for_each(ir1 - ir0, [&](std::size_t k) {
+    const std::size_t r = ir0 + k;
+    const std::size_t base = window.row_slot_base(r);
+    for (std::size_t c = ic0; c < ic1; ++c) {
+      const std::size_t s = base + window.col_slot_offset(c);
+      local_min_[r * cols + c] = own_min[s];
+      local_max_[r * cols + c] = own_max[s];
+    }
+  });
+  const auto min_op = [](std::int32_t a, std::int32_t b) {
+    return a < b ? a : b;
+  };
+  const auto max_op = [](std::int32_t a, std::int32_t b) {
+    return a > b ? a : b;
+  };
+  // Separable box filters: the row pass over the input rows and columns into tmp_ (valid in
+  // q's columns), then the column pass over q's columns (valid in q's rows), each in parallel.
+  const auto filter = [&](const std::vector<std::int32_t>& in, std::size_t r_filter,
+                          std::int32_t identity, auto op, std::vector<std::int32_t>& out) {
+    workers.for_ranges(ir1 - ir0, [&](std::size_t b, std::size_t e, int t) {
+      Scratch& sc = scratch_[static_cast<std::size_t>(t)];
+      for (std::size_t r = ir0 + b; r < ir0 + e; ++r) {
+        detail::line_filter(in.data() + r * cols + ic0, 1, tmp_.data() + r * cols + ic0, 1,
+                            ic1 - ic0, r_filter, identity, op, sc.g, sc.h);
+      }
+    });
+    workers.for_ranges(q.c1 - q.c0, [&](std::size_t b, std::size_t e, int t) {
+      Scratch& sc = scratch_[static_cast<std::size_t>(t)];
+      for (std::size_t c = q.c0 + b; c < q.c0 + e; ++c) {
+        detail::line_filter(tmp_.data() + ir0 * cols + c, cols, out.data() + ir0 * cols + c, cols,
+                            ir1 - ir0, r_filter, identity, op, sc.g, sc.h);
+      }
+    });
+  };
+  const auto ra = static_cast<std::size_t>(params_.bound_radius);
+  const auto rb = static_cast<std::size_t>(params_.bridge_radius);
+  filter(local_min_, ra, kMax, min_op, min_a_);
+  filter(local_max_, ra, kMin, max_op, max_a_);
+  filter(local_min_, rb, kMax, min_op, min_b_);
+  filter(local_max_, rb, kMin, max_op, max_b_);
+
+  workers.for_ranges(q.r1 - q.r0, [&](std::size_t b, std::size_t e, int t) {
+    std::vector<std::uint32_t>& list = scratch_[static_cast<std::size_t>(t)].list;
+    list.clear();
+    for (std::size_t r = q.r0 + b; r < q.r0 + e; ++r) {
+      classify_row(r, q.c0, q.c1, hist, window, chains, list);
+    }
+  });
+  for (const Scratch& sc : scratch_) pending.insert(pending.end(), sc.list.begin(), sc.list.end());
+}
+
+inline void CellStates::classify_row(std::size_t r,
+                                     std::size_t c0,
+                                     std::size_t c1,
+                                     const CellHistograms& hist,
+                                     const RollingWindow& window,
+                                     CellChains& chains,
+                                     std::vector<std::uint32_t>& pending) {
+  constexpr std::int32_t kMax = std::numeric_limits<std::int32_t>::max();
+  const auto cols = static_cast<std::size_t>(params_.cols);
+  const double bin = params_.bin_size;
+  const std::size_t base = window.row_slot_base(r);
+  for (std::size_t c = c0; c < c1; ++c) {
+    const std::size_t li = r * cols + c;
+    const std::size_t s = base + window.col_slot_offset(c);
+    const bool own = !hist.empty(s);
+    const bool support = min_b_[li] != kMax;
+    const CellState st = state_[s];
+    const bool ever = ever_observed_[s] != 0U;
+    double lo = lo_[s];
+    double hi = hi_[s];
+    if (own) {
+      lo = static_cast<double>(min_a_[li]) * bin - params_.bound_below;
+      hi = static_cast<double>(max_a_[li] + 1) * bin + params_.bound_above;
+    } else if (support) {
+      lo = static_cast<double>(min_b_[li]) * bin - params_.bound_below;
+      hi = static_cast<double>(max_b_[li] + 1) * bin + params_.bound_above;
+    }
+    CellState next = CellState::kUnknown;
+    if (own) {
+      next = (st == CellState::kObserved || (st == CellState::kFrozen && ever))
+                 ? CellState::kObserved
+                 : CellState::kPending;
+      ever_observed_[s] = 1U;
+    } else if (support) {
+      if (st == CellState::kObserved) {
+        next = CellState::kFrozen;  // its own data expired
+      } else if (st == CellState::kBridged) {
+        next = CellState::kBridged;
+      } else if (st == CellState::kFrozen) {
+        next = ever ? CellState::kFrozen : CellState::kBridged;
+      } else {
+        next = CellState::kPending;
+      }
+    } else {
+      next = has_state(s) ? CellState::kFrozen : CellState::kUnknown;
+    }
+
+    if (next == CellState::kFrozen) {
+      if (st != CellState::kFrozen && chains.samples[s] > 0U) chains.h[s] = chains.mean[s];
+    } else if (next == CellState::kObserved || next == CellState::kBridged) {
+      lo_[s] = lo;
+      hi_[s] = hi;
+      if (chains.h[s] < lo || chains.h[s] > hi) {
+        chains.h[s] = std::clamp(chains.h[s], lo, hi);
+        chains.data_valid[s] = 0U;
+      }
+    } else if (next == CellState::kPending) {
+      lo_[s] = lo;
+      hi_[s] = hi;
+      chains.h[s] = kNaN;
+      chains.data_valid[s] = 0U;
+      pending.push_back(static_cast<std::uint32_t>(s));
+    } else {
+      chains.h[s] = kNaN;
+      lo_[s] = kNaN;
+      hi_[s] = kNaN;
+    }
+    state_[s] = next;
+  }
+}
+
+inline std::size_t CellStates::memory_bytes() const noexcept {
+  const auto bytes = [](const auto& v) {
+    return v.capacity() * sizeof(v[0]);
+  };
+  std::size_t total = bytes(lo_) + bytes(hi_) + bytes(state_) + bytes(ever_observed_) +
+                      bytes(pending_) + bytes(changed_) + bytes(regions_) + bytes(pending_next_) +
+                      bytes(local_min_) + bytes(local_max_) + bytes(min_a_) + bytes(max_a_) +
+                      bytes(min_b_) + bytes(max_b_) + bytes(tmp_) + bytes(scratch_);
+  for (const Scratch& sc : scratch_) total += bytes(sc.list) + bytes(sc.g) + bytes(sc.h);
+  return total;
+}
+
+}  // namespace undergrowth
