@@ -51,7 +51,12 @@ class CellHistograms {
         max_bin_(cells, kEmptyMax),
         generation_(cells, 0U),
         dirty_flag_(cells, 0U),
-        thread_dirty_(static_cast<std::size_t>(params.threads)) {
+        total_(cells, 0.0),
+        run_min_(cells, kEmptyMin),
+        run_max_(cells, kEmptyMax),
+        exactness_(cells, 0U),
+        scratch_(static_cast<std::size_t>(params.threads)),
+        index_(cells) {
     if (params.horizon_frames > 0) ring_.resize(static_cast<std::size_t>(params.horizon_frames));
   }
 
@@ -65,6 +70,11 @@ class CellHistograms {
     factor_[s] = 0.0;
     min_bin_[s] = kEmptyMin;
     max_bin_[s] = kEmptyMax;
+    total_[s] = 0.0;
+    run_min_[s] = kEmptyMin;
+    run_max_[s] = kEmptyMax;
+    exactness_[s] = 0U;
+    index_[s].pos.clear();  // keeps its capacity
     ++generation_[s];
   }
 
@@ -118,17 +128,51 @@ class CellHistograms {
     float weight;
   };
 
-  void add_point(std::size_t s, std::int32_t bin, float weight, std::vector<std::uint32_t>& dirty);
-  void remove_point(std::size_t s,
-                    std::int32_t bin,
-                    float weight,
-                    std::vector<std::uint32_t>& dirty);
+  /// Per-participant scratch: the slots it changed.
+  struct Scratch {
+    std::vector<std::uint32_t> dirty;
+  };
+  static constexpr std::uint32_t kNone = 0xFFFFFFFFU;
+  /// A cell's entry index: position of the entry of bin base + j at pos[j] (kNoEntry when
+  /// none), over a span of at most kMaxSpan bins; entries outside the span (rare: outliers far
+  /// from the cell's other heights) are found by a linear search.
+  struct BinIndex {
+    std::int32_t base = 0;
+    std::vector<std::uint16_t> pos;
+  };
+  static constexpr std::uint16_t kNoEntry = 0xFFFFU;
+  static constexpr std::int64_t kMaxSpan = 512;
+  static constexpr std::int64_t kSpanMargin = 8;  ///< Bins added on each side when the span grows.
+
+  /// Entry position of `bin` in slot s (kNone when absent); grows the index to cover `bin` when
+  /// the span allows.
+  std::uint32_t find_entry(std::size_t s, std::int32_t bin);
+  /// The index cell of `bin` in slot s, or nullptr outside its span.
+  std::uint16_t* index_of(std::size_t s, std::int32_t bin) noexcept {
+    BinIndex& x = index_[s];
+    const std::int64_t j = static_cast<std::int64_t>(bin) - x.base;
+    return j >= 0 && j < static_cast<std::int64_t>(x.pos.size())
+               ? &x.pos[static_cast<std::size_t>(j)]
+               : nullptr;
+  }
+
   void mark_dirty(std::size_t s, std::vector<std::uint32_t>& dirty) {
     if (dirty_flag_[s] == 0U) {
       dirty_flag_[s] = 1U;
       dirty.push_back(static_cast<std::uint32_t>(s));
     }
   }
+
+  /// Applies to slot s the removal of `n_out` expired records and then the addition of `n_in`
+  /// points (bins, weights), in that order: entries found through the dense index, appended
+  /// when new, swapped with the last when emptied (the same result as a linear search).
+  void update_cell(std::size_t s,
+                   const FrameRecord* out,
+                   std::size_t n_out,
+                   const std::int32_t* bins,
+                   const float* weights,
+                   std::size_t n_in,
+                   Scratch& sc);
 
   double bin_size_;
   DataWeighting weighting_;
@@ -140,9 +184,19 @@ class CellHistograms {
   std::vector<std::int32_t> min_bin_, max_bin_;
   std::vector<std::uint32_t> generation_;  ///< Bumped on reset (invalidates frame records).
   std::vector<std::uint8_t> dirty_flag_;   ///< Listed in dirty_ (or a participant's list).
-  std::vector<std::uint32_t> dirty_;       ///< Slots changed since the last update_dirty().
-  std::vector<std::uint32_t> changed_;     ///< The last update_dirty()'s slots.
-  std::vector<std::vector<std::uint32_t>> thread_dirty_;
+  // Running summaries kept by update_cell(), published by update_dirty(). While every weight a
+  // cell received is an integer <= 2^24 (kExact unset below), every entry weight and every sum
+  // of them is an exact integer, so the running total equals the sum in any order: update_dirty()
+  // then takes it in O(1) instead of summing the entries (same bits).
+  std::vector<double> total_;
+  std::vector<std::int32_t> run_min_, run_max_;
+  std::vector<std::uint8_t> exactness_;             ///< kInexact | kRescanRange bits.
+  static constexpr std::uint8_t kInexact = 1U;      ///< A non-integer (or huge) weight was added.
+  static constexpr std::uint8_t kRescanRange = 2U;  ///< An extreme bin emptied: rescan min/max.
+  std::vector<std::uint32_t> dirty_;    ///< Slots changed since the last update_dirty().
+  std::vector<std::uint32_t> changed_;  ///< The last update_dirty()'s slots.
+  std::vector<Scratch> scratch_;
+  std::vector<BinIndex> index_;  ///< Per slot.
 
   std::vector<std::vector<FrameRecord>> ring_;  ///< horizon_frames frames (if > 0).
   std::size_t ring_head_ = 0;                   ///< Oldest frame.
@@ -154,44 +208,93 @@ class CellHistograms {
   std::vector<float> point_weight_;
   std::vector<std::uint32_t> slot_start_;
   std::vector<std::uint32_t> range_total_;  ///< Points per participant's slot range (prefix).
-  std::vector<std::uint32_t> order_;
+  std::vector<std::int32_t> sorted_bin_;    ///< The binned points' bins and weights by slot.
+  std::vector<float> sorted_weight_;
 };
 
 // ---- definitions ------------------------------------------------------------------------
 
-inline void CellHistograms::add_point(std::size_t s,
-                                      std::int32_t bin,
-                                      float weight,
-                                      std::vector<std::uint32_t>& dirty) {
-  std::vector<detail::HistogramEntry>& entries = hist_[s];
-  for (detail::HistogramEntry& e : entries) {
-    if (e.bin == bin) {
-      ++e.count;
-      e.weight += static_cast<double>(weight);
-      mark_dirty(s, dirty);
-      return;
+inline std::uint32_t CellHistograms::find_entry(std::size_t s, std::int32_t bin) {
+  const std::vector<detail::HistogramEntry>& entries = hist_[s];
+  if (const std::uint16_t* p = index_of(s, bin)) return *p == kNoEntry ? kNone : *p;
+  // Outside the span: grow it to cover `bin` if it stays within kMaxSpan, and rebuild.
+  BinIndex& x = index_[s];
+  const std::int64_t b = bin;
+  const std::int64_t lo =
+      x.pos.empty() ? b - kSpanMargin : std::min<std::int64_t>(x.base, b - kSpanMargin);
+  const std::int64_t hi =
+      x.pos.empty() ? b + kSpanMargin + 1
+                    : std::max<std::int64_t>(x.base + static_cast<std::int64_t>(x.pos.size()),
+                                             b + kSpanMargin + 1);
+  if (hi - lo <= kMaxSpan && entries.size() < kNoEntry &&
+      lo > std::numeric_limits<std::int32_t>::min() / 2 &&
+      hi < std::numeric_limits<std::int32_t>::max() / 2) {
+    x.base = static_cast<std::int32_t>(lo);
+    x.pos.assign(static_cast<std::size_t>(hi - lo), kNoEntry);
+    std::uint32_t found = kNone;
+    for (std::size_t i = 0; i < entries.size(); ++i) {
+      if (std::uint16_t* p = index_of(s, entries[i].bin)) *p = static_cast<std::uint16_t>(i);
+      if (entries[i].bin == bin) found = static_cast<std::uint32_t>(i);
     }
+    return found;
   }
-  entries.push_back({bin, 1U, static_cast<double>(weight)});
-  mark_dirty(s, dirty);
+  for (std::size_t i = 0; i < entries.size(); ++i) {
+    if (entries[i].bin == bin) return static_cast<std::uint32_t>(i);
+  }
+  return kNone;
 }
 
-inline void CellHistograms::remove_point(std::size_t s,
-                                         std::int32_t bin,
-                                         float weight,
-                                         std::vector<std::uint32_t>& dirty) {
+inline void CellHistograms::update_cell(std::size_t s,
+                                        const FrameRecord* out,
+                                        std::size_t n_out,
+                                        const std::int32_t* bins,
+                                        const float* weights,
+                                        std::size_t n_in,
+                                        Scratch& sc) {
   std::vector<detail::HistogramEntry>& entries = hist_[s];
-  for (std::size_t i = 0; i < entries.size(); ++i) {
-    if (entries[i].bin != bin) continue;
-    if (--entries[i].count == 0U) {
-      entries[i] = entries.back();
-      entries.pop_back();
-    } else {
-      entries[i].weight -= static_cast<double>(weight);
+  // Invariant of index_[s]: every entry whose bin is inside the span has its position there.
+  const auto set_index = [&](std::int32_t bin, std::size_t i) {
+    if (i >= kNoEntry) {
+      index_[s].pos.clear();  // positions no longer fit: linear search from now on
+    } else if (std::uint16_t* p = index_of(s, bin)) {
+      *p = static_cast<std::uint16_t>(i);
     }
-    mark_dirty(s, dirty);
-    return;
+  };
+  bool changed = false;
+  for (std::size_t k = 0; k < n_out; ++k) {
+    if (generation_[s] != out[k].generation) continue;  // the cell was reset since
+    const std::uint32_t i = find_entry(s, out[k].bin);
+    if (i == kNone) continue;
+    changed = true;
+    detail::HistogramEntry& e = entries[i];
+    total_[s] -= static_cast<double>(out[k].weight);
+    if (--e.count == 0U) {
+      if (e.bin == run_min_[s] || e.bin == run_max_[s]) exactness_[s] |= kRescanRange;
+      if (std::uint16_t* p = index_of(s, e.bin)) *p = kNoEntry;
+      e = entries.back();  // the last entry takes its place
+      entries.pop_back();
+      if (i < entries.size()) set_index(e.bin, i);
+    } else {
+      e.weight -= static_cast<double>(out[k].weight);
+    }
   }
+  for (std::size_t k = 0; k < n_in; ++k) {
+    changed = true;
+    const auto w = static_cast<double>(weights[k]);
+    if (!(w <= 16777216.0 && w == std::floor(w))) exactness_[s] |= kInexact;
+    total_[s] += w;
+    run_min_[s] = std::min(run_min_[s], bins[k]);
+    run_max_[s] = std::max(run_max_[s], bins[k]);
+    const std::uint32_t i = find_entry(s, bins[k]);
+    if (i != kNone) {
+      ++entries[i].count;
+      entries[i].weight += w;
+    } else {
+      entries.push_back({bins[k], 1U, w});
+      set_index(bins[k], entries.size() - 1);
+    }
+  }
+  if (changed) mark_dirty(s, sc.dirty);
 }
 
 template <typename Source>
@@ -251,14 +354,19 @@ std::size_t CellHistograms::add_frame(const Source& world_points,
   });
   for (std::size_t t = 0; t < parts; ++t) range_total_[t + 1] += range_total_[t];
   const std::size_t binned = range_total_[parts];
-  order_.resize(binned);
+  sorted_bin_.resize(binned);
+  sorted_weight_.resize(binned);
   workers.for_ranges(cells, [&](std::size_t s0, std::size_t s1, int t) {
     const std::uint32_t offset = range_total_[static_cast<std::size_t>(t)];
     // slot_start_[s + 1] holds the relative start of slot s: used as its cursor, it ends as the
     // relative end of s = the start of s + 1; then the range's starts are made absolute.
     for (std::size_t i = 0; i < n; ++i) {
       const std::uint32_t s = point_slot_[i];
-      if (s >= s0 && s < s1) order_[offset + slot_start_[s + 1]++] = static_cast<std::uint32_t>(i);
+      if (s >= s0 && s < s1) {
+        const std::uint32_t k = offset + slot_start_[s + 1]++;
+        sorted_bin_[k] = point_bin_[i];
+        sorted_weight_[k] = point_weight_[i];
+      }
     }
     for (std::size_t s = s0 + 1; s <= s1; ++s) slot_start_[s] += offset;
     if (t == 0) slot_start_[0] = 0U;
@@ -285,27 +393,41 @@ std::size_t CellHistograms::add_frame(const Source& world_points,
   }
   if (records != nullptr) records->resize(binned);
   workers.for_ranges(cells, [&](std::size_t s0, std::size_t s1, int t) {
-    std::vector<std::uint32_t>& dirty = thread_dirty_[static_cast<std::size_t>(t)];
-    dirty.clear();
+    Scratch& sc = scratch_[static_cast<std::size_t>(t)];
+    sc.dirty.clear();
+    const FrameRecord* out = nullptr;
+    const FrameRecord* out_end = nullptr;
     if (expired != nullptr) {
       const auto by_slot = [](const FrameRecord& r, std::size_t s) {
         return r.slot < s;
       };
       const auto b = std::lower_bound(expired->begin(), expired->end(), s0, by_slot);
       const auto e = std::lower_bound(b, expired->end(), s1, by_slot);
-      for (auto r = b; r != e; ++r) {
-        if (generation_[r->slot] == r->generation) remove_point(r->slot, r->bin, r->weight, dirty);
+      out = expired->data() + (b - expired->begin());
+      out_end = expired->data() + (e - expired->begin());
+    }
+    constexpr std::size_t kAhead = 4;  // cells whose blocks are prefetched ahead of use
+    for (std::size_t s = s0; s < s1; ++s) {
+      if (s + kAhead < s1) {
+        detail::prefetch(hist_[s + kAhead].data());
+        detail::prefetch(index_[s + kAhead].pos.data());
+      }
+      const FrameRecord* o = out;
+      while (out != out_end && out->slot == s) ++out;
+      const std::size_t k0 = slot_start_[s];
+      const std::size_t k1 = slot_start_[s + 1];
+      if (o == out && k0 == k1) continue;
+      update_cell(s, o, static_cast<std::size_t>(out - o), sorted_bin_.data() + k0,
+                  sorted_weight_.data() + k0, k1 - k0, sc);
+      if (records != nullptr) {
+        const std::uint32_t gen = generation_[s];
+        for (std::size_t k = k0; k < k1; ++k) {
+          (*records)[k] = {static_cast<std::uint32_t>(s), gen, sorted_bin_[k], sorted_weight_[k]};
+        }
       }
     }
-    for (std::size_t k = slot_start_[s0]; k < slot_start_[s1]; ++k) {
-      const std::uint32_t i = order_[k];
-      const std::uint32_t s = point_slot_[i];
-      add_point(s, point_bin_[i], point_weight_[i], dirty);
-      if (records != nullptr) (*records)[k] = {s, generation_[s], point_bin_[i], point_weight_[i]};
-    }
   });
-  for (const std::vector<std::uint32_t>& d : thread_dirty_)
-    dirty_.insert(dirty_.end(), d.begin(), d.end());
+  for (const Scratch& sc : scratch_) dirty_.insert(dirty_.end(), sc.dirty.begin(), sc.dirty.end());
   return binned;
 }
 
@@ -314,18 +436,31 @@ inline const std::vector<std::uint32_t>& CellHistograms::update_dirty(const Roll
                                                                       GlobalRect& changed_box) {
   workers.for_each(dirty_.size(), [&](std::size_t k) {
     const std::uint32_t s = dirty_[k];
-    double w = 0.0;
-    std::int32_t lo = kEmptyMin;
-    std::int32_t hi = kEmptyMax;
-    for (const detail::HistogramEntry& e : hist_[s]) {
-      w += e.weight;
-      lo = std::min(lo, e.bin);
-      hi = std::max(hi, e.bin);
+    const std::vector<detail::HistogramEntry>& entries = hist_[s];
+    if (entries.empty()) {  // every point expired: start afresh
+      total_[s] = 0.0;
+      run_min_[s] = kEmptyMin;
+      run_max_[s] = kEmptyMax;
+      exactness_[s] = 0U;
     }
-    weight_[s] = w;
-    min_bin_[s] = lo;
-    max_bin_[s] = hi;
-    factor_[s] = hist_[s].empty() ? 0.0 : data_weight(weighting_, w, tempering_count_);
+    if ((exactness_[s] & kRescanRange) != 0U || (exactness_[s] & kInexact) != 0U) {
+      double w = 0.0;
+      std::int32_t lo = kEmptyMin;
+      std::int32_t hi = kEmptyMax;
+      for (const detail::HistogramEntry& e : entries) {
+        w += e.weight;
+        lo = std::min(lo, e.bin);
+        hi = std::max(hi, e.bin);
+      }
+      run_min_[s] = lo;
+      run_max_[s] = hi;
+      exactness_[s] = static_cast<std::uint8_t>(exactness_[s] & ~kRescanRange);
+      if ((exactness_[s] & kInexact) != 0U) total_[s] = w;  // the sum in entry order
+    }
+    weight_[s] = total_[s];
+    min_bin_[s] = run_min_[s];
+    max_bin_[s] = run_max_[s];
+    factor_[s] = entries.empty() ? 0.0 : data_weight(weighting_, total_[s], tempering_count_);
     dirty_flag_[s] = 0U;
   });
   changed_box = GlobalRect{};
@@ -352,10 +487,13 @@ inline std::size_t CellHistograms::memory_bytes() const noexcept {
   };
   std::size_t total = bytes(hist_) + bytes(weight_) + bytes(factor_) + bytes(min_bin_) +
                       bytes(max_bin_) + bytes(generation_) + bytes(dirty_flag_) + bytes(dirty_) +
-                      bytes(changed_) + bytes(thread_dirty_) + bytes(ring_) + bytes(point_slot_) +
+                      bytes(changed_) + bytes(scratch_) + bytes(ring_) + bytes(point_slot_) +
                       bytes(point_bin_) + bytes(point_weight_) + bytes(slot_start_) +
-                      bytes(range_total_) + bytes(order_);
-  for (const auto& d : thread_dirty_) total += bytes(d);
+                      bytes(range_total_) + bytes(sorted_bin_) + bytes(sorted_weight_) +
+                      bytes(total_) + bytes(run_min_) + bytes(run_max_) + bytes(exactness_);
+  for (const Scratch& sc : scratch_) total += bytes(sc.dirty);
+  total += bytes(index_);
+  for (const BinIndex& x : index_) total += bytes(x.pos);
   for (const auto& e : hist_) total += bytes(e);
   for (const auto& f : ring_) total += bytes(f);
   return total;
