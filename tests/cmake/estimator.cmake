@@ -5,6 +5,12 @@ undergrowth_add_test(model_test
   unit/height_model_test.cpp
   unit/wheel_contact_model_builder_test.cpp
   unit/online_estimator_test.cpp)
-# GroundGrid and its Metropolis-within-Gibbs sampler (owner: sampler).
+# GroundGrid (the façade) and its parts: the conditional (Eq. 1-4), the histograms, the cell
+# states and bounds, the sampler, and the detail layer (random streams, filters, threads).
 undergrowth_add_test(ground_grid_test
-  unit/ground_grid_test.cpp)
+  unit/ground_grid_test.cpp
+  unit/ground_conditional_test.cpp
+  unit/cell_histograms_test.cpp
+  unit/cell_states_test.cpp
+  unit/ground_sampler_test.cpp
+  unit/detail_test.cpp)

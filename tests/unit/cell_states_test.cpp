@@ -1,0 +1,193 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "undergrowth/ground/cell_states.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <cstring>
+#include <limits>
+#include <random>
+#include <stdexcept>
+#include <vector>
+
+#include <Eigen/Core>
+#include <catch2/catch.hpp>
+
+#include "support/ground_grid_helpers.hpp"
+#include "support/reference_sampler.hpp"
+#include "support/synthetic_terrain.hpp"
+#include "undergrowth/baselines.hpp"
+#include "undergrowth/traits/eigen.hpp"
+
+using undergrowth::CellState;
+using undergrowth::DataWeighting;
+using undergrowth::GroundGrid;
+using undergrowth::GroundGridParams;
+using undergrowth::HeightModel;
+using undergrowth::HeightModelParams;
+using undergrowth::Position2;
+
+using namespace undergrowth::testing;  // NOLINT(google-build-using-namespace): test helpers
+
+#include "undergrowth/ground_grid.hpp"
+
+TEST_CASE("A fully obscured patch is bridged from the surrounding ground; no data is NaN",
+          "[ground_grid]") {
+  std::mt19937_64 rng(6);
+  const HeightModel<> model = ground_model(0.01, 6);
+  GroundGridParams p = small_params(30, 5);
+  p.bridge_radius = 5;
+  p.sigma_g = 0.02;
+  GroundGrid<> grid(p);
+  Points pts;
+  for (int r = 0; r < 5; ++r) {
+    for (int c = 0; c < 30; ++c) {
+      if ((c >= 5 && c < 15) || c >= 20) continue;  // obscured patch 5..14; nothing beyond 19
+      add_cell_points(pts, c, r, p.resolution, 0.2, 10, [&] { return 0.01 * normal(rng); });
+    }
+  }
+  grid.add_frame(pts);
+  grid.initialise_new_cells(model);
+  run(grid, model, 300);
+  const undergrowth::Grid<float> h = grid.height();
+  const undergrowth::Grid<float> sd = grid.height_std();
+  for (int r = 0; r < 5; ++r) {
+    for (int c = 5; c < 15; ++c) {
+      const std::size_t s = slot(grid, c, r);
+      CHECK(grid.cell_state(s) == CellState::kBridged);
+      CHECK(h(r, c) == Approx(0.2).margin(0.05));  // bridged (the prior sags it a little) ...
+      CHECK(grid.bounds(s).lo < 0.2 - 0.25);       // ... not dropped to its bound
+      CHECK(std::isfinite(sd(r, c)));
+    }
+    for (int c = 20; c < 25; ++c) CHECK(grid.cell_state(slot(grid, c, r)) == CellState::kBridged);
+    for (int c = 25; c < 30; ++c) {
+      CHECK(grid.cell_state(slot(grid, c, r)) == CellState::kUnknown);
+      CHECK(std::isnan(h(r, c)));
+      CHECK(std::isnan(sd(r, c)));
+    }
+  }
+}
+
+TEST_CASE("Bounds and states equal brute force while scrolling, adding and expiring data",
+          "[ground_grid][oracle]") {
+  // The grid recomputes bounds and states only around the cells whose data changed (and the
+  // window's entering and leaving edges). After every update, every cell is checked against a
+  // brute-force scan of the histograms around it: own data <=> observed with bounds from the
+  // bound_radius neighbourhood; otherwise data within bridge_radius => bridged (those bounds) or
+  // frozen; none => unknown or frozen.
+  undergrowth::testing::SyntheticTerrain terrain;
+  std::mt19937_64 rng(23);
+  const HeightModel<> model = terrain.model(20000, rng);
+  for (const int threads : {1, 2}) {
+    GroundGridParams p = small_params(40, 31);
+    p.horizon_frames = 3;
+    p.bridge_radius = 3;
+    p.bound_radius = 1;
+    p.threads = threads;
+    GroundGrid<> grid(p, Position2(0.13, -0.21));
+    Position2 centre(2.0, 1.5);
+    int checked_cells = 0;
+    for (int u = 0; u < 40; ++u) {
+      // Small steps in any direction, now and then a jump of more than the window.
+      const double jump = uniform(rng, 0.0, 1.0) < 0.05 ? 6.0 : 0.35;
+      centre += Position2(uniform(rng, -jump, jump), uniform(rng, -jump, jump));
+      grid.center_on(centre);
+      // Points over a random sub-rectangle of the window (some frames empty).
+      const undergrowth::GridGeometry g = grid.geometry();
+      const double x0 = g.origin.x() + uniform(rng, 0.0, 0.8) * g.cols * g.resolution;
+      const double y0 = g.origin.y() + uniform(rng, 0.0, 0.8) * g.rows * g.resolution;
+      const double wx = uniform(rng, 0.2, 1.5);
+      const double wy = uniform(rng, 0.2, 1.5);
+      Points pts;
+      const int n = uniform(rng, 0.0, 1.0) < 0.1 ? 0 : 300;
+      for (int i = 0; i < n; ++i) {
+        const double x = x0 + wx * uniform(rng, 0.0, 1.0);
+        const double y = y0 + wy * uniform(rng, 0.0, 1.0);
+        pts.emplace_back(x, y, terrain.ground(x, y) + terrain.draw_offset(rng));
+      }
+      grid.add_frame(pts);
+      grid.resample(model);
+      const auto range_of = [&](int c, int r, int radius, std::int64_t& lo, std::int64_t& hi) {
+        lo = std::numeric_limits<std::int64_t>::max();
+        hi = std::numeric_limits<std::int64_t>::min();
+        for (int rr = std::max(r - radius, 0); rr <= std::min(r + radius, p.rows - 1); ++rr) {
+          for (int cc = std::max(c - radius, 0); cc <= std::min(c + radius, p.cols - 1); ++cc) {
+            for (const undergrowth::ObservationBin& b : grid.histogram(slot(grid, cc, rr))) {
+              lo = std::min(lo, b.bin);
+              hi = std::max(hi, b.bin);
+            }
+          }
+        }
+        return lo <= hi;
+      };
+      for (int r = 0; r < p.rows; ++r) {
+        for (int c = 0; c < p.cols; ++c) {
+          const std::size_t sl = slot(grid, c, r);
+          const CellState st = grid.cell_state(sl);
+          std::int64_t lo = 0;
+          std::int64_t hi = 0;
+          INFO("update " << u << " threads " << threads << " cell " << c << "," << r);
+          if (!grid.histogram(sl).empty()) {
+            REQUIRE(st == CellState::kObserved);
+            REQUIRE(range_of(c, r, p.bound_radius, lo, hi));
+          } else if (range_of(c, r, p.bridge_radius, lo, hi)) {
+            REQUIRE((st == CellState::kBridged || st == CellState::kFrozen));
+            if (st == CellState::kFrozen) continue;
+          } else {
+            REQUIRE((st == CellState::kUnknown || st == CellState::kFrozen));
+            continue;
+          }
+          const undergrowth::HeightBounds b = grid.bounds(sl);
+          REQUIRE(b.lo ==
+                  Approx(static_cast<double>(lo) * p.bin_size - p.bound_below).margin(1e-12));
+          REQUIRE(b.hi ==
+                  Approx(static_cast<double>(hi + 1) * p.bin_size + p.bound_above).margin(1e-12));
+          ++checked_cells;
+        }
+      }
+    }
+    CHECK(checked_cells > 5000);
+  }
+}
+
+TEST_CASE("Scrolling keeps each world cell's state and resets entered cells", "[ground_grid]") {
+  undergrowth::testing::SyntheticTerrain terrain;
+  std::mt19937_64 rng(9);
+  const HeightModel<> model = terrain.model(20000, rng);
+  GroundGridParams p = small_params(12, 10);
+  p.sweeps_per_update = 5;
+  GroundGrid<> grid(p);
+  grid.center_on(Position2(1.0, 1.0));
+  grid.add_frame(terrain.frame(grid.geometry(), 3000, rng));
+  grid.initialise_new_cells(model);
+  grid.resample(model);
+  const undergrowth::GridGeometry g0 = grid.geometry();
+  const undergrowth::Grid<float> h0 = grid.height();
+  const undergrowth::Grid<float> s0 = grid.height_std();
+  grid.center_on(Position2(1.33, 0.85));  // +3 columns, -2 rows
+  const undergrowth::GridGeometry g1 = grid.geometry();
+  CHECK(g1.origin.x() == Approx(g0.origin.x() + 0.3));
+  CHECK(g1.origin.y() == Approx(g0.origin.y() - 0.2));
+  const undergrowth::Grid<float> h1 = grid.height();
+  const undergrowth::Grid<float> s1 = grid.height_std();
+  int kept = 0;
+  for (int r = 0; r < g1.rows; ++r) {
+    for (int c = 0; c < g1.cols; ++c) {
+      const std::optional<undergrowth::CellIndex> old = g0.cell_of(g1.cell_center({c, r}));
+      if (old) {
+        CHECK(std::memcmp(&h1(r, c), &h0.at(*old), sizeof(float)) == 0);
+        CHECK(std::memcmp(&s1(r, c), &s0.at(*old), sizeof(float)) == 0);
+        ++kept;
+      } else {
+        CHECK(std::isnan(h1(r, c)));
+        CHECK(grid.observation_count()(r, c) == 0.0F);
+      }
+    }
+  }
+  CHECK(kept == (12 - 3) * (10 - 2));
+  // Sampling goes on after the scroll.
+  grid.add_frame(terrain.frame(grid.geometry(), 3000, rng));
+  CHECK(grid.initialise_new_cells(model) == static_cast<std::size_t>(12 * 10 - kept));
+  CHECK(grid.resample(model) == 5);
+}

@@ -1,0 +1,176 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <cstring>
+#include <limits>
+#include <random>
+#include <stdexcept>
+#include <vector>
+
+#include <Eigen/Core>
+#include <catch2/catch.hpp>
+
+#include "support/ground_grid_helpers.hpp"
+#include "support/reference_sampler.hpp"
+#include "support/synthetic_terrain.hpp"
+#include "undergrowth/baselines.hpp"
+#include "undergrowth/detail/workers.hpp"
+#include "undergrowth/traits/eigen.hpp"
+
+using undergrowth::CellState;
+using undergrowth::DataWeighting;
+using undergrowth::GroundGrid;
+using undergrowth::GroundGridParams;
+using undergrowth::HeightModel;
+using undergrowth::HeightModelParams;
+using undergrowth::Position2;
+
+using namespace undergrowth::testing;  // NOLINT(google-build-using-namespace): test helpers
+
+#include "undergrowth/ground_grid.hpp"
+
+TEST_CASE("Portable log and exp match the standard library", "[ground_grid][detail]") {
+  std::mt19937_64 rng(1);
+  for (int i = 0; i < 20000; ++i) {
+    const double x = std::exp(uniform(rng, -700.0, 700.0));
+    CHECK(undergrowth::detail::portable_log(x) == Approx(std::log(x)).epsilon(1e-14).margin(1e-15));
+    const double y = uniform(rng, -700.0, 700.0);
+    CHECK(undergrowth::detail::portable_exp(y) == Approx(std::exp(y)).epsilon(1e-14));
+  }
+  CHECK(undergrowth::detail::portable_log(1.0) == 0.0);
+  CHECK(undergrowth::detail::portable_log(0.0) == -std::numeric_limits<double>::infinity());
+  CHECK(std::isnan(undergrowth::detail::portable_log(-1.0)));
+  CHECK(undergrowth::detail::portable_log(5e-320) == Approx(std::log(5e-320)).epsilon(1e-12));
+  CHECK(undergrowth::detail::portable_exp(0.0) == 1.0);
+  CHECK(undergrowth::detail::portable_exp(-800.0) == 0.0);
+}
+
+TEST_CASE("The ziggurat draws standard normal variates", "[ground_grid][detail]") {
+  const undergrowth::detail::NormalZiggurat zig;
+  std::vector<double> x;
+  for (std::uint64_t k = 0; k < 200000; ++k) {
+    undergrowth::detail::CounterRng rng(undergrowth::detail::stream_key(1, 2, 3, k));
+    x.push_back(zig(rng));
+  }
+  double m = 0.0;
+  double v = 0.0;
+  double tail = 0.0;
+  for (const double xi : x) {
+    m += xi;
+    v += xi * xi;
+    tail += std::abs(xi) > 3.0 ? 1.0 : 0.0;
+  }
+  m /= static_cast<double>(x.size());
+  v = v / static_cast<double>(x.size()) - m * m;
+  CHECK(std::abs(m) < 0.01);  // 4.5 standard errors
+  CHECK(v == Approx(1.0).margin(0.015));
+  CHECK(tail / static_cast<double>(x.size()) == Approx(0.0027).margin(0.0006));
+  std::sort(x.begin(), x.end());
+  double d = 0.0;
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    const double f = 0.5 * std::erfc(-x[i] / std::sqrt(2.0));
+    d = std::max(d, std::abs(f - (static_cast<double>(i) + 0.5) / static_cast<double>(x.size())));
+  }
+  CHECK(d < 1.95 / std::sqrt(static_cast<double>(x.size())));  // KS at the 0.1 % level
+}
+
+TEST_CASE("The exponential ziggurat draws Exp(1) variates", "[ground_grid][detail]") {
+  const undergrowth::detail::ExponentialZiggurat zig;
+  std::vector<double> x;
+  for (std::uint64_t k = 0; k < 200000; ++k) {
+    undergrowth::detail::CounterRng rng(undergrowth::detail::stream_key(5, -4, 7, k));
+    x.push_back(zig(rng));
+  }
+  double m = 0.0;
+  double tail = 0.0;
+  for (const double xi : x) {
+    m += xi;
+    tail += xi > 7.69711747013104972 ? 1.0 : 0.0;  // beyond the ziggurat's base layer
+  }
+  m /= static_cast<double>(x.size());
+  CHECK(m == Approx(1.0).margin(0.01));  // 4.5 standard errors
+  CHECK(tail / static_cast<double>(x.size()) ==
+        Approx(std::exp(-7.69711747013104972)).margin(2e-4));
+  std::sort(x.begin(), x.end());
+  double d = 0.0;
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    const double f = 1.0 - std::exp(-x[i]);
+    d = std::max(d, std::abs(f - (static_cast<double>(i) + 0.5) / static_cast<double>(x.size())));
+  }
+  CHECK(d < 1.95 / std::sqrt(static_cast<double>(x.size())));  // KS at the 0.1 % level
+}
+
+TEST_CASE("Box min/max filters equal brute force", "[ground_grid][detail]") {
+  std::mt19937_64 rng(4);
+  for (const std::size_t radius : {0U, 1U, 2U, 3U, 5U, 9U}) {
+    const std::size_t cols = 13;
+    const std::size_t rows = 7;
+    std::vector<int> in(cols * rows);
+    for (int& v : in) v = static_cast<int>(uniform(rng, -100.0, 100.0));
+    std::vector<int> out, tmp, g, h;
+    undergrowth::detail::box_filter(
+        in, cols, rows, radius, std::numeric_limits<int>::max(),
+        [](int a, int b) { return std::min(a, b); }, out, tmp, g, h);
+    for (std::size_t r = 0; r < rows; ++r) {
+      for (std::size_t c = 0; c < cols; ++c) {
+        int want = std::numeric_limits<int>::max();
+        for (std::size_t rr = 0; rr < rows; ++rr) {
+          for (std::size_t cc = 0; cc < cols; ++cc) {
+            const auto dr =
+                static_cast<std::size_t>(std::abs(static_cast<long>(rr) - static_cast<long>(r)));
+            const auto dc =
+                static_cast<std::size_t>(std::abs(static_cast<long>(cc) - static_cast<long>(c)));
+            if (dr <= radius && dc <= radius) want = std::min(want, in[rr * cols + cc]);
+          }
+        }
+        CHECK(out[r * cols + c] == want);
+      }
+    }
+  }
+}
+
+TEST_CASE("The thread pool runs every participant once per job", "[ground_grid][detail]") {
+  undergrowth::detail::ThreadPool pool(3);
+  for (int job = 0; job < 200; ++job) {
+    std::vector<int> hits(3, 0);
+    pool.run([&](int t) { hits[static_cast<std::size_t>(t)] += 1; });
+    CHECK(hits == std::vector<int>{1, 1, 1});
+  }
+  CHECK_THROWS_AS(pool.run([](int t) {
+    if (t == 1) throw std::runtime_error("worker");
+  }),
+                  std::runtime_error);
+  std::size_t covered = 0;
+  for (int t = 0; t < 3; ++t) {
+    const undergrowth::detail::Range r = undergrowth::detail::split_range(10, 3, t);
+    covered += r.end - r.begin;
+  }
+  CHECK(covered == 10);
+}
+
+TEST_CASE("Workers cover a range exactly once, in contiguous shares", "[ground_grid][detail]") {
+  for (const int threads : {1, 2, 3}) {
+    undergrowth::detail::Workers workers(threads);
+    REQUIRE(workers.size() == threads);
+    for (const std::size_t n :
+         {std::size_t{0}, std::size_t{1}, std::size_t{7}, std::size_t{1000}}) {
+      std::vector<int> hits(n, 0);
+      std::vector<int> owner(n, -1);
+      workers.for_ranges(n, [&](std::size_t b, std::size_t e, int t) {
+        for (std::size_t i = b; i < e; ++i) {
+          ++hits[i];
+          owner[i] = t;
+        }
+      });
+      for (std::size_t i = 0; i < n; ++i) {
+        REQUIRE(hits[i] == 1);
+        if (i > 0) REQUIRE(owner[i] >= owner[i - 1]);  // contiguous, in participant order
+      }
+      std::vector<int> each(n, 0);
+      workers.for_each(n, [&](std::size_t i) { ++each[i]; });
+      CHECK(std::count(each.begin(), each.end(), 1) == static_cast<long>(n));
+    }
+  }
+}

@@ -1,0 +1,174 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "undergrowth/ground_conditional.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <cstring>
+#include <limits>
+#include <random>
+#include <stdexcept>
+#include <vector>
+
+#include <Eigen/Core>
+#include <catch2/catch.hpp>
+
+#include "support/ground_grid_helpers.hpp"
+#include "support/reference_sampler.hpp"
+#include "support/synthetic_terrain.hpp"
+#include "undergrowth/baselines.hpp"
+#include "undergrowth/traits/eigen.hpp"
+
+using undergrowth::CellState;
+using undergrowth::DataWeighting;
+using undergrowth::GroundGrid;
+using undergrowth::GroundGridParams;
+using undergrowth::HeightModel;
+using undergrowth::HeightModelParams;
+using undergrowth::Position2;
+
+using namespace undergrowth::testing;  // NOLINT(google-build-using-namespace): test helpers
+
+#include "undergrowth/ground_grid.hpp"
+
+TEST_CASE("Shift tables equal HeightModel::log_density at integer, half and random shifts",
+          "[ground_grid][detail]") {
+  std::mt19937_64 rng(11);
+  // Dyadic bin and offset: f = 1/2 is exact, so the edge steps are tested exactly.
+  HeightModelParams mp;
+  mp.bin_size = 0.25;
+  mp.min_offset = -0.5;
+  mp.max_offset = 1.0;
+  const HeightModel<> m = random_model(rng, mp);
+  undergrowth::detail::ShiftTables t;
+  CHECK(t.assign(m));
+  CHECK_FALSE(t.assign(m));  // unchanged
+  for (int k = -12; k <= 12; ++k) {
+    const undergrowth::detail::HistogramEntry e{k, 1U, 1.0};
+    for (int q = -40; q <= 40; ++q) {
+      const double h = q * 0.125;  // integer and half shifts
+      const double want = m.log_density((k + 0.5) * mp.bin_size - h);
+      CHECK(t.cross_sum(&e, 1, h, k, k) == Approx(want).epsilon(1e-12));
+      CHECK(t.cross_sum(&e, 1, h) == Approx(want).epsilon(1e-12));
+    }
+    for (int q = 0; q < 50; ++q) {
+      const double h = uniform(rng, -3.0, 3.0);
+      const double want = m.log_density((k + 0.5) * mp.bin_size - h);
+      CHECK(t.cross_sum(&e, 1, h, k, k) == Approx(want).epsilon(1e-12));
+    }
+  }
+}
+
+TEST_CASE("Fast conditional log-probabilities equal the reference implementation",
+          "[ground_grid][oracle]") {
+  std::mt19937_64 rng(5);
+  for (const DataWeighting weighting :
+       {DataWeighting::kNormalised, DataWeighting::kCountWeighted, DataWeighting::kTempered}) {
+    for (int trial = 0; trial < 3; ++trial) {
+      HeightModelParams mp;
+      mp.min_offset = trial == 1 ? -0.437 : -0.5;  // not a multiple of the bin size
+      mp.max_offset = trial == 2 ? 0.6 : 1.0;
+      mp.floor_fraction = trial == 2 ? 0.05 : 1e-3;
+      const HeightModel<> model = random_model(rng, mp);
+      GroundGridParams p = small_params(7, 6);
+      p.weighting = weighting;
+      p.bridge_radius = 2;
+      GroundGrid<> grid(p);
+      undergrowth::testing::ReferenceSampler<HeightModel<>> ref(p, grid.geometry());
+      Points pts;
+      for (int r = 0; r < p.rows; ++r) {
+        for (int c = 0; c < p.cols; ++c) {
+          if (uniform(rng, 0.0, 1.0) < 0.3) continue;  // some cells without data
+          const double ground = 0.2 + 0.05 * c - 0.03 * r;
+          const int n = 1 + static_cast<int>(uniform(rng, 0.0, 30.0));
+          add_cell_points(pts, c, r, p.resolution, ground, n,
+                          [&] { return uniform(rng, -0.2, 1.3) * uniform(rng, 0.0, 1.0); });
+        }
+      }
+      grid.add_frame(pts);
+      ref.add(pts);
+      grid.initialise_new_cells(model);
+      run(grid, model, 3);
+      for (int r = 0; r < p.rows; ++r) {
+        for (int c = 0; c < p.cols; ++c) ref.cell(r, c).h = grid.sample(slot(grid, c, r));
+      }
+      int compared = 0;
+      for (int r = 0; r < p.rows; ++r) {
+        for (int c = 0; c < p.cols; ++c) {
+          const std::size_t s = slot(grid, c, r);
+          const auto& cell = ref.cell(r, c);
+          const undergrowth::HeightBounds b = grid.bounds(s);
+          if (std::isnan(cell.lo)) {
+            CHECK(std::isnan(b.lo));
+            continue;
+          }
+          REQUIRE(b.lo == Approx(cell.lo).margin(1e-12));
+          REQUIRE(b.hi == Approx(cell.hi).margin(1e-12));
+          for (int q = 0; q < 40; ++q) {
+            double h = uniform(rng, cell.lo, cell.hi);
+            // Every other draw on the lattice h = k * bin - min_offset (integer shifts).
+            if (q % 2 == 0)
+              h = std::round((h + mp.min_offset) / mp.bin_size) * mp.bin_size - mp.min_offset;
+            if (h < cell.lo || h > cell.hi) continue;
+            const double fast = grid.conditional_log_prob(s, h, model);
+            const double slow = ref.log_conditional(r, c, h, model) + ref.entropy_offset(r, c);
+            REQUIRE(std::isfinite(fast));
+            CHECK(std::abs(fast - slow) <= 1e-9 * std::max(std::abs(slow), 1e-3));
+            ++compared;
+          }
+          const double below = grid.conditional_log_prob(s, cell.lo - 1e-6, model);
+          CHECK(below == -std::numeric_limits<double>::infinity());
+        }
+      }
+      CHECK(compared > 500);
+    }
+  }
+}
+
+TEST_CASE("The conditional is the sum of its named terms", "[ground_grid]") {
+  using namespace undergrowth;  // NOLINT(google-build-using-namespace)
+  std::mt19937_64 rng(3);
+  const HeightModel<> m = random_model(rng);
+  detail::ShiftTables tables;
+  tables.assign(m);
+  const std::vector<detail::HistogramEntry> e = {{3, 2U, 2.0}, {-1, 1U, 1.0}, {7, 4U, 4.0}};
+  CellData d{e.data(), e.size(), 7.0, data_weight(DataWeighting::kNormalised, 7.0, 10.0), -1, 7};
+  const ConditionalTerms terms{2.5, 1.0 / (2.0 * 0.03 * 0.03)};
+  for (int k = 0; k < 50; ++k) {
+    const double h = uniform(rng, -0.2, 0.2);
+    const double mean = uniform(rng, -0.1, 0.1);
+    const double want = -2.5 * h + d.factor * tables.cross_sum(e.data(), e.size(), h) -
+                        (h - mean) * (h - mean) / (2.0 * 0.03 * 0.03);
+    CHECK(log_conditional(d, h, tables, terms, true, mean) == Approx(want).epsilon(1e-12));
+    CHECK(log_conditional(d, h, tables, terms, false, mean) ==
+          Approx(want + (h - mean) * (h - mean) * terms.inv_two_sigma2).epsilon(1e-12));
+    CHECK(log_data(d, h, tables) <= log_data_upper_bound(d, tables));
+    const double h2 = h + uniform(rng, -0.05, 0.05);
+    CHECK(log_prior_change(h, h2, 2.5) ==
+          Approx(log_prior(h2, 2.5) - log_prior(h, 2.5)).margin(1e-12));
+    CHECK(log_smoothing_change(h, h2, mean, terms.inv_two_sigma2) ==
+          Approx(log_smoothing(h2, mean, terms.inv_two_sigma2) -
+                 log_smoothing(h, mean, terms.inv_two_sigma2))
+              .margin(1e-9));
+  }
+  const CellData none{};
+  CHECK(log_data(none, 0.1, tables) == 0.0);
+  CHECK(data_weight(DataWeighting::kNormalised, 4.0, 10.0) == 0.25);
+  CHECK(data_weight(DataWeighting::kCountWeighted, 4.0, 10.0) == 1.0);
+  CHECK(data_weight(DataWeighting::kTempered, 4.0, 10.0) == 1.0);
+  CHECK(data_weight(DataWeighting::kTempered, 40.0, 10.0) == 0.25);
+  CHECK(data_weight(DataWeighting::kNormalised, 0.0, 10.0) == 0.0);
+}
+
+TEST_CASE("mean_8 averages the neighbours that have a state", "[ground_grid]") {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  double patch[9] = {1.0, nan, 3.0, nan, 100.0, 5.0, nan, nan, 8.0};
+  double m = -1.0;
+  REQUIRE(undergrowth::neighbour_mean(patch + 4, 3, m));
+  CHECK(m == Approx((1.0 + 3.0 + 5.0 + 8.0) / 4.0));  // the centre is not a neighbour
+  double empty[9] = {nan, nan, nan, nan, 2.0, nan, nan, nan, nan};
+  m = -1.0;
+  CHECK_FALSE(undergrowth::neighbour_mean(empty + 4, 3, m));
+  CHECK(m == -1.0);
+}
