@@ -499,8 +499,11 @@ void run_bench(const BenchOptions& opt) {
 
   // ---- Scaling: points per frame ---------------------------------------------------------
   print_header("Scaling with points per frame (100 x 100 cells, horizon 10 frames)");
-  fmt::print("{:<10}{:>8}{:>10}{:>10}{:>10}{:>11}\n", "points", "threads", "hist", "init",
-             "resample", "total");
+  fmt::print(
+      "(hist: add_frame, i.e. binning, counting sort, expiry, histogram update and the "
+      "bounds/states refresh; ns/pt: hist per point)\n");
+  fmt::print("{:<10}{:>8}{:>10}{:>10}{:>10}{:>10}{:>11}\n", "points", "threads", "hist", "ns/pt",
+             "init", "resample", "total");
   for (const std::size_t points : {std::size_t{10000}, std::size_t{30000}, std::size_t{100000},
                                    std::size_t{300000}, std::size_t{1000000}}) {
     for (const int threads : {1, 2}) {
@@ -515,8 +518,9 @@ void run_bench(const BenchOptions& opt) {
       const auto sm = [&](const std::vector<double>& v) {
         return median(std::vector<double>(v.begin() + 1, v.end()));
       };
-      fmt::print("{:<10}{:>8}{:>10.2f}{:>10.2f}{:>10.2f}{:>11.2f}\n", points, threads, sm(rr.hist),
-                 sm(rr.init), sm(rr.resample), sm(rr.total));
+      fmt::print("{:<10}{:>8}{:>10.2f}{:>10.1f}{:>10.2f}{:>10.2f}{:>11.2f}\n", points, threads,
+                 sm(rr.hist), 1e6 * sm(rr.hist) / static_cast<double>(points), sm(rr.init),
+                 sm(rr.resample), sm(rr.total));
     }
   }
 
