@@ -6,9 +6,7 @@ find_package(yaml-cpp REQUIRED)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d features2d)
 
 add_subdirectory(dataset)   # undergrowth_dataset: dataset folders, rasters, atomic output
-if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/render/CMakeLists.txt")
-  add_subdirectory(render)  # undergrowth_render: maps and figures
-endif()
+add_subdirectory(render)    # undergrowth_render: maps and figures
 add_subdirectory(sim)       # undergrowth_sim: the field simulator
 add_subdirectory(adapters)  # undergrowth_adapters: stereo and visual-odometry front ends
 add_subdirectory(cli)       # the `undergrowth` executable

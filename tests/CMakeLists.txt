@@ -21,16 +21,14 @@ function(undergrowth_add_test name)
     PROPERTIES ENVIRONMENT "UNDERGROWTH_BUILD_DIR=${PROJECT_BINARY_DIR}")
 endfunction()
 
-# One fragment per area, each owned by whoever works on that area.
+# One fragment per area (a missing fragment is a configure error).
 include(cmake/core.cmake)
 include(cmake/io.cmake)
 include(cmake/estimator.cmake)
 include(cmake/limiter.cmake)
 if(UNDERGROWTH_BUILD_APPS)
   foreach(area apps sim render adapters bench)
-    if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/cmake/${area}.cmake")
-      include(cmake/${area}.cmake)
-    endif()
+    include(cmake/${area}.cmake)
   endforeach()
 endif()
 
@@ -70,6 +68,6 @@ add_test(NAME package.find_package
           --build-options ${consumer_options}
           --test-command consumer)
 
-if(UNDERGROWTH_BUILD_APPS AND EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/cmake/drive.cmake")
+if(UNDERGROWTH_BUILD_APPS)
   include(cmake/drive.cmake)
 endif()

@@ -54,7 +54,7 @@ undergrowth_cli_test(config_rejects_invalid_stereo_settings 1
                      STDERR "stereo_bad_range\\.yaml: StereoParams: max_range must be")
 
 if(NOT EXISTS "${tiny}/dataset.yaml")
-  return()
+  message(FATAL_ERROR "tests: ${tiny}/dataset.yaml is missing (the CLI tests run on it)")
 endif()
 
 set(run_out "${cli_dir}/run_tiny")

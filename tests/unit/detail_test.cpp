@@ -51,7 +51,8 @@ TEST_CASE("The ziggurat draws standard normal variates", "[ground_grid][detail]"
   const undergrowth::detail::NormalZiggurat zig;
   std::vector<double> x;
   for (std::uint64_t k = 0; k < 200000; ++k) {
-    undergrowth::detail::CounterRng rng(undergrowth::detail::stream_key(1, 2, 3, k));
+    undergrowth::detail::CounterRng rng(
+        undergrowth::detail::cell_key(undergrowth::detail::row_key(1, 3, k), 2));
     x.push_back(zig(rng));
   }
   double m = 0.0;
@@ -80,7 +81,8 @@ TEST_CASE("The exponential ziggurat draws Exp(1) variates", "[ground_grid][detai
   const undergrowth::detail::ExponentialZiggurat zig;
   std::vector<double> x;
   for (std::uint64_t k = 0; k < 200000; ++k) {
-    undergrowth::detail::CounterRng rng(undergrowth::detail::stream_key(5, -4, 7, k));
+    undergrowth::detail::CounterRng rng(
+        undergrowth::detail::cell_key(undergrowth::detail::row_key(5, 7, k), -4));
     x.push_back(zig(rng));
   }
   double m = 0.0;
@@ -102,6 +104,33 @@ TEST_CASE("The exponential ziggurat draws Exp(1) variates", "[ground_grid][detai
   CHECK(d < 1.95 / std::sqrt(static_cast<double>(x.size())));  // KS at the 0.1 % level
 }
 
+namespace {
+/// 2-D box filter of radius R (rows pass, then columns). `out` is resized; `tmp` is scratch.
+template <typename T, typename Op>
+void box_filter(const std::vector<T>& in,
+                std::size_t cols,
+                std::size_t rows,
+                std::size_t radius,
+                T identity,
+                Op op,
+                std::vector<T>& out,
+                std::vector<T>& tmp,
+                std::vector<T>& g,
+                std::vector<T>& h) {
+  out.resize(in.size());
+  tmp.resize(in.size());
+  for (std::size_t r = 0; r < rows; ++r) {
+    undergrowth::detail::line_filter(in.data() + r * cols, 1, tmp.data() + r * cols, 1, cols,
+                                     radius, identity, op, g, h);
+  }
+  for (std::size_t c = 0; c < cols; ++c) {
+    undergrowth::detail::line_filter(tmp.data() + c, cols, out.data() + c, cols, rows, radius,
+                                     identity, op, g, h);
+  }
+}
+
+}  // namespace
+
 TEST_CASE("Box min/max filters equal brute force", "[ground_grid][detail]") {
   std::mt19937_64 rng(4);
   for (const std::size_t radius : {0U, 1U, 2U, 3U, 5U, 9U}) {
@@ -110,7 +139,7 @@ TEST_CASE("Box min/max filters equal brute force", "[ground_grid][detail]") {
     std::vector<int> in(cols * rows);
     for (int& v : in) v = static_cast<int>(uniform(rng, -100.0, 100.0));
     std::vector<int> out, tmp, g, h;
-    undergrowth::detail::box_filter(
+    box_filter(
         in, cols, rows, radius, std::numeric_limits<int>::max(),
         [](int a, int b) { return std::min(a, b); }, out, tmp, g, h);
     for (std::size_t r = 0; r < rows; ++r) {

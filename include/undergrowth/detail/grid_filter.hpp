@@ -51,27 +51,4 @@ void line_filter(const T* in,
   for (std::size_t i = 0; i < n; ++i) out[i * out_stride] = op(h[i], g[i + 2 * radius]);
 }
 
-/// 2-D box filter of radius R (rows pass, then columns). `out` is resized; `tmp` is scratch.
-template <typename T, typename Op>
-void box_filter(const std::vector<T>& in,
-                std::size_t cols,
-                std::size_t rows,
-                std::size_t radius,
-                T identity,
-                Op op,
-                std::vector<T>& out,
-                std::vector<T>& tmp,
-                std::vector<T>& g,
-                std::vector<T>& h) {
-  out.resize(in.size());
-  tmp.resize(in.size());
-  for (std::size_t r = 0; r < rows; ++r) {
-    line_filter(in.data() + r * cols, 1, tmp.data() + r * cols, 1, cols, radius, identity, op, g,
-                h);
-  }
-  for (std::size_t c = 0; c < cols; ++c) {
-    line_filter(tmp.data() + c, cols, out.data() + c, cols, rows, radius, identity, op, g, h);
-  }
-}
-
 }  // namespace undergrowth::detail

@@ -32,7 +32,7 @@ inline std::int64_t floor_to_int(double x) noexcept {
   return static_cast<double>(i) > x ? i - 1 : i;
 }
 
-/// Key of a seed (the first step of stream_key(), precomputed once).
+/// Key of a seed (precomputed once; row_key() and cell_key() derive the per-cell streams).
 inline constexpr std::uint64_t seed_key(std::uint64_t seed) noexcept {
   return mix64(seed ^ 0x5DEECE66DULL);
 }
@@ -49,14 +49,6 @@ inline constexpr std::uint64_t row_key(std::uint64_t key,
 /// given row key, so the streams of a row are distinct.
 inline constexpr std::uint64_t cell_key(std::uint64_t row_key, std::int64_t col) noexcept {
   return mix64(row_key ^ (static_cast<std::uint64_t>(col) * 0x9E6C63D0676A9A99ULL));
-}
-
-/// Key of the stream of cell (col, row) in one sweep, from seed_key(seed).
-inline constexpr std::uint64_t stream_key(std::uint64_t key,
-                                          std::int64_t col,
-                                          std::int64_t row,
-                                          std::uint64_t sweep) noexcept {
-  return cell_key(row_key(key, row, sweep), col);
 }
 
 /// Natural logarithm from basic arithmetic only (portable bit-for-bit); relative error below
@@ -150,15 +142,6 @@ class CounterRng {
   }
   /// Uniform in the open interval (0, 1), 53-bit resolution.
   double uniform_open() noexcept { return (static_cast<double>(next() >> 11U) + 0.5) * 0x1.0p-53; }
-  /// Standard normal (Marsaglia's polar method with portable_log); see also NormalZiggurat.
-  double normal_polar() noexcept {
-    for (;;) {
-      const double u = static_cast<double>(next() >> 11U) * 0x1.0p-52 - 1.0;
-      const double v = static_cast<double>(next() >> 11U) * 0x1.0p-52 - 1.0;
-      const double s = u * u + v * v;
-      if (s > 0.0 && s < 1.0) return u * std::sqrt(-2.0 * portable_log(s) / s);
-    }
-  }
 
  private:
   std::uint64_t state_;
