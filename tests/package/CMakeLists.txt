@@ -1,5 +1,28 @@
 cmake_minimum_required(VERSION 3.16)
 project(undergrowth_consumer LANGUAGES CXX)
 find_package(undergrowth 0.1 REQUIRED)
+
+# The README's estimator snippet, compiled as the README shows it: its #include lines go to the
+# top of consumer.cpp, the rest into a function body.
+set(readme "${CMAKE_CURRENT_SOURCE_DIR}/../../README.md")
+if(NOT EXISTS "${readme}")
+  message(FATAL_ERROR "consumer: ${readme} not found")
+endif()
+file(READ "${readme}" readme_text)
+string(REGEX MATCH "```cpp\n#include <undergrowth/online_estimator.hpp>[^`]*```" snippet
+       "${readme_text}")
+if(NOT snippet)
+  message(FATAL_ERROR "consumer: the README's estimator snippet (```cpp starting with "
+                      "#include <undergrowth/online_estimator.hpp>) was not found")
+endif()
+string(REGEX REPLACE "^```cpp\n" "" snippet "${snippet}")
+string(REGEX REPLACE "```$" "" snippet "${snippet}")
+string(REGEX MATCHALL "#include <[^>\n]+>" snippet_includes "${snippet}")
+string(REGEX REPLACE "#include <[^>\n]+>\n" "" snippet_body "${snippet}")
+string(REPLACE ";" "\n" snippet_includes "${snippet_includes}")
+file(WRITE "${CMAKE_CURRENT_BINARY_DIR}/readme_snippet_includes.inc" "${snippet_includes}\n")
+file(WRITE "${CMAKE_CURRENT_BINARY_DIR}/readme_snippet_body.inc" "${snippet_body}")
+
 add_executable(consumer consumer.cpp)
+target_include_directories(consumer PRIVATE "${CMAKE_CURRENT_BINARY_DIR}")
 target_link_libraries(consumer PRIVATE undergrowth::undergrowth undergrowth::io)
