@@ -45,8 +45,10 @@ target_include_directories(undergrowth INTERFACE
   "$<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>")
 target_link_libraries(undergrowth INTERFACE Eigen3::Eigen Threads::Threads)
 
-# ---- undergrowth::io: the few non-template parts (point-file readers/writers) -------------
+# ---- undergrowth::io: the few non-template parts (point files, height-model files, atomic output)
 add_library(undergrowth_io
+  src/io/atomic_file.cpp
+  src/io/height_model_file.cpp
   src/io/io_support.cpp
   src/io/pcd_reader.cpp
   src/io/ply_reader.cpp

@@ -4,19 +4,17 @@
 /// @file
 /// HeightModel: the distribution M(dz) of observed point heights relative to the true ground
 /// (paper section 3.1, Fig. 3), learned online from wheel contacts, with a floor so that log M is
-/// finite everywhere, exponential forgetting, and a save/load format for warm starts.
+/// finite everywhere, and exponential forgetting. Its file format (warm starts) is in
+/// undergrowth/io/height_model_file.hpp.
 
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
-#include <filesystem>
-#include <fstream>
 #include <limits>
 #include <numeric>
-#include <sstream>
 #include <stdexcept>
 #include <string>
-#include <system_error>
+#include <utility>
 #include <vector>
 
 namespace undergrowth {
@@ -97,6 +95,31 @@ class HeightModel {
       }
     }
     rebuild_table();
+  }
+
+  /// Restores a saved state (see undergrowth/io/height_model_file.hpp): `counts` are the raw
+  /// counts (prior included), one per bin of params' range; `sample_weight` as sample_weight().
+  /// @throws std::invalid_argument for invalid params, a wrong number of counts, a negative or
+  /// non-finite count or sample weight.
+  HeightModel(const HeightModelParams& params, std::vector<Scalar> counts, double sample_weight)
+      : HeightModel(without_prior(params)) {
+    if (counts.size() != counts_.size()) {
+      throw std::invalid_argument("HeightModel: " + std::to_string(counts.size()) +
+                                  " counts for a range of " + std::to_string(counts_.size()) +
+                                  " bins");
+    }
+    for (const Scalar c : counts) {
+      if (!std::isfinite(static_cast<double>(c)) || c < Scalar(0)) {
+        throw std::invalid_argument("HeightModel: a count is negative or not finite");
+      }
+    }
+    if (!std::isfinite(sample_weight) || sample_weight < 0.0) {
+      throw std::invalid_argument("HeightModel: sample_weight is negative or not finite");
+    }
+    params_.prior_strength = params.prior_strength;
+    counts_ = std::move(counts);
+    sample_weight_ = sample_weight;
+    dirty_ = true;
   }
 
   [[nodiscard]] const HeightModelParams& params() const noexcept { return params_; }
@@ -202,97 +225,11 @@ class HeightModel {
     return entropy_term - cross_entropy(z, w, h);
   }
 
-  /// Writes the model as text ("undergrowth-height-model 1" format), atomically (temp + rename).
-  /// @throws std::runtime_error naming the file when it cannot be written.
-  void save(const std::filesystem::path& file) const {
-    const std::filesystem::path tmp = file.string() + ".tmp";
-    {
-      std::ofstream out(tmp);
-      if (!out) throw std::runtime_error(file.string() + ": cannot open for writing");
-      out.precision(17);
-      out << "undergrowth-height-model 1\n"
-          << "bin_size " << params_.bin_size << "\nmin_offset " << params_.min_offset
-          << "\nmax_offset " << params_.max_offset << "\nfloor_fraction " << params_.floor_fraction
-          << "\nprior_strength " << params_.prior_strength << "\nsample_weight " << sample_weight_
-          << "\nnum_bins " << counts_.size() << "\ncounts\n";
-      for (const Scalar c : counts_) out << static_cast<double>(c) << '\n';
-      if (!out.flush()) throw std::runtime_error(file.string() + ": write failed");
-    }
-    std::error_code ec;
-    std::filesystem::rename(tmp, file, ec);
-    if (ec) {
-      std::filesystem::remove(tmp, ec);
-      throw std::runtime_error(file.string() + ": cannot replace the file");
-    }
-  }
-
-  /// Reads a model written by save().
-  /// @throws std::runtime_error naming the file and the problem (missing, wrong header, bad or
-  /// missing field, wrong number of counts, negative or non-finite count).
-  static HeightModel load(const std::filesystem::path& file) {
-    std::ifstream in(file);
-    if (!in) throw std::runtime_error(file.string() + ": cannot open height model");
-    const auto fail = [&](const std::string& what) {
-      return std::runtime_error(file.string() + ": " + what);
-    };
-    std::string magic;
-    int version = 0;
-    if (!(in >> magic >> version) || magic != "undergrowth-height-model" || version != 1) {
-      throw fail("not an undergrowth height model (expected header 'undergrowth-height-model 1')");
-    }
-    HeightModelParams p;
-    double sample_weight = 0.0;
-    std::size_t bins = 0;
-    const auto read_field = [&](const char* key, auto& value) {
-      std::string k;
-      if (!(in >> k) || k != key || !(in >> value)) {
-        throw fail(std::string("expected field '") + key + "'");
-      }
-    };
-    read_field("bin_size", p.bin_size);
-    read_field("min_offset", p.min_offset);
-    read_field("max_offset", p.max_offset);
-    read_field("floor_fraction", p.floor_fraction);
-    read_field("prior_strength", p.prior_strength);
-    read_field("sample_weight", sample_weight);
-    read_field("num_bins", bins);
-    try {
-      p.validate();
-    } catch (const std::invalid_argument& e) {
-      throw fail(e.what());
-    }
-    HeightModelParams no_prior = p;
-    no_prior.prior_strength = 0.0;
-    HeightModel model(no_prior);
-    model.params_.prior_strength = p.prior_strength;
-    if (bins != model.counts_.size()) {
-      throw fail("num_bins " + std::to_string(bins) + " does not match the range (" +
-                 std::to_string(model.counts_.size()) + " bins)");
-    }
-    std::string k;
-    if (!(in >> k) || k != "counts") throw fail("expected 'counts'");
-    for (std::size_t b = 0; b < bins; ++b) {
-      double c = 0.0;
-      if (!(in >> c)) {
-        throw fail("truncated: read " + std::to_string(b) + " of " + std::to_string(bins) +
-                   " counts");
-      }
-      if (!std::isfinite(c) || c < 0.0) {
-        throw fail("count " + std::to_string(b) + " is negative or not finite");
-      }
-      model.counts_[b] = static_cast<Scalar>(c);
-    }
-    std::string extra;
-    if (in >> extra) throw fail("unexpected data after the counts");
-    if (!std::isfinite(sample_weight) || sample_weight < 0.0) {
-      throw fail("sample_weight is negative or not finite");
-    }
-    model.sample_weight_ = sample_weight;
-    model.dirty_ = true;
-    return model;
-  }
-
  private:
+  static HeightModelParams without_prior(HeightModelParams params) noexcept {
+    params.prior_strength = 0.0;
+    return params;
+  }
   void refresh() const {
     if (dirty_) rebuild_table();
   }

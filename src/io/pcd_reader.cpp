@@ -189,6 +189,17 @@ std::string truncated_message(const PcdHeader& header, std::uint64_t at) {
          " points but the file is truncated at point " + std::to_string(at);
 }
 
+// Bytes after the declared points: the header's count is too small (a reader that stopped there
+// would silently drop data), or the file is not what it says.
+[[noreturn]] void fail_left_over(const std::filesystem::path& file,
+                                 const PcdHeader& header,
+                                 std::uint64_t bytes) {
+  fail(file, "header says " + std::to_string(header.points) + " points but " +
+                 std::to_string(bytes) +
+                 " bytes are left over after them (POINTS / WIDTH * HEIGHT is too small; "
+                 "refusing to read part of the file)");
+}
+
 void read_binary(internal::FileReader& reader,
                  const PcdHeader& header,
                  const PcdLayout& layout,
@@ -233,6 +244,7 @@ void read_binary(internal::FileReader& reader,
     reader.consume(n * stride);
     done += n;
   }
+  if (reader.remaining() > 0) fail_left_over(reader.path(), header, reader.remaining());
 }
 
 void read_ascii(internal::FileReader& reader,
@@ -265,6 +277,12 @@ void read_ascii(internal::FileReader& reader,
       }
     }
     internal::add_point(cloud, xyz[0], xyz[1], xyz[2]);
+  }
+  // Only blank lines may follow the last point.
+  const std::uint64_t end = reader.position();
+  while (reader.next_line(line)) {
+    internal::split_blanks(line, tokens);
+    if (!tokens.empty()) fail_left_over(file, header, reader.size() - end);
   }
 }
 

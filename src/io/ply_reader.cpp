@@ -204,6 +204,29 @@ std::string truncated_message(const Element& element, std::uint64_t at) {
          "' elements but the file is truncated at element " + std::to_string(at);
 }
 
+// "10 vertices" / "2 'face' elements", for messages.
+std::string declared(const Element& element) {
+  return std::to_string(element.count) +
+         (element.name == "vertex" ? " vertices" : " '" + element.name + "' elements");
+}
+
+// Bytes after the last element the header declares: the header's counts are too small (a reader
+// that stopped there would silently drop data), or the file is not what it says.
+[[noreturn]] void fail_left_over(const std::filesystem::path& file,
+                                 const PlyHeader& header,
+                                 std::uint64_t bytes) {
+  std::string counts;
+  for (std::size_t e = 0; e < header.elements.size(); ++e) {
+    counts += (e == 0                            ? ""
+               : e + 1 == header.elements.size() ? " and "
+                                                 : ", ") +
+              declared(header.elements[e]);
+  }
+  fail(file, "header says " + counts + " but " + std::to_string(bytes) +
+                 " bytes are left over after them (a count in the header is too small; "
+                 "refusing to read part of the file)");
+}
+
 double load_real(const char* bytes, PlyType type, bool swap) noexcept {
   return type == PlyType::kFloat64 ? internal::load_little_endian<double>(bytes, swap)
                                    : internal::load_little_endian<float>(bytes, swap);
@@ -346,6 +369,7 @@ void read_binary(internal::FileReader& reader,
       if (is_vertex) internal::add_point(cloud, xyz[0], xyz[1], xyz[2]);
     }
   }
+  if (reader.remaining() > 0) fail_left_over(file, header, reader.remaining());
 }
 
 void read_ascii(internal::FileReader& reader,
@@ -411,6 +435,12 @@ void read_ascii(internal::FileReader& reader,
       }
       if (is_vertex) internal::add_point(cloud, xyz[0], xyz[1], xyz[2]);
     }
+  }
+  // Only blank lines may follow the last element.
+  const std::uint64_t end = reader.position();
+  while (reader.next_line(line)) {
+    internal::split_blanks(line, tokens);
+    if (!tokens.empty()) fail_left_over(file, header, reader.size() - end);
   }
 }
 

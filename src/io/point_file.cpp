@@ -5,12 +5,12 @@
 #include <cctype>
 #include <cstdint>
 #include <cstring>
-#include <fstream>
 #include <string>
 #include <string_view>
 #include <vector>
 
 #include "io_support.hpp"
+#include "undergrowth/io/atomic_file.hpp"
 
 namespace undergrowth::io {
 
@@ -126,12 +126,10 @@ void write_ply(const std::filesystem::path& file, const std::vector<Eigen::Vecto
       std::memcpy(out, raw, sizeof(float));
     }
   }
-  std::ofstream stream(file, std::ios::binary | std::ios::trunc);
-  if (!stream) internal::fail(file, "cannot open for writing");
-  stream.write(header.data(), static_cast<std::streamsize>(header.size()));
-  stream.write(payload.data(), static_cast<std::streamsize>(payload.size()));
-  stream.close();
-  if (!stream) internal::fail(file, "write error (disk full?)");
+  AtomicFile output(file);
+  output.write(header.data(), header.size());
+  output.write(payload.data(), payload.size());
+  output.commit();
 }
 
 }  // namespace undergrowth::io

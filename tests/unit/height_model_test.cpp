@@ -3,8 +3,6 @@
 
 #include <cmath>
 #include <cstddef>
-#include <filesystem>
-#include <fstream>
 #include <limits>
 #include <numeric>
 #include <random>
@@ -84,36 +82,6 @@ HeightModel<Scalar> skewed_model(unsigned seed) {
   for (int i = 0; i < 4000; ++i) m.add(ground(rng));
   for (int i = 0; i < 6000; ++i) m.add(canopy(rng));
   return m;
-}
-
-// A scratch file name unique to one test case (ctest may run test cases in parallel).
-std::filesystem::path scratch_file(const std::string& name) {
-  return std::filesystem::temp_directory_path() / ("undergrowth_height_model_test_" + name);
-}
-
-void write_text(const std::filesystem::path& file, const std::string& text) {
-  std::ofstream out(file);
-  out << text;
-}
-
-// Runs load() on `text` and returns the exception message ("" when it did not throw).
-std::string load_error(const std::string& name, const std::string& text) {
-  const std::filesystem::path file = scratch_file(name);
-  write_text(file, text);
-  std::string message;
-  try {
-    (void)HeightModel<double>::load(file);
-  } catch (const std::runtime_error& e) {
-    message = e.what();
-  }
-  std::filesystem::remove(file);
-  return message;
-}
-
-std::string valid_header(std::size_t bins) {
-  return "undergrowth-height-model 1\nbin_size 0.01\nmin_offset -0.5\nmax_offset 1\n"
-         "floor_fraction 0.001\nprior_strength 0\nsample_weight 3\nnum_bins " +
-         std::to_string(bins) + "\ncounts\n";
 }
 
 }  // namespace
@@ -330,80 +298,42 @@ TEMPLATE_TEST_CASE("HeightModel decay keeps the shape and scales the weight",
   CHECK(m.probability(100) > p_before + 0.3);
 }
 
-TEMPLATE_TEST_CASE("HeightModel save and load round-trip", "[height_model]", float, double) {
+TEMPLATE_TEST_CASE("HeightModel restored from its state equals the original",
+                   "[height_model]",
+                   float,
+                   double) {
   HeightModelParams p;
   p.bin_size = 0.02;
   p.min_offset = -0.3;
   p.max_offset = 0.9;
-  p.floor_fraction = 0.01;
   p.prior_strength = 50.0;
   HeightModel<TestType> m(p);
   m.add(0.05, 3.0);
-  m.add(-0.2, 0.125);
   m.decay(0.9);
-  const std::filesystem::path file = scratch_file("roundtrip_" + std::to_string(sizeof(TestType)));
-  m.save(file);
-  const HeightModel<TestType> back = HeightModel<TestType>::load(file);
-  std::filesystem::remove(file);
-  CHECK(back.num_bins() == m.num_bins());
-  CHECK(back.params().bin_size == p.bin_size);
-  CHECK(back.params().min_offset == p.min_offset);
-  CHECK(back.params().max_offset == p.max_offset);
-  CHECK(back.params().floor_fraction == p.floor_fraction);
-  CHECK(back.params().prior_strength == p.prior_strength);
+  const HeightModel<TestType> back(m.params(), m.counts(), m.sample_weight());
+  CHECK(back.params().prior_strength == 50.0);
   CHECK(back.sample_weight() == m.sample_weight());
+  REQUIRE(back.num_bins() == m.num_bins());
   for (std::size_t b = 0; b < m.num_bins(); ++b) {
-    CHECK(back.counts()[b] == m.counts()[b]);  // 17 digits: exact for float and double
+    CHECK(back.counts()[b] == m.counts()[b]);
     CHECK(back.log_table()[b] == m.log_table()[b]);
   }
 }
 
-TEST_CASE("HeightModel load of a missing file names the file", "[height_model]") {
-  const std::filesystem::path file = scratch_file("does_not_exist");
-  std::filesystem::remove(file);
-  try {
-    (void)HeightModel<double>::load(file);
-    FAIL("load did not throw");
-  } catch (const std::runtime_error& e) {
-    CHECK_THAT(e.what(), Catch::Contains(file.string()));
-  }
-}
-
-TEST_CASE("HeightModel load errors name the file and the problem", "[height_model]") {
-  std::string counts;
-  for (int b = 0; b < 150; ++b) counts += "1\n";
-  struct Case {
-    std::string name;
-    std::string text;
-    std::string problem;
-  };
-  const Case c = GENERATE_COPY(
-      Case{"header", "undergrowth-height-model 2\n", "header"},
-      Case{"garbage", "hello world\n", "header"},
-      Case{"field", "undergrowth-height-model 1\nbin_size 0.01\nmax_offset 1\n", "min_offset"},
-      Case{"truncated", valid_header(150) + "1\n2\n3\n", "truncated"},
-      Case{"negative", valid_header(150) + "-1\n" + counts.substr(2), "negative"},
-      Case{"num_bins", valid_header(149) + counts, "num_bins"},
-      Case{"extra", valid_header(150) + counts + "5\n", "unexpected"},
-      Case{"params",
-           "undergrowth-height-model 1\nbin_size 0\nmin_offset -0.5\nmax_offset 1\n"
-           "floor_fraction 0.001\nprior_strength 0\nsample_weight 3\nnum_bins 150\n",
-           "bin_size"});
-  INFO("case " << c.name);
-  const std::string message = load_error(c.name, c.text);
-  CHECK_THAT(message, Catch::Contains(scratch_file(c.name).string()));
-  CHECK_THAT(message, Catch::Contains(c.problem));
-}
-
-TEST_CASE("HeightModel loads a hand-written valid file", "[height_model]") {
-  std::string counts;
-  for (int b = 0; b < 150; ++b) counts += b == 60 ? "3\n" : "1\n";
-  CHECK(load_error("valid", valid_header(150) + counts).empty());
-  const std::filesystem::path file = scratch_file("valid2");
-  write_text(file, valid_header(150) + counts);
-  const HeightModel<double> m = HeightModel<double>::load(file);
-  std::filesystem::remove(file);
-  CHECK(m.sample_weight() == 3.0);
-  CHECK(m.total_weight() == Approx(152.0));
-  CHECK(m.counts()[60] == 3.0);
+TEST_CASE("HeightModel state constructor rejects an inconsistent state", "[height_model]") {
+  const HeightModelParams p = no_prior_params();  // 150 bins
+  const std::vector<double> ok(150, 1.0);
+  CHECK_NOTHROW(HeightModel<double>(p, ok, 3.0));
+  CHECK_THROWS_WITH(HeightModel<double>(p, std::vector<double>(149, 1.0), 0.0),
+                    Catch::Contains("149 counts for a range of 150 bins"));
+  std::vector<double> negative = ok;
+  negative[7] = -1.0;
+  CHECK_THROWS_AS(HeightModel<double>(p, negative, 0.0), std::invalid_argument);
+  std::vector<double> nan = ok;
+  nan[0] = std::numeric_limits<double>::quiet_NaN();
+  CHECK_THROWS_AS(HeightModel<double>(p, nan, 0.0), std::invalid_argument);
+  CHECK_THROWS_AS(HeightModel<double>(p, ok, -1.0), std::invalid_argument);
+  HeightModelParams bad = p;
+  bad.bin_size = 0.0;
+  CHECK_THROWS_AS(HeightModel<double>(bad, ok, 0.0), std::invalid_argument);
 }

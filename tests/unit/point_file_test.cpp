@@ -488,6 +488,71 @@ TEST_CASE("Headers that promise more points than the file holds are errors", "[p
   }
 }
 
+TEST_CASE("Headers that declare fewer points than the file holds are errors", "[point_file]") {
+  // A reader stopping at the declared count would silently drop the rest of the cloud.
+  TempDir dir;
+  const std::vector<Eigen::Vector3f> points = random_points(10, 9);
+  SECTION("binary PLY") {
+    const fs::path file = dir / "more.ply";
+    undergrowth::io::write_ply(file, points);
+    std::string bytes = read_bytes(file);
+    const std::string count = "element vertex 10\n";
+    bytes.replace(bytes.find(count), count.size(), "element vertex 7\n");
+    write_bytes(file, bytes);
+    check_error(file, "header says 7 vertices but 36 bytes are left over after them");
+  }
+  SECTION("binary PLY with a face element after the vertices") {
+    const fs::path file = dir / "more_faces.ply";
+    std::string bytes =
+        "ply\nformat binary_little_endian 1.0\nelement vertex 1\nproperty float x\n"
+        "property float y\nproperty float z\nelement face 1\n"
+        "property list uchar int vertex_indices\nend_header\n";
+    for (int k = 0; k < 3; ++k) put(bytes, 1.0F);
+    for (int face = 0; face < 2; ++face) {
+      put(bytes, std::uint8_t{3});
+      for (int i : {0, 0, 0}) put(bytes, std::int32_t{i});
+    }
+    write_bytes(file, bytes);
+    check_error(file, "header says 1 vertices and 1 'face' elements but 13 bytes are left over");
+  }
+  SECTION("ASCII PLY") {
+    const fs::path file = dir / "more_ascii.ply";
+    write_bytes(file,
+                "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n"
+                "property float z\nend_header\n1 2 3\n4 5 6\n7 8 9\n10 11 12\n");
+    check_error(file, "header says 2 vertices but 15 bytes are left over after them");
+  }
+  SECTION("binary PCD") {
+    const fs::path file = dir / "more.pcd";
+    std::string bytes = binary_pcd(points);
+    const std::string width = "WIDTH 10\n";
+    const std::string total = "POINTS 10\n";
+    bytes.replace(bytes.find(width), width.size(), "WIDTH 8\n");
+    bytes.replace(bytes.find(total), total.size(), "POINTS 8\n");
+    write_bytes(file, bytes);
+    check_error(file, "header says 8 points but 64 bytes are left over after them");
+  }
+  SECTION("ASCII PCD") {
+    const fs::path file = dir / "more_ascii.pcd";
+    write_bytes(file,
+                pcd_header("x y z", "4 4 4", "F F F", "1 1 1", 1, "ascii") + "1 2 3\n4 5 6\n");
+    check_error(file, "header says 1 points but 6 bytes are left over after them");
+  }
+  SECTION("KITTI .bin: a size that is not whole records") {
+    const fs::path file = dir / "more.bin";
+    write_bytes(file, kitti_bin(points) + std::string(3, '\0'));
+    check_error(file, "size 163 bytes is not a multiple of 16");
+  }
+  SECTION("trailing blank lines after ASCII payloads are fine") {
+    const fs::path ply = dir / "blank.ply";
+    write_bytes(ply, ascii_ply(points) + "\n  \n\r\n");
+    check_same_points(undergrowth::io::read_points(ply), points);
+    const fs::path pcd = dir / "blank.pcd";
+    write_bytes(pcd, pcd_header("x y z", "4 4 4", "F F F", "1 1 1", 1, "ascii") + "1 2 3\n\n \n");
+    CHECK(undergrowth::io::read_points(pcd).points.size() == 1);
+  }
+}
+
 TEST_CASE("Missing or unsupported coordinate properties are named", "[point_file]") {
   TempDir dir;
   const std::string ply_start = "ply\nformat binary_little_endian 1.0\nelement vertex 1\n";

@@ -20,7 +20,9 @@
 /// Every failure throws std::runtime_error whose message starts with the file path followed by
 /// ": " and names the problem (cannot open, empty file, bad header, truncated payload, missing or
 /// unsupported property, unsupported format, non-numeric token at a line). A reader never returns
-/// a partial cloud. Binary payloads are read in one bulk read.
+/// a partial cloud: a PLY or PCD file holding more than its header declares (bytes, or non-blank
+/// lines, after the last declared element) is rejected too, with the declared counts and the
+/// number of bytes left over. Binary payloads are read in one bulk read.
 
 #include <cstddef>
 #include <filesystem>
@@ -58,7 +60,7 @@ PointCloudData read_kitti_bin(const std::filesystem::path& file);
 PointCloudData read_xyz(const std::filesystem::path& file);
 
 /// Writes a binary little-endian PLY with one `vertex` element of `float x y z` (non-finite
-/// points are written as they are). Overwrites `file`.
+/// points are written as they are). Replaces `file` atomically (undergrowth/io/atomic_file.hpp).
 /// @throws std::runtime_error naming `file` when it cannot be written.
 void write_ply(const std::filesystem::path& file, const std::vector<Eigen::Vector3f>& points);
 
