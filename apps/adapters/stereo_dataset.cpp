@@ -9,6 +9,8 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "dataset/image_file.hpp"
+
 namespace undergrowth::apps {
 namespace {
 
@@ -20,16 +22,10 @@ StereoRectifier rectifier_of(const Dataset& dataset) {
   return StereoRectifier(rectified_stereo(*dataset.description().sensor.stereo));
 }
 
-cv::Mat read_image(const std::filesystem::path& path) {
-  // Grey: SGBM and KLT work on intensity; OpenCV also maps 16-bit files to 8 bits here.
-  cv::Mat image;
-  try {
-    image = cv::imread(path.string(), cv::IMREAD_GRAYSCALE);
-  } catch (const cv::Exception& e) {
-    throw std::runtime_error(path.string() + ": cannot read image (" + e.msg + ")");
-  }
-  if (image.empty()) throw std::runtime_error(path.string() + ": cannot read image");
-  return image;
+cv::Mat read_grey_image(const std::filesystem::path& path) {
+  // Grey: SGBM and KLT work on intensity; OpenCV also maps 16-bit files to 8 bits here. PNG, PNM
+  // or TIFF only, checked by content (dataset/image_file.hpp); errors name the file.
+  return read_image(path, cv::IMREAD_GRAYSCALE, kAnyImage);
 }
 
 }  // namespace
@@ -93,8 +89,8 @@ StereoFrame StereoFrontEnd::process(std::size_t k) {
   }
   const std::filesystem::path left_path = dataset_.left_path(k);
   const std::filesystem::path right_path = dataset_.right_path(k);
-  const cv::Mat left = read_image(left_path);
-  const cv::Mat right = read_image(right_path);
+  const cv::Mat left = read_grey_image(left_path);
+  const cv::Mat right = read_grey_image(right_path);
   // Size errors name the left file when both are wrong, else the one that is.
   const cv::Size expected = matcher_.rectifier().input_size();
   const std::string name = left.size() != expected    ? left_path.string()

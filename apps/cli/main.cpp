@@ -7,11 +7,14 @@
 
 #include <CLI/CLI.hpp>
 #include <fmt/core.h>
+#include <opencv2/core/utils/logger.hpp>
 
 #include "commands.hpp"
 #include "undergrowth/version.hpp"
 
 int main(int argc, char** argv) {
+  // One message per error: ours. OpenCV's log lines (e.g. a decoder's complaint) stay silent.
+  cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_SILENT);
   CLI::App app{
       "undergrowth: the ground height hidden under vegetation, and safe speeds over it\n"
       "(Ross et al., 'Finding the ground hidden in the grass', ACRA 2015)"};

@@ -21,6 +21,7 @@
 #include "dataset/json_writer.hpp"
 #include "dataset/raster.hpp"
 #include "render/render.hpp"
+#include "undergrowth/io/height_model_file.hpp"
 #include "undergrowth/traits/eigen.hpp"
 
 namespace undergrowth::cli {
@@ -121,7 +122,7 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
   EstimatorParams params = options.params;
   std::optional<HeightModel<double>> warm;
   if (options.warm_start) {
-    warm = HeightModel<double>::load(*options.warm_start);
+    warm = io::load_height_model(*options.warm_start);
     params.model = warm->params();
   }
   params.grid.bin_size = params.model.bin_size;
@@ -215,6 +216,11 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
     result.points += cloud.points.size();
     result.points_non_finite += cloud.dropped_non_finite;
     if (options.progress) options.progress(k + 1, n);
+  }
+  if (result.frames == 0 && !result.skipped_messages.empty()) {  // every frame skipped
+    throw std::runtime_error(dataset.root().string() + ": no readable frame (all " +
+                             std::to_string(n) +
+                             " skipped; the first: " + result.skipped_messages.front() + ")");
   }
   if (stereo && stereo->vo()) result.vo_fallback_frames = stereo->vo()->fallback_frames();
   result.ground = std::move(painted.height);
@@ -311,7 +317,7 @@ void write_run_outputs(const std::filesystem::path& out, const PipelineResult& r
   apps::write_png_atomically(out / "ground.png",
                              render::draw_height_map(result.ground, scale, style));
   apps::write_text_atomically(out / "timing.json", timing_json(result.timings));
-  result.model.save(out / "height_model.txt");
+  io::save_height_model(out / "height_model.txt", result.model);
   if (result.truth) apps::write_text_atomically(out / "metrics.json", metrics_json(result));
   if (!result.vo_poses.empty()) apps::write_tum_poses(out / "poses_vo.txt", result.vo_poses);
 }

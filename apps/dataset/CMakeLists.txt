@@ -8,7 +8,9 @@ add_library(undergrowth_dataset STATIC
   yaml_support.cpp)
 target_include_directories(undergrowth_dataset PUBLIC "${PROJECT_SOURCE_DIR}/apps")
 # OpenCV is PUBLIC because dataset/image_file.hpp includes it; dataset/dataset.hpp does not.
+# libpng: image_file.cpp checks PNGs with its silent simplified API before OpenCV decodes them.
+find_package(PNG REQUIRED)
 target_link_libraries(undergrowth_dataset
   PUBLIC undergrowth::undergrowth undergrowth::io opencv_core opencv_imgcodecs
-  PRIVATE yaml-cpp)
+  PRIVATE yaml-cpp PNG::PNG)
 undergrowth_target_defaults(undergrowth_dataset)

@@ -1,50 +1,35 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include "dataset/atomic_file.hpp"
 
-#include <fstream>
-#include <stdexcept>
-#include <system_error>
+#include <cstdint>
+#include <cstdio>
+#include <random>
 
-#include <unistd.h>
+#include "undergrowth/io/atomic_file.hpp"
 
 namespace undergrowth::apps {
 
 std::filesystem::path temporary_path_for(const std::filesystem::path& file) {
+  std::random_device device;
+  const std::uint64_t value = (static_cast<std::uint64_t>(device()) << 32) ^ device();
+  char suffix[17];
+  std::snprintf(suffix, sizeof(suffix), "%016llx", static_cast<unsigned long long>(value));
   std::filesystem::path tmp = file;
-  tmp += ".tmp-" + std::to_string(static_cast<long long>(::getpid()));
+  tmp += std::string(".tmp-") + suffix;
   return tmp;
 }
 
 void write_file_atomically(const std::filesystem::path& file,
                            const std::function<void(const std::filesystem::path& tmp)>& writer) {
-  const std::filesystem::path tmp = temporary_path_for(file);
-  try {
-    writer(tmp);
-    std::error_code ec;
-    std::filesystem::rename(tmp, file, ec);
-    if (ec) {
-      throw std::runtime_error(file.string() + ": cannot write (renaming " +
-                               tmp.filename().string() + " failed: " + ec.message() + ")");
-    }
-  } catch (...) {
-    std::error_code ignored;
-    std::filesystem::remove(tmp, ignored);
-    throw;
-  }
+  io::write_file_atomically(file, writer);
 }
 
 void write_bytes_atomically(const std::filesystem::path& file, const void* data, std::size_t size) {
-  write_file_atomically(file, [&](const std::filesystem::path& tmp) {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error(file.string() + ": cannot open for writing");
-    out.write(static_cast<const char*>(data), static_cast<std::streamsize>(size));
-    out.close();
-    if (!out) throw std::runtime_error(file.string() + ": write error (disk full?)");
-  });
+  io::write_file_atomically(file, data, size);
 }
 
 void write_text_atomically(const std::filesystem::path& file, const std::string& text) {
-  write_bytes_atomically(file, text.data(), text.size());
+  io::write_file_atomically(file, text.data(), text.size());
 }
 
 }  // namespace undergrowth::apps

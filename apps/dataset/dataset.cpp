@@ -439,7 +439,7 @@ Dataset Dataset::open(const fs::path& dir, const DatasetOpenOptions& options) {
 
   const fs::path default_truth = dir / "ground_truth.tif";
   if (dataset.description_.ground_truth) {
-    const fs::path truth = dir / dataset.description_.ground_truth->file;
+    const fs::path truth = dataset.ground_truth_path();
     if (!fs::is_regular_file(truth, ec)) {
       fail_at(truth, "missing, but dataset.yaml declares a ground_truth block");
     }
@@ -449,6 +449,27 @@ Dataset Dataset::open(const fs::path& dir, const DatasetOpenOptions& options) {
             "resolution)");
   }
   return dataset;
+}
+
+fs::path Dataset::ground_truth_path() const {
+  const std::string& name = description_.ground_truth->file;
+  const fs::path yaml = root_ / "dataset.yaml";
+  const auto outside = [&](const std::string& why) {
+    fail_at(yaml, "ground_truth.file: '" + name + "' " + why +
+                      " (it must name a file inside the dataset folder)");
+  };
+  if (fs::path(name).is_absolute()) outside("is an absolute path");
+  // Symlinks resolved: a link inside the folder must not lead out of it either.
+  std::error_code ec;
+  const fs::path root = fs::canonical(root_, ec);
+  if (ec) fail_at(root_, "cannot resolve the dataset folder: " + ec.message());
+  const fs::path resolved = fs::weakly_canonical(root / name, ec);
+  if (ec) outside("cannot be resolved (" + ec.message() + ")");
+  const fs::path relative = resolved.lexically_relative(root);
+  if (relative.empty() || *relative.begin() == ".." || relative == ".") {
+    outside("resolves to " + resolved.string() + ", outside the dataset folder");
+  }
+  return root_ / name;
 }
 
 void Dataset::check_frame(std::size_t k, bool stereo) const {
@@ -484,7 +505,7 @@ io::PointCloudData Dataset::load_cloud(std::size_t k) const {
 std::optional<Grid<float>> Dataset::load_ground_truth() const {
   if (!description_.ground_truth) return std::nullopt;
   const GroundTruthDescription& gt = *description_.ground_truth;
-  return read_raster_tif(root_ / gt.file, gt.origin, gt.resolution);
+  return read_raster_tif(ground_truth_path(), gt.origin, gt.resolution);
 }
 
 // ---- DatasetWriter -------------------------------------------------------------------------
@@ -527,7 +548,7 @@ void DatasetWriter::add_cloud_frame(const TimedPose& pose,
                                     const std::vector<Eigen::Vector3f>& points_sensor) {
   check_can_add("points");
   const fs::path file = root_ / "clouds" / (next_frame_stem() + ".ply");
-  write_file_atomically(file, [&](const fs::path& tmp) { io::write_ply(tmp, points_sensor); });
+  io::write_ply(file, points_sensor);  // atomic itself
   poses_.push_back(pose);
 }
 

@@ -113,7 +113,8 @@ class Dataset {
   /// (sensor type points: files with a point-file extension) or left/ + right/ (type stereo:
   /// image files, the same names in both); at least one frame; poses.txt (required unless
   /// `options.require_poses` is false) has one pose per frame; the ground-truth file exists iff
-  /// the yaml declares it. Other files in the frame folders are ignored.
+  /// the yaml declares it, and lies inside `dir` (after resolving symlinks; no absolute path, no
+  /// `..` escape). Other files in the frame folders are ignored.
   /// @throws std::runtime_error naming the file and the problem.
   static Dataset open(const std::filesystem::path& dir, const DatasetOpenOptions& options = {});
 
@@ -142,6 +143,8 @@ class Dataset {
  private:
   Dataset() = default;
   void check_frame(std::size_t k, bool stereo) const;
+  // root_ / ground_truth.file, after checking that it resolves (symlinks followed) inside root_.
+  [[nodiscard]] std::filesystem::path ground_truth_path() const;
 
   std::filesystem::path root_;
   DatasetDescription description_;

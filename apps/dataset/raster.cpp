@@ -33,7 +33,7 @@ void write_raster_tif(const std::filesystem::path& file, const Grid<float>& grid
 Grid<float> read_raster_tif(const std::filesystem::path& file,
                             const Eigen::Vector2d& origin,
                             double resolution) {
-  const cv::Mat image = read_image(file, cv::IMREAD_UNCHANGED);
+  const cv::Mat image = read_image(file, cv::IMREAD_UNCHANGED, kTiffImage);
   if (image.type() != CV_32FC1) {
     throw std::runtime_error(file.string() +
                              ": expected a single-channel 32-bit float raster, got " +

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <fstream>
 #include <limits>
+#include <set>
 #include <sstream>
 #include <stdexcept>
 #include <system_error>
@@ -45,6 +46,26 @@ YamlDocument::YamlDocument(const std::filesystem::path& file) : file_(file) {
   if (!root_.IsMap()) {
     throw std::runtime_error(
         file.string() + ": expected a YAML mapping of 'key: value' lines, got " + describe(root_));
+  }
+  check_unique_keys(root_, "");
+}
+
+void YamlDocument::check_unique_keys(const YAML::Node& node, const std::string& key) const {
+  // yaml-cpp keeps every entry of a mapping, duplicates included; lookups see only one of them.
+  if (node.IsMap()) {
+    std::set<std::string> seen;
+    for (const auto& entry : node) {
+      const std::string name = entry.first.IsScalar() ? entry.first.Scalar() : std::string();
+      const std::string full = join(key, name);
+      if (entry.first.IsScalar() && !seen.insert(name).second) {
+        fail(full, "duplicate key (each key may appear once in a mapping)", &entry.first);
+      }
+      check_unique_keys(entry.second, full);
+    }
+  } else if (node.IsSequence()) {
+    for (std::size_t i = 0; i < node.size(); ++i) {
+      check_unique_keys(node[i], key + "[" + std::to_string(i) + "]");
+    }
   }
 }
 

@@ -23,7 +23,7 @@ std::string yaml_number(double value);
 class YamlDocument {
  public:
   /// @throws std::runtime_error naming `file`: cannot open, syntax error (with line and column),
-  /// or a root that is not a mapping.
+  /// a root that is not a mapping, or a key that appears twice in one mapping (named in full).
   explicit YamlDocument(const std::filesystem::path& file);
 
   [[nodiscard]] const YAML::Node& root() const noexcept { return root_; }
@@ -61,6 +61,8 @@ class YamlDocument {
   [[nodiscard]] static std::string describe(const YAML::Node& node);
 
  private:
+  void check_unique_keys(const YAML::Node& node, const std::string& key) const;
+
   std::filesystem::path file_;
   YAML::Node root_;
 };

@@ -299,6 +299,38 @@ TEST_CASE("Dataset::open names the file and the problem for each invalid dataset
     write_text(dir / "clouds" / "notes.txt", "x\n");
     check_error(open, {(dir / "clouds").string(), "no point files"});
   }
+  SECTION("a key given twice, at the top or nested") {
+    write_text(yaml, valid + "format: undergrowth-dataset/1\n");
+    check_error(open, {yaml.string(), "format: duplicate key", "(line 17)"});
+    with_yaml("  wheel_width: 0.25\n", "  wheel_width: 0.25\n  wheel_width: 0.5\n");
+    check_error(open, {yaml.string(), "vehicle.wheel_width: duplicate key", "(line 9)"});
+  }
+  SECTION("ground_truth.file outside the dataset folder") {
+    write_text(tmp / "outside.tif", "not read");
+    with_yaml("file: ground_truth.tif", "file: ../outside.tif");
+    check_error(open, {yaml.string(), "ground_truth.file: '../outside.tif' resolves to",
+                       "outside the dataset folder"});
+    with_yaml("file: ground_truth.tif", "file: sub/../../outside.tif");
+    check_error(open, {yaml.string(), "ground_truth.file: 'sub/../../outside.tif'", "outside"});
+    with_yaml("file: ground_truth.tif", "file: /etc/passwd");
+    check_error(open, {yaml.string(), "ground_truth.file", "relative to the dataset folder"});
+  }
+  SECTION("ground_truth.file through a symlink that leads out of the folder") {
+    ua::write_raster_tif(tmp / "elsewhere.tif", ramp_grid(truth_geometry()));
+    fs::create_symlink(tmp / "elsewhere.tif", dir / "link.tif");
+    with_yaml("file: ground_truth.tif", "file: link.tif");
+    check_error(open, {yaml.string(), "ground_truth.file: 'link.tif' resolves to",
+                       (tmp / "elsewhere.tif").string(), "outside the dataset folder"});
+  }
+  SECTION("ground_truth.file in a subfolder, or through a link inside the folder, is fine") {
+    fs::create_directories(dir / "truth");
+    fs::rename(dir / "ground_truth.tif", dir / "truth" / "dem.tif");
+    with_yaml("file: ground_truth.tif", "file: truth/../truth/dem.tif");
+    CHECK(ua::Dataset::open(dir).load_ground_truth()->rows() == 4);
+    fs::create_symlink(dir / "truth" / "dem.tif", dir / "link.tif");
+    with_yaml("file: ground_truth.tif", "file: link.tif");
+    CHECK(ua::Dataset::open(dir).load_ground_truth()->cols() == 7);
+  }
   SECTION("an unreadable frame is reported when loaded, naming the file") {
     write_text(dir / "clouds" / "000001.ply", "garbage");
     const ua::Dataset dataset = ua::Dataset::open(dir);
@@ -462,8 +494,8 @@ TEST_CASE("Rasters round-trip through float32 TIFF with NaN, row r = grid row r"
 
 TEST_CASE("read_raster_tif rejects what is not a float32 single-channel raster", "[dataset]") {
   TempDir tmp;
-  const fs::path colour = tmp / "colour.png";
-  ua::write_png_atomically(colour, cv::Mat(4, 5, CV_8UC3, cv::Scalar(1, 2, 3)));
+  const fs::path colour = tmp / "colour.tif";
+  ua::write_image_atomically(colour, cv::Mat(4, 5, CV_8UC3, cv::Scalar(1, 2, 3)), ".tif");
   check_error(
       [&] {
         (void)ua::read_raster_tif(colour, {0.0, 0.0}, 0.1);
@@ -483,9 +515,93 @@ TEST_CASE("read_raster_tif rejects what is not a float32 single-channel raster",
       [&] {
         (void)ua::read_raster_tif(garbage, {0.0, 0.0}, 0.1);
       },
-      {garbage.string(), "cannot read image"});
+      {garbage.string(), "not a TIFF image (unrecognised content, first bytes 6e 6f 74"});
+  const fs::path png = tmp / "png.tif";
+  ua::write_png_atomically(png, cv::Mat(4, 5, CV_8UC1, cv::Scalar(1)));
+  check_error(
+      [&] {
+        (void)ua::read_raster_tif(png, {0.0, 0.0}, 0.1);
+      },
+      {png.string(), "not a TIFF image (it is PNG)"});
   CHECK_THROWS_AS(ua::write_raster_tif(tmp / "empty.tif", undergrowth::Grid<float>()),
                   std::invalid_argument);
+}
+
+// The 135-byte file that made cv::imread abort (SIGABRT) in Debian's DICOM decoder: a 128-byte
+// preamble, "DICM", 3 bytes.
+std::string dicom_bytes() {
+  return std::string(128, '\0') + "DICM" + std::string("\x01\x02\x03");
+}
+
+TEST_CASE("A crafted DICOM file is rejected by its magic bytes, never decoded",
+          "[dataset][image]") {
+  TempDir tmp;
+  const fs::path truth = tmp / "ground_truth.tif";
+  write_text(truth, dicom_bytes());
+  check_error(
+      [&] {
+        (void)ua::read_raster_tif(truth, {0.0, 0.0}, 0.1);
+      },
+      {truth.string() + ": not a TIFF image (it is DICOM, which is not supported)"});
+  const fs::path left = tmp / "left" / "000000.png";
+  write_text(left, dicom_bytes());
+  check_error([&] { (void)ua::read_image(left, cv::IMREAD_GRAYSCALE); },
+              {left.string() + ": not a PNG, PNM or TIFF image (it is DICOM"});
+}
+
+TEST_CASE("read_image decodes PNG, PNM and TIFF by content and rejects the rest",
+          "[dataset][image]") {
+  TempDir tmp;
+  const cv::Mat grey(3, 4, CV_8UC1, cv::Scalar(77));
+  for (const char* ext : {".png", ".pgm", ".tif"}) {
+    INFO(ext);
+    const fs::path file = tmp / (std::string("grey") + ext);
+    ua::write_image_atomically(file, grey, ext);
+    const cv::Mat back = ua::read_image(file);
+    REQUIRE(back.type() == CV_8UC1);
+    CHECK(cv::countNonZero(back != grey) == 0);
+  }
+  // The formats recognised, and only those.
+  const auto format = [](const std::string& bytes) {
+    return ua::image_format_of(bytes.data(), bytes.size());
+  };
+  CHECK(format("\x89PNG\r\n\x1a\n....") == ua::kPngImage);
+  CHECK(format(std::string("II*\0", 4)) == ua::kTiffImage);
+  CHECK(format(std::string("MM\0*", 4)) == ua::kTiffImage);
+  CHECK(format("P5\n4 3\n255\n") == ua::kPnmImage);
+  CHECK(format("P6 4 3 255 ") == ua::kPnmImage);
+  CHECK(format("P7\nWIDTH 4\n") == 0U);
+  CHECK(format("\x89PNG\r\n") == 0U);  // too short
+  CHECK(format("\xff\xd8\xff\xe0") == 0U);
+  CHECK(format("BM....") == 0U);
+  CHECK(format(dicom_bytes()) == 0U);
+  // A PNG is refused where only TIFF is allowed; JPEG and BMP are named.
+  CHECK_THROWS_WITH(ua::read_image(tmp / "grey.png", cv::IMREAD_UNCHANGED, ua::kTiffImage),
+                    Catch::Contains("grey.png: not a TIFF image (it is PNG)"));
+  const fs::path jpeg = tmp / "photo.jpg";
+  ua::write_image_atomically(jpeg, grey, ".jpg");
+  check_error([&] { (void)ua::read_image(jpeg); },
+              {jpeg.string(), "not a PNG, PNM or TIFF image (it is JPEG, which is not supported)"});
+  const fs::path empty = tmp / "empty.png";
+  write_text(empty, "");
+  check_error([&] { (void)ua::read_image(empty); }, {empty.string(), "empty file"});
+}
+
+TEST_CASE("A corrupt PNG is reported with libpng's reason, naming the file", "[dataset][image]") {
+  TempDir tmp;
+  const fs::path good = tmp / "good.png";
+  ua::write_png_atomically(good, cv::Mat(8, 16, CV_8UC1, cv::Scalar(5)));
+  const std::string bytes = read_text(good);
+  const fs::path cut = tmp / "cut.png";
+  write_text(cut, bytes.substr(0, bytes.size() - 20));
+  check_error([&] { (void)ua::read_image(cut, cv::IMREAD_GRAYSCALE); },
+              {cut.string() + ": cannot read PNG image ("});
+  std::string flipped = bytes;
+  flipped[20] = static_cast<char>(flipped[20] ^ 0x40);  // inside IHDR: its CRC no longer matches
+  const fs::path bad_crc = tmp / "crc.png";
+  write_text(bad_crc, flipped);
+  check_error([&] { (void)ua::read_image(bad_crc); }, {bad_crc.string(), "cannot read PNG image"});
+  CHECK(ua::read_image(good).rows == 8);
 }
 
 TEST_CASE("write_grid_yaml and read_grid_yaml use the ground_truth keys", "[dataset]") {

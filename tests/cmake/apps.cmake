@@ -102,3 +102,66 @@ undergrowth_cli_test(run_stops_on_a_truncated_frame 1
 undergrowth_cli_test(run_skips_a_truncated_frame_when_asked 0
   ARGS run "${broken}" --out "${broken}_skip" --skip-bad-frames STDOUT "1 skipped"
   FILES "${broken}_skip/ground.tif")
+
+# Untrusted input: one clear message (ours, first on stderr) and exit 1, never a crash.
+set(images "${CMAKE_CURRENT_SOURCE_DIR}/data/images")
+# The 135-byte file (128 zero bytes, "DICM", 3 bytes) that made cv::imread abort in the DICOM
+# decoder, as the ground truth: refused by its magic bytes.
+broken_copy(dicom_truth)
+configure_file("${images}/dicom_preamble.bin" "${broken}/ground_truth.tif" COPYONLY)
+undergrowth_cli_test(run_rejects_a_ground_truth_that_is_not_tiff 1
+  ARGS run "${broken}" --out "${broken}_out"
+  STDERR "^undergrowth: error: [^:]*broken_dicom_truth/ground_truth\\.tif: not a TIFF image \\(it is DICOM"
+  ABSENT "${broken}_out/ground.tif")
+
+# A one-frame stereo dataset whose left/ and right/ images are given per test.
+function(stereo_copy name image)
+  set(dir "${cli_dir}/stereo_${name}")
+  file(REMOVE_RECURSE "${dir}")
+  file(WRITE "${dir}/dataset.yaml"
+       "format: undergrowth-dataset/1\nvehicle:\n  wheels: [[1.9, 0.62], [1.9, -0.62], [0.0, 0.62], "
+       "[0.0, -0.62]]\n  wheel_width: 0.25\n  contact_length: 0.15\nsensor:\n  type: stereo\n"
+       "  T_base_sensor: [0, 0, 1, 1.2,  -1, 0, 0, 0.1,  0, -1, 0, 1.5,  0, 0, 0, 1]\n  stereo:\n"
+       "    width: 960\n    height: 600\n    fx: 600.0\n    fy: 600.0\n    cx: 480.0\n"
+       "    cy: 300.0\n    baseline: 0.75\n")
+  file(WRITE "${dir}/poses.txt" "0 0 0 0 0 0 0 1\n")
+  configure_file("${image}" "${dir}/left/000000.png" COPYONLY)
+  configure_file("${image}" "${dir}/right/000000.png" COPYONLY)
+  set(stereo "${dir}" PARENT_SCOPE)
+endfunction()
+stereo_copy(dicom "${images}/dicom_preamble.bin")
+undergrowth_cli_test(run_rejects_a_stereo_image_that_is_not_png_pnm_or_tiff 1
+  ARGS run "${stereo}" --out "${stereo}_out"
+  STDERR "^undergrowth: error: [^:]*stereo_dicom/left/000000\\.png: not a PNG, PNM or TIFF image"
+  ABSENT "${stereo}_out/ground.tif")
+# A truncated PNG: libpng's own "libpng error: ..." line used to come first.
+stereo_copy(truncated_png "${images}/truncated.png")
+undergrowth_cli_test(run_reports_a_corrupt_png_in_one_message 1
+  ARGS run "${stereo}" --out "${stereo}_out"
+  STDERR "^undergrowth: error: [^:]*stereo_truncated_png/left/000000\\.png: cannot read PNG image \\("
+  ABSENT "${stereo}_out/ground.tif")
+
+# --skip-bad-frames with no readable frame at all: an error, not all-NaN maps.
+broken_copy(all_frames)
+file(GLOB clouds "${broken}/clouds/*.ply")
+foreach(cloud IN LISTS clouds)
+  file(WRITE "${cloud}" "ply\nformat ascii 1.0\n")
+endforeach()
+undergrowth_cli_test(run_with_skip_bad_frames_fails_when_no_frame_is_readable 1
+  ARGS run "${broken}" --out "${broken}_out" --skip-bad-frames
+  STDERR "^undergrowth: error: [^:]*broken_all_frames: no readable frame \\(all 20 skipped; the first: [^:]*000000\\.ply: "
+  ABSENT "${broken}_out/ground.tif")
+
+# dataset.yaml: ground_truth.file may not leave the dataset folder; keys may not repeat.
+broken_copy(truth_outside)
+file(READ "${broken}/dataset.yaml" text)
+string(REPLACE "file: ground_truth.tif" "file: ../../../../../../../../etc/passwd" text "${text}")
+file(WRITE "${broken}/dataset.yaml" "${text}")
+undergrowth_cli_test(run_rejects_a_ground_truth_outside_the_dataset 1
+  ARGS run "${broken}" --out "${broken}_out"
+  STDERR "dataset\\.yaml: ground_truth\\.file: '\\.\\./[./]*etc/passwd' resolves to /etc/passwd, outside the dataset folder")
+broken_copy(duplicate_key)
+file(APPEND "${broken}/dataset.yaml" "sensor:\n  type: stereo\n")
+undergrowth_cli_test(run_rejects_a_duplicate_key_in_dataset_yaml 1
+  ARGS run "${broken}" --out "${broken}_out"
+  STDERR "dataset\\.yaml: sensor: duplicate key")
