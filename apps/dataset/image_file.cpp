@@ -1,12 +1,14 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include "dataset/image_file.hpp"
 
+#include <csetjmp>
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <iostream>
-#include <iterator>
 #include <limits>
+#include <memory>
 #include <mutex>
 #include <stdexcept>
 #include <system_error>
@@ -68,26 +70,70 @@ std::string hex_start(const std::vector<char>& bytes) {
   return text;
 }
 
-// Decodes a PNG once with libpng's simplified API, which reports problems in its `message`
-// instead of printing them. @throws std::runtime_error naming `file` with libpng's reason.
-void check_png(const std::filesystem::path& file, const std::vector<char>& bytes) {
-  png_image png{};
-  png.version = PNG_IMAGE_VERSION;
-  const auto fail = [&](const char* what) {
-    const std::string reason = png.message[0] != '\0' ? png.message : what;
-    png_image_free(&png);
-    throw std::runtime_error(file.string() + ": cannot read PNG image (" + reason + ")");
-  };
-  if (png_image_begin_read_from_memory(&png, bytes.data(), bytes.size()) == 0) fail("bad header");
-  // OpenCV's own limit (CV_IO_MAX_IMAGE_PIXELS); also bounds the scratch buffer below.
-  constexpr std::uint64_t kMaxPixels = std::uint64_t{1} << 30;
-  if (static_cast<std::uint64_t>(png.width) * png.height > kMaxPixels) {
-    fail("more than 2^30 pixels");
+// libpng prints its errors and warnings to stderr unless given handlers: these keep the first
+// error's text instead, and read from memory. Plain data only (libpng longjmps across it).
+struct PngCheck {
+  const unsigned char* data = nullptr;
+  std::size_t size = 0;
+  std::size_t position = 0;
+  png_bytep row = nullptr;
+  char message[256] = {};
+};
+
+void png_check_read(png_structp png, png_bytep out, std::size_t n) {
+  auto* check = static_cast<PngCheck*>(png_get_io_ptr(png));
+  if (n > check->size - check->position) png_error(png, "the file ends inside the image data");
+  std::memcpy(out, check->data + check->position, n);
+  check->position += n;
+}
+
+[[noreturn]] void png_check_error(png_structp png, png_const_charp message) {
+  auto* check = static_cast<PngCheck*>(png_get_error_ptr(png));
+  std::snprintf(check->message, sizeof(check->message), "%s", message);
+  png_longjmp(png, 1);
+}
+
+void png_check_warning(png_structp /*png*/, png_const_charp /*message*/) {}
+
+// Decodes every row of a PNG once, one row buffer (no transformations), through the handlers
+// above. Returns "" when libpng reads it without error, else libpng's reason.
+std::string png_problem(const std::vector<char>& bytes) {
+  // On the heap: what the handlers change after setjmp() must not be an automatic variable.
+  const auto check = std::make_unique<PngCheck>();
+  check->data = reinterpret_cast<const unsigned char*>(bytes.data());
+  check->size = bytes.size();
+  png_structp png = png_create_read_struct(PNG_LIBPNG_VER_STRING, check.get(), png_check_error,
+                                           png_check_warning);
+  if (png == nullptr) return "out of memory";
+  png_infop info = png_create_info_struct(png);
+  if (info == nullptr) {
+    png_destroy_read_struct(&png, nullptr, nullptr);
+    return "out of memory";
   }
-  png.format = PNG_FORMAT_GRAY;
-  std::vector<unsigned char> scratch(PNG_IMAGE_SIZE(png));
-  if (png_image_finish_read(&png, nullptr, scratch.data(), 0, nullptr) == 0) fail("corrupt data");
-  png_image_free(&png);
+  if (setjmp(png_jmpbuf(png)) != 0) {
+    png_free(png, check->row);
+    png_destroy_read_struct(&png, &info, nullptr);
+    return check->message[0] != '\0' ? check->message : "unknown libpng error";
+  }
+  png_set_read_fn(png, check.get(), png_check_read);
+  png_read_info(png, info);
+  // OpenCV's own limit (CV_IO_MAX_IMAGE_PIXELS).
+  constexpr std::uint64_t kMaxPixels = std::uint64_t{1} << 30;
+  if (static_cast<std::uint64_t>(png_get_image_width(png, info)) * png_get_image_height(png, info) >
+      kMaxPixels) {
+    png_error(png, "more than 2^30 pixels");
+  }
+  const int passes = png_set_interlace_handling(png);
+  png_read_update_info(png, info);
+  check->row = static_cast<png_bytep>(png_malloc(png, png_get_rowbytes(png, info)));
+  const png_uint_32 rows = png_get_image_height(png, info);
+  for (int pass = 0; pass < passes; ++pass) {
+    for (png_uint_32 r = 0; r < rows; ++r) png_read_row(png, check->row, nullptr);
+  }
+  png_read_end(png, nullptr);
+  png_free(png, check->row);
+  png_destroy_read_struct(&png, &info, nullptr);
+  return {};
 }
 
 // Sends std::cerr nowhere while alive (one at a time). For the CLI, which prints with fmt.
@@ -148,7 +194,14 @@ cv::Mat read_image(const std::filesystem::path& file, int flags, unsigned allowe
   // One read: the bytes checked are the bytes decoded (the file cannot change in between).
   std::ifstream in(file, std::ios::binary);
   if (!in) throw std::runtime_error(file.string() + ": cannot open for reading");
-  std::vector<char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::uintmax_t size = std::filesystem::file_size(file, ec);
+  if (ec) throw std::runtime_error(file.string() + ": cannot open: " + ec.message());
+  if (size > static_cast<std::uintmax_t>(std::numeric_limits<int>::max())) {
+    throw std::runtime_error(file.string() + ": cannot read image (larger than 2 GiB)");
+  }
+  std::vector<char> bytes(static_cast<std::size_t>(size));
+  in.read(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  bytes.resize(static_cast<std::size_t>(in.gcount()));  // the file may have shrunk
   if (in.bad()) throw std::runtime_error(file.string() + ": read error");
   if (bytes.empty()) throw std::runtime_error(file.string() + ": cannot read image (empty file)");
   const unsigned format = image_format_of(bytes.data(), bytes.size());
@@ -157,11 +210,13 @@ cv::Mat read_image(const std::filesystem::path& file, int flags, unsigned allowe
                              (format != 0U ? " (it is " + format_names(format) + ")"
                                            : " (" + other_format(bytes) + ")"));
   }
-  if (bytes.size() > static_cast<std::size_t>(std::numeric_limits<int>::max())) {
-    throw std::runtime_error(file.string() + ": cannot read image (larger than 2 GiB)");
+  // libpng would print its errors itself while OpenCV decodes: find them first, silently.
+  if (format == kPngImage) {
+    const std::string problem = png_problem(bytes);
+    if (!problem.empty()) {
+      throw std::runtime_error(file.string() + ": cannot read PNG image (" + problem + ")");
+    }
   }
-  // libpng prints its errors itself: find them first with its silent simplified API.
-  if (format == kPngImage) check_png(file, bytes);
   cv::Mat image;
   try {
     const CerrMuted quiet;  // OpenCV 4.6 prints decoder exceptions to std::cerr, then rethrows
