@@ -1,9 +1,20 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include "dataset/image_file.hpp"
 
+#include <csetjmp>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <iostream>
+#include <limits>
+#include <memory>
+#include <mutex>
 #include <stdexcept>
 #include <system_error>
 #include <vector>
+
+#include <png.h>
 
 #include "dataset/atomic_file.hpp"
 
@@ -31,19 +42,191 @@ void write_png_atomically(const std::filesystem::path& file, const cv::Mat& imag
   write_image_atomically(file, image, ".png");
 }
 
-cv::Mat read_image(const std::filesystem::path& file, int flags) {
+namespace {
+
+// "PNG, PNM or TIFF" for the formats in `formats`.
+std::string format_names(unsigned formats) {
+  std::vector<std::string> names;
+  if ((formats & kPngImage) != 0U) names.emplace_back("PNG");
+  if ((formats & kPnmImage) != 0U) names.emplace_back("PNM");
+  if ((formats & kTiffImage) != 0U) names.emplace_back("TIFF");
+  std::string text;
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    text += (i == 0 ? "" : i + 1 == names.size() ? " or " : ", ") + names[i];
+  }
+  return text;
+}
+
+// The first bytes as hex, for messages.
+std::string hex_start(const std::vector<char>& bytes) {
+  static const char* const kDigits = "0123456789abcdef";
+  std::string text;
+  for (std::size_t i = 0; i < bytes.size() && i < 8; ++i) {
+    const auto b = static_cast<unsigned char>(bytes[i]);
+    if (i > 0) text += ' ';
+    text += kDigits[b >> 4U];
+    text += kDigits[b & 15U];
+  }
+  return text;
+}
+
+// libpng prints its errors and warnings to stderr unless given handlers: these keep the first
+// error's text instead, and read from memory. Plain data only (libpng longjmps across it).
+struct PngCheck {
+  const unsigned char* data = nullptr;
+  std::size_t size = 0;
+  std::size_t position = 0;
+  png_bytep row = nullptr;
+  char message[256] = {};
+};
+
+void png_check_read(png_structp png, png_bytep out, std::size_t n) {
+  auto* check = static_cast<PngCheck*>(png_get_io_ptr(png));
+  if (n > check->size - check->position) png_error(png, "the file ends inside the image data");
+  std::memcpy(out, check->data + check->position, n);
+  check->position += n;
+}
+
+[[noreturn]] void png_check_error(png_structp png, png_const_charp message) {
+  auto* check = static_cast<PngCheck*>(png_get_error_ptr(png));
+  std::snprintf(check->message, sizeof(check->message), "%s", message);
+  png_longjmp(png, 1);
+}
+
+void png_check_warning(png_structp /*png*/, png_const_charp /*message*/) {}
+
+// Decodes every row of a PNG once, one row buffer (no transformations), through the handlers
+// above. Returns "" when libpng reads it without error, else libpng's reason.
+std::string png_problem(const std::vector<char>& bytes) {
+  // On the heap: what the handlers change after setjmp() must not be an automatic variable.
+  const auto check = std::make_unique<PngCheck>();
+  check->data = reinterpret_cast<const unsigned char*>(bytes.data());
+  check->size = bytes.size();
+  png_structp png = png_create_read_struct(PNG_LIBPNG_VER_STRING, check.get(), png_check_error,
+                                           png_check_warning);
+  if (png == nullptr) return "out of memory";
+  png_infop info = png_create_info_struct(png);
+  if (info == nullptr) {
+    png_destroy_read_struct(&png, nullptr, nullptr);
+    return "out of memory";
+  }
+  if (setjmp(png_jmpbuf(png)) != 0) {
+    png_free(png, check->row);
+    png_destroy_read_struct(&png, &info, nullptr);
+    return check->message[0] != '\0' ? check->message : "unknown libpng error";
+  }
+  png_set_read_fn(png, check.get(), png_check_read);
+  png_read_info(png, info);
+  // OpenCV's own limit (CV_IO_MAX_IMAGE_PIXELS).
+  constexpr std::uint64_t kMaxPixels = std::uint64_t{1} << 30;
+  if (static_cast<std::uint64_t>(png_get_image_width(png, info)) * png_get_image_height(png, info) >
+      kMaxPixels) {
+    png_error(png, "more than 2^30 pixels");
+  }
+  const int passes = png_set_interlace_handling(png);
+  png_read_update_info(png, info);
+  check->row = static_cast<png_bytep>(png_malloc(png, png_get_rowbytes(png, info)));
+  const png_uint_32 rows = png_get_image_height(png, info);
+  for (int pass = 0; pass < passes; ++pass) {
+    for (png_uint_32 r = 0; r < rows; ++r) png_read_row(png, check->row, nullptr);
+  }
+  png_read_end(png, nullptr);
+  png_free(png, check->row);
+  png_destroy_read_struct(&png, &info, nullptr);
+  return {};
+}
+
+// Sends std::cerr nowhere while alive (one at a time). For the CLI, which prints with fmt.
+class CerrMuted {
+ public:
+  CerrMuted() : lock_(mutex()), saved_(std::cerr.rdbuf(nullptr)) {}
+  ~CerrMuted() {
+    std::cerr.clear();
+    std::cerr.rdbuf(saved_);
+  }
+  CerrMuted(const CerrMuted&) = delete;
+  CerrMuted& operator=(const CerrMuted&) = delete;
+
+ private:
+  static std::mutex& mutex() {
+    static std::mutex m;
+    return m;
+  }
+  std::lock_guard<std::mutex> lock_;
+  std::streambuf* saved_;
+};
+
+// What a file that is none of ImageFormats seems to be, for messages.
+std::string other_format(const std::vector<char>& bytes) {
+  const auto starts = [&](const char* magic, std::size_t offset = 0) {
+    const std::size_t n = std::strlen(magic);
+    return bytes.size() >= offset + n && std::memcmp(bytes.data() + offset, magic, n) == 0;
+  };
+  if (starts("\xff\xd8\xff")) return "it is JPEG, which is not supported";
+  if (starts("BM")) return "it is BMP, which is not supported";
+  if (starts("DICM", 128)) return "it is DICOM, which is not supported";
+  return "unrecognised content, first bytes " + hex_start(bytes);
+}
+
+}  // namespace
+
+unsigned image_format_of(const void* data, std::size_t size) noexcept {
+  const auto* b = static_cast<const unsigned char*>(data);
+  static const unsigned char kPng[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  if (size >= 8 && std::memcmp(b, kPng, 8) == 0) return kPngImage;
+  if (size >= 4 && ((b[0] == 'I' && b[1] == 'I' && b[2] == '*' && b[3] == 0) ||
+                    (b[0] == 'M' && b[1] == 'M' && b[2] == 0 && b[3] == '*'))) {
+    return kTiffImage;
+  }
+  if (size >= 3 && b[0] == 'P' && b[1] >= '1' && b[1] <= '6' &&
+      (b[2] == ' ' || b[2] == '\t' || b[2] == '\n' || b[2] == '\r' || b[2] == '\v' ||
+       b[2] == '\f')) {
+    return kPnmImage;
+  }
+  return 0U;
+}
+
+cv::Mat read_image(const std::filesystem::path& file, int flags, unsigned allowed) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(file, ec)) {
     throw std::runtime_error(file.string() + ": cannot open: no such file");
   }
+  // One read: the bytes checked are the bytes decoded (the file cannot change in between).
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw std::runtime_error(file.string() + ": cannot open for reading");
+  const std::uintmax_t size = std::filesystem::file_size(file, ec);
+  if (ec) throw std::runtime_error(file.string() + ": cannot open: " + ec.message());
+  if (size > static_cast<std::uintmax_t>(std::numeric_limits<int>::max())) {
+    throw std::runtime_error(file.string() + ": cannot read image (larger than 2 GiB)");
+  }
+  std::vector<char> bytes(static_cast<std::size_t>(size));
+  in.read(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  bytes.resize(static_cast<std::size_t>(in.gcount()));  // the file may have shrunk
+  if (in.bad()) throw std::runtime_error(file.string() + ": read error");
+  if (bytes.empty()) throw std::runtime_error(file.string() + ": cannot read image (empty file)");
+  const unsigned format = image_format_of(bytes.data(), bytes.size());
+  if ((format & allowed) == 0U) {
+    throw std::runtime_error(file.string() + ": not a " + format_names(allowed) + " image" +
+                             (format != 0U ? " (it is " + format_names(format) + ")"
+                                           : " (" + other_format(bytes) + ")"));
+  }
+  // libpng would print its errors itself while OpenCV decodes: find them first, silently.
+  if (format == kPngImage) {
+    const std::string problem = png_problem(bytes);
+    if (!problem.empty()) {
+      throw std::runtime_error(file.string() + ": cannot read PNG image (" + problem + ")");
+    }
+  }
   cv::Mat image;
   try {
-    image = cv::imread(file.string(), flags);
+    const CerrMuted quiet;  // OpenCV 4.6 prints decoder exceptions to std::cerr, then rethrows
+    image = cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8UC1, bytes.data()), flags);
   } catch (const cv::Exception& e) {
     throw std::runtime_error(file.string() + ": cannot read image (" + e.err + ")");
   }
   if (image.empty()) {
-    throw std::runtime_error(file.string() + ": cannot read image (corrupt or unsupported format)");
+    throw std::runtime_error(file.string() + ": cannot read " + format_names(format) +
+                             " image (corrupt or unsupported variant)");
   }
   return image;
 }
