@@ -4,8 +4,11 @@ add_executable(undergrowth_cli
   main.cpp
   config.cpp
   config_command.cpp
+  output_folder.cpp
   pipeline.cpp
   run_command.cpp
+  run_summary.cpp
+  sha256.cpp
   simulate_command.cpp
   demo_command.cpp
   drive_command.cpp

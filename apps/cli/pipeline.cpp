@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <exception>
 #include <limits>
 #include <stdexcept>
@@ -21,6 +22,7 @@
 #include "dataset/json_writer.hpp"
 #include "dataset/raster.hpp"
 #include "render/render.hpp"
+#include "run_summary.hpp"
 #include "undergrowth/traits/eigen.hpp"
 
 namespace undergrowth::cli {
@@ -32,9 +34,35 @@ double ms_since(Clock::time_point start) {
   return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
 }
 
+/// The run's local frame: local = world - origin, a translation applied in double to every pose
+/// before anything is cast to float (see pipeline.hpp).
+struct LocalFrame {
+  Eigen::Vector3d origin = Eigen::Vector3d::Zero();
+
+  [[nodiscard]] Eigen::Isometry3d to_local(const Eigen::Isometry3d& T_world_x) const {
+    Eigen::Isometry3d T = T_world_x;
+    T.translation() -= origin;
+    return T;
+  }
+  /// A local-frame grid in the world: origin shifted back; with `heights`, values too (in
+  /// double, then float, which holds a world height to ~1e-4 m below 1000 m).
+  [[nodiscard]] Grid<float> to_world(Grid<float> grid, bool heights) const {
+    grid.geometry.origin += origin.head<2>();
+    if (heights) {
+      for (float& v : grid.data) {
+        if (std::isfinite(v)) v = static_cast<float>(static_cast<double>(v) + origin.z());
+      }
+    }
+    return grid;
+  }
+};
+
 /// Output geometry without ground truth: the union of every window the estimator can use (its
-/// wanted centres, widened by the recentring hysteresis and a cell), snapped to the lattice.
-GridGeometry windows_union(const std::vector<apps::TimedPose>& poses, const EstimatorParams& p) {
+/// wanted centres, widened by the recentring hysteresis and a cell), snapped to the local
+/// frame's lattice (cell edges at k * resolution), in the local frame.
+GridGeometry windows_union(const std::vector<apps::TimedPose>& poses,
+                           const EstimatorParams& p,
+                           const LocalFrame& frame) {
   const double res = p.grid.resolution;
   const double margin = p.recenter_distance + res;
   const double half_x = 0.5 * p.grid.cols * res + margin;
@@ -42,7 +70,7 @@ GridGeometry windows_union(const std::vector<apps::TimedPose>& poses, const Esti
   Eigen::Vector2d lo = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity());
   Eigen::Vector2d hi = -lo;
   for (const apps::TimedPose& pose : poses) {
-    const Eigen::Vector2d centre = window_centre(pose.T_world_base, p.window_ahead);
+    const Eigen::Vector2d centre = window_centre(frame.to_local(pose.T_world_base), p.window_ahead);
     lo = lo.cwiseMin(centre - Eigen::Vector2d(half_x, half_y));
     hi = hi.cwiseMax(centre + Eigen::Vector2d(half_x, half_y));
   }
@@ -64,21 +92,24 @@ GridGeometry windows_union(const std::vector<apps::TimedPose>& poses, const Esti
   return g;
 }
 
-/// The output maps and, per cell, the observation weight behind the value painted there.
+/// The output maps and, per cell, the observation weight behind the value painted there and the
+/// state of the estimator's cell that painted it.
 struct PaintedMaps {
   Grid<float> height;
   Grid<float> std;
   Grid<float> support;
+  Grid<std::uint8_t> state;
 };
 
 /// Copies the window's estimate onto the output grid (by cell centre) wherever the window has at
 /// least as much data behind it as the value already there. A cell keeps the estimate of the
 /// window visit that saw it best: a later pass that glimpses it at the window's edge, with little
 /// data and few sweeps, does not overwrite it.
-void paint(const Grid<float>& height,
-           const Grid<float>& std,
-           const Grid<float>& count,
-           PaintedMaps& out) {
+void paint(const OnlineGroundEstimator<HeightModel<double>>& estimator, PaintedMaps& out) {
+  const Grid<float> height = estimator.height();
+  const Grid<float> std = estimator.height_std();
+  const Grid<float> count = estimator.observation_count();
+  const GroundGrid<HeightModel<double>>& grid = estimator.grid();
   for (int r = 0; r < height.rows(); ++r) {
     for (int c = 0; c < height.cols(); ++c) {
       const float v = height(r, c);
@@ -88,8 +119,84 @@ void paint(const Grid<float>& height,
       out.height.at(*cell) = v;
       out.std.at(*cell) = std(r, c);
       out.support.at(*cell) = count(r, c);
+      out.state.at(*cell) =
+          static_cast<std::uint8_t>(grid.cell_state(grid.window().slot_of_local({c, r})));
     }
   }
+}
+
+const char* state_name(CellState s) {
+  switch (s) {
+    case CellState::kUnknown:
+      return "unknown";
+    case CellState::kPending:
+      return "pending";
+    case CellState::kObserved:
+      return "observed";
+    case CellState::kBridged:
+      return "bridged";
+    case CellState::kFrozen:
+      return "frozen";
+  }
+  return "unknown";
+}
+
+std::string percent(double fraction) {
+  return fmt::format("{:.1f} %", 100.0 * fraction);
+}
+
+/// The run's warnings (thresholds in pipeline.hpp).
+void add_warnings(PipelineResult& r, const EstimatorParams& params) {
+  if (r.frames_skipped > 0) {
+    r.warnings.push_back(
+        fmt::format("{} of {} frames were skipped (unreadable)", r.frames_skipped, r.frames_total));
+  }
+  if (r.truth && r.truth_cells > 0) {
+    const double coverage =
+        static_cast<double>(r.truth_cells_estimated) / static_cast<double>(r.truth_cells);
+    if (coverage < kWarnTruthCoverage) {
+      r.warnings.push_back(fmt::format(
+          "only {} of the ground truth's {} cells got an estimate (below {}): the metrics "
+          "describe a small part of the truth; does the drive cover the truth raster?",
+          percent(coverage), r.truth_cells, percent(kWarnTruthCoverage)));
+    }
+  }
+  const double learned = static_cast<double>(r.contact_samples) + r.warm_start_weight;
+  if (learned < kWarnContactSamples) {
+    r.warnings.push_back(fmt::format(
+        "the height model learned from {} wheel-contact samples{} (fewer than {:.0f}), so the "
+        "map rests on the {} model; {}",
+        r.contact_samples,
+        r.warm_start_weight > 0.0
+            ? fmt::format(" and a warm start of weight {:.0f}", r.warm_start_weight)
+            : std::string(),
+        kWarnContactSamples, r.warm_start_weight > 0.0 ? "warm-start" : "prior",
+        params.learn_model ? "did the wheels drive over ground the sensor had seen?"
+                           : "learning is off (learn_model: false)"));
+  }
+  if (r.points_read > 0) {
+    const auto read = static_cast<double>(r.points_read);
+    const double outside = static_cast<double>(r.points_outside_window) / read;
+    if (outside > kWarnOutsideWindow) {
+      r.warnings.push_back(fmt::format(
+          "{} of the {} points fell outside the estimator's window (more than {}) and were not "
+          "used: check T_base_sensor and the poses, or the window size",
+          percent(outside), r.points_read, percent(kWarnOutsideWindow)));
+    }
+    const double non_finite = static_cast<double>(r.points_non_finite) / read;
+    if (non_finite > kWarnNonFinite) {
+      r.warnings.push_back(
+          fmt::format("{} of the {} points were non-finite (more than {}) and "
+                      "were dropped",
+                      percent(non_finite), r.points_read, percent(kWarnNonFinite)));
+    }
+  }
+}
+
+/// "x [a, b], y [c, d] m" of a box, or "nowhere" for an empty one.
+std::string describe_box(const Eigen::Vector2d& lo, const Eigen::Vector2d& hi) {
+  if (!(lo.x() <= hi.x() && lo.y() <= hi.y())) return "nowhere";
+  return fmt::format("x [{:.3f}, {:.3f}], y [{:.3f}, {:.3f}] m", lo.x(), hi.x(), lo.y(), hi.y());
 }
 
 struct StageStats {
@@ -112,6 +219,7 @@ StageStats stats_of(std::vector<double> v) {
 }  // namespace
 
 PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions& options) {
+  const Clock::time_point started = Clock::now();
   const apps::DatasetDescription& desc = dataset.description();
   VehicleGeometry vehicle;
   vehicle.wheels = desc.vehicle.wheels;
@@ -128,31 +236,56 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
   params.validate();
 
   PipelineResult result(HeightModel<double>(params.model));
+  result.dataset = dataset.root();
+  result.started = started;
+  result.warm_start_weight = warm ? warm->sample_weight() : 0.0;
   result.truth = dataset.load_ground_truth();
-  GridGeometry out_geometry;
+  // The local frame (pipeline.hpp): x, y at the truth's origin, else at the first pose (so a
+  // shifted copy of a dataset is the same run), z at the first pose's height on the bin lattice.
+  LocalFrame frame;
   if (result.truth) {
-    out_geometry = result.truth->geometry;
+    frame.origin.head<2>() = result.truth->geometry.origin;
   } else if (!dataset.poses().empty()) {
-    out_geometry = windows_union(dataset.poses(), params);
+    frame.origin.head<2>() = dataset.poses().front().T_world_base.translation().head<2>();
+  }
+  if (!dataset.poses().empty()) {
+    const double z = dataset.poses().front().T_world_base.translation().z();
+    const double bin = params.model.bin_size;
+    frame.origin.z() = bin * std::round(z / bin);
+  }
+  result.origin = frame.origin;
+  GridGeometry out_local;  // the output raster in the local frame
+  if (result.truth) {
+    out_local = result.truth->geometry;
+    out_local.origin = Eigen::Vector2d::Zero();
+  } else if (!dataset.poses().empty()) {
+    out_local = windows_union(dataset.poses(), params, frame);
   } else {
     // Visual odometry without ground truth: poses are unknown until the run, so the output is
     // a fixed kVoRegion x kVoRegion square centred on the start (where VO places frame 0).
     constexpr double kVoRegion = 100.0;  // [m]
-    out_geometry.resolution = params.grid.resolution;
-    out_geometry.cols = out_geometry.rows =
+    out_local.resolution = params.grid.resolution;
+    out_local.cols = out_local.rows =
         static_cast<int>(std::ceil(kVoRegion / params.grid.resolution));
-    out_geometry.origin = Eigen::Vector2d::Constant(-0.5 * kVoRegion);
+    out_local.origin = Eigen::Vector2d::Constant(-0.5 * kVoRegion);
   }
-  PaintedMaps painted{make_unknown_grid<float>(out_geometry),
-                      make_unknown_grid<float>(out_geometry), Grid<float>(out_geometry, 0.0F)};
-  BaselineAccumulator baselines(out_geometry);
+  GridGeometry out_geometry = out_local;  // ... and in the world
+  out_geometry.origin += frame.origin.head<2>();
+  // The estimator's lattice is the output raster's: cell edges at its origin + k * resolution,
+  // so each estimator cell is exactly one output cell.
+  params.grid_anchor = out_local.origin;
+
+  PaintedMaps painted{make_unknown_grid<float>(out_local), make_unknown_grid<float>(out_local),
+                      Grid<float>(out_local, 0.0F),
+                      Grid<std::uint8_t>(out_local, static_cast<std::uint8_t>(0))};
+  BaselineAccumulator baselines(out_local);
 
   OnlineGroundEstimator<HeightModel<double>> estimator =
       warm ? OnlineGroundEstimator<HeightModel<double>>(vehicle, params, *warm)
            : OnlineGroundEstimator<HeightModel<double>>(vehicle, params);
 
   const Eigen::Isometry3d& T_base_sensor = desc.sensor.T_base_sensor;
-  std::vector<Eigen::Vector3f> world;
+  std::vector<Eigen::Vector3f> world;  // this frame's points, in the LOCAL frame
   std::vector<Eigen::Vector3f> seen;
   std::optional<apps::StereoFrontEnd> stereo;
   if (dataset.is_stereo()) {
@@ -166,19 +299,26 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
                              ": visual odometry needs a stereo dataset (sensor type: stereo)");
   }
   constexpr double kAssumedFrameRate = 10.0;  // [Hz] frame times when there is no poses.txt
+  const std::string pose_source = options.visual_odometry
+                                      ? dataset.root().string() + " (visual odometry)"
+                                      : (dataset.root() / "poses.txt").string();
+  // Where the finite points were (local x, y), for the message when none fell on the raster.
+  Eigen::Vector2f points_lo = Eigen::Vector2f::Constant(std::numeric_limits<float>::infinity());
+  Eigen::Vector2f points_hi = -points_lo;
 
   const std::size_t n = dataset.num_frames();
+  result.frames_total = n;
   for (std::size_t k = 0; k < n; ++k) {
     io::PointCloudData cloud;
     apps::TimedPose pose;
     try {
       if (stereo) {
-        apps::StereoFrame frame = stereo->process(k);
-        cloud.points = std::move(frame.stereo.points);
-        pose.T_world_base = frame.T_world_base;
+        apps::StereoFrame frame_k = stereo->process(k);
+        cloud.points = std::move(frame_k.stereo.points);
+        pose.T_world_base = frame_k.T_world_base;
         pose.timestamp = dataset.poses().empty() ? static_cast<double>(k) / kAssumedFrameRate
                                                  : dataset.poses()[k].timestamp;
-        if (frame.vo) result.vo_poses.push_back(pose);
+        if (frame_k.vo) result.vo_poses.push_back(pose);
       } else {
         cloud = dataset.load_cloud(k);
         pose = dataset.poses()[k];
@@ -191,13 +331,26 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
       continue;
     }
     const Clock::time_point start = Clock::now();
-    const Eigen::Isometry3f T_world_sensor = (pose.T_world_base * T_base_sensor).cast<float>();
+    const Eigen::Isometry3d T_local_base = frame.to_local(pose.T_world_base);
+    const Eigen::Isometry3f T_local_sensor = (T_local_base * T_base_sensor).cast<float>();
     world.resize(cloud.points.size());
-    for (std::size_t i = 0; i < cloud.points.size(); ++i)
-      world[i] = T_world_sensor * cloud.points[i];
+    for (std::size_t i = 0; i < cloud.points.size(); ++i) {
+      world[i] = T_local_sensor * cloud.points[i];
+      if (world[i].allFinite()) {
+        points_lo = points_lo.cwiseMin(world[i].head<2>());
+        points_hi = points_hi.cwiseMax(world[i].head<2>());
+      }
+    }
     const double transform_ms = ms_since(start);
 
-    UpdateTiming timing = estimator.update_world(world, pose.T_world_base, pose.timestamp);
+    UpdateResult update;
+    try {
+      update = estimator.update_world(world, T_local_base, pose.timestamp);
+    } catch (const std::invalid_argument& e) {
+      throw std::runtime_error(
+          fmt::format("{}: frame {} ({}): {}", pose_source, k, dataset.frame_names()[k], e.what()));
+    }
+    UpdateTiming timing = update;
     timing.other_ms += transform_ms;
     timing.total_ms += transform_ms;
     result.timings.push_back(timing);
@@ -208,18 +361,44 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
     for (const Eigen::Vector3f& p : world) {
       if (window.slot_at(p.head<2>().cast<double>())) seen.push_back(p);
     }
-    baselines.insert(seen);
-    paint(estimator.height(), estimator.height_std(), estimator.observation_count(), painted);
+    result.points_in_output += baselines.insert(seen);
+    paint(estimator, painted);
 
     ++result.frames;
     result.points += cloud.points.size();
-    result.points_non_finite += cloud.dropped_non_finite;
+    result.points_read += cloud.points.size() + cloud.dropped_non_finite;
+    result.points_non_finite += cloud.dropped_non_finite + update.stats.non_finite;
+    result.points_used += update.stats.used;
+    result.points_outside_window += update.stats.outside_window;
     if (options.progress) options.progress(k + 1, n);
   }
+  if (result.points_in_output == 0) {
+    const Eigen::Vector2d shift = frame.origin.head<2>();
+    const Eigen::Vector2d raster_lo = out_geometry.origin;
+    const Eigen::Vector2d raster_hi =
+        raster_lo + out_geometry.resolution * Eigen::Vector2d(out_geometry.cols, out_geometry.rows);
+    throw std::runtime_error(fmt::format(
+        "{}: nothing estimated: no point fell inside the output raster ({}{}) in any of the {} "
+        "frames read ({} points; the finite ones spanned {}); are the poses and the ground truth "
+        "in the same world frame?",
+        dataset.root().string(), describe_box(raster_lo, raster_hi),
+        result.truth ? ", the ground truth's" : "", result.frames, result.points_read,
+        describe_box(points_lo.cast<double>() + shift, points_hi.cast<double>() + shift)));
+  }
   if (stereo && stereo->vo()) result.vo_fallback_frames = stereo->vo()->fallback_frames();
-  result.ground = std::move(painted.height);
-  result.ground_std = std::move(painted.std);
+  result.contact_samples = estimator.builder().samples_added();
+  for (std::size_t i = 0; i < painted.height.data.size(); ++i) {
+    if (!std::isfinite(painted.height.data[i])) continue;
+    ++result.cells_estimated;
+    ++result.cells_by_state[state_name(static_cast<CellState>(painted.state.data[i]))];
+  }
+  result.ground = frame.to_world(std::move(painted.height), true);
+  result.ground_std = frame.to_world(std::move(painted.std), false);
   result.baselines = baselines.maps();
+  result.baselines.mean = frame.to_world(std::move(result.baselines.mean), true);
+  result.baselines.median = frame.to_world(std::move(result.baselines.median), true);
+  result.baselines.minimum = frame.to_world(std::move(result.baselines.minimum), true);
+  result.baselines.count = frame.to_world(std::move(result.baselines.count), false);
   result.model = estimator.model();
 
   if (result.truth) {
@@ -228,7 +407,10 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
     const std::vector<const Grid<float>*> methods{&result.baselines.mean, &result.baselines.median,
                                                   &result.baselines.minimum, &result.ground};
     for (std::size_t i = 0; i < mask.size(); ++i) {
-      if (!std::isfinite(truth.data[i]) || result.baselines.count.data[i] < 1.0F) continue;
+      if (!std::isfinite(truth.data[i])) continue;
+      ++result.truth_cells;
+      if (std::isfinite(result.ground.data[i])) ++result.truth_cells_estimated;
+      if (result.baselines.count.data[i] < 1.0F) continue;
       bool all = true;
       for (const Grid<float>* m : methods) all = all && std::isfinite(m->data[i]);
       mask[i] = all;
@@ -239,6 +421,7 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
       result.metrics[names[m]] = error_metrics(methods[m]->data, truth.data, mask);
     }
   }
+  add_warnings(result, params);
   return result;
 }
 
@@ -296,24 +479,47 @@ std::string metrics_json(const PipelineResult& result) {
   return w.str();
 }
 
-void write_run_outputs(const std::filesystem::path& out, const PipelineResult& result) {
+std::vector<std::string> write_run_outputs(const std::filesystem::path& out,
+                                           const PipelineResult& result) {
   std::filesystem::create_directories(out);
+  std::vector<std::string> written;
+  const auto wrote = [&](const char* name) {
+    written.emplace_back(name);
+  };
   apps::write_raster_tif(out / "ground.tif", result.ground);
+  wrote("ground.tif");
   apps::write_raster_tif(out / "ground_std.tif", result.ground_std);
+  wrote("ground_std.tif");
   apps::write_raster_tif(out / "baseline_mean.tif", result.baselines.mean);
+  wrote("baseline_mean.tif");
   apps::write_raster_tif(out / "baseline_median.tif", result.baselines.median);
+  wrote("baseline_median.tif");
   apps::write_raster_tif(out / "baseline_min.tif", result.baselines.minimum);
+  wrote("baseline_min.tif");
   apps::write_grid_yaml(out / "ground.yaml", result.ground.geometry);
+  wrote("ground.yaml");
   const render::ColorScale scale =
       render::robust_scale({&result.ground}, 1.0, 99.0, "ground height [m]");
   render::MapStyle style;
   style.title = "Estimated ground height (undergrowth)";
   apps::write_png_atomically(out / "ground.png",
                              render::draw_height_map(result.ground, scale, style));
+  wrote("ground.png");
   apps::write_text_atomically(out / "timing.json", timing_json(result.timings));
+  wrote("timing.json");
   result.model.save(out / "height_model.txt");
-  if (result.truth) apps::write_text_atomically(out / "metrics.json", metrics_json(result));
-  if (!result.vo_poses.empty()) apps::write_tum_poses(out / "poses_vo.txt", result.vo_poses);
+  wrote("height_model.txt");
+  if (result.truth) {
+    apps::write_text_atomically(out / "metrics.json", metrics_json(result));
+    wrote("metrics.json");
+  }
+  if (!result.vo_poses.empty()) {
+    apps::write_tum_poses(out / "poses_vo.txt", result.vo_poses);
+    wrote("poses_vo.txt");
+  }
+  write_run_summary(out, result, written);
+  written.emplace_back(kSummaryFile);
+  return written;
 }
 
 }  // namespace undergrowth::cli

@@ -6,7 +6,14 @@
 /// every frame goes to the OnlineGroundEstimator and, restricted to the same cells the estimator
 /// sees at that moment, to the baselines. Results are painted onto one output raster (the ground
 /// truth's geometry when there is one, else the union of the estimator's windows).
+///
+/// Frames: poses may be georeferenced (UTM northings of 5e6 m), which float cannot hold to the
+/// millimetre. The run therefore works in a local frame, local = world - origin (a translation
+/// only, computed in double before anything is cast to float): origin x, y = the output raster's
+/// origin (so the estimator's lattice is that raster's), origin z = the first pose's z rounded to
+/// the height bin. Every output is in world coordinates again (rasters' origins and heights).
 
+#include <chrono>
 #include <cstddef>
 #include <filesystem>
 #include <functional>
@@ -15,6 +22,8 @@
 #include <string>
 #include <utility>
 #include <vector>
+
+#include <Eigen/Core>
 
 #include "config.hpp"
 #include "dataset/dataset.hpp"
@@ -36,6 +45,12 @@ struct PipelineOptions {
   std::function<void(std::size_t, std::size_t)> progress;
 };
 
+/// Thresholds of the run's warnings (PipelineResult::warnings; docs/outputs.md).
+inline constexpr double kWarnTruthCoverage = 0.5;      ///< Truth cells with an estimate, below.
+inline constexpr double kWarnContactSamples = 1000.0;  ///< Wheel-contact samples, below.
+inline constexpr double kWarnOutsideWindow = 0.5;      ///< Fraction of points read, above.
+inline constexpr double kWarnNonFinite = 0.05;         ///< Fraction of points read, above.
+
 struct PipelineResult {
   Grid<float> ground;      ///< The proposed estimate; NaN where never estimated.
   Grid<float> ground_std;  ///< Std of the sampler's periodic samples [m].
@@ -45,11 +60,30 @@ struct PipelineResult {
   HeightModel<double> model;          ///< The model at the end of the run.
 
   explicit PipelineResult(HeightModel<double> final_model) : model(std::move(final_model)) {}
+  std::filesystem::path dataset;                     ///< The dataset folder.
+  std::chrono::steady_clock::time_point started;     ///< When run_pipeline() began.
+  Eigen::Vector3d origin = Eigen::Vector3d::Zero();  ///< World position of the local frame [m].
   std::size_t frames = 0;
   std::size_t frames_skipped = 0;
+  std::size_t frames_total = 0;
   std::vector<std::string> skipped_messages;
-  std::size_t points = 0;
-  std::size_t points_non_finite = 0;
+  std::size_t points = 0;  ///< Finite points the frames delivered.
+  std::size_t points_non_finite =
+      0;                        ///< Non-finite points (dropped by the reader or the estimator).
+  std::size_t points_read = 0;  ///< points + the reader's non-finite drops.
+  std::size_t points_used = 0;  ///< Binned into the estimator's window.
+  std::size_t points_outside_window = 0;  ///< Finite, but outside the window when their frame came.
+  std::size_t points_in_output = 0;       ///< Used points that also fell inside the output raster.
+  std::size_t contact_samples = 0;        ///< Wheel-contact samples the model learned in this run.
+  double warm_start_weight = 0.0;         ///< Sample weight of the --warm-start model (0 without).
+  /// Output cells with an estimate, by the state of the estimator's cell that painted it
+  /// ("observed", "bridged", "frozen").
+  std::map<std::string, std::size_t> cells_by_state;
+  std::size_t cells_estimated = 0;        ///< Output cells with an estimate.
+  std::size_t truth_cells = 0;            ///< Finite ground-truth cells.
+  std::size_t truth_cells_estimated = 0;  ///< ... of which have an estimate.
+  /// Everything the user should know about the run's quality (also printed on stderr by `run`).
+  std::vector<std::string> warnings;
   /// Metrics per method ("mean", "median", "minimum", "proposed") over one common cell set:
   /// cells with ground truth, at least one observation, and every method finite.
   std::map<std::string, ErrorMetrics> metrics;
@@ -59,13 +93,18 @@ struct PipelineResult {
 };
 
 /// Runs the estimator and the baselines over every frame of `dataset`.
-/// @throws std::runtime_error naming the file on a bad frame (unless skipping) and on bad data.
+/// @throws std::runtime_error naming the file on a bad frame (unless skipping), on bad data (a
+/// pose the estimator rejects: the poses file, the frame and the problem), and when no point
+/// fell inside the output raster (nothing could be estimated).
 PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions& options);
 
 /// Writes ground.tif, ground_std.tif, baseline_{mean,median,min}.tif, ground.yaml, ground.png,
 /// timing.json, height_model.txt, (with ground truth) metrics.json and (with visual odometry)
-/// poses_vo.txt into `out`, each atomically.
-void write_run_outputs(const std::filesystem::path& out, const PipelineResult& result);
+/// poses_vo.txt into `out`, each atomically, then summary.json (the manifest: every file above
+/// with its size and SHA-256, and the run's statistics and warnings) as the last file.
+/// Returns the names written, summary.json last.
+std::vector<std::string> write_run_outputs(const std::filesystem::path& out,
+                                           const PipelineResult& result);
 
 /// The per-stage timing summary as JSON (medians, means, p95 in ms, and every update).
 std::string timing_json(const std::vector<UpdateTiming>& timings);

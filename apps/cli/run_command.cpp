@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// `undergrowth run DATASET --out DIR`: the online pipeline over a dataset folder (design.md §4).
+// `undergrowth run DATASET --out DIR`: the online pipeline over a dataset folder; its outputs
+// are described in docs/outputs.md.
 
 #include <chrono>
 #include <cstdint>
@@ -7,12 +8,14 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <fmt/core.h>
 
 #include "commands.hpp"
 #include "config.hpp"
 #include "dataset/dataset.hpp"
+#include "output_folder.hpp"
 #include "pipeline.hpp"
 #include "progress.hpp"
 
@@ -40,6 +43,8 @@ void run(const RunOptions& o) {
   apps::DatasetOpenOptions open_options;
   open_options.require_poses = !o.visual_odometry;
   const apps::Dataset dataset = apps::Dataset::open(o.dataset, open_options);
+  // Before any work: --out must be usable, and it must not keep a previous run's files.
+  const std::vector<std::string> removed = prepare_output_folder(o.out);
 
   PipelineOptions options;
   options.params = params;
@@ -54,8 +59,12 @@ void run(const RunOptions& o) {
   const PipelineResult result = run_pipeline(dataset, options);
   write_run_outputs(o.out, result);
   progress.finish();
+  for (const std::string& w : result.warnings) fmt::print(stderr, "undergrowth: warning: {}\n", w);
 
   if (o.quiet) return;
+  if (!removed.empty()) {
+    fmt::print("run: removed {} files of an earlier run from {}\n", removed.size(), o.out);
+  }
   fmt::print("run: {} frames ({} skipped), {} points ({} non-finite dropped)\n", result.frames,
              result.frames_skipped, result.points, result.points_non_finite);
   for (const std::string& m : result.skipped_messages) fmt::print("  skipped: {}\n", m);
@@ -84,7 +93,10 @@ void add_run_command(CLI::App& app) {
   cmd->add_option("dataset", o->dataset, "Dataset folder (format undergrowth-dataset/1)")
       ->required()
       ->check(CLI::ExistingDirectory);
-  cmd->add_option("--out,-o", o->out, "Output folder (created if absent)")->required();
+  cmd->add_option("--out,-o", o->out,
+                  "Output folder (created if absent; a previous run's outputs in it are removed "
+                  "first)")
+      ->required();
   cmd->add_option("--config", o->config, "Estimator parameters (YAML; see docs/config.md)")
       ->check(CLI::ExistingFile);
   cmd->add_option("--seed", o->seed, "Sampler seed (same seed, same maps)");

@@ -13,10 +13,13 @@
 ///   6. resample (Metropolis-within-Gibbs).                          resampling
 /// UpdateTiming reports the stages as the paper's Table 2 does.
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstddef>
+#include <limits>
 #include <stdexcept>
+#include <string>
 #include <utility>
 
 #include <Eigen/Core>
@@ -27,6 +30,7 @@
 #include "undergrowth/ground_grid_params.hpp"
 #include "undergrowth/height_model.hpp"
 #include "undergrowth/traits/point_source.hpp"
+#include "undergrowth/traits/strided.hpp"
 #include "undergrowth/types.hpp"
 #include "undergrowth/vehicle.hpp"
 #include "undergrowth/wheel_contact_model_builder.hpp"
@@ -126,6 +130,67 @@ struct UpdateTiming {
   double total_ms = 0.0;
 };
 
+/// What one update did with its points. points == used + non_finite + outside_window.
+struct UpdateStats {
+  std::size_t points = 0;      ///< Points in the frame.
+  std::size_t used = 0;        ///< Binned into the window's cells.
+  std::size_t non_finite = 0;  ///< Skipped: a non-finite coordinate or weight.
+  std::size_t outside_window =
+      0;  ///< Skipped: outside the window (or its height range, or w <= 0).
+  std::size_t contact_samples = 0;  ///< Wheel-contact samples the model learned in this update.
+};
+
+/// The result of an update: its stage timings (it converts to UpdateTiming, so callers that
+/// only want those keep compiling) and what it did with the points.
+struct UpdateResult : UpdateTiming {
+  UpdateStats stats;
+};
+
+namespace detail {
+/// Checks a point source's layout before an update reads it (overloads per source type; most
+/// sources cannot be malformed). `what` names the argument in the message.
+template <typename Source>
+void check_point_source(const Source& /*source*/, const char* /*what*/) {}
+
+inline void check_point_source(const StridedPointView& view, const char* what) {
+  try {
+    view.validate();
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(std::string("OnlineGroundEstimator::update: ") + what + ": " +
+                                e.what());
+  }
+}
+
+template <typename Source>
+void check_point_source(const TransformedPointView<Source>& view, const char* what) {
+  if (view.source == nullptr) {
+    throw std::invalid_argument(std::string("OnlineGroundEstimator::update: ") + what +
+                                ": TransformedPointView has no source");
+  }
+  check_point_source(*view.source, what);
+}
+
+/// Throws std::invalid_argument unless `T` is finite and rigid: |R^T R - I| <= 1e-6 (largest
+/// element), det R > 0 and last row 0 0 0 1. `name` names the argument.
+inline void check_rigid_pose(const Pose3& T, const char* name) {
+  const std::string where = std::string("OnlineGroundEstimator::update: ") + name;
+  if (!T.matrix().allFinite()) throw std::invalid_argument(where + " is not finite");
+  const Eigen::Matrix3d R = T.linear();
+  const double orthonormality =
+      (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+  if (!(orthonormality <= 1e-6)) {
+    throw std::invalid_argument(where + ": the rotation is not orthonormal (|R^T R - I| = " +
+                                std::to_string(orthonormality) + " > 1e-6)");
+  }
+  if (!(R.determinant() > 0.0)) {
+    throw std::invalid_argument(where + ": the rotation is a reflection (det R < 0)");
+  }
+  if (T.matrix().row(3) != Eigen::RowVector4d(0.0, 0.0, 0.0, 1.0)) {
+    throw std::invalid_argument(where + ": the last row is not 0 0 0 1");
+  }
+}
+}  // namespace detail
+
 /// The online pipeline. Not thread-safe (the grid may use its own worker threads inside an
 /// update); const queries may run concurrently with each other. Movable, not copyable.
 template <typename Model = HeightModel<double>>
@@ -149,60 +214,86 @@ class OnlineGroundEstimator {
 
   /// One frame of points in the SENSOR frame, with T_world_sensor (= T_world_base *
   /// T_base_sensor, the caller's) and the base pose at the same time [s]. The points are
-  /// transformed on the fly (no copy); non-finite points are skipped.
-  /// @throws std::invalid_argument for a non-finite pose or time.
+  /// transformed on the fly (no copy); non-finite points are skipped and counted.
+  /// @throws std::invalid_argument naming the argument (nothing changes then): a pose that is
+  /// not finite or not rigid (see update_world), a base pose that is not upright, a time that is
+  /// not finite or earlier than the previous update's, or a malformed point source (a
+  /// StridedPointView with stride 0, fields past the stride, or null data and nonzero count).
   template <typename Source>
-  UpdateTiming update(const Source& points_sensor,
+  UpdateResult update(const Source& points_sensor,
                       const Pose3& T_world_sensor,
                       const Pose3& T_world_base,
                       double time) {
     traits::require_point_source<Source>();
-    if (!T_world_sensor.matrix().allFinite()) {
-      throw std::invalid_argument("OnlineGroundEstimator::update: T_world_sensor is not finite");
-    }
+    detail::check_point_source(points_sensor, "points_sensor");
+    detail::check_rigid_pose(T_world_sensor, "T_world_sensor");
     return update_world(transformed(points_sensor, T_world_sensor), T_world_base, time);
   }
 
   /// One frame of points already in the WORLD frame.
-  /// @throws std::invalid_argument for a non-finite pose or time.
+  /// @throws std::invalid_argument naming the argument (nothing changes then):
+  ///   - T_world_base not finite, or not rigid (|R^T R - I| > 1e-6, det R < 0, or a last row
+  ///     other than 0 0 0 1);
+  ///   - T_world_base not upright: its z axis more than kMaxBaseTilt (60 deg) from world up --
+  ///     the base frame has z up on the ground, so this catches a sensor pose (a camera's z
+  ///     looks forward) passed as the base pose, and a y-up or z-down world frame;
+  ///   - time not finite, or earlier than the previous update's (equal is fine);
+  ///   - a malformed point source (see update()).
   template <typename Source>
-  UpdateTiming update_world(const Source& points_world, const Pose3& T_world_base, double time) {
+  UpdateResult update_world(const Source& points_world, const Pose3& T_world_base, double time) {
     traits::require_point_source<Source>();
     using Clock = std::chrono::steady_clock;
     const auto ms = [](Clock::time_point a, Clock::time_point b) {
       return std::chrono::duration<double, std::milli>(b - a).count();
     };
     const Clock::time_point t0 = Clock::now();
-    if (!T_world_base.matrix().allFinite()) {
-      throw std::invalid_argument("OnlineGroundEstimator::update: T_world_base is not finite");
-    }
+    detail::check_point_source(points_world, "points_world");
+    check_base_pose(T_world_base);
     if (!std::isfinite(time)) {
       throw std::invalid_argument("OnlineGroundEstimator::update: time is not finite");
     }
-    UpdateTiming timing;
+    if (frames_ > 0 && time < last_time_) {
+      throw std::invalid_argument("OnlineGroundEstimator::update: time went backwards (" +
+                                  std::to_string(time) + " s after " + std::to_string(last_time_) +
+                                  " s)");
+    }
+    UpdateResult result;
+    UpdateStats& stats = result.stats;
+    stats.points = traits::size(points_world);
+    for (std::size_t i = 0; i < stats.points; ++i) {
+      if (!traits::point(points_world, i).allFinite() ||
+          !std::isfinite(traits::weight(points_world, i))) {
+        ++stats.non_finite;
+      }
+    }
     const Clock::time_point t1 = Clock::now();
     if (params_.learn_model) {
       builder_.track(points_world, T_world_base);
-      builder_.update(T_world_base, time, model_);
+      stats.contact_samples = builder_.update(T_world_base, time, model_);
     }
     const Clock::time_point t2 = Clock::now();
     recenter(T_world_base);
     const Clock::time_point t3 = Clock::now();
-    grid_.add_frame(points_world);
+    stats.used = grid_.add_frame(points_world);
+    stats.outside_window = stats.points - stats.used - stats.non_finite;
     const Clock::time_point t4 = Clock::now();
     grid_.initialise_new_cells(model_);
     const Clock::time_point t5 = Clock::now();
     grid_.resample(model_);
     const Clock::time_point t6 = Clock::now();
-    timing.model_construction_ms = ms(t1, t2);
-    timing.histogram_ms = ms(t3, t4);
-    timing.initialisation_ms = ms(t4, t5);
-    timing.resampling_ms = ms(t5, t6);
-    timing.total_ms = ms(t0, t6);
-    timing.other_ms = ms(t0, t1) + ms(t2, t3);
+    result.model_construction_ms = ms(t1, t2);
+    result.histogram_ms = ms(t3, t4);
+    result.initialisation_ms = ms(t4, t5);
+    result.resampling_ms = ms(t5, t6);
+    result.total_ms = ms(t0, t6);
+    result.other_ms = ms(t0, t1) + ms(t2, t3);
     ++frames_;
-    return timing;
+    last_time_ = time;
+    return result;
   }
+
+  /// The largest angle [rad] between T_world_base's z axis and world up that update() accepts.
+  static constexpr double kMaxBaseTilt = 60.0 * 3.14159265358979323846 / 180.0;
 
   [[nodiscard]] const EstimatorParams& params() const noexcept { return params_; }
   /// The height model as learned so far (save it with model().save(file) for a warm start).
@@ -233,6 +324,20 @@ class OnlineGroundEstimator {
     return params;
   }
 
+  static void check_base_pose(const Pose3& T_world_base) {
+    detail::check_rigid_pose(T_world_base, "T_world_base");
+    const double up = T_world_base.linear()(2, 2);  // z axis . world up
+    if (!(up >= std::cos(kMaxBaseTilt))) {
+      const double deg =
+          std::acos(std::max(-1.0, std::min(1.0, up))) * 180.0 / 3.14159265358979323846;
+      throw std::invalid_argument(
+          "OnlineGroundEstimator::update: T_world_base: the base's z axis is " +
+          std::to_string(static_cast<int>(std::lround(deg))) +
+          " deg from world up (more than 60); is it the sensor pose, or a world frame whose z "
+          "is not up?");
+    }
+  }
+
   /// Centres the window window_ahead metres ahead of the base along its horizontal heading,
   /// when that point has moved recenter_distance from the last centre (always the first time).
   void recenter(const Pose3& T_world_base) {
@@ -251,6 +356,7 @@ class OnlineGroundEstimator {
   Position2 centre_ = Position2::Zero();
   bool centred_ = false;
   std::size_t frames_ = 0;
+  double last_time_ = -std::numeric_limits<double>::infinity();  ///< Of the last update [s].
 };
 
 }  // namespace undergrowth

@@ -102,3 +102,15 @@ undergrowth_cli_test(run_stops_on_a_truncated_frame 1
 undergrowth_cli_test(run_skips_a_truncated_frame_when_asked 0
   ARGS run "${broken}" --out "${broken}_skip" --skip-bad-frames STDOUT "1 skipped"
   FILES "${broken}_skip/ground.tif")
+
+# The `run` pipeline at library level (georeferenced and off-lattice copies of tiny_stubble,
+# the run's warnings, summary.json, the output folder): the CLI's pipeline sources compiled in.
+find_package(fmt 9 REQUIRED)
+find_package(yaml-cpp REQUIRED)
+set(cli_src "${PROJECT_SOURCE_DIR}/apps/cli")
+undergrowth_add_test(run_pipeline_test apps/run_pipeline_test.cpp
+  "${cli_src}/config.cpp" "${cli_src}/output_folder.cpp" "${cli_src}/pipeline.cpp"
+  "${cli_src}/run_summary.cpp" "${cli_src}/sha256.cpp")
+target_include_directories(run_pipeline_test PRIVATE "${cli_src}")
+target_link_libraries(run_pipeline_test PRIVATE undergrowth_dataset undergrowth_adapters
+  undergrowth_render undergrowth_sim fmt::fmt yaml-cpp)

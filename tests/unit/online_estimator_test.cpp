@@ -8,6 +8,7 @@
 #include <limits>
 #include <random>
 #include <stdexcept>
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
@@ -19,6 +20,7 @@
 #include "undergrowth/height_model.hpp"
 #include "undergrowth/metrics.hpp"
 #include "undergrowth/traits/eigen.hpp"
+#include "undergrowth/traits/strided.hpp"
 #include "undergrowth/vehicle.hpp"
 
 // Compile every member of the templates we ship.
@@ -31,6 +33,7 @@ using undergrowth::GridGeometry;
 using undergrowth::HeightModel;
 using undergrowth::OnlineGroundEstimator;
 using undergrowth::Pose3;
+using undergrowth::UpdateResult;
 using undergrowth::UpdateTiming;
 namespace test = undergrowth::test;
 
@@ -212,6 +215,168 @@ TEST_CASE("The estimator rejects a warm-start model with another bin size and ba
       estimator.update_world(none, Pose3::Identity(), std::numeric_limits<double>::infinity()),
       std::invalid_argument);
   CHECK(estimator.frames() == 0);
+}
+
+namespace {
+
+// The message of the std::invalid_argument that `f` throws ("<none>" / "<other>" otherwise).
+template <typename F>
+std::string invalid_argument_from(F&& f) {
+  try {
+    f();
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  } catch (...) {
+    return "<other exception>";
+  }
+  return "<no exception>";
+}
+
+}  // namespace
+
+TEST_CASE("update rejects a pose whose rotation is not a rotation, naming the argument",
+          "[estimator][validation]") {
+  OnlineGroundEstimator<> estimator(undergrowth::example_vehicle(), test_params());
+  const std::vector<Eigen::Vector3d> points{Eigen::Vector3d(3.0, 0.0, 0.0)};
+  Pose3 bad = Pose3::Identity();
+  std::string problem;
+  SECTION("scaled by 1 + 1e-5") {
+    bad.linear() *= 1.0 + 1e-5;
+    problem = "not orthonormal";
+  }
+  SECTION("sheared") {
+    bad.linear()(0, 1) = 0.01;
+    problem = "not orthonormal";
+  }
+  SECTION("a reflection") {
+    bad.linear()(1, 1) = -1.0;
+    problem = "reflection";
+  }
+  SECTION("a projective last row") {
+    bad.matrix()(3, 0) = 0.5;
+    problem = "last row";
+  }
+  CHECK_THAT(invalid_argument_from([&] { estimator.update_world(points, bad, 0.0); }),
+             Catch::Contains("T_world_base") && Catch::Contains(problem));
+  CHECK_THAT(invalid_argument_from([&] { estimator.update(points, bad, Pose3::Identity(), 0.0); }),
+             Catch::Contains("T_world_sensor") && Catch::Contains(problem));
+  CHECK_THAT(invalid_argument_from([&] { estimator.update(points, Pose3::Identity(), bad, 0.0); }),
+             Catch::Contains("T_world_base") && Catch::Contains(problem));
+  CHECK(estimator.frames() == 0);
+  // Rounding-level errors (a quaternion normalised in double) are fine.
+  Pose3 fine = Pose3::Identity();
+  fine.linear() = Eigen::Quaterniond(0.9, 0.1, -0.2, 0.3).normalized().toRotationMatrix();
+  fine.linear()(0, 0) += 1e-9;
+  CHECK_NOTHROW(estimator.update_world(points, fine, 0.0));
+  CHECK(estimator.frames() == 1);
+}
+
+TEST_CASE("update rejects a base pose that is not upright (sensor and base poses swapped)",
+          "[estimator][validation]") {
+  OnlineGroundEstimator<> estimator(undergrowth::example_vehicle(), test_params());
+  const std::vector<Eigen::Vector3d> points{Eigen::Vector3d(3.0, 0.0, 0.0)};
+  const Pose3 T_world_base = Pose3::Identity();
+  const Pose3 T_world_sensor = T_world_base * camera_on_base();  // z forward, pitched down
+  // Swapped: the camera's pose given as the base's.
+  CHECK_THAT(
+      invalid_argument_from([&] { estimator.update(points, T_world_base, T_world_sensor, 0.0); }),
+      Catch::Contains("T_world_base") && Catch::Contains("from world up"));
+  CHECK_THAT(invalid_argument_from([&] { estimator.update_world(points, T_world_sensor, 0.0); }),
+             Catch::Contains("T_world_base"));
+  // Upside down (a z-down world) and tipped 65 degrees: rejected; 55 degrees of slope: fine.
+  const auto tipped = [](double deg) {
+    Pose3 T = Pose3::Identity();
+    T.linear() = Eigen::AngleAxisd(deg * 3.14159265358979323846 / 180.0,
+                                   Eigen::Vector3d(0.3, 1.0, 0.0).normalized())
+                     .toRotationMatrix();
+    return T;
+  };
+  CHECK_THROWS_AS(estimator.update_world(points, tipped(180.0), 0.0), std::invalid_argument);
+  CHECK_THROWS_AS(estimator.update_world(points, tipped(65.0), 0.0), std::invalid_argument);
+  CHECK(estimator.frames() == 0);
+  CHECK_NOTHROW(estimator.update_world(points, tipped(55.0), 0.0));
+  CHECK_NOTHROW(estimator.update(points, T_world_sensor, T_world_base, 0.1));
+  CHECK(estimator.frames() == 2);
+}
+
+TEST_CASE("update rejects time going backwards and accepts a repeated time",
+          "[estimator][validation]") {
+  OnlineGroundEstimator<> estimator(undergrowth::example_vehicle(), test_params());
+  const std::vector<Eigen::Vector3d> none;
+  REQUIRE_NOTHROW(estimator.update_world(none, Pose3::Identity(), 5.0));
+  CHECK_NOTHROW(estimator.update_world(none, Pose3::Identity(), 5.0));
+  CHECK_THAT(invalid_argument_from([&] { estimator.update_world(none, Pose3::Identity(), 4.9); }),
+             Catch::Contains("time went backwards"));
+  CHECK_THROWS_AS(estimator.update(none, Pose3::Identity(), Pose3::Identity(), 0.0),
+                  std::invalid_argument);
+  CHECK(estimator.frames() == 2);
+  CHECK_NOTHROW(estimator.update_world(none, Pose3::Identity(), 5.1));
+  CHECK(estimator.frames() == 3);
+}
+
+TEST_CASE("update rejects a malformed StridedPointView instead of reading record 0 again",
+          "[estimator][validation]") {
+  OnlineGroundEstimator<> estimator(undergrowth::example_vehicle(), test_params());
+  const std::vector<float> xyz{3.0F, 0.0F, 0.1F, 3.1F, 0.2F, 0.1F};
+  undergrowth::StridedPointView view;  // default: stride 0, no data
+  std::string problem;
+  SECTION("stride 0 over real data") {
+    view.data = reinterpret_cast<const std::uint8_t*>(xyz.data());
+    view.count = 2;
+    problem = "stride";
+  }
+  SECTION("null data with a nonzero count") {
+    view.count = 2;
+    view.stride = 12;
+    problem = "null";
+  }
+  SECTION("default-constructed, stride 0") {
+    problem = "stride";
+  }
+  CHECK_THAT(invalid_argument_from(
+                 [&] { estimator.update(view, Pose3::Identity(), Pose3::Identity(), 0.0); }),
+             Catch::Contains("points_sensor") && Catch::Contains(problem));
+  CHECK_THAT(invalid_argument_from([&] { estimator.update_world(view, Pose3::Identity(), 0.0); }),
+             Catch::Contains("points_world") && Catch::Contains(problem));
+  CHECK(estimator.frames() == 0);
+  const undergrowth::StridedPointView good =
+      undergrowth::make_strided_view(xyz.data(), 2, 12, 0, 4, 8);
+  const UpdateResult r = estimator.update(good, Pose3::Identity(), Pose3::Identity(), 0.0);
+  CHECK(r.stats.points == 2);
+  CHECK(r.stats.used == 2);
+}
+
+TEST_CASE("update returns how many points it used, skipped as non-finite, found outside",
+          "[estimator][validation]") {
+  OnlineGroundEstimator<> estimator(undergrowth::example_vehicle(), test_params());
+  // The 6 m x 6 m window is centred 3.5 m ahead of the base at the origin.
+  std::vector<Eigen::Vector3d> world;
+  for (int i = 0; i < 40; ++i) world.emplace_back(1.0 + 0.1 * i, -1.0 + 0.05 * i, 0.02);  // in
+  for (int i = 0; i < 7; ++i) world.emplace_back(30.0 + i, 0.0, 0.0);  // beyond the window
+  world.emplace_back(3.0, 0.0, 1e12);                                  // beyond the height range
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (int i = 0; i < 3; ++i) world.emplace_back(3.0, nan, 0.0);
+  world.emplace_back(std::numeric_limits<double>::infinity(), 0.0, 0.0);
+  const UpdateResult r = estimator.update_world(world, Pose3::Identity(), 0.0);
+  CHECK(r.stats.points == 52);
+  CHECK(r.stats.used == 40);
+  CHECK(r.stats.non_finite == 4);
+  CHECK(r.stats.outside_window == 8);
+  CHECK(r.stats.contact_samples == 0);  // nothing under the wheels yet
+  CHECK(r.total_ms >= 0.0);
+  // Through the sensor-frame entry: the same counts, with the points moved into a sensor frame.
+  const Pose3 T_world_sensor = camera_on_base();
+  std::vector<Eigen::Vector3f> sensor;
+  for (const Eigen::Vector3d& p : world)
+    sensor.push_back((T_world_sensor.inverse() * p).cast<float>());
+  const UpdateResult s = estimator.update(sensor, T_world_sensor, Pose3::Identity(), 0.1);
+  CHECK(s.stats.points == 52);
+  CHECK(s.stats.used == 40);
+  CHECK(s.stats.non_finite == 4);
+  CHECK(s.stats.outside_window == 8);
+  // Callers that only want the timings keep compiling.
+  const UpdateTiming t = estimator.update_world(world, Pose3::Identity(), 0.2);
+  CHECK(t.total_ms >= 0.0);
 }
 
 TEST_CASE("The estimator places the window ahead of the vehicle", "[estimator]") {

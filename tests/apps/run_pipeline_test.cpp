@@ -1,0 +1,551 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// The `run` pipeline on purpose-built copies of data/tiny_stubble: georeferenced (UTM-sized)
+// coordinates, a ground truth off the estimator's lattice, the run's warnings and its
+// "nothing estimated" stop, summary.json (the manifest), and the output folder's preparation.
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <fstream>
+#include <functional>
+#include <iterator>
+#include <limits>
+#include <set>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <catch2/catch.hpp>
+
+#include "dataset/dataset.hpp"
+#include "dataset/raster.hpp"
+#include "output_folder.hpp"
+#include "pipeline.hpp"
+#include "run_summary.hpp"
+#include "sha256.hpp"
+#include "sim/field_simulator.hpp"
+#include "support/temp_dir.hpp"
+
+namespace fs = std::filesystem;
+namespace apps = undergrowth::apps;
+namespace cli = undergrowth::cli;
+using undergrowth::Grid;
+using undergrowth::GridGeometry;
+
+namespace {
+
+const fs::path kTiny = "data/tiny_stubble";
+
+cli::PipelineResult run_on(const fs::path& dir) {
+  cli::PipelineOptions options;
+  options.params.grid.seed = 3;
+  return cli::run_pipeline(apps::Dataset::open(dir), options);
+}
+
+fs::path copy_of_tiny(const undergrowth::test::TempDir& tmp, const std::string& name) {
+  const fs::path dir = tmp / name;
+  fs::copy(kTiny, dir, fs::copy_options::recursive);
+  return dir;
+}
+
+Grid<float> read_truth(const fs::path& dir, const apps::DatasetDescription& d) {
+  return apps::read_raster_tif(dir / d.ground_truth->file, d.ground_truth->origin,
+                               d.ground_truth->resolution);
+}
+
+/// Replaces the dataset's ground truth by `truth` (its geometry goes into dataset.yaml).
+void set_truth(const fs::path& dir, const Grid<float>& truth) {
+  apps::DatasetDescription d = apps::read_dataset_yaml(dir / "dataset.yaml");
+  d.ground_truth->origin = truth.geometry.origin;
+  d.ground_truth->resolution = truth.geometry.resolution;
+  apps::write_raster_tif(dir / d.ground_truth->file, truth);
+  apps::write_dataset_yaml(dir / "dataset.yaml", d);
+}
+
+/// Moves the whole dataset by `shift` in the world: poses, the truth's origin and its heights.
+/// The clouds are in the sensor frame and stay as they are.
+void shift_dataset(const fs::path& dir, const Eigen::Vector3d& shift) {
+  std::vector<apps::TimedPose> poses = apps::read_tum_poses(dir / "poses.txt");
+  for (apps::TimedPose& p : poses) p.T_world_base.translation() += shift;
+  apps::write_tum_poses(dir / "poses.txt", poses);
+  const apps::DatasetDescription d = apps::read_dataset_yaml(dir / "dataset.yaml");
+  if (!d.ground_truth) return;
+  Grid<float> truth = read_truth(dir, d);
+  truth.geometry.origin += shift.head<2>();
+  for (float& v : truth.data) v = static_cast<float>(static_cast<double>(v) + shift.z());
+  set_truth(dir, truth);
+}
+
+void remove_truth(const fs::path& dir) {
+  apps::DatasetDescription d = apps::read_dataset_yaml(dir / "dataset.yaml");
+  fs::remove(dir / d.ground_truth->file);
+  d.ground_truth.reset();
+  apps::write_dataset_yaml(dir / "dataset.yaml", d);
+}
+
+/// Writes tiny_stubble's first `frames` frames to `dir` with each cloud changed by `change`.
+void rewrite_tiny(const fs::path& dir,
+                  std::size_t frames,
+                  const std::function<void(std::vector<Eigen::Vector3f>&)>& change) {
+  const apps::Dataset tiny = apps::Dataset::open(kTiny);
+  apps::DatasetWriter writer(dir, tiny.description());
+  for (std::size_t k = 0; k < frames; ++k) {
+    undergrowth::io::PointCloudData cloud = tiny.load_cloud(k);
+    change(cloud.points);
+    writer.add_cloud_frame(tiny.poses()[k], cloud.points);
+  }
+  writer.set_ground_truth(*tiny.load_ground_truth());
+  writer.finish();
+}
+
+bool has_warning(const cli::PipelineResult& r, const std::string& text) {
+  return std::any_of(r.warnings.begin(), r.warnings.end(),
+                     [&](const std::string& w) { return w.find(text) != std::string::npos; });
+}
+
+std::string warnings_of(const cli::PipelineResult& r) {
+  std::string all;
+  for (const std::string& w : r.warnings) all += "[" + w + "] ";
+  return all;
+}
+
+std::string read_text(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+void write_text(const fs::path& file, const std::string& text) {
+  std::ofstream(file, std::ios::binary) << text;
+}
+
+}  // namespace
+
+TEST_CASE("A georeferenced copy (shifted by 500 km, 5400 km, 300 m) gives the same maps",
+          "[pipeline][georeferenced]") {
+  const undergrowth::test::TempDir tmp;
+  const fs::path utm = copy_of_tiny(tmp, "utm");
+  const Eigen::Vector3d shift(500000.0, 5400000.0, 300.0);
+  shift_dataset(utm, shift);
+  const cli::PipelineResult a = run_on(kTiny);
+  const cli::PipelineResult b = run_on(utm);
+
+  // The outputs are in world coordinates: the same raster, moved by the shift.
+  CHECK(b.ground.geometry.origin == a.ground.geometry.origin + shift.head<2>());
+  REQUIRE(b.ground.geometry.rows == a.ground.geometry.rows);
+  REQUIRE(b.ground.geometry.cols == a.ground.geometry.cols);
+  const auto compare = [&](const Grid<float>& ga, const Grid<float>& gb, double dz) {
+    std::size_t known = 0;
+    std::size_t differ = 0;
+    for (std::size_t i = 0; i < ga.data.size(); ++i) {
+      if (std::isfinite(ga.data[i]) != std::isfinite(gb.data[i])) {
+        ++differ;
+        continue;
+      }
+      if (!std::isfinite(ga.data[i])) continue;
+      ++known;
+      // 2e-4 m: float holds 300 m to 3e-5 m; the maps themselves are the same.
+      if (std::abs(static_cast<double>(gb.data[i]) - dz - static_cast<double>(ga.data[i])) > 2e-4) {
+        ++differ;
+      }
+    }
+    INFO("known " << known << ", differ " << differ);
+    CHECK(known > 3000);
+    CHECK(differ == 0);
+  };
+  compare(a.ground, b.ground, shift.z());
+  compare(a.ground_std, b.ground_std, 0.0);
+  compare(a.baselines.median, b.baselines.median, shift.z());
+  compare(a.baselines.minimum, b.baselines.minimum, shift.z());
+  CHECK(b.points_used == a.points_used);
+  CHECK(b.contact_samples == a.contact_samples);
+  // The same metrics (truth heights in float at 300 m move by < 2e-5 m).
+  for (const char* method : {"mean", "median", "minimum", "proposed"}) {
+    INFO(method);
+    const undergrowth::ErrorMetrics& ma = a.metrics.at(method);
+    const undergrowth::ErrorMetrics& mb = b.metrics.at(method);
+    CHECK(mb.cells == ma.cells);
+    CHECK(std::abs(mb.rmse - ma.rmse) < 5e-5);
+    CHECK(std::abs(mb.mean_error - ma.mean_error) < 5e-5);
+    CHECK(std::abs(mb.p95_abs_error - ma.p95_abs_error) < 5e-5);
+  }
+  CHECK(a.metrics.at("proposed").rmse < 0.04);
+  // The run's local frame sits at the truth's origin and the first pose's height.
+  CHECK(b.origin.head<2>() == shift.head<2>());
+  CHECK(std::abs(b.origin.z() - a.origin.z() - shift.z()) < 1e-9);
+}
+
+TEST_CASE("Without ground truth a georeferenced copy also gives the same map",
+          "[pipeline][georeferenced]") {
+  const undergrowth::test::TempDir tmp;
+  const fs::path local = copy_of_tiny(tmp, "local");
+  remove_truth(local);
+  const fs::path utm = copy_of_tiny(tmp, "utm");
+  remove_truth(utm);
+  const Eigen::Vector3d shift(500000.0, 5400000.0, 300.0);
+  shift_dataset(utm, shift);
+  const cli::PipelineResult a = run_on(local);
+  const cli::PipelineResult b = run_on(utm);
+  REQUIRE_FALSE(b.truth);
+  const GridGeometry& ga = a.ground.geometry;
+  const GridGeometry& gb = b.ground.geometry;
+  // The lattice is snapped to multiples of the resolution in world coordinates, so the shifted
+  // raster may start one cell earlier or later; compare cell by cell at the same world place.
+  CHECK((gb.origin - ga.origin - shift.head<2>()).cwiseAbs().maxCoeff() <= ga.resolution + 1e-6);
+  std::size_t known = 0;
+  std::size_t differ = 0;
+  for (int r = 0; r < ga.rows; ++r) {
+    for (int c = 0; c < ga.cols; ++c) {
+      const float va = a.ground(r, c);
+      const auto cb = gb.cell_of(ga.cell_center({c, r}) + shift.head<2>());
+      const float vb = cb ? b.ground.at(*cb) : std::numeric_limits<float>::quiet_NaN();
+      if (std::isfinite(va) != std::isfinite(vb)) {
+        ++differ;
+        continue;
+      }
+      if (!std::isfinite(va)) continue;
+      ++known;
+      if (std::abs(static_cast<double>(vb) - shift.z() - static_cast<double>(va)) > 2e-4) {
+        ++differ;
+      }
+    }
+  }
+  INFO("known " << known << ", differ " << differ);
+  CHECK(known > 4000);
+  CHECK(differ == 0);
+}
+
+namespace {
+
+/// The mean height of the simulator's true ground over each cell (8 x 8 samples). A cell's
+/// estimate stands for its whole footprint; the value at its centre would add the stubble
+/// field's 3 cm roughness, sampled at other places on the two lattices, to the comparison.
+Grid<float> cell_mean_truth(const undergrowth::sim::Field& field, const GridGeometry& g) {
+  constexpr int kSub = 8;
+  Grid<float> truth(g);
+  for (int r = 0; r < g.rows; ++r) {
+    for (int c = 0; c < g.cols; ++c) {
+      double sum = 0.0;
+      for (int i = 0; i < kSub; ++i) {
+        for (int j = 0; j < kSub; ++j) {
+          const double x = g.origin.x() + g.resolution * (c + (i + 0.5) / kSub);
+          const double y = g.origin.y() + g.resolution * (r + (j + 0.5) / kSub);
+          sum += field.ground_height(x, y);
+        }
+      }
+      truth(r, c) = static_cast<float>(sum / (kSub * kSub));
+    }
+  }
+  return truth;
+}
+
+}  // namespace
+
+TEST_CASE("A ground truth half a cell off the lattice gives the same scores",
+          "[pipeline][lattice]") {
+  // The simulator's exact truth of tiny_stubble's field (see data/README.md) on a raster whose
+  // origin is 0.05 m (half a cell) off the committed one, and on the committed lattice.
+  undergrowth::sim::ScenarioParams p = undergrowth::sim::scenario("stubble");
+  p.extent = Eigen::AlignedBox2d(Eigen::Vector2d(-1.0, -1.0), Eigen::Vector2d(11.0, 11.0));
+  const undergrowth::sim::Field field(p, 1);
+  GridGeometry aligned;
+  aligned.origin = Eigen::Vector2d(0.0, 0.0);
+  aligned.resolution = 0.1;
+  aligned.rows = aligned.cols = 99;
+  GridGeometry off = aligned;
+  off.origin = Eigen::Vector2d(0.05, 0.05);
+
+  const undergrowth::test::TempDir tmp;
+  const fs::path dir_aligned = copy_of_tiny(tmp, "aligned");
+  set_truth(dir_aligned, cell_mean_truth(field, aligned));
+  const fs::path dir_off = copy_of_tiny(tmp, "off");
+  set_truth(dir_off, cell_mean_truth(field, off));
+  // Scores averaged over two sampler seeds.
+  struct Scores {
+    double cells = 0.0, me = 0.0, rmse = 0.0, p95 = 0.0;
+    std::size_t observed_without_estimate = 0;
+  };
+  const auto scores_of = [](const fs::path& dir) {
+    Scores s;
+    for (const std::uint64_t seed : {1U, 3U}) {
+      cli::PipelineOptions options;
+      options.params.grid.seed = seed;
+      const cli::PipelineResult r = cli::run_pipeline(apps::Dataset::open(dir), options);
+      const undergrowth::ErrorMetrics& m = r.metrics.at("proposed");
+      s.cells += 0.5 * static_cast<double>(m.cells);
+      s.me += 0.5 * m.mean_error;
+      s.rmse += 0.5 * m.rmse;
+      s.p95 += 0.5 * m.p95_abs_error;
+      s.observed_without_estimate += r.cells_observed_without_estimate;
+    }
+    return s;
+  };
+  const Scores a = scores_of(dir_aligned);
+  const Scores b = scores_of(dir_off);
+  INFO("aligned: " << a.cells << " cells, ME " << 1e3 * a.me << " RMSE " << 1e3 * a.rmse << " P95 "
+                   << 1e3 * a.p95 << " mm");
+  INFO("off:     " << b.cells << " cells, ME " << 1e3 * b.me << " RMSE " << 1e3 * b.rmse << " P95 "
+                   << 1e3 * b.p95 << " mm");
+  // Both truths lie on the estimator's own lattice, so every observed truth cell gets an
+  // estimate (half a cell off, 49 did not: window cells were painted across cell edges).
+  CHECK(a.observed_without_estimate == 0);
+  CHECK(b.observed_without_estimate == 0);
+  // Tolerances from the spread of the scores over lattice offsets (0, 0.025, 0.05, 0.075 m)
+  // and seeds, which cut the same points into different cells: RMSE 21.3-22.8 mm, P95
+  // 45.0-49.4 mm, ME 0.8-2.0 mm, cells 3848-3917 (gcc 12 Release). Measured here: RMSE 21.6 vs
+  // 22.6 mm, P95 45.4 vs 46.4 mm. Half a cell off the lattice (seed 3): RMSE 21.3 -> 27.8 mm,
+  // P95 45.0 -> 62.3 mm.
+  CHECK(std::abs(b.cells - a.cells) < 0.03 * a.cells);
+  CHECK(std::abs(b.rmse - a.rmse) < 0.1 * a.rmse);
+  CHECK(std::abs(b.me - a.me) < 0.003);
+  CHECK(std::abs(b.p95 - a.p95) < 0.1 * a.p95);
+  CHECK(a.rmse < 0.03);
+}
+
+TEST_CASE("run stops when no point falls inside the output raster", "[pipeline][warnings]") {
+  // A ground truth 10 km away (poses in another frame than the truth): nothing to estimate.
+  const undergrowth::test::TempDir tmp;
+  const fs::path dir = copy_of_tiny(tmp, "far_truth");
+  const apps::DatasetDescription d = apps::read_dataset_yaml(dir / "dataset.yaml");
+  Grid<float> truth = read_truth(dir, d);
+  truth.geometry.origin = Eigen::Vector2d(10000.0, 10000.0);
+  set_truth(dir, truth);
+  CHECK_THROWS_WITH(run_on(dir), Catch::Contains("far_truth: nothing estimated: no point fell "
+                                                 "inside the output raster") &&
+                                     Catch::Contains("x [10000.000, 10010.000]"));
+  // Every frame unreadable (and skipped): nothing estimated either.
+  const fs::path empty = tmp / "unreadable";
+  fs::copy(kTiny, empty, fs::copy_options::recursive);
+  for (const fs::directory_entry& e : fs::directory_iterator(empty / "clouds")) {
+    write_text(e.path(), "ply\n");
+  }
+  cli::PipelineOptions options;
+  options.skip_bad_frames = true;
+  CHECK_THROWS_WITH(cli::run_pipeline(apps::Dataset::open(empty), options),
+                    Catch::Contains("nothing estimated"));
+}
+
+TEST_CASE("run warns when the truth is mostly not covered", "[pipeline][warnings]") {
+  const undergrowth::test::TempDir tmp;
+  const cli::PipelineResult tiny = run_on(kTiny);
+  // The truth cropped to the cells the drive covers: no coverage warning.
+  const fs::path covered = copy_of_tiny(tmp, "covered");
+  {
+    const GridGeometry& g = tiny.ground.geometry;
+    int r0 = g.rows, r1 = -1, c0 = g.cols, c1 = -1;
+    for (int r = 0; r < g.rows; ++r) {
+      for (int c = 0; c < g.cols; ++c) {
+        if (!std::isfinite(tiny.ground(r, c))) continue;
+        r0 = std::min(r0, r);
+        r1 = std::max(r1, r);
+        c0 = std::min(c0, c);
+        c1 = std::max(c1, c);
+      }
+    }
+    REQUIRE(r1 >= r0);
+    GridGeometry crop = g;
+    crop.origin = g.cell_center({c0, r0}) - Eigen::Vector2d::Constant(0.5 * g.resolution);
+    crop.rows = r1 - r0 + 1;
+    crop.cols = c1 - c0 + 1;
+    Grid<float> truth(crop);
+    for (int r = 0; r < crop.rows; ++r) {
+      for (int c = 0; c < crop.cols; ++c) truth(r, c) = (*tiny.truth)(r0 + r, c0 + c);
+    }
+    set_truth(covered, truth);
+  }
+  const cli::PipelineResult inside = run_on(covered);
+  INFO(warnings_of(inside));
+  CHECK_FALSE(has_warning(inside, "of the ground truth's"));
+  CHECK(inside.truth_cells_estimated > inside.truth_cells / 2);
+  // The truth padded to 30 m x 30 m: the drive covers about 5 % of it.
+  const fs::path padded = copy_of_tiny(tmp, "padded");
+  {
+    GridGeometry big = tiny.truth->geometry;
+    big.origin -= Eigen::Vector2d(10.0, 10.0);
+    big.rows = big.cols = 300;
+    Grid<float> truth(big, 0.0F);
+    for (int r = 0; r < 100; ++r) {
+      for (int c = 0; c < 100; ++c) truth(r + 100, c + 100) = (*tiny.truth)(r, c);
+    }
+    set_truth(padded, truth);
+  }
+  const cli::PipelineResult outside = run_on(padded);
+  INFO(warnings_of(outside));
+  CHECK(has_warning(outside, "of the ground truth's 90000 cells got an estimate (below 50.0 %)"));
+  CHECK(outside.truth_cells == 90000);
+}
+
+TEST_CASE("run warns when the model learned from few wheel contacts", "[pipeline][warnings]") {
+  const undergrowth::test::TempDir tmp;
+  // The first 4 frames: the wheels have not yet reached ground the camera saw.
+  rewrite_tiny(tmp / "short", 4, [](std::vector<Eigen::Vector3f>&) {});
+  const cli::PipelineResult short_run = run_on(tmp / "short");
+  INFO(warnings_of(short_run));
+  CHECK(short_run.contact_samples < 1000);
+  CHECK(has_warning(short_run, "wheel-contact samples (fewer than 1000)"));
+  CHECK(has_warning(short_run, "prior model"));
+  const cli::PipelineResult full = run_on(kTiny);
+  INFO(warnings_of(full));
+  CHECK(full.contact_samples >= 1000);
+  CHECK_FALSE(has_warning(full, "wheel-contact samples"));
+  CHECK_FALSE(has_warning(full, "outside the estimator's window"));
+  CHECK_FALSE(has_warning(full, "non-finite"));
+}
+
+TEST_CASE("run warns when most points fall outside the window", "[pipeline][warnings]") {
+  const undergrowth::test::TempDir tmp;
+  // Each cloud gets twice its points again, 60 m farther along the camera's z (forward).
+  rewrite_tiny(tmp / "far", 20, [](std::vector<Eigen::Vector3f>& points) {
+    const std::size_t n = points.size();
+    for (int copy = 0; copy < 2; ++copy) {
+      for (std::size_t i = 0; i < n; ++i) {
+        points.push_back(points[i] +
+                         Eigen::Vector3f(0.0F, 0.0F, 60.0F + 10.0F * static_cast<float>(copy)));
+      }
+    }
+  });
+  const cli::PipelineResult r = run_on(tmp / "far");
+  INFO(warnings_of(r));
+  CHECK(has_warning(r, "fell outside the estimator's window (more than 50.0 %)"));
+  CHECK(r.points_outside_window > r.points_read / 2);
+}
+
+TEST_CASE("run warns when many points are non-finite", "[pipeline][warnings]") {
+  const undergrowth::test::TempDir tmp;
+  rewrite_tiny(tmp / "nan", 20, [](std::vector<Eigen::Vector3f>& points) {
+    const std::size_t n = points.size();
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    for (std::size_t i = 0; i < n / 8; ++i) points.emplace_back(nan, 1.0F, 2.0F);
+  });
+  const cli::PipelineResult r = run_on(tmp / "nan");
+  INFO(warnings_of(r));
+  CHECK(has_warning(r, "were non-finite (more than 5.0 %)"));
+  CHECK(r.points_non_finite > r.points_read / 10);
+}
+
+TEST_CASE("summary.json is the manifest: every output with its size and SHA-256",
+          "[pipeline][summary]") {
+  const undergrowth::test::TempDir tmp;
+  const cli::PipelineResult r = run_on(kTiny);
+  // The account adds up.
+  CHECK(r.points_read == r.points_used + r.points_outside_window + r.points_non_finite);
+  CHECK(r.points_in_output <= r.points_used);
+  CHECK(r.frames == 20);
+  std::size_t by_state = 0;
+  for (const auto& kv : r.cells_by_state) by_state += kv.second;
+  CHECK(by_state == r.cells_estimated);
+  CHECK(r.cells_by_state.at("observed") > 0);
+
+  const fs::path out = tmp / "out";
+  const std::vector<std::string> written = cli::write_run_outputs(out, r);
+  REQUIRE(written.size() == 11);
+  CHECK(written.back() == cli::kSummaryFile);
+  // Every file in the folder is listed, and only those; summary.json lists the others.
+  std::set<std::string> on_disk;
+  for (const fs::directory_entry& e : fs::directory_iterator(out)) {
+    on_disk.insert(e.path().filename().string());
+  }
+  CHECK(on_disk == std::set<std::string>(written.begin(), written.end()));
+  const std::vector<std::string> listed = cli::manifest_files(out / cli::kSummaryFile);
+  CHECK(listed == std::vector<std::string>(written.begin(), written.end() - 1));
+  const std::set<std::string> known(cli::run_output_names().begin(), cli::run_output_names().end());
+  const std::string summary = read_text(out / cli::kSummaryFile);
+  for (const std::string& name : written) {
+    INFO(name);
+    CHECK(known.count(name) == 1);
+    if (name == cli::kSummaryFile) continue;
+    const cli::FileDigest d = cli::digest_file(out / name);
+    CHECK(d.bytes == fs::file_size(out / name));
+    CHECK_THAT(summary, Catch::Contains("\"file\": \"" + name +
+                                        "\",\n      \"bytes\": " + std::to_string(d.bytes) +
+                                        ",\n      \"sha256\": \"" + d.sha256 + "\""));
+  }
+  CHECK_THAT(summary, Catch::Contains("\"format\": \"undergrowth-run-summary/1\""));
+  CHECK_THAT(summary, Catch::Contains("\"read\": " + std::to_string(r.points_read)));
+  CHECK_THAT(summary, Catch::Contains("\"processed\": 20"));
+  CHECK_THAT(summary, Catch::Contains("\"contact_samples\": " + std::to_string(r.contact_samples)));
+  CHECK_THAT(summary, Catch::Contains("\"wall_time_s\": "));
+  CHECK_THAT(summary, Catch::Contains("\"warnings\": [\"only 48.3 % of the ground truth's"));
+}
+
+TEST_CASE("SHA-256 matches the FIPS 180-4 examples", "[pipeline][summary]") {
+  CHECK(cli::sha256_hex("", 0) ==
+        "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
+  CHECK(cli::sha256_hex("abc", 3) ==
+        "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+  const std::string two_blocks = "abcdbcdecdefdefgefghfghighijhijkijkljklmklmnlmnomnopnopq";
+  CHECK(cli::sha256_hex(two_blocks.data(), two_blocks.size()) ==
+        "248d6a61d20638b8e5c026930c3e6039a33ce45964ff2167f6ecedd419db06c1");
+  // Fed in uneven pieces: the same digest.
+  const std::string million(1000000, 'a');
+  cli::Sha256 h;
+  for (std::size_t at = 0; at < million.size();) {
+    const std::size_t take = std::min<std::size_t>(at % 127 + 1, million.size() - at);
+    h.update(million.data() + at, take);
+    at += take;
+  }
+  CHECK(h.hex_digest() == "cdc76e5c9914fb9281a1c7e284d73e67f1809a48a497200e046d39ccc7112cd0");
+}
+
+TEST_CASE("prepare_output_folder removes the previous run's outputs and nothing else",
+          "[pipeline][output]") {
+  const undergrowth::test::TempDir tmp;
+  const fs::path out = tmp / "out";
+  fs::create_directories(out / "poses_vo.txt");  // a directory with an output's name: kept
+  write_text(tmp / "escape.txt", "outside the folder\n");
+  write_text(out / cli::kSummaryFile,
+             "{\n  \"outputs\": [{\n      \"file\": \"ground.tif\"\n    }, {\n      \"file\": "
+             "\"layer_of_a_newer_version.tif\"\n    }, {\n      \"file\": \"../escape.txt\"\n    "
+             "}]\n}\n");
+  for (const char* name :
+       {"ground.tif", "layer_of_a_newer_version.tif", "metrics.json", "height_model.txt.tmp",
+        "ground.png.tmp-4242", "notes.txt", "ground.tif.tmp-x", "ground.tif.old"}) {
+    write_text(out / name, "x");
+  }
+  const std::vector<std::string> removed = cli::prepare_output_folder(out);
+  REQUIRE_FALSE(removed.empty());
+  CHECK(removed.front() == cli::kSummaryFile);
+  for (const char* gone : {"summary.json", "ground.tif", "layer_of_a_newer_version.tif",
+                           "metrics.json", "height_model.txt.tmp", "ground.png.tmp-4242"}) {
+    INFO(gone);
+    CHECK_FALSE(fs::exists(out / gone));
+  }
+  for (const char* kept : {"notes.txt", "ground.tif.tmp-x", "ground.tif.old", "poses_vo.txt"}) {
+    INFO(kept);
+    CHECK(fs::exists(out / kept));
+  }
+  CHECK(fs::exists(tmp / "escape.txt"));
+  CHECK(removed.size() == 6);
+}
+
+TEST_CASE("prepare_output_folder checks --out before the run", "[pipeline][output]") {
+  const undergrowth::test::TempDir tmp;
+  write_text(tmp / "a_file", "x");
+  CHECK_THROWS_WITH(cli::prepare_output_folder(tmp / "a_file"),
+                    Catch::Contains("a_file: the output folder exists and is not a directory"));
+  CHECK_THROWS_WITH(cli::prepare_output_folder(tmp / "a_file" / "sub"),
+                    Catch::Contains("sub: cannot create the output folder"));
+  CHECK(cli::prepare_output_folder(tmp / "new" / "nested").empty());
+  CHECK(fs::is_directory(tmp / "new" / "nested"));
+  CHECK(fs::is_empty(tmp / "new" / "nested"));  // the probe is gone
+}
+
+TEST_CASE("A run into an old folder leaves exactly the new run's output set",
+          "[pipeline][output]") {
+  const undergrowth::test::TempDir tmp;
+  const fs::path out = tmp / "out";
+  cli::write_run_outputs(out, run_on(kTiny));
+  REQUIRE(fs::exists(out / "metrics.json"));
+  const fs::path no_truth = copy_of_tiny(tmp, "no_truth");
+  remove_truth(no_truth);
+  // What `run` does: prepare the folder, run, write.
+  cli::prepare_output_folder(out);
+  const std::vector<std::string> written = cli::write_run_outputs(out, run_on(no_truth));
+  std::set<std::string> on_disk;
+  for (const fs::directory_entry& e : fs::directory_iterator(out)) {
+    on_disk.insert(e.path().filename().string());
+  }
+  CHECK(on_disk == std::set<std::string>(written.begin(), written.end()));
+  CHECK_FALSE(fs::exists(out / "metrics.json"));
+}
