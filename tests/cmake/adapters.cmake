@@ -53,12 +53,13 @@ undergrowth_cli_test(run_vo_on_simulated_images 0
   FILES "${images_cli_dir}/run_vo/ground.tif" "${images_cli_dir}/run_vo/metrics.json"
         "${images_cli_dir}/run_vo/poses_vo.txt")
 set_tests_properties(cli.run_vo_on_simulated_images PROPERTIES FIXTURES_REQUIRED images_cli_ds)
-# --config's stereo section reaches the front end: nothing lies within 0.6 m of the camera.
+# --config's stereo section reaches the front end: nothing lies within 0.6 m of the camera, so
+# nothing is estimated and the run stops (exit 1) saying so.
 file(WRITE "${images_cli_dir}_near_only.yaml" "stereo:\n  max_range: 0.6\n")
-undergrowth_cli_test(run_stereo_settings_from_config 0
+undergrowth_cli_test(run_stereo_settings_from_config 1
   ARGS run "${images_cli_dir}/ds" --out "${images_cli_dir}/run_near" --threads 1
        --config "${images_cli_dir}_near_only.yaml"
-  STDOUT "run: 4 frames \\(0 skipped\\), 0 points")
+  STDERR "nothing estimated: .* in any of the 4 frames read \\(0 points")
 set_tests_properties(cli.run_stereo_settings_from_config PROPERTIES FIXTURES_REQUIRED images_cli_ds)
 undergrowth_cli_test(simulate_image_options_need_images 107
   ARGS simulate "${images_cli_dir}/never" --supersample 1)

@@ -65,7 +65,7 @@ undergrowth_cli_test(run_tiny_dataset_writes_every_output 0
   FILES "${run_out}/ground.tif" "${run_out}/ground_std.tif" "${run_out}/baseline_mean.tif"
         "${run_out}/baseline_median.tif" "${run_out}/baseline_min.tif" "${run_out}/ground.yaml"
         "${run_out}/ground.png" "${run_out}/timing.json" "${run_out}/metrics.json"
-        "${run_out}/height_model.txt")
+        "${run_out}/height_model.txt" "${run_out}/summary.json")
 
 # Broken copies of the tiny dataset, one problem each.
 function(broken_copy name)
@@ -102,6 +102,48 @@ undergrowth_cli_test(run_stops_on_a_truncated_frame 1
 undergrowth_cli_test(run_skips_a_truncated_frame_when_asked 0
   ARGS run "${broken}" --out "${broken}_skip" --skip-bad-frames STDOUT "1 skipped"
   FILES "${broken}_skip/ground.tif")
+
+# --out is checked before the run starts; a run that estimates nothing stops with exit 1.
+file(WRITE "${cli_dir}/out_is_a_file" "not a folder\n")
+undergrowth_cli_test(run_rejects_an_out_that_is_a_file 1
+  ARGS run "${tiny}" --out "${cli_dir}/out_is_a_file"
+  STDERR "out_is_a_file: the output folder exists and is not a directory")
+undergrowth_cli_test(run_rejects_an_out_it_cannot_create 1
+  ARGS run "${tiny}" --out "${cli_dir}/out_is_a_file/sub"
+  STDERR "sub: cannot create the output folder")
+broken_copy(far_truth)
+file(READ "${broken}/dataset.yaml" text)
+string(REGEX REPLACE "origin: \\[0\\.0, 0\\.0\\]" "origin: [10000.0, 10000.0]" text "${text}")
+file(WRITE "${broken}/dataset.yaml" "${text}")
+undergrowth_cli_test(run_stops_when_no_point_falls_on_the_truth 1
+  ARGS run "${broken}" --out "${broken}_out"
+  STDERR "broken_far_truth: nothing estimated: no point fell inside the output raster \\(x .10000"
+  ABSENT "${broken}_out/ground.tif" "${broken}_out/summary.json")
+# A pose the estimator rejects names poses.txt, the frame and the problem.
+broken_copy(time)
+file(READ "${broken}/poses.txt" text)
+string(REGEX REPLACE "\n1\\.6 " "\n9.6 " text "${text}")  # frame 0 at 9.6 s, frame 1 at 1.7 s
+file(WRITE "${broken}/poses.txt" "${text}")
+undergrowth_cli_test(run_rejects_time_going_backwards 1
+  ARGS run "${broken}" --out "${broken}_out"
+  STDERR "poses\\.txt: frame 1 \\(000001\\.ply\\): .*time went backwards"
+  ABSENT "${broken}_out/summary.json")
+# Warnings go to stderr (and summary.json): tiny_stubble's one pass covers 48 % of its truth.
+undergrowth_cli_test(run_warns_about_low_truth_coverage 0
+  ARGS run "${tiny}" --out "${cli_dir}/run_tiny_warn" --quiet
+  STDERR "warning: only 48\\.3 % of the ground truth's 10000 cells got an estimate"
+  FILES "${cli_dir}/run_tiny_warn/summary.json")
+# A re-run into an old folder removes the old run's outputs (its manifest's, and known names).
+set(old_out "${cli_dir}/run_into_old")
+add_test(NAME cli.run_into_old_setup COMMAND "${CMAKE_COMMAND}"
+  -DDIR=${old_out} -P "${CMAKE_CURRENT_SOURCE_DIR}/apps/old_run_folder.cmake")
+set_tests_properties(cli.run_into_old_setup PROPERTIES FIXTURES_SETUP run_into_old)
+undergrowth_cli_test(run_into_an_old_folder_removes_its_outputs 0
+  ARGS run "${tiny}" --out "${old_out}" STDOUT "removed 3 files of an earlier run"
+  FILES "${old_out}/summary.json" "${old_out}/notes.txt"
+  ABSENT "${old_out}/poses_vo.txt" "${old_out}/layer_of_a_newer_version.tif")
+set_tests_properties(cli.run_into_an_old_folder_removes_its_outputs PROPERTIES
+  FIXTURES_REQUIRED run_into_old)
 
 # The `run` pipeline at library level (georeferenced and off-lattice copies of tiny_stubble,
 # the run's warnings, summary.json, the output folder): the CLI's pipeline sources compiled in.
