@@ -96,6 +96,8 @@ if(UNDERGROWTH_INSTALL)
   install(FILES "${PROJECT_BINARY_DIR}/undergrowthConfig.cmake"
                 "${PROJECT_BINARY_DIR}/undergrowthConfigVersion.cmake"
           DESTINATION ${UNDERGROWTH_INSTALL_CMAKEDIR})
+  install(DIRECTORY docs DESTINATION ${CMAKE_INSTALL_DOCDIR})  # README.md links docs/...
+  install(FILES README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
 endif()
 if(UNDERGROWTH_BUILD_BENCHMARKS)
   add_subdirectory(bench)

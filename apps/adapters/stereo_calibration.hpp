@@ -3,7 +3,8 @@
 
 /// @file
 /// Stereo calibrations and rectification. Three ways in:
-///  (a) an already rectified pair described by the dataset's `stereo` block (design.md §3):
+///  (a) an already rectified pair described by the dataset's `stereo` block
+///  (docs/dataset-format.md):
 ///      `RectifiedStereo`, no resampling at all;
 ///  (b) a raw pair with the full calibration of both cameras in an OpenCV FileStorage YAML file
 ///      (K1, D1, K2, D2, R, T, image size): `load_opencv_stereo_calibration`, rectified with

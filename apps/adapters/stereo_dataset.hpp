@@ -3,9 +3,9 @@
 
 /// @file
 /// The stereo front end of `undergrowth run` for dataset folders of sensor type `stereo`
-/// (design.md §3: rectified left/ and right/ images, the `stereo` block): each frame's images
-/// become points in the sensor (left camera) frame and, when the dataset has no poses, visual
-/// odometry supplies T_world_base.
+/// (docs/dataset-format.md: rectified left/ and right/ images, the `stereo` block): each frame's
+/// images become points in the sensor (left camera) frame and, when the dataset has no poses,
+/// visual odometry supplies T_world_base.
 
 #include <cstddef>
 #include <optional>

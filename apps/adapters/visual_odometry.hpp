@@ -122,7 +122,7 @@ class StereoVisualOdometry {
   std::size_t fallback_frames_ = 0;
 };
 
-/// Base poses from camera motion (design.md §3 frames):
+/// Base poses from camera motion (docs/dataset-format.md, "Frames"):
 /// T_world_base(k) = T_world_base0 * T_base_sensor * T_cam0_camk * T_base_sensor^-1, where the
 /// sensor is the left camera. T_world_base0 is the base pose at frame 0 (identity, or the first
 /// pose of a reference trajectory).

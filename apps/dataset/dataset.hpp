@@ -2,7 +2,7 @@
 #pragma once
 
 /// @file
-/// Dataset folders, format version 1 (design.md section 3), read and written exactly:
+/// Dataset folders, format version 1 (docs/dataset-format.md), read and written exactly:
 ///
 ///     <dataset>/dataset.yaml       required ("format: undergrowth-dataset/1")
 ///     <dataset>/poses.txt          TUM "t tx ty tz qx qy qz qw", T_world_base, one line per frame
@@ -87,7 +87,8 @@ struct TimedPose {
 /// "dataset.yaml: vehicle.wheels[2]: expected a list of 2 numbers, got a list of 3 items (line 7)".
 DatasetDescription read_dataset_yaml(const std::filesystem::path& file);
 
-/// Writes dataset.yaml (atomically, numbers at full precision) in the layout of design.md.
+/// Writes dataset.yaml (atomically, numbers at full precision) in the layout of
+/// docs/dataset-format.md.
 /// @throws std::invalid_argument for a description read_dataset_yaml() would reject.
 void write_dataset_yaml(const std::filesystem::path& file, const DatasetDescription& description);
 

@@ -2,8 +2,8 @@
 #pragma once
 
 /// @file
-/// Rasters on disk (design.md section 3, "Raster convention"): float32 single-channel TIFF, NaN =
-/// unknown, row r of the image = grid row r (y grows with the row index, x with the column), and
+/// Rasters on disk (docs/dataset-format.md, "Raster convention"): float32 single-channel TIFF, NaN
+/// = unknown, row r of the image = grid row r (y grows with the row index, x with the column), and
 /// the geometry (origin, resolution) kept beside it in YAML: `origin: [x0, y0]`, `resolution`,
 /// `rows`, `cols` -- the same keys as dataset.yaml's ground_truth block.
 

@@ -3,7 +3,7 @@
 
 /// @file
 /// Speed limits for a planned path from the vertical curvature of the ground under each wheel
-/// (paper §3.3, Eq. 6; design.md §1 "Traversability").
+/// (paper §3.3, Eq. 6).
 ///
 /// Pipeline, per call:
 ///  1. Resample the base path at arc-length step ds (wheel_paths.hpp).

@@ -2,8 +2,8 @@
 #pragma once
 
 /// @file
-/// Height-map error metrics (design.md section 5, paper Table 1): errors are estimate - truth over
-/// a common set of cells, reported in the units of the inputs (the CLI reports mm).
+/// Height-map error metrics (docs/outputs.md, metrics.json; paper Table 1): errors are estimate -
+/// truth over a common set of cells, reported in the units of the inputs (the CLI reports mm).
 
 #include <algorithm>
 #include <cmath>

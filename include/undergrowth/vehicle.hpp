@@ -3,7 +3,7 @@
 
 /// @file
 /// VehicleGeometry: where the wheels touch the ground, in the base frame (dataset.yaml's
-/// `vehicle:` block, design.md section 3).
+/// `vehicle:` block, docs/dataset-format.md).
 ///
 /// Base frame: x forward, y left, z up, origin on the ground plane under the vehicle, so every
 /// wheel's contact point has z = 0. A wheel's contact patch is the rectangle
@@ -55,7 +55,7 @@ struct VehicleGeometry {
   }
 };
 
-/// The four-wheel vehicle of the dataset format's example (design.md section 3): base origin on
+/// The four-wheel vehicle of the dataset format's example (docs/dataset-format.md): base origin on
 /// the rear axle, 1.9 m wheelbase, 1.24 m track, 0.25 m x 0.15 m contact patches.
 inline VehicleGeometry example_vehicle() {
   VehicleGeometry v;

@@ -27,7 +27,7 @@ struct PathPose {
 };
 
 /// Where the wheels touch the ground, in the base frame (x forward, y left; z = 0 by the base
-/// frame's definition). Matches the dataset's `vehicle:` block (design.md §3).
+/// frame's definition). Matches the dataset's `vehicle:` block (docs/dataset-format.md).
 struct WheelLayout {
   std::vector<Position2> contact_points;  ///< One base-frame x, y per wheel [m]. Non-empty.
   double contact_length = 0.15;           ///< Contact patch length along the wheel's travel [m].

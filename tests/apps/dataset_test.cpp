@@ -70,7 +70,7 @@ void check_error(const std::function<void()>& f, const std::vector<std::string>&
   }
 }
 
-// The design.md example, with a translated, rotated sensor.
+// The example of docs/dataset-format.md, with a translated, rotated sensor.
 const char* const kValidYaml = R"(format: undergrowth-dataset/1
 vehicle:
   wheels:                       # contact points in the base frame [m]

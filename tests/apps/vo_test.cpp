@@ -34,7 +34,8 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-// Half the 960x600, 600 px, 0.75 m rig of design.md (disparity 225 px / depth).
+// Half the 960x600, 600 px, 0.75 m rig of docs/dataset-format.md's example stereo block
+// (disparity 225 px / depth).
 RectifiedStereo vo_rig() {
   RectifiedStereo rig;
   rig.width = 480;

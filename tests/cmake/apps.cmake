@@ -156,3 +156,17 @@ undergrowth_add_test(run_pipeline_test apps/run_pipeline_test.cpp
 target_include_directories(run_pipeline_test PRIVATE "${cli_src}")
 target_link_libraries(run_pipeline_test PRIVATE undergrowth_dataset undergrowth_adapters
   undergrowth_render undergrowth_sim fmt::fmt yaml-cpp)
+
+if(UNDERGROWTH_INSTALL)
+  # The package installs the documentation: README.md and docs/ (whose paths README.md links).
+  set(doc_prefix "${cli_dir}/install_docs")
+  set(doc_dir "${doc_prefix}/${CMAKE_INSTALL_DOCDIR}")
+  add_test(NAME package.install_docs_clean COMMAND "${CMAKE_COMMAND}" -E rm -rf "${doc_prefix}")
+  set_tests_properties(package.install_docs_clean PROPERTIES FIXTURES_SETUP install_docs)
+  add_test(NAME package.installs_the_docs
+    COMMAND "${CMAKE_COMMAND}" -DEXPECT_RC=0
+            "-DEXPECT_FILES=${doc_dir}/README.md|${doc_dir}/docs/outputs.md|${doc_dir}/docs/dataset-format.md|${doc_dir}/docs/config.md"
+            -DABSENT_FILES= -P "${expect}"
+            -- "${CMAKE_COMMAND}" --install "${PROJECT_BINARY_DIR}" --prefix "${doc_prefix}")
+  set_tests_properties(package.installs_the_docs PROPERTIES FIXTURES_REQUIRED install_docs)
+endif()

@@ -4,7 +4,7 @@
 /// @file
 /// Point-cloud file readers and a PLY writer (compiled: link undergrowth::io).
 ///
-/// Supported formats (design.md section 3, "Point files"):
+/// Supported formats (docs/dataset-format.md, "Point files"):
 /// - PLY: `ascii` and `binary_little_endian`; the `vertex` element's `x y z` properties as
 ///   `float`/`float32` or `double`/`float64`. Other vertex properties and other elements
 ///   (faces with list properties, ...) are skipped, whatever their types.
