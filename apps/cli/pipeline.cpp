@@ -253,6 +253,7 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
     const double bin = params.model.bin_size;
     frame.origin.z() = bin * std::round(z / bin);
   }
+  if (!frame.origin.allFinite()) frame.origin.setZero();  // the estimator names the bad pose
   result.origin = frame.origin;
   GridGeometry out_local;  // the output raster in the local frame
   if (result.truth) {

@@ -135,8 +135,8 @@ struct UpdateStats {
   std::size_t points = 0;      ///< Points in the frame.
   std::size_t used = 0;        ///< Binned into the window's cells.
   std::size_t non_finite = 0;  ///< Skipped: a non-finite coordinate or weight.
-  std::size_t outside_window =
-      0;  ///< Skipped: outside the window (or its height range, or w <= 0).
+  /// Skipped although finite: outside the window, beyond its height range, or of weight <= 0.
+  std::size_t outside_window = 0;
   std::size_t contact_samples = 0;  ///< Wheel-contact samples the model learned in this update.
 };
 
