@@ -65,7 +65,7 @@ undergrowth_cli_test(run_tiny_dataset_writes_every_output 0
   FILES "${run_out}/ground.tif" "${run_out}/ground_std.tif" "${run_out}/baseline_mean.tif"
         "${run_out}/baseline_median.tif" "${run_out}/baseline_min.tif" "${run_out}/ground.yaml"
         "${run_out}/ground.png" "${run_out}/timing.json" "${run_out}/metrics.json"
-        "${run_out}/height_model.txt")
+        "${run_out}/height_model.txt" "${run_out}/summary.json")
 
 # Broken copies of the tiny dataset, one problem each.
 function(broken_copy name)
@@ -165,3 +165,71 @@ file(APPEND "${broken}/dataset.yaml" "sensor:\n  type: stereo\n")
 undergrowth_cli_test(run_rejects_a_duplicate_key_in_dataset_yaml 1
   ARGS run "${broken}" --out "${broken}_out"
   STDERR "dataset\\.yaml: sensor: duplicate key")
+
+# --out is checked before the run starts; a run that estimates nothing stops with exit 1.
+file(WRITE "${cli_dir}/out_is_a_file" "not a folder\n")
+undergrowth_cli_test(run_rejects_an_out_that_is_a_file 1
+  ARGS run "${tiny}" --out "${cli_dir}/out_is_a_file"
+  STDERR "out_is_a_file: the output folder exists and is not a directory")
+undergrowth_cli_test(run_rejects_an_out_it_cannot_create 1
+  ARGS run "${tiny}" --out "${cli_dir}/out_is_a_file/sub"
+  STDERR "sub: cannot create the output folder")
+broken_copy(far_truth)
+file(READ "${broken}/dataset.yaml" text)
+string(REGEX REPLACE "origin: \\[0\\.0, 0\\.0\\]" "origin: [10000.0, 10000.0]" text "${text}")
+file(WRITE "${broken}/dataset.yaml" "${text}")
+undergrowth_cli_test(run_stops_when_no_point_falls_on_the_truth 1
+  ARGS run "${broken}" --out "${broken}_out"
+  STDERR "broken_far_truth: nothing estimated: no point fell inside the output raster \\(x .10000"
+  ABSENT "${broken}_out/ground.tif" "${broken}_out/summary.json")
+# A pose the estimator rejects names poses.txt, the frame and the problem.
+broken_copy(time)
+file(READ "${broken}/poses.txt" text)
+string(REGEX REPLACE "\n1\\.6 " "\n9.6 " text "${text}")  # frame 0 at 9.6 s, frame 1 at 1.7 s
+file(WRITE "${broken}/poses.txt" "${text}")
+undergrowth_cli_test(run_rejects_time_going_backwards 1
+  ARGS run "${broken}" --out "${broken}_out"
+  STDERR "poses\\.txt: frame 1 \\(000001\\.ply\\): .*time went backwards"
+  ABSENT "${broken}_out/summary.json")
+# Warnings go to stderr (and summary.json): tiny_stubble's one pass covers 48 % of its truth.
+undergrowth_cli_test(run_warns_about_low_truth_coverage 0
+  ARGS run "${tiny}" --out "${cli_dir}/run_tiny_warn" --quiet
+  STDERR "warning: only 48\\.3 % of the ground truth's 10000 cells got an estimate"
+  FILES "${cli_dir}/run_tiny_warn/summary.json")
+# A re-run into an old folder removes the old run's outputs (its manifest's, and known names).
+set(old_out "${cli_dir}/run_into_old")
+add_test(NAME cli.run_into_old_setup COMMAND "${CMAKE_COMMAND}"
+  -DDIR=${old_out} -P "${CMAKE_CURRENT_SOURCE_DIR}/apps/old_run_folder.cmake")
+set_tests_properties(cli.run_into_old_setup PROPERTIES FIXTURES_SETUP run_into_old)
+undergrowth_cli_test(run_into_an_old_folder_removes_its_outputs 0
+  ARGS run "${tiny}" --out "${old_out}" STDOUT "removed 3 files of an earlier run"
+  FILES "${old_out}/summary.json" "${old_out}/notes.txt"
+  ABSENT "${old_out}/poses_vo.txt" "${old_out}/layer_of_a_newer_version.tif")
+set_tests_properties(cli.run_into_an_old_folder_removes_its_outputs PROPERTIES
+  FIXTURES_REQUIRED run_into_old)
+
+# The `run` pipeline at library level (georeferenced and off-lattice copies of tiny_stubble,
+# the run's warnings, summary.json, the output folder): the CLI's pipeline sources compiled in.
+find_package(fmt 9 REQUIRED)
+find_package(yaml-cpp REQUIRED)
+set(cli_src "${PROJECT_SOURCE_DIR}/apps/cli")
+undergrowth_add_test(run_pipeline_test apps/run_pipeline_test.cpp
+  "${cli_src}/config.cpp" "${cli_src}/output_folder.cpp" "${cli_src}/pipeline.cpp"
+  "${cli_src}/run_summary.cpp" "${cli_src}/sha256.cpp")
+target_include_directories(run_pipeline_test PRIVATE "${cli_src}")
+target_link_libraries(run_pipeline_test PRIVATE undergrowth_dataset undergrowth_adapters
+  undergrowth_render undergrowth_sim fmt::fmt yaml-cpp)
+
+if(UNDERGROWTH_INSTALL)
+  # The package installs the documentation: README.md and docs/ (whose paths README.md links).
+  set(doc_prefix "${cli_dir}/install_docs")
+  set(doc_dir "${doc_prefix}/${CMAKE_INSTALL_DOCDIR}")
+  add_test(NAME package.install_docs_clean COMMAND "${CMAKE_COMMAND}" -E rm -rf "${doc_prefix}")
+  set_tests_properties(package.install_docs_clean PROPERTIES FIXTURES_SETUP install_docs)
+  add_test(NAME package.installs_the_docs
+    COMMAND "${CMAKE_COMMAND}" -DEXPECT_RC=0
+            "-DEXPECT_FILES=${doc_dir}/README.md|${doc_dir}/docs/outputs.md|${doc_dir}/docs/dataset-format.md|${doc_dir}/docs/config.md"
+            -DABSENT_FILES= -P "${expect}"
+            -- "${CMAKE_COMMAND}" --install "${PROJECT_BINARY_DIR}" --prefix "${doc_prefix}")
+  set_tests_properties(package.installs_the_docs PROPERTIES FIXTURES_REQUIRED install_docs)
+endif()
