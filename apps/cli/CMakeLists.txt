@@ -1,8 +1,14 @@
 # The `undergrowth` command. Each subcommand lives in its own file and registers itself through
 # commands.hpp; main.cpp only parses and maps errors to exit codes.
+# The --config reader, printer and docs/config.md generator (also linked by tests/apps/config_test).
+add_library(undergrowth_cli_config STATIC config.cpp config_doc.cpp)
+target_include_directories(undergrowth_cli_config PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
+target_link_libraries(undergrowth_cli_config PUBLIC undergrowth::undergrowth undergrowth_adapters
+                      fmt::fmt PRIVATE yaml-cpp)
+undergrowth_target_defaults(undergrowth_cli_config)
+
 add_executable(undergrowth_cli
   main.cpp
-  config.cpp
   config_command.cpp
   pipeline.cpp
   run_command.cpp
@@ -13,7 +19,7 @@ add_executable(undergrowth_cli
 set_target_properties(undergrowth_cli PROPERTIES OUTPUT_NAME undergrowth)
 target_include_directories(undergrowth_cli PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
 target_link_libraries(undergrowth_cli PRIVATE
-  undergrowth::undergrowth undergrowth::io undergrowth_dataset undergrowth_sim undergrowth_adapters undergrowth_render
+  undergrowth_cli_config undergrowth::undergrowth undergrowth::io undergrowth_dataset undergrowth_sim undergrowth_adapters undergrowth_render
   fmt::fmt CLI11::CLI11 yaml-cpp opencv_core opencv_imgproc opencv_imgcodecs)
 undergrowth_target_defaults(undergrowth_cli)
 if(UNDERGROWTH_INSTALL)

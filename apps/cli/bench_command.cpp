@@ -28,6 +28,7 @@
 #include "../../tests/support/reference_sampler.hpp"
 #include "../../tests/support/synthetic_terrain.hpp"
 #include "commands.hpp"
+#include "seed_flag.hpp"
 #include "undergrowth/ground_grid.hpp"
 #include "undergrowth/height_model.hpp"
 #include "undergrowth/traits/eigen.hpp"
@@ -551,7 +552,9 @@ void add_bench_command(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand(
       "bench", "Per-stage timing and scaling of the ground-height update (paper Table 2)");
   cmd->add_flag("--quick", opt->quick, "Few updates per configuration (CI smoke run, ~15 s)");
-  cmd->add_option("--seed", opt->seed, "Seed of the synthetic scenes")->capture_default_str();
+  cmd->add_option("--seed", opt->seed, "Seed of the synthetic scenes")
+      ->transform(seed_flag())
+      ->capture_default_str();
   cmd->callback([opt] { run_bench(*opt); });
 }
 

@@ -1,184 +1,133 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include "config.hpp"
 
+#include <charconv>
 #include <cmath>
+#include <limits>
 #include <set>
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <system_error>
 #include <type_traits>
 
 #include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
 
+#include "config_text.hpp"
+#include "undergrowth/params_fields.hpp"
+
 namespace undergrowth::cli {
+
 namespace {
 
-// One listing of each parameter struct's fields, used for reading and for writing.
-template <typename Visitor>
-void visit_fields(HeightModelParams& p, Visitor&& v) {
-  v("bin_size", p.bin_size);
-  v("min_offset", p.min_offset);
-  v("max_offset", p.max_offset);
-  v("floor_fraction", p.floor_fraction);
-  v("prior_strength", p.prior_strength);
+std::string node_kind(const YAML::Node& node) {
+  switch (node.Type()) {
+    case YAML::NodeType::Sequence:
+      return "a sequence";
+    case YAML::NodeType::Map:
+      return "a mapping";
+    case YAML::NodeType::Null:
+      return "nothing";
+    default:
+      return "'" + node.Scalar() + "'";
+  }
 }
 
-template <typename Visitor>
-void visit_fields(ModelBuilderParams& p, Visitor&& v) {
-  v("max_tracked_points", p.max_tracked_points);
-  v("cell_size", p.cell_size);
-  v("max_points_per_cell", p.max_points_per_cell);
-  v("corridor_margin", p.corridor_margin);
-  v("look_ahead", p.look_ahead);
-  v("wheel_clearance", p.wheel_clearance);
-  v("height_band", p.height_band);
-  v("drop_behind_margin", p.drop_behind_margin);
-  v("retain_margin", p.retain_margin);
-  v("forgetting_half_life", p.forgetting_half_life);
-  v("max_sweep_distance", p.max_sweep_distance);
-  v("seed", p.seed);
-}
-
-template <typename Visitor>
-void visit_fields(GroundGridParams& p, Visitor&& v) {
-  v("cols", p.cols);
-  v("rows", p.rows);
-  v("resolution", p.resolution);
-  v("lambda_g", p.lambda_g);
-  v("sigma_g", p.sigma_g);
-  v("weighting", p.weighting);
-  v("tempering_count", p.tempering_count);
-  v("proposal_sigma", p.proposal_sigma);
-  v("bound_below", p.bound_below);
-  v("bound_above", p.bound_above);
-  v("bound_radius", p.bound_radius);
-  v("bridge_radius", p.bridge_radius);
-  v("init_subdivisions", p.init_subdivisions);
-  v("sweeps_per_update", p.sweeps_per_update);
-  v("budget_ms", p.budget_ms);
-  v("sample_period", p.sample_period);
-  v("average_window", p.average_window);
-  v("horizon_frames", p.horizon_frames);
-  v("threads", p.threads);
-  v("seed", p.seed);
-}
-
-template <typename Visitor>
-void visit_fields(StereoRunSettings& p, Visitor&& v) {
-  v("min_range", p.min_range);
-  v("max_range", p.max_range);
-  v("border", p.border);
-  v("min_texture", p.min_texture);
-  v("drop_unchecked_left", p.drop_unchecked_left);
-  v("uniqueness_ratio", p.uniqueness_ratio);
-  v("speckle_window_size", p.speckle_window_size);
-  v("below_ground_filter", p.below_ground.enabled);
-  v("below_ground_margin", p.below_ground.margin);
-  v("below_ground_max_grade_deg", p.below_ground.max_grade_deg);
-}
-
-template <typename Visitor>
-void visit_top_level(EstimatorParams& p, Visitor&& v) {
-  v("window_ahead", p.window_ahead);
-  v("recenter_distance", p.recenter_distance);
-  v("learn_model", p.learn_model);
-}
-
-constexpr std::pair<const char*, DataWeighting> kWeightings[] = {
-    {"normalised", DataWeighting::kNormalised},
-    {"count_weighted", DataWeighting::kCountWeighted},
-    {"tempered", DataWeighting::kTempered}};
-
+// Reads the keys of one YAML mapping into the fields visited.
 class Reader {
  public:
   Reader(std::string file, const YAML::Node& map, std::string section)
       : file_(std::move(file)), map_(map), section_(std::move(section)) {}
 
   template <typename T>
-  void operator()(const char* key, T& value) {
-    known_.insert(key);
-    const YAML::Node node = map_[key];
+  void operator()(const ParamField& f, T& value) {
+    known_.insert(f.key);
+    const YAML::Node node = map_[f.key];
     if (!node) return;
-    const std::string where = fmt::format("{}: {}{}", file_, section_, key);
-    if (!node.IsScalar()) throw std::runtime_error(where + ": expected a single value");
-    try {
+    const std::string where = fmt::format("{}: {}{}", file_, section_, f.key);
+    const auto fail = [&] {
+      return std::runtime_error(fmt::format("{}: expected {}, got {}", where,
+                                            config_text::accepted<T>(f), node_kind(node)));
+    };
+    if constexpr (std::is_same_v<T, Position2>) {
+      if (!node.IsSequence() || node.size() != 2) throw fail();
+      Position2 p;
+      for (int i = 0; i < 2; ++i) {
+        if (!node[i].IsScalar() || !YAML::convert<double>::decode(node[i], p[i]) ||
+            !f.contains(p[i])) {
+          throw fail();
+        }
+      }
+      value = p;
+      return;
+    } else {
+      if (!node.IsScalar()) throw fail();
       if constexpr (std::is_same_v<T, DataWeighting>) {
-        const auto name = node.as<std::string>();
-        for (const auto& [n, w] : kWeightings) {
-          if (name == n) {
+        for (const auto& [name, w] : kDataWeightingNames) {
+          if (node.Scalar() == name) {
             value = w;
             return;
           }
         }
-        throw std::runtime_error(
-            where + ": expected normalised, count_weighted or tempered, got '" + name + "'");
-      } else if constexpr (std::is_same_v<T, bool>) {
-        value = node.as<bool>();
-      } else if constexpr (std::is_integral_v<T>) {
-        const auto v = node.as<long long>();
-        if (std::is_unsigned_v<T> && v < 0) throw YAML::BadConversion(node.Mark());
-        value = static_cast<T>(v);
+        throw fail();
+      } else if constexpr (config_text::kIsInteger<T>) {
+        // Decimal digits (and a '-' for signed T) into exactly T: a value T cannot hold is an
+        // error, never wrapped or clamped; a leading 0 is not octal.
+        const std::string& text = node.Scalar();
+        T v{};
+        const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v, 10);
+        if (ec != std::errc() || end != text.data() + text.size()) throw fail();
+        if (!f.contains(static_cast<double>(v))) throw fail();
+        value = v;
       } else {
-        value = node.as<T>();
-        if (!std::isfinite(static_cast<double>(value))) throw YAML::BadConversion(node.Mark());
+        T v{};
+        if (!YAML::convert<T>::decode(node, v)) throw fail();
+        if constexpr (!std::is_same_v<T, bool>) {
+          if (!f.contains(static_cast<double>(v))) throw fail();
+        }
+        value = v;
       }
-    } catch (const YAML::BadConversion&) {
-      throw std::runtime_error(
-          fmt::format("{}: expected {}, got '{}'", where, type_name<T>(), node.as<std::string>()));
     }
   }
 
-  /// Every key of the map must be one this reader (or `extra`) knows.
+  /// Every key of the map must be a name this reader (or `extra`) knows, and appear once.
   void reject_unknown(const std::set<std::string>& extra = {}) const {
+    std::set<std::string> seen;
     for (const auto& kv : map_) {
-      const auto key = kv.first.as<std::string>();
+      if (!kv.first.IsScalar()) {
+        const std::string section =
+            section_.empty() ? "" : section_.substr(0, section_.size() - 1) + ": ";
+        throw std::runtime_error(fmt::format("{}: {}expected parameter names as keys, got {}",
+                                             file_, section, node_kind(kv.first)));
+      }
+      const std::string& key = kv.first.Scalar();
       if (known_.count(key) == 0 && extra.count(key) == 0) {
         std::string known;
         for (const std::string& k : known_) known += (known.empty() ? "" : ", ") + k;
         throw std::runtime_error(
             fmt::format("{}: unknown key '{}{}' (known here: {})", file_, section_, key, known));
       }
+      if (!seen.insert(key).second) {
+        throw std::runtime_error(fmt::format("{}: duplicate key '{}{}'", file_, section_, key));
+      }
     }
   }
 
  private:
-  template <typename T>
-  static const char* type_name() {
-    if constexpr (std::is_same_v<T, bool>) {
-      return "true or false";
-    } else if constexpr (std::is_integral_v<T>) {
-      return std::is_unsigned_v<T> ? "a non-negative integer" : "an integer";
-    } else {
-      return "a finite number";
-    }
-  }
-
   std::string file_;
   YAML::Node map_;
   std::string section_;
   std::set<std::string> known_;
 };
 
+// Writes the fields visited as `key: value` lines that Reader reads back.
 class Writer {
  public:
-  explicit Writer(std::ostringstream& out, std::string indent)
-      : out_(out), indent_(std::move(indent)) {}
+  Writer(std::ostringstream& out, std::string indent) : out_(out), indent_(std::move(indent)) {}
   template <typename T>
-  void operator()(const char* key, T& value) {
-    out_ << indent_ << key << ": ";
-    if constexpr (std::is_same_v<T, DataWeighting>) {
-      for (const auto& [n, w] : kWeightings) {
-        if (w == value) out_ << n;
-      }
-    } else if constexpr (std::is_same_v<T, bool>) {
-      out_ << (value ? "true" : "false");
-    } else if constexpr (std::is_integral_v<T>) {
-      out_ << value;
-    } else {
-      out_ << fmt::format("{}", value);
-    }
-    out_ << '\n';
+  void operator()(const ParamField& f, const T& value) {
+    out_ << indent_ << f.key << ": " << config_text::value(value) << '\n';
   }
 
  private:
@@ -189,12 +138,25 @@ class Writer {
 template <typename Params>
 void read_section(const std::string& file, const YAML::Node& root, const char* name, Params& p) {
   const YAML::Node node = root[name];
-  if (!node) return;
-  if (!node.IsMap())
-    throw std::runtime_error(fmt::format("{}: {}: expected a mapping", file, name));
+  if (!node || node.IsNull()) return;  // absent or empty: every default
+  if (!node.IsMap()) {
+    throw std::runtime_error(fmt::format("{}: {}: expected a mapping of parameters, got {}", file,
+                                         name, node_kind(node)));
+  }
   Reader reader(file, node, std::string(name) + ".");
   visit_fields(p, reader);
   reader.reject_unknown();
+}
+
+// Runs check(), prefixing its std::invalid_argument with the file and section.
+template <typename Check>
+void validated(const std::string& file, const char* section, Check&& check) {
+  try {
+    check();
+  } catch (const std::invalid_argument& e) {
+    throw std::runtime_error(
+        fmt::format("{}: {}{}{}", file, section, *section ? ": " : "", e.what()));
+  }
 }
 
 }  // namespace
@@ -225,21 +187,27 @@ RunConfig read_run_config(const std::filesystem::path& file) {
   if (!root.IsMap()) throw std::runtime_error(name + ": expected a mapping of parameters");
   EstimatorParams& p = config.estimator;
   Reader top(name, root, "");
-  visit_top_level(p, top);
-  top.reject_unknown({"model", "builder", "grid", "stereo"});
-  read_section(name, root, "model", p.model);
-  read_section(name, root, "builder", p.builder);
-  read_section(name, root, "grid", p.grid);
+  visit_fields(p, top);
+  std::set<std::string> sections{"stereo"};
+  visit_sections(p, [&](const ParamSection& s, auto& sub) {
+    sections.insert(s.key);
+    read_section(name, root, s.key, sub);
+  });
+  top.reject_unknown(sections);
   read_section(name, root, "stereo", config.stereo);
-  try {
-    p.validate();
+
+  // grid.bin_size is not a key: it follows model.bin_size (set before validation).
+  p.grid.bin_size = p.model.bin_size;
+  validated(name, "model", [&] { p.model.validate(); });
+  validated(name, "builder", [&] { p.builder.validate(); });
+  validated(name, "grid", [&] { p.grid.validate(); });
+  validated(name, "", [&] { p.validate(); });
+  validated(name, "stereo", [&] {
     apps::StereoParams stereo;  // the settings must make valid front-end parameters
     config.stereo.apply(stereo);
     stereo.validate();
     config.stereo.below_ground.validate();
-  } catch (const std::invalid_argument& e) {
-    throw std::runtime_error(name + ": " + e.what());
-  }
+  });
   return config;
 }
 
@@ -248,29 +216,20 @@ EstimatorParams read_estimator_config(const std::filesystem::path& file) {
 }
 
 std::string run_config_yaml(const RunConfig& config) {
-  StereoRunSettings stereo = config.stereo;
   std::ostringstream out;
   out << estimator_config_yaml(config.estimator) << "stereo:\n";
-  Writer writer(out, "  ");
-  visit_fields(stereo, writer);
+  visit_fields(config.stereo, Writer(out, "  "));
   return out.str();
 }
 
 std::string estimator_config_yaml(const EstimatorParams& params) {
-  EstimatorParams p = params;
   std::ostringstream out;
   out << "# undergrowth estimator parameters (read by --config)\n";
-  Writer top(out, "");
-  visit_top_level(p, top);
-  out << "model:\n";
-  Writer model(out, "  ");
-  visit_fields(p.model, model);
-  out << "builder:\n";
-  Writer builder(out, "  ");
-  visit_fields(p.builder, builder);
-  out << "grid:\n";
-  Writer grid(out, "  ");
-  visit_fields(p.grid, grid);
+  visit_fields(params, Writer(out, ""));
+  visit_sections(params, [&](const ParamSection& s, const auto& sub) {
+    out << s.key << ":\n";
+    visit_fields(sub, Writer(out, "  "));
+  });
   return out.str();
 }
 

@@ -4,19 +4,22 @@
 /// @file
 /// Estimator parameters from a YAML file (`--config FILE`) and from command-line overrides.
 /// The file mirrors EstimatorParams: top-level keys, and the sections `model:` (HeightModelParams),
-/// `builder:` (ModelBuilderParams) and `grid:` (GroundGridParams), each key spelt as the field;
-/// plus `stereo:` (StereoRunSettings: the stereo front end of `run` on `sensor: stereo` datasets).
-/// Unknown keys and wrong types are errors naming the file and the key (a typo must not silently
-/// fall back to a default).
+/// `builder:` (ModelBuilderParams) and `grid:` (GroundGridParams), each key spelt as the field
+/// and listed once in undergrowth/params_fields.hpp; plus `stereo:` (StereoRunSettings: the
+/// stereo front end of `run` on `sensor: stereo` datasets, listed below). Unknown or repeated
+/// keys, wrong types, integers out of range and values outside the documented ranges are errors
+/// naming the file and the key (a typo must not silently fall back to a default).
 
 #include <cstdint>
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <type_traits>
 
 #include "adapters/stereo_dataset.hpp"
 #include "adapters/stereo_points.hpp"
 #include "undergrowth/online_estimator.hpp"
+#include "undergrowth/params_fields.hpp"
 
 namespace undergrowth::cli {
 
@@ -37,6 +40,29 @@ struct StereoRunSettings {
   void apply(apps::StereoParams& params) const;
 };
 
+/// The `stereo:` section's fields (see undergrowth/params_fields.hpp). Their ranges are checked by
+/// apps::StereoParams::validate() and apps::BelowGroundFilter::validate().
+template <class P, class V>
+std::enable_if_t<std::is_same_v<std::remove_const_t<P>, StereoRunSettings>> visit_fields(P& p,
+                                                                                         V&& v) {
+  v(ParamField{"min_range", "m", "points closer to the left camera are dropped"}, p.min_range);
+  v(ParamField{"max_range", "m", "points farther are dropped; > min_range"}, p.max_range);
+  v(ParamField{"border", "px", "ignore this many pixels at each image border"}, p.border);
+  v(ParamField{"min_texture", "grey levels", "pixels with less texture get no disparity; 0: off"},
+    p.min_texture);
+  v(ParamField{"drop_unchecked_left", "", "drop matches SGBM's left-right check cannot check"},
+    p.drop_unchecked_left);
+  v(ParamField{"uniqueness_ratio", "%", "SGBM's uniqueness margin"}, p.uniqueness_ratio);
+  v(ParamField{"speckle_window_size", "px", "SGBM's speckle filter window; 0: off"},
+    p.speckle_window_size);
+  v(ParamField{"below_ground_filter", "", "drop points far below the wheel plane"},
+    p.below_ground.enabled);
+  v(ParamField{"below_ground_margin", "m", "allowance at the vehicle (ruts, furrows, roll)"},
+    p.below_ground.margin);
+  v(ParamField{"below_ground_max_grade_deg", "deg", "steepest drop relative to the wheel plane"},
+    p.below_ground.max_grade_deg);
+}
+
 /// Everything a --config file holds.
 struct RunConfig {
   EstimatorParams estimator;
@@ -52,6 +78,10 @@ EstimatorParams read_estimator_config(const std::filesystem::path& file);
 std::string run_config_yaml(const RunConfig& config);
 /// The estimator part alone (no `stereo:` section).
 std::string estimator_config_yaml(const EstimatorParams& params);
+
+/// docs/config.md: every key of every section with its default, accepted values, unit and
+/// meaning, generated from the field lists (`undergrowth config --markdown`).
+std::string config_reference_markdown();
 
 /// Applies the common command-line overrides (unset ones leave the value alone).
 void apply_overrides(EstimatorParams& params,

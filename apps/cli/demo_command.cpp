@@ -20,6 +20,7 @@
 #include "pipeline.hpp"
 #include "progress.hpp"
 #include "render/render.hpp"
+#include "seed_flag.hpp"
 #include "sim/field_simulator.hpp"
 
 namespace undergrowth::cli {
@@ -184,7 +185,9 @@ void add_demo_command(CLI::App& app) {
       "Simulate a stubble field, run the estimator and the baselines, print the paper's "
       "Table 1 and 2 analogues, write the Figure 5 analogue");
   cmd->add_option("--out,-o", o->out, "Output folder")->capture_default_str();
-  cmd->add_option("--seed", o->seed, "Simulation and sampler seed")->capture_default_str();
+  cmd->add_option("--seed", o->seed, "Simulation and sampler seed")
+      ->transform(seed_flag())
+      ->capture_default_str();
   cmd->add_option("--scenario", o->scenario, "Simulated scenario (stubble, bare, grass, tussock)")
       ->capture_default_str();
   cmd->add_flag("--keep-dataset", o->keep_dataset, "Keep the simulated dataset in OUT/dataset");

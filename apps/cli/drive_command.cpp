@@ -24,6 +24,7 @@
 #include "drive_experiment.hpp"
 #include "progress.hpp"
 #include "render/render.hpp"
+#include "seed_flag.hpp"
 #include "sim/field_simulator.hpp"
 
 namespace undergrowth::cli {
@@ -394,7 +395,9 @@ void add_drive_command(CLI::App& app) {
   cmd->add_option("--out,-o", o->out, "Output folder (created if absent)")->required();
   cmd->add_option("--scenario", o->scenario, "Simulated scenario (stubble, bare, grass, tussock)")
       ->capture_default_str();
-  cmd->add_option("--seed", o->seed, "Field, sensor and sampler seed")->capture_default_str();
+  cmd->add_option("--seed", o->seed, "Field, sensor and sampler seed")
+      ->transform(seed_flag())
+      ->capture_default_str();
   cmd->add_option("--speed", o->speed, "Planner speed [m/s]")
       ->check(CLI::Range(0.1, 20.0))
       ->capture_default_str();

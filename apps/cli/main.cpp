@@ -4,6 +4,7 @@
 
 #include <cstdlib>
 #include <exception>
+#include <new>
 
 #include <CLI/CLI.hpp>
 #include <fmt/core.h>
@@ -27,6 +28,15 @@ int main(int argc, char** argv) {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
+  } catch (const std::bad_alloc&) {
+    // validate() bounds every size a config can ask for; what is left is the data itself or the
+    // bounds taken together on a small machine.
+    fmt::print(stderr,
+               "undergrowth: error: out of memory: the run needs more memory than is available; "
+               "what grows it: grid.cols x grid.rows (cells), grid.horizon_frames, "
+               "builder.max_tracked_points, the points per frame, and the ground-truth raster or "
+               "the driven area (the maps are drawn at that size)\n");
+    return EXIT_FAILURE;
   } catch (const std::exception& e) {
     fmt::print(stderr, "undergrowth: error: {}\n", e.what());
     return EXIT_FAILURE;

@@ -15,6 +15,7 @@
 #include "dataset/dataset.hpp"
 #include "pipeline.hpp"
 #include "progress.hpp"
+#include "seed_flag.hpp"
 
 namespace undergrowth::cli {
 namespace {
@@ -87,7 +88,7 @@ void add_run_command(CLI::App& app) {
   cmd->add_option("--out,-o", o->out, "Output folder (created if absent)")->required();
   cmd->add_option("--config", o->config, "Estimator parameters (YAML; see docs/config.md)")
       ->check(CLI::ExistingFile);
-  cmd->add_option("--seed", o->seed, "Sampler seed (same seed, same maps)");
+  cmd->add_option("--seed", o->seed, "Sampler seed (same seed, same maps)")->transform(seed_flag());
   cmd->add_option("--threads", o->threads, "Sampler threads (results do not depend on it)")
       ->check(CLI::Range(1, 256));
   cmd->add_option("--budget-ms", o->budget_ms,

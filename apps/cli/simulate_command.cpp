@@ -13,6 +13,7 @@
 
 #include "commands.hpp"
 #include "progress.hpp"
+#include "seed_flag.hpp"
 #include "sim/field_simulator.hpp"
 
 namespace undergrowth::cli {
@@ -108,7 +109,8 @@ void add_simulate_command(CLI::App& app) {
       "dataset folder with exact ground truth");
   cmd->add_option("out", o->out, "Output folder (absent or empty)")->required();
   cmd->add_option("--scenario", o->scenario, "stubble (default), bare, grass or tussock");
-  cmd->add_option("--seed", o->seed, "Random seed: the same seed writes identical files");
+  cmd->add_option("--seed", o->seed, "Random seed: the same seed writes identical files")
+      ->transform(seed_flag());
   cmd->add_option("--route", o->route, "survey (default: passes over the 10 m region) or traverse")
       ->check(CLI::IsMember({"survey", "traverse"}));
   cmd->add_option("--frames", o->frames, "Write at most N frames of the route")

@@ -94,10 +94,16 @@ struct GroundGridParams {
     const auto fail = [](const std::string& what) {
       throw std::invalid_argument("GroundGridParams." + what);
     };
-    if (cols <= 0 || rows <= 0) fail("cols and rows must be > 0");
-    if (static_cast<double>(cols) * static_cast<double>(rows) > 1e8) fail("cols * rows > 1e8");
-    if (!(resolution > 0.0) || !std::isfinite(resolution)) fail("resolution must be > 0");
-    if (!(bin_size > 0.0) || !std::isfinite(bin_size)) fail("bin_size must be > 0");
+    const auto in = [](double v, double lo, double hi) {
+      return v >= lo && v <= hi;  // false for NaN
+    };
+    if (cols < 1 || cols > 100000) fail("cols must be in [1, 100000]");
+    if (rows < 1 || rows > 100000) fail("rows must be in [1, 100000]");
+    if (static_cast<double>(cols) * static_cast<double>(rows) > 4e7) {
+      fail("cols * rows must be <= 4e7 cells");
+    }
+    if (!in(resolution, 1e-3, 100.0)) fail("resolution must be in [0.001, 100]");
+    if (!(bin_size > 0.0 && bin_size <= 1.0)) fail("bin_size must be in (0, 1]");
     if (!(lambda_g >= 0.0) || !std::isfinite(lambda_g)) fail("lambda_g must be finite, >= 0");
     if (!(sigma_g > 0.0) || !std::isfinite(sigma_g)) fail("sigma_g must be finite, > 0");
     if (!(tempering_count > 0.0) || !std::isfinite(tempering_count)) {
@@ -106,18 +112,22 @@ struct GroundGridParams {
     if (!(proposal_sigma > 0.0) || !std::isfinite(proposal_sigma)) {
       fail("proposal_sigma must be finite, > 0");
     }
-    if (!(bound_below >= 0.0) || !std::isfinite(bound_below)) fail("bound_below must be >= 0");
-    if (!(bound_above >= 0.0) || !std::isfinite(bound_above)) fail("bound_above must be >= 0");
+    if (!in(bound_below, 0.0, 100.0)) fail("bound_below must be in [0, 100]");
+    if (!in(bound_above, 0.0, 100.0)) fail("bound_above must be in [0, 100]");
     if (bound_radius < 0 || bound_radius > 1000) fail("bound_radius must be in [0, 1000]");
     if (bridge_radius < 0 || bridge_radius > 1000) fail("bridge_radius must be in [0, 1000]");
     if (init_subdivisions < 1 || init_subdivisions > 1000) {
       fail("init_subdivisions must be in [1, 1000]");
     }
-    if (sweeps_per_update < 0) fail("sweeps_per_update must be >= 0");
-    if (!(budget_ms >= 0.0) || !std::isfinite(budget_ms)) fail("budget_ms must be >= 0");
-    if (sample_period < 1) fail("sample_period must be >= 1");
-    if (average_window < 1) fail("average_window must be >= 1");
-    if (horizon_frames < 0) fail("horizon_frames must be >= 0");
+    if (sweeps_per_update < 0 || sweeps_per_update > 10000) {
+      fail("sweeps_per_update must be in [0, 10000]");
+    }
+    if (!in(budget_ms, 0.0, 10000.0)) fail("budget_ms must be in [0, 10000]");
+    if (sample_period < 1 || sample_period > 10000) fail("sample_period must be in [1, 10000]");
+    if (average_window < 1 || average_window > 1000000) {
+      fail("average_window must be in [1, 1e6]");
+    }
+    if (horizon_frames < 0 || horizon_frames > 10000) fail("horizon_frames must be in [0, 10000]");
     if (threads < 1 || threads > 256) fail("threads must be in [1, 256]");
   }
 };

@@ -35,14 +35,21 @@ struct HeightModelParams {
 
   /// @throws std::invalid_argument naming the offending field.
   void validate() const {
-    if (!(bin_size > 0.0) || !std::isfinite(bin_size)) {
-      throw std::invalid_argument("HeightModelParams.bin_size must be finite and > 0");
+    if (!(bin_size > 0.0 && bin_size <= 1.0)) {
+      throw std::invalid_argument("HeightModelParams.bin_size must be in (0, 1]");
     }
-    if (!std::isfinite(min_offset) || !std::isfinite(max_offset) || !(max_offset > min_offset)) {
-      throw std::invalid_argument("HeightModelParams: need finite min_offset < max_offset");
+    if (!(min_offset >= -50.0 && min_offset <= 50.0)) {
+      throw std::invalid_argument("HeightModelParams.min_offset must be in [-50, 50]");
     }
-    if ((max_offset - min_offset) / bin_size > 1e6) {
-      throw std::invalid_argument("HeightModelParams: more than 1e6 bins");
+    if (!(max_offset >= -50.0 && max_offset <= 50.0)) {
+      throw std::invalid_argument("HeightModelParams.max_offset must be in [-50, 50]");
+    }
+    if (!(max_offset > min_offset)) {
+      throw std::invalid_argument("HeightModelParams: need min_offset < max_offset");
+    }
+    if ((max_offset - min_offset) / bin_size > 10000.0) {
+      throw std::invalid_argument(
+          "HeightModelParams: (max_offset - min_offset) / bin_size must be <= 10000 bins");
     }
     if (!(floor_fraction > 0.0 && floor_fraction < 1.0)) {
       throw std::invalid_argument("HeightModelParams.floor_fraction must be in (0, 1)");

@@ -91,14 +91,15 @@ struct EstimatorParams {
     if (std::abs(grid.bin_size - model.bin_size) > 1e-12 * model.bin_size) {
       throw std::invalid_argument("EstimatorParams: grid.bin_size must equal model.bin_size");
     }
-    if (!std::isfinite(window_ahead)) {
-      throw std::invalid_argument("EstimatorParams.window_ahead must be finite");
+    if (!(std::abs(window_ahead) <= 1000.0)) {
+      throw std::invalid_argument("EstimatorParams.window_ahead must be in [-1000, 1000]");
     }
-    if (!(recenter_distance >= 0.0) || !std::isfinite(recenter_distance)) {
-      throw std::invalid_argument("EstimatorParams.recenter_distance must be finite and >= 0");
+    if (!(recenter_distance >= 0.0 && recenter_distance <= 1000.0)) {
+      throw std::invalid_argument("EstimatorParams.recenter_distance must be in [0, 1000]");
     }
-    if (!grid_anchor.allFinite()) {
-      throw std::invalid_argument("EstimatorParams.grid_anchor must be finite");
+    if (!(std::abs(grid_anchor.x()) <= 1e8 && std::abs(grid_anchor.y()) <= 1e8)) {
+      throw std::invalid_argument(
+          "EstimatorParams.grid_anchor must be in [-1e8, 1e8] (each of x, y)");
     }
   }
 };

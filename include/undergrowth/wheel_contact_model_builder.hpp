@@ -81,22 +81,24 @@ struct ModelBuilderParams {
     const auto require = [](bool ok, const char* what) {
       if (!ok) throw std::invalid_argument(std::string("ModelBuilderParams.") + what);
     };
-    const auto finite_nonneg = [](double v) {
-      return std::isfinite(v) && v >= 0.0;
+    const auto in = [](double v, double lo, double hi) {
+      return v >= lo && v <= hi;  // false for NaN
     };
-    require(max_tracked_points > 0, "max_tracked_points must be > 0");
-    require(std::isfinite(cell_size) && cell_size > 0.0, "cell_size must be finite and > 0");
-    require(max_points_per_cell > 0, "max_points_per_cell must be > 0");
-    require(finite_nonneg(corridor_margin), "corridor_margin must be finite and >= 0");
-    require(std::isfinite(look_ahead) && look_ahead > 0.0, "look_ahead must be finite and > 0");
-    require(finite_nonneg(wheel_clearance), "wheel_clearance must be finite and >= 0");
-    require(std::isfinite(height_band) && height_band > 0.0, "height_band must be finite and > 0");
-    require(finite_nonneg(drop_behind_margin), "drop_behind_margin must be finite and >= 0");
-    require(finite_nonneg(retain_margin), "retain_margin must be finite and >= 0");
+    require(max_tracked_points >= 1 && max_tracked_points <= 10000000,
+            "max_tracked_points must be in [1, 1e7]");
+    require(in(cell_size, 1e-3, 100.0), "cell_size must be in [0.001, 100]");
+    require(max_points_per_cell >= 1 && max_points_per_cell <= 1000000,
+            "max_points_per_cell must be in [1, 1e6]");
+    require(in(corridor_margin, 0.0, 100.0), "corridor_margin must be in [0, 100]");
+    require(look_ahead > 0.0 && look_ahead <= 1000.0, "look_ahead must be in (0, 1000]");
+    require(in(wheel_clearance, 0.0, 100.0), "wheel_clearance must be in [0, 100]");
+    require(height_band > 0.0 && height_band <= 1000.0, "height_band must be in (0, 1000]");
+    require(in(drop_behind_margin, 0.0, 1000.0), "drop_behind_margin must be in [0, 1000]");
+    require(in(retain_margin, 0.0, 1000.0), "retain_margin must be in [0, 1000]");
     require(forgetting_half_life > 0.0, "forgetting_half_life must be > 0 (+inf: never forget)");
-    require(finite_nonneg(stationary_distance), "stationary_distance must be finite and >= 0");
-    require(std::isfinite(max_sweep_distance) && max_sweep_distance > 0.0,
-            "max_sweep_distance must be finite and > 0");
+    require(in(stationary_distance, 0.0, 1000.0), "stationary_distance must be in [0, 1000]");
+    require(max_sweep_distance > 0.0 && max_sweep_distance <= 1e4,
+            "max_sweep_distance must be in (0, 1e4]");
   }
 };
 

@@ -4,6 +4,11 @@
 undergrowth_add_test(opencv_traits_test apps/opencv_point_image_test.cpp)
 target_link_libraries(opencv_traits_test PRIVATE undergrowth_adapters)  # brings OpenCV core
 
+# The --config reader, printer and docs/config.md against the field lists.
+undergrowth_add_test(config_test apps/config_test.cpp)
+find_package(CLI11 2 REQUIRED)  # for --seed (apps/cli/seed_flag.hpp)
+target_link_libraries(config_test PRIVATE undergrowth_cli_config CLI11::CLI11)
+
 set(cli_dir "${CMAKE_CURRENT_BINARY_DIR}/cli")
 set(expect "${CMAKE_CURRENT_SOURCE_DIR}/apps/expect_cli.cmake")
 set(tiny "${PROJECT_SOURCE_DIR}/data/tiny_stubble")
