@@ -40,26 +40,33 @@ struct StereoRunSettings {
   void apply(apps::StereoParams& params) const;
 };
 
-/// The `stereo:` section's fields (see undergrowth/params_fields.hpp). Their ranges are checked by
-/// apps::StereoParams::validate() and apps::BelowGroundFilter::validate().
+/// The `stereo:` section's fields (see undergrowth/params_fields.hpp). The ranges are those
+/// apps::StereoParams::validate() and apps::BelowGroundFilter::validate() enforce.
 template <class P, class V>
 std::enable_if_t<std::is_same_v<std::remove_const_t<P>, StereoRunSettings>> visit_fields(P& p,
                                                                                          V&& v) {
-  v(ParamField{"min_range", "m", "points closer to the left camera are dropped"}, p.min_range);
-  v(ParamField{"max_range", "m", "points farther are dropped; > min_range"}, p.max_range);
-  v(ParamField{"border", "px", "ignore this many pixels at each image border"}, p.border);
-  v(ParamField{"min_texture", "grey levels", "pixels with less texture get no disparity; 0: off"},
+  v(ParamField{"min_range", "m", "points closer to the left camera are dropped", incl(0.0)},
+    p.min_range);
+  v(ParamField{"max_range", "m", "points farther are dropped; > min_range", excl(0.0)},
+    p.max_range);
+  v(ParamField{"border", "px", "ignore this many pixels at each image border", incl(0.0)},
+    p.border);
+  v(ParamField{"min_texture", "grey levels", "pixels with less texture get no disparity; 0: off",
+               incl(0.0)},
     p.min_texture);
   v(ParamField{"drop_unchecked_left", "", "drop matches SGBM's left-right check cannot check"},
     p.drop_unchecked_left);
-  v(ParamField{"uniqueness_ratio", "%", "SGBM's uniqueness margin"}, p.uniqueness_ratio);
-  v(ParamField{"speckle_window_size", "px", "SGBM's speckle filter window; 0: off"},
+  v(ParamField{"uniqueness_ratio", "%", "SGBM's uniqueness margin", incl(0.0), incl(100.0)},
+    p.uniqueness_ratio);
+  v(ParamField{"speckle_window_size", "px", "SGBM's speckle filter window; 0: off", incl(0.0)},
     p.speckle_window_size);
   v(ParamField{"below_ground_filter", "", "drop points far below the wheel plane"},
     p.below_ground.enabled);
-  v(ParamField{"below_ground_margin", "m", "allowance at the vehicle (ruts, furrows, roll)"},
+  v(ParamField{"below_ground_margin", "m", "allowance at the vehicle (ruts, furrows, roll)",
+               incl(0.0)},
     p.below_ground.margin);
-  v(ParamField{"below_ground_max_grade_deg", "deg", "steepest drop relative to the wheel plane"},
+  v(ParamField{"below_ground_max_grade_deg", "deg", "steepest drop relative to the wheel plane",
+               excl(0.0), excl(90.0)},
     p.below_ground.max_grade_deg);
 }
 

@@ -100,8 +100,11 @@ std::string accepted(const ParamField& f) {
     const std::string range = real_range(f);
     return "a pair [x, y] of finite numbers" + (range.empty() ? "" : ", each " + range);
   } else {
+    // "finite" unless the range says it (both ends finite) or admits .inf.
+    const bool says_finite = std::isfinite(f.lo.value) && std::isfinite(f.hi.value);
+    const bool admits_inf = std::isinf(f.hi.value) && f.hi.inclusive;
     const std::string range = real_range(f);
-    return (f.hi.inclusive && std::isinf(f.hi.value) ? "a number" : "a finite number") +
+    return (says_finite || admits_inf ? "a number" : "a finite number") +
            (range.empty() ? std::string() : " " + range);
   }
 }

@@ -216,12 +216,12 @@ detail::if_params_t<P, EstimatorParams> visit_fields(P& p, V&& v) {
 template <class P, class V>
 detail::if_params_t<P, EstimatorParams> visit_sections(P& p, V&& v) {
   v(ParamSection{"model", "HeightModelParams",
-                 "the height-above-ground histogram (used when no warm-start model is given)"},
+                 "The height-above-ground histogram (used when no warm-start model is given)"},
     p.model);
   v(ParamSection{"builder", "ModelBuilderParams",
-                 "learning the height model from wheel contacts (paper 3.1)"},
+                 "Learning the height model from wheel contacts (paper 3.1)"},
     p.builder);
-  v(ParamSection{"grid", "GroundGridParams", "the grid and its sampler (paper 3.2)"}, p.grid);
+  v(ParamSection{"grid", "GroundGridParams", "The grid and its sampler (paper 3.2)"}, p.grid);
 }
 
 template <class P, class V>

@@ -58,6 +58,54 @@ undergrowth_cli_test(config_rejects_invalid_stereo_settings 1
                      ARGS config --config "${cli_dir}/stereo_bad_range.yaml"
                      STDERR "stereo_bad_range\\.yaml: StereoParams: max_range must be")
 
+# One field list: the keys that were missing, exact integers, fixed bounds, model.bin_size, and
+# sequences or mappings where a name or a value belongs.
+file(WRITE "${cli_dir}/new_keys.yaml"
+     "grid_anchor: [2.5, -1]\nbuilder:\n  forget_when_stationary: true\n  stationary_distance: 0.02\n")
+undergrowth_cli_test(config_reads_every_listed_key 0 ARGS config --config "${cli_dir}/new_keys.yaml"
+                     STDOUT "grid_anchor: \\[2\\.5, -1\\].*forget_when_stationary: true.*stationary_distance: 0\\.02")
+file(WRITE "${cli_dir}/big_rows.yaml" "grid:\n  rows: 4294967297\n")
+undergrowth_cli_test(config_rejects_integers_that_do_not_fit 1
+                     ARGS config --config "${cli_dir}/big_rows.yaml"
+                     STDERR "big_rows\\.yaml: grid\\.rows: expected an integer in \\[1, 100000\\], got '4294967297'")
+file(WRITE "${cli_dir}/big_horizon.yaml" "grid:\n  horizon_frames: 2000000000\n")
+undergrowth_cli_test(config_rejects_sizes_no_run_could_handle 1
+                     ARGS config --config "${cli_dir}/big_horizon.yaml"
+                     STDERR "big_horizon\\.yaml: grid\\.horizon_frames: expected an integer in \\[0, 10000\\]")
+file(WRITE "${cli_dir}/many_cells.yaml" "grid:\n  cols: 10000\n  rows: 10000\n")
+undergrowth_cli_test(config_rejects_too_many_cells 1 ARGS config --config "${cli_dir}/many_cells.yaml"
+                     STDERR "many_cells\\.yaml: grid: GroundGridParams: cols \\* rows must be <= 4e7")
+file(WRITE "${cli_dir}/max_seed.yaml" "builder:\n  seed: 18446744073709551615\n")
+undergrowth_cli_test(config_accepts_the_largest_seed 0 ARGS config --config "${cli_dir}/max_seed.yaml"
+                     STDOUT "seed: 18446744073709551615")
+file(WRITE "${cli_dir}/negative_seed.yaml" "grid:\n  seed: -1\n")
+undergrowth_cli_test(config_rejects_a_negative_seed 1 ARGS config --config "${cli_dir}/negative_seed.yaml"
+                     STDERR "negative_seed\\.yaml: grid\\.seed: expected an integer in \\[0, 18446744073709551615\\]")
+file(WRITE "${cli_dir}/bin_size.yaml" "model:\n  bin_size: 0.02\n")
+undergrowth_cli_test(config_sets_model_bin_size 0 ARGS config --config "${cli_dir}/bin_size.yaml"
+                     STDOUT "model:\n  bin_size: 0\\.02\n")
+file(WRITE "${cli_dir}/sequence_key.yaml" "[rows, cols]: 3\n")
+undergrowth_cli_test(config_names_the_file_for_a_sequence_key 1
+                     ARGS config --config "${cli_dir}/sequence_key.yaml"
+                     STDERR "sequence_key\\.yaml: expected parameter names as keys, got a sequence")
+file(WRITE "${cli_dir}/mapping_value.yaml" "grid:\n  rows: {a: 1}\n")
+undergrowth_cli_test(config_names_the_key_for_a_mapping_value 1
+                     ARGS config --config "${cli_dir}/mapping_value.yaml"
+                     STDERR "mapping_value\\.yaml: grid\\.rows: expected an integer in \\[1, 100000\\], got a mapping")
+undergrowth_cli_test(config_prints_the_reference 0 ARGS config --markdown
+                     STDOUT "\\| `forget_when_stationary` \\|")
+# --seed: exactly 0 .. 2^64-1 (CLI11 alone takes -1 and overflows as 2^64-1).
+undergrowth_cli_test(run_rejects_a_negative_seed 105
+                     ARGS run "${tiny}" --out "${cli_dir}/seed_negative" --seed -1
+                     STDERR "--seed: expected an integer in \\[0, 18446744073709551615\\], got '-1'"
+                     ABSENT "${cli_dir}/seed_negative")
+undergrowth_cli_test(run_rejects_a_seed_over_2_64 105
+                     ARGS run "${tiny}" --out "${cli_dir}/seed_over" --seed 18446744073709551616
+                     STDERR "--seed: expected an integer" ABSENT "${cli_dir}/seed_over")
+undergrowth_cli_test(simulate_rejects_a_huge_seed 105
+                     ARGS simulate "${cli_dir}/seed_sim" --seed 99999999999999999999
+                     STDERR "--seed: expected an integer" ABSENT "${cli_dir}/seed_sim")
+
 if(NOT EXISTS "${tiny}/dataset.yaml")
   return()
 endif()
@@ -71,6 +119,10 @@ undergrowth_cli_test(run_tiny_dataset_writes_every_output 0
         "${run_out}/baseline_median.tif" "${run_out}/baseline_min.tif" "${run_out}/ground.yaml"
         "${run_out}/ground.png" "${run_out}/timing.json" "${run_out}/metrics.json"
         "${run_out}/height_model.txt")
+
+undergrowth_cli_test(run_accepts_the_largest_seed 0
+  ARGS run "${tiny}" --out "${cli_dir}/seed_max" --seed 18446744073709551615 --quiet
+  FILES "${cli_dir}/seed_max/ground.tif")
 
 # Broken copies of the tiny dataset, one problem each.
 function(broken_copy name)
