@@ -202,8 +202,10 @@ RunConfig read_run_config(const std::filesystem::path& file) {
   validated(name, "builder", [&] { p.builder.validate(); });
   validated(name, "grid", [&] { p.grid.validate(); });
   validated(name, "", [&] { p.validate(); });
-  validated(name, "stereo", [&] {
-    apps::StereoParams stereo;  // the settings must make valid front-end parameters
+  // The settings must make valid front-end parameters (the messages name StereoParams or
+  // BelowGroundFilter).
+  validated(name, "", [&] {
+    apps::StereoParams stereo;
     config.stereo.apply(stereo);
     stereo.validate();
     config.stereo.below_ground.validate();

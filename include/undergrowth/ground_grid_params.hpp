@@ -124,8 +124,8 @@ struct GroundGridParams {
     }
     if (!in(budget_ms, 0.0, 10000.0)) fail("budget_ms must be in [0, 10000]");
     if (sample_period < 1 || sample_period > 10000) fail("sample_period must be in [1, 10000]");
-    if (average_window < 1 || average_window > 1000000) {
-      fail("average_window must be in [1, 1e6]");
+    if (average_window < 1 || average_window > 1000000000) {
+      fail("average_window must be in [1, 1e9]");
     }
     if (horizon_frames < 0 || horizon_frames > 10000) fail("horizon_frames must be in [0, 10000]");
     if (threads < 1 || threads > 256) fail("threads must be in [1, 256]");

@@ -187,7 +187,7 @@ detail::if_params_t<P, GroundGridParams> visit_fields(P& p, V&& v) {
                incl(1e4)},
     p.sample_period);
   v(ParamField{"average_window", "samples", "running mean, then moving average over this many",
-               incl(1.0), incl(1e6)},
+               incl(1.0), incl(1e9)},
     p.average_window);
   v(ParamField{"horizon_frames", "frames", "observations of this many frames kept; 0: all",
                incl(0.0), incl(1e4)},

@@ -332,7 +332,7 @@ TEST_CASE("A sequence or mapping where a name or value belongs names the file an
   CHECK(config_error("grid:\n  rows: 5\n  rows: 6\n").find("duplicate key 'grid.rows'") == 0);
 }
 
-TEST_CASE("--seed takes exactly 0 .. 2^64-1 in decimal", "[config]") {
+TEST_CASE("The seed flag takes exactly the integers 0 to UINT64_MAX in decimal", "[config]") {
   using ug::cli::parse_seed;
   CHECK(parse_seed("0") == std::uint64_t{0});
   CHECK(parse_seed("42") == std::uint64_t{42});

@@ -74,7 +74,7 @@ undergrowth_cli_test(config_rejects_sizes_no_run_could_handle 1
                      STDERR "big_horizon\\.yaml: grid\\.horizon_frames: expected an integer in \\[0, 10000\\]")
 file(WRITE "${cli_dir}/many_cells.yaml" "grid:\n  cols: 10000\n  rows: 10000\n")
 undergrowth_cli_test(config_rejects_too_many_cells 1 ARGS config --config "${cli_dir}/many_cells.yaml"
-                     STDERR "many_cells\\.yaml: grid: GroundGridParams: cols \\* rows must be <= 4e7")
+                     STDERR "many_cells\\.yaml: grid: GroundGridParams\\.cols \\* rows must be <= 4e7")
 file(WRITE "${cli_dir}/max_seed.yaml" "builder:\n  seed: 18446744073709551615\n")
 undergrowth_cli_test(config_accepts_the_largest_seed 0 ARGS config --config "${cli_dir}/max_seed.yaml"
                      STDOUT "seed: 18446744073709551615")
@@ -123,6 +123,20 @@ undergrowth_cli_test(run_tiny_dataset_writes_every_output 0
 undergrowth_cli_test(run_accepts_the_largest_seed 0
   ARGS run "${tiny}" --out "${cli_dir}/seed_max" --seed 18446744073709551615 --quiet
   FILES "${cli_dir}/seed_max/ground.tif")
+
+# An allocation that fails reaches main() as std::bad_alloc: one message in words, exit 1. The
+# address space is capped at 800 MB (the tiny run needs ~75 MB; a 3.6e7-cell grid needs GBs).
+# Not under the sanitizers: ASan reserves terabytes of address space up front.
+if(NOT UNDERGROWTH_SANITIZE)
+  file(WRITE "${cli_dir}/big_grid.yaml" "grid:\n  cols: 6000\n  rows: 6000\n")
+  add_test(NAME cli.run_reports_running_out_of_memory_in_words
+    COMMAND "${CMAKE_COMMAND}" -DEXPECT_RC=1
+            "-DEXPECT_STDERR=^undergrowth: error: out of memory: .*grid\\.cols x grid\\.rows"
+            -P "${expect}" -- sh -c "ulimit -v 800000 && exec \"$0\" \"$@\""
+            $<TARGET_FILE:undergrowth_cli> run "${tiny}" --out "${cli_dir}/oom"
+            --config "${cli_dir}/big_grid.yaml" --quiet
+    WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}")
+endif()
 
 # Broken copies of the tiny dataset, one problem each.
 function(broken_copy name)
