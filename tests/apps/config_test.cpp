@@ -144,7 +144,9 @@ void check_ranges(const std::set<std::string>& cross = {}) {
       }
     });
     if (!found) break;
-    for (const auto& [x, ok] : probes) {
+    for (const auto& probe : probes) {
+      const double x = probe.first;  // (a structured binding cannot be captured in C++17)
+      const bool ok = probe.second;
       Params q;
       std::size_t j = 0;
       visit_fields(q, [&](const ug::ParamField&, auto& member) {
