@@ -34,10 +34,14 @@ struct AnyMember {
   template <class T>
   operator T() const;  // unevaluated only
 };
+// Probing with fewer initialisers than members is the point: no warning for the ones left out.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmissing-field-initializers"
 template <class T, class... A>
 constexpr auto brace_init_ok(int) -> decltype(T{std::declval<A>()...}, true) {
   return true;
 }
+#pragma GCC diagnostic pop
 template <class T, class... A>
 constexpr bool brace_init_ok(...) {
   return false;
