@@ -382,7 +382,7 @@ Dataset Dataset::open(const fs::path& dir, const DatasetOpenOptions& options) {
   dataset.root_ = dir;
   const fs::path yaml = dir / "dataset.yaml";
   if (!fs::exists(yaml, ec)) {
-    fail_at(yaml, "missing (every dataset folder needs one; see design.md section 3)");
+    fail_at(yaml, "missing (every dataset folder needs one; see docs/dataset-format.md)");
   }
   dataset.description_ = read_dataset_yaml(yaml);
 
