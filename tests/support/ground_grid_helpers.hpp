@@ -17,16 +17,13 @@
 #include <Eigen/Core>
 
 #include "support/synthetic_terrain.hpp"
-#include "undergrowth/ground_grid.hpp"
 #include "undergrowth/baselines.hpp"
+#include "undergrowth/ground_grid.hpp"
 #include "undergrowth/traits/eigen.hpp"
 
 namespace undergrowth::testing {
+
 using Points = std::vector<Eigen::Vector3d>;
-}  // namespace undergrowth::testing
-
-namespace undergrowth::testing {
-
 using undergrowth::GroundGrid;
 using undergrowth::GroundGridParams;
 using undergrowth::HeightModel;
