@@ -314,7 +314,7 @@ TEST_CASE("run stops when no point falls inside the output raster", "[pipeline][
   CHECK_THROWS_WITH(run_on(dir), Catch::Contains("far_truth: nothing estimated: no point fell "
                                                  "inside the output raster") &&
                                      Catch::Contains("x [10000.000, 10010.000]"));
-  // Every frame unreadable (and skipped): nothing estimated either.
+  // Every frame unreadable (and skipped): the run stops, naming the first unreadable frame.
   const fs::path empty = tmp / "unreadable";
   fs::copy(kTiny, empty, fs::copy_options::recursive);
   for (const fs::directory_entry& e : fs::directory_iterator(empty / "clouds")) {
@@ -323,7 +323,8 @@ TEST_CASE("run stops when no point falls inside the output raster", "[pipeline][
   cli::PipelineOptions options;
   options.skip_bad_frames = true;
   CHECK_THROWS_WITH(cli::run_pipeline(apps::Dataset::open(empty), options),
-                    Catch::Contains("nothing estimated"));
+                    Catch::Contains("unreadable: no readable frame (all 20 skipped; the first: ") &&
+                        Catch::Contains("000000.ply: bad header"));
 }
 
 TEST_CASE("run warns when the truth is mostly not covered", "[pipeline][warnings]") {
