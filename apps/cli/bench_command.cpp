@@ -31,6 +31,7 @@
 #include "seed_flag.hpp"
 #include "undergrowth/ground_grid.hpp"
 #include "undergrowth/height_model.hpp"
+#include "undergrowth/metrics.hpp"
 #include "undergrowth/traits/eigen.hpp"
 #include "undergrowth/types.hpp"
 #include "undergrowth/vehicle.hpp"
@@ -63,12 +64,7 @@ double load_average() {
   return load;
 }
 
-double median(std::vector<double> v) {
-  if (v.empty()) return std::nan("");
-  std::sort(v.begin(), v.end());
-  const std::size_t m = v.size() / 2;
-  return v.size() % 2 == 1 ? v[m] : 0.5 * (v[m - 1] + v[m]);
-}
+using undergrowth::median;
 
 double mean(const std::vector<double>& v) {
   double s = 0.0;

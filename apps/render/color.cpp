@@ -14,6 +14,7 @@
 
 #include "render/draw_detail.hpp"
 #include "render/render.hpp"
+#include "undergrowth/metrics.hpp"
 
 namespace undergrowth::render {
 
@@ -121,13 +122,7 @@ double percentile(std::vector<double> values, double pct) {
   values.erase(
       std::remove_if(values.begin(), values.end(), [](double v) { return !std::isfinite(v); }),
       values.end());
-  if (values.empty()) return std::numeric_limits<double>::quiet_NaN();
-  std::sort(values.begin(), values.end());
-  const double pos = pct / 100.0 * static_cast<double>(values.size() - 1);
-  const auto lo = static_cast<std::size_t>(std::floor(pos));
-  const std::size_t hi = std::min(lo + 1, values.size() - 1);
-  const double f = pos - static_cast<double>(lo);
-  return values[lo] + f * (values[hi] - values[lo]);
+  return undergrowth::percentile(std::move(values), pct);  // the core's, over the finite entries
 }
 
 ColorScale robust_scale(const std::vector<const Grid<float>*>& grids,

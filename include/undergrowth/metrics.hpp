@@ -38,6 +38,12 @@ inline double percentile(std::vector<double> values, double q) {
   return values[lo] + f * (values[hi] - values[lo]);
 }
 
+/// The median of `values`: percentile 50 (the mean of the two middle values for an even count).
+/// NaN for an empty input.
+inline double median(std::vector<double> values) {
+  return percentile(std::move(values), 50.0);
+}
+
 /// Metrics over the cells where `mask` is true (mask.size() == estimate.size() == truth.size()).
 /// A masked cell whose estimate or truth is not finite is an error: the caller chooses the
 /// common cell set, so a method that leaves a chosen cell unknown must be noticed, not skipped.

@@ -31,6 +31,7 @@
 #include "sim/stereo_renderer.hpp"
 #include "support/temp_dir.hpp"
 #include "undergrowth/grid/grid.hpp"
+#include "undergrowth/metrics.hpp"
 
 namespace fs = std::filesystem;
 using undergrowth::apps::Dataset;
@@ -53,12 +54,7 @@ std::string file_bytes(const fs::path& file) {
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
 }
 
-double median(std::vector<double> v) {
-  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
-  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
-  std::nth_element(v.begin(), mid, v.end());
-  return *mid;
-}
+using undergrowth::median;
 
 // SGBM (the settings `undergrowth run` uses for this rig) against the true disparity. Scored
 // pixels: the truth lies inside the search [min_d, min_d + num) and the range window of the

@@ -18,6 +18,7 @@
 
 #include "adapters/stereo_points.hpp"
 #include "adapters/visual_odometry.hpp"
+#include "undergrowth/metrics.hpp"
 
 using undergrowth::apps::RectifiedStereo;
 using undergrowth::apps::StereoMatcher;
@@ -33,12 +34,7 @@ using undergrowth::sim::SurfaceKind;
 
 namespace {
 
-double median(std::vector<double> v) {
-  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
-  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
-  std::nth_element(v.begin(), mid, v.end());
-  return *mid;
-}
+using undergrowth::median;
 
 // A small bare field (terrain relief, no vegetation) with a hand-placed clump of stalks ahead of
 // the camera, viewed from a vehicle at the origin heading +x.

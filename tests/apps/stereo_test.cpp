@@ -23,6 +23,7 @@
 #include "adapters/stereo_points.hpp"
 #include "apps/stereo_scene.hpp"
 #include "dataset/dataset.hpp"
+#include "undergrowth/metrics.hpp"
 #include "undergrowth/traits/eigen.hpp"
 
 namespace fs = std::filesystem;
@@ -90,12 +91,7 @@ PlanePair plane_pair(const RectifiedStereo& rig, double d, std::uint64_t seed) {
   return pair;
 }
 
-double median(std::vector<double> v) {
-  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
-  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
-  std::nth_element(v.begin(), mid, v.end());
-  return *mid;
-}
+using undergrowth::median;
 
 std::string temp_path(const std::string& name) {
   const fs::path dir = fs::temp_directory_path() / "undergrowth_stereo_test";
