@@ -509,6 +509,10 @@ std::vector<std::string> write_run_outputs(const std::filesystem::path& out,
       render::robust_scale({&result.ground}, 1.0, 99.0, "ground height [m]");
   render::MapStyle style;
   style.title = "Estimated ground height (undergrowth)";
+  // 6 px per cell, fewer for large maps: the longer side stays within 4800 px (one pixel per
+  // cell beyond), so a large raster costs a bounded image, not gigabytes.
+  style.pixels_per_cell =
+      std::min(style.pixels_per_cell, render::fit_pixels_per_cell(result.ground.geometry, 4800));
   apps::write_png_atomically(out / "ground.png",
                              render::draw_height_map(result.ground, scale, style));
   wrote("ground.png");
