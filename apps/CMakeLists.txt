@@ -9,4 +9,5 @@ add_subdirectory(dataset)   # undergrowth_dataset: dataset folders, rasters, ato
 add_subdirectory(render)    # undergrowth_render: maps and figures
 add_subdirectory(sim)       # undergrowth_sim: the field simulator
 add_subdirectory(adapters)  # undergrowth_adapters: stereo and visual-odometry front ends
+add_subdirectory(experiments)  # undergrowth_experiments: the paper's experiments on the simulator
 add_subdirectory(cli)       # the `undergrowth` executable

@@ -2,7 +2,7 @@
 // `undergrowth drive --out DIR`: the closed-loop speed-control experiment (paper 4.2 / 5.2,
 // Figure 6) on the simulated traverse: constant speed, control on the proposed map, on the
 // online median map and on the true ground. Prints the acceleration table, writes figure6.png
-// and drive.json (drive_experiment.hpp has the loop).
+// and drive.json (apps/experiments runs the experiment).
 
 #include <chrono>
 #include <cmath>
@@ -21,7 +21,7 @@
 #include "dataset/atomic_file.hpp"
 #include "dataset/image_file.hpp"
 #include "dataset/json_writer.hpp"
-#include "drive_experiment.hpp"
+#include "experiments/drive_experiment.hpp"
 #include "progress.hpp"
 #include "render/render.hpp"
 #include "seed_flag.hpp"
@@ -29,6 +29,8 @@
 
 namespace undergrowth::cli {
 namespace {
+
+using namespace undergrowth::experiments;
 
 struct DriveCommandOptions {
   std::string out;
@@ -47,46 +49,15 @@ struct DriveCommandOptions {
   bool quiet = false;
 };
 
-// The paper's reductions of the vertical acceleration with speed control (5.2).
-constexpr double kPaperPeakReduction = 16.0;   // [%], whole traverse
-constexpr double kPaperDitchReduction = 20.0;  // [%], in the ditch
-
-const std::vector<std::string>& hazard_kinds() {
-  static const std::vector<std::string> kinds{"ditch", "rut", "cross_track"};
-  return kinds;
-}
-
-std::string kind_label(const std::string& kind) {
-  return kind == "cross_track" ? "cross track" : kind;
-}
-
-/// Per-run statistics: "overall" and one entry per hazard kind present.
-struct RunSummary {
-  std::map<std::string, AccelerationStats> stats;
-};
-
-RunSummary summarise(const DriveRun& run, const std::vector<HazardInterval>& intervals) {
-  RunSummary s;
-  s.stats["overall"] = acceleration_stats(run);
-  for (const std::string& kind : hazard_kinds()) {
-    const std::vector<std::pair<double, double>> stretches = stretches_of(intervals, kind);
-    if (!stretches.empty()) s.stats[kind] = acceleration_stats(run, stretches);
-  }
-  return s;
-}
-
-double reduction(double value, double reference) {
-  return 100.0 * (1.0 - value / reference);
-}
-
-void print_table(const std::vector<DriveRun>& runs,
-                 const std::vector<RunSummary>& summaries,
-                 const std::vector<std::string>& regions) {
+void print_table(const DriveReport& report) {
+  const std::vector<DriveRun>& runs = report.runs;
+  const std::vector<RegionStats>& summaries = report.stats;
+  const std::vector<std::string>& regions = report.regions;
   fmt::print(
       "\n|vertical acceleration| at the INS [m/s^2] (p95 weighted by distance); v_min [m/s]\n");
   fmt::print("{:<10} {:>7}", "", "");
   for (const std::string& r : regions) {
-    fmt::print(" | {:^20}", r == "overall" ? std::string("overall") : kind_label(r));
+    fmt::print(" | {:^20}", r == "overall" ? std::string("overall") : hazard_label(r));
   }
   fmt::print("\n{:<10} {:>7}", "run", "time[s]");
   for (std::size_t i = 0; i < regions.size(); ++i)
@@ -95,7 +66,7 @@ void print_table(const std::vector<DriveRun>& runs,
   for (std::size_t k = 0; k < runs.size(); ++k) {
     fmt::print("{:<10} {:>7.1f}", to_string(runs[k].control), runs[k].completion_time);
     for (const std::string& r : regions) {
-      const AccelerationStats& st = summaries[k].stats.at(r);
+      const AccelerationStats& st = summaries[k].at(r);
       fmt::print(" | {:>6.2f} {:>6.2f} {:>6.2f}", st.peak, st.p95, st.min_speed);
     }
     fmt::print("\n");
@@ -106,18 +77,19 @@ void print_table(const std::vector<DriveRun>& runs,
       kPaperPeakReduction, kPaperDitchReduction);
   fmt::print("{:<10} {:>7}", "run", "time");
   for (const std::string& r : regions) {
-    const std::string name = r == "overall" ? std::string("overall") : kind_label(r);
+    const std::string name = r == "overall" ? std::string("overall") : hazard_label(r);
     fmt::print(" | {:>13} {:>6}", name + " peak", "p95");
   }
   fmt::print("\n");
-  const RunSummary& base = summaries.front();
+  const RegionStats& base = summaries.front();
   for (std::size_t k = 1; k < runs.size(); ++k) {
     fmt::print("{:<10} {:>+6.0f}%", to_string(runs[k].control),
                100.0 * (runs[k].completion_time / runs.front().completion_time - 1.0));
     for (const std::string& r : regions) {
-      const AccelerationStats& st = summaries[k].stats.at(r);
-      const AccelerationStats& b = base.stats.at(r);
-      fmt::print(" | {:>12.1f}% {:>5.1f}%", -reduction(st.peak, b.peak), -reduction(st.p95, b.p95));
+      const AccelerationStats& st = summaries[k].at(r);
+      const AccelerationStats& b = base.at(r);
+      fmt::print(" | {:>12.1f}% {:>5.1f}%", -reduction_percent(st.peak, b.peak),
+                 -reduction_percent(st.p95, b.p95));
     }
     fmt::print("\n");
   }
@@ -143,18 +115,14 @@ void write_array(apps::JsonWriter& json, const char* key, const std::vector<doub
 std::string drive_json(const DriveCommandOptions& o,
                        const DriveParams& params,
                        const sim::Field& field,
-                       const sim::Path& route,
-                       const std::vector<sim::Hazard>& hazards,
-                       const std::vector<HazardInterval>& intervals,
-                       const std::vector<DriveRun>& runs,
-                       const std::vector<RunSummary>& summaries,
-                       const std::vector<DecimatedRun>& series,
-                       double series_spacing) {
+                       const DriveReport& report) {
+  const std::vector<DriveRun>& runs = report.runs;
+  const std::vector<RegionStats>& summaries = report.stats;
   apps::JsonWriter json;
   json.begin_object();
   json.key("scenario").value(o.scenario);
   json.key("seed").value(o.seed);
-  json.key("route_length_m").value(route.length());
+  json.key("route_length_m").value(report.route.length());
   json.key("units").value(
       "SI: m, s, m/s, m/s^2; accelerations are the body's vertical acceleration at the INS "
       "(statistics of its magnitude, p95 weighted by distance); reduction_percent = 100 (1 - run "
@@ -179,7 +147,7 @@ std::string drive_json(const DriveCommandOptions& o,
   json.end_object();
 
   json.key("hazards").begin_array();
-  for (const sim::Hazard& h : hazards) {
+  for (const sim::Hazard& h : report.hazards) {
     json.begin_object();
     json.key("kind").value(h.kind);
     json.key("s").value(h.s);
@@ -190,7 +158,7 @@ std::string drive_json(const DriveCommandOptions& o,
   }
   json.end_array();
   json.key("intervals").begin_array();
-  for (const HazardInterval& h : intervals) {
+  for (const HazardInterval& h : report.intervals) {
     json.begin_object();
     json.key("kind").value(h.kind);
     json.key("s0").value(h.s0);
@@ -214,24 +182,24 @@ std::string drive_json(const DriveCommandOptions& o,
     json.key("frames").value(run.frames);
     json.key("points").value(run.points);
     json.key("mapping_seconds").value(run.mapping_seconds);
-    for (const auto& [region, st] : summaries[k].stats) {
+    for (const auto& [region, st] : summaries[k]) {
       json.key(region);
       write_stats(json, st);
     }
     json.key("reduction_percent").begin_object();
-    for (const auto& [region, st] : summaries[k].stats) {
-      const AccelerationStats& b = summaries.front().stats.at(region);
-      json.key(region + "_peak").value(reduction(st.peak, b.peak));
-      json.key(region + "_p95").value(reduction(st.p95, b.p95));
+    for (const auto& [region, st] : summaries[k]) {
+      const AccelerationStats& b = summaries.front().at(region);
+      json.key(region + "_peak").value(reduction_percent(st.peak, b.peak));
+      json.key(region + "_p95").value(reduction_percent(st.p95, b.p95));
     }
     json.end_object();
     json.key("series").begin_object();
-    json.key("bin_m").value(series_spacing);
-    write_array(json, "distance", series[k].distance);
-    write_array(json, "time", series[k].time);
-    write_array(json, "speed", series[k].speed);
-    write_array(json, "command", series[k].command);
-    write_array(json, "acceleration", series[k].acceleration);
+    json.key("bin_m").value(report.series_spacing);
+    write_array(json, "distance", report.series[k].distance);
+    write_array(json, "time", report.series[k].time);
+    write_array(json, "speed", report.series[k].speed);
+    write_array(json, "command", report.series[k].command);
+    write_array(json, "acceleration", report.series[k].acceleration);
     json.end_object();
     json.end_object();
   }
@@ -243,35 +211,35 @@ std::string drive_json(const DriveCommandOptions& o,
 cv::Mat figure6(const DriveCommandOptions& o,
                 const DriveParams& params,
                 const sim::Field& field,
-                const sim::Path& route,
-                const std::vector<sim::Hazard>& hazards,
-                const std::vector<HazardInterval>& intervals,
-                const std::vector<DriveRun>& runs,
-                const std::vector<DecimatedRun>& series) {
+                const DriveReport& report) {
+  const std::vector<DriveRun>& runs = report.runs;
   std::vector<render::Series> accel;
   std::vector<render::Series> speed;
   for (std::size_t k = 0; k < runs.size(); ++k) {
     const std::string name =
         fmt::format("{} ({:.1f} s)", to_string(runs[k].control), runs[k].completion_time);
-    accel.push_back({name, series[k].distance, series[k].max_abs_acceleration, std::nullopt, 2});
-    speed.push_back(
-        {to_string(runs[k].control), series[k].distance, series[k].speed, std::nullopt, 2});
+    accel.push_back(
+        {name, report.series[k].distance, report.series[k].max_abs_acceleration, std::nullopt, 2});
+    speed.push_back({to_string(runs[k].control), report.series[k].distance, report.series[k].speed,
+                     std::nullopt, 2});
   }
   std::vector<render::Interval> bands;
-  for (const HazardInterval& h : intervals) bands.push_back({h.s0, h.s1, kind_label(h.kind)});
+  for (const HazardInterval& h : report.intervals)
+    bands.push_back({h.s0, h.s1, hazard_label(h.kind)});
 
   // The map: the true ground around the route, its second-order trend removed so that ruts and
   // the washout stand out from the field's slope.
-  const Grid<float> truth = field.ground_truth(detail::route_grid(route, 3.0, 0.1));
+  const Grid<float> truth = field.ground_truth(route_grid(report.route, 3.0, 0.1));
   Grid<float> relief = render::subtract(truth, render::fit_quadratic_surface(truth));
   std::vector<Eigen::Vector2d> route_xy;
-  for (const Eigen::Vector3d& q : route.sample_distance(0.2)) route_xy.push_back(q.head<2>());
+  for (const Eigen::Vector3d& q : report.route.sample_distance(0.2))
+    route_xy.push_back(q.head<2>());
   std::vector<render::Route> routes{{"route (start: dot)", route_xy, cv::Scalar(20, 20, 20)}};
   std::vector<render::Marker> markers;
-  for (const HazardInterval& h : intervals) {
-    for (const sim::Hazard& z : hazards) {
+  for (const HazardInterval& h : report.intervals) {
+    for (const sim::Hazard& z : report.hazards) {
       if (z.kind == h.kind && z.s >= h.s0 && z.s <= h.s1) {
-        markers.push_back({z.position, kind_label(h.kind), h.kind == "ditch" ? 0.9 : 0.5});
+        markers.push_back({z.position, hazard_label(h.kind), h.kind == "ditch" ? 0.9 : 0.5});
         break;
       }
     }
@@ -326,39 +294,21 @@ void drive(const DriveCommandOptions& o) {
 
   if (!o.quiet) fmt::print(stderr, "drive: building the {} field (seed {})\n", o.scenario, o.seed);
   const sim::Field field(scenario, o.seed);
-  const sim::Path route = sim::traverse_path(scenario);
-  const std::vector<sim::Hazard> hazards = field.hazards_along(route);
-  const std::vector<HazardInterval> intervals = hazard_intervals(hazards, route.length());
-
   ProgressReporter progress("drive: metres driven (4 runs)", o.quiet);
-  const std::vector<DriveRun> runs = run_drive_experiment(
-      field, route, all_speed_controls(), params, o.seed, o.threads,
-      [&progress](double done, double total) {
+  const DriveReport report =
+      drive_experiment(field, params, o.seed, o.threads, [&progress](double done, double total) {
         progress.update(static_cast<std::size_t>(done), static_cast<std::size_t>(total));
       });
   progress.finish();
 
-  std::vector<RunSummary> summaries;
-  for (const DriveRun& r : runs) summaries.push_back(summarise(r, intervals));
-  std::vector<std::string> regions{"overall"};
-  for (const std::string& kind : hazard_kinds()) {
-    if (summaries.front().stats.count(kind) != 0) regions.push_back(kind);
-  }
-  constexpr double kSeriesSpacing = 0.05;
-  std::vector<DecimatedRun> series;
-  for (const DriveRun& r : runs) series.push_back(decimate(r, kSeriesSpacing));
-
-  apps::write_text_atomically(
-      out / "drive.json", drive_json(o, params, field, route, hazards, intervals, runs, summaries,
-                                     series, kSeriesSpacing));
-  apps::write_png_atomically(out / "figure6.png",
-                             figure6(o, params, field, route, hazards, intervals, runs, series));
+  apps::write_text_atomically(out / "drive.json", drive_json(o, params, field, report));
+  apps::write_png_atomically(out / "figure6.png", figure6(o, params, field, report));
 
   if (o.quiet) return;
   fmt::print(
       "drive: {} scenario, seed {}; traverse {:.1f} m (along the rows, at 45 degrees, across "
       "them, over the washout)\n",
-      o.scenario, o.seed, route.length());
+      o.scenario, o.seed, report.route.length());
   fmt::print(
       "planner {:.1f} m/s; limiter a_max {:.1f} m/s^2, smoothing {:.2f} m, decel {:.1f} / "
       "accel {:.1f} m/s^2, look-ahead {:.1f} m; vehicle brakes {:.1f} / accelerates {:.1f} "
@@ -367,14 +317,14 @@ void drive(const DriveCommandOptions& o) {
       params.limiter.decel, params.limiter.accel, params.look_ahead, params.vehicle_decel,
       params.vehicle_accel, 1000.0 * params.dt, params.control_rate, o.ray_step);
   fmt::print("hazard stretches:");
-  for (const HazardInterval& h : intervals) {
-    fmt::print(" {} [{:.1f}, {:.1f}] m", kind_label(h.kind), h.s0, h.s1);
+  for (const HazardInterval& h : report.intervals) {
+    fmt::print(" {} [{:.1f}, {:.1f}] m", hazard_label(h.kind), h.s0, h.s1);
   }
   fmt::print("\n");
-  print_table(runs, summaries, regions);
+  print_table(report);
   std::size_t frames = 0;
   double mapping = 0.0;
-  for (const DriveRun& r : runs) {
+  for (const DriveRun& r : report.runs) {
     frames += r.frames;
     mapping += r.mapping_seconds;
   }

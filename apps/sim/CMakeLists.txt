@@ -1,4 +1,4 @@
-# Owner: simulator area. The field simulator: terrain, vegetation, vehicle, stereo sensor,
+# The field simulator: terrain, vegetation, vehicle and its wheel-terrain contact, stereo sensor,
 # routes, the rendered stereo images of the field (stereo_renderer, OpenCV), and writing simulated
 # datasets (format v1) through undergrowth_dataset.
 add_library(undergrowth_sim STATIC
@@ -6,6 +6,7 @@ add_library(undergrowth_sim STATIC
   vegetation.cpp
   routes.cpp
   field_simulator.cpp
+  wheel_contact.cpp
   stereo_renderer.cpp
   simulate_dataset.cpp)
 target_include_directories(undergrowth_sim PUBLIC "${PROJECT_SOURCE_DIR}/apps")

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Tests of the closed-loop drive experiment (apps/cli/drive_experiment.hpp) on short routes over
-// small simulated fields.
+// Tests of the closed-loop drive experiment (apps/experiments) and the wheel-terrain contact
+// (apps/sim/wheel_contact.hpp) on short routes over small simulated fields.
 
 #include <algorithm>
 #include <cmath>
@@ -12,14 +12,16 @@
 
 #include <catch2/catch.hpp>
 
-#include "cli/drive_experiment.hpp"
+#include "experiments/drive_experiment.hpp"
+#include "experiments/online_median_map.hpp"
+#include "sim/wheel_contact.hpp"
 #include "undergrowth/baselines.hpp"
 
 namespace {
 
 using undergrowth::GridGeometry;
 using undergrowth::Position2;
-using namespace undergrowth::cli;
+using namespace undergrowth::experiments;
 namespace sim = undergrowth::sim;
 
 constexpr double kPi = 3.14159265358979323846;
@@ -220,19 +222,19 @@ TEST_CASE("The logged vertical acceleration is zero on flat bare ground", "[driv
 TEST_CASE("The wheel envelope follows flat ground and bridges a narrow dip", "[drive]") {
   const sim::ScenarioParams flat = test_scenario(false);
   const sim::Field field(flat, 3);
-  CHECK(wheel_road_height(field, 3.0, 2.0, 0.0, 0.3) == Approx(field.ground_height(3.0, 2.0)));
+  CHECK(sim::wheel_road_height(field, 3.0, 2.0, 0.0, 0.3) == Approx(field.ground_height(3.0, 2.0)));
   const sim::ScenarioParams with_ditch = test_scenario(true);
   const sim::Field ditch(with_ditch, 3);
   // Over the washout centre the 0.3 m wheel cannot reach the bottom of a 0.7 m wide channel as
   // deep as the ground there, but sits lower than the surrounding ground.
   const double bottom = ditch.ground_height(7.0, 2.0);
   const double rim = ditch.ground_height(5.0, 2.0);
-  const double wheel = wheel_road_height(ditch, 7.0, 2.0, 0.0, 0.3);
+  const double wheel = sim::wheel_road_height(ditch, 7.0, 2.0, 0.0, 0.3);
   CHECK(wheel > bottom + 0.05);
   CHECK(wheel < rim - 0.05);
   // Never below the ground under the wheel.
   for (double x = 5.0; x <= 9.0; x += 0.05) {
-    REQUIRE(wheel_road_height(ditch, x, 2.0, 0.0, 0.3) >= ditch.ground_height(x, 2.0) - 1e-12);
+    REQUIRE(sim::wheel_road_height(ditch, x, 2.0, 0.0, 0.3) >= ditch.ground_height(x, 2.0) - 1e-12);
   }
 }
 

@@ -1,8 +1,7 @@
-# Owner: drive area (`undergrowth drive`: the closed-loop speed-control experiment, paper 4.2).
-# The loop is header-only (apps/cli/drive_experiment.hpp) over the simulator.
+# `undergrowth drive`: the closed-loop speed-control experiment (paper 4.2), compiled in
+# undergrowth_experiments (apps/experiments) over the simulator.
 undergrowth_add_test(drive_test apps/drive_test.cpp)
-target_include_directories(drive_test PRIVATE "${PROJECT_SOURCE_DIR}/apps")
-target_link_libraries(drive_test PRIVATE undergrowth_sim)
+target_link_libraries(drive_test PRIVATE undergrowth_experiments)
 
 # The command rejects bad options before doing any work: CLI11's range checks (exit code != 0)
 # and the experiment's own validation (exit 1).
