@@ -391,6 +391,42 @@ TEST_CASE("OnlineMedianMap matches the batch median baseline and bilinear interp
   CHECK(std::isnan(online.cell(0, g.cols)));
 }
 
+TEST_CASE("OnlineMedianMap keeps every point in its cell far from the world origin", "[drive]") {
+  // A georeferenced grid (UTM-sized coordinates) whose size is not a multiple of the tile: each
+  // point must land in the cell the map's own geometry gives it, across tile edges too.
+  GridGeometry g;
+  g.origin = Position2(512345.7, 6123456.3);
+  g.resolution = 0.1;
+  g.cols = 2 * OnlineMedianMap::kTileCells + 3;
+  g.rows = OnlineMedianMap::kTileCells + 5;
+  OnlineMedianMap online(g);
+  undergrowth::BaselineAccumulator batch(g);
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> ux(0.0, g.resolution * g.cols);
+  std::uniform_real_distribution<double> uy(0.0, g.resolution * g.rows);
+  std::normal_distribution<double> uz(100.0, 0.3);
+  std::vector<Eigen::Vector3d> points(3000);
+  for (Eigen::Vector3d& p : points)
+    p = Eigen::Vector3d(g.origin.x() + ux(rng), g.origin.y() + uy(rng), uz(rng));
+  // Points on cell and tile edges.
+  for (int k = 0; k <= g.cols; ++k) {
+    points.emplace_back(g.origin.x() + g.resolution * k, g.origin.y() + 0.05, 100.0 + k);
+  }
+  CHECK(online.insert(points) == batch.insert(points));
+  const undergrowth::BaselineMaps expected = batch.maps();
+  for (int r = 0; r < g.rows; ++r) {
+    for (int c = 0; c < g.cols; ++c) {
+      const double e = static_cast<double>(expected.median(r, c));
+      INFO("cell " << r << ", " << c);
+      if (std::isnan(e)) {
+        REQUIRE(std::isnan(online.cell(r, c)));
+      } else {
+        REQUIRE(online.cell(r, c) == e);  // the same float: the core's median, unchanged
+      }
+    }
+  }
+}
+
 TEST_CASE("OnlineMedianMap fills holes from observed cells within its fill radius", "[drive]") {
   GridGeometry g;
   g.resolution = 0.1;
@@ -476,4 +512,60 @@ TEST_CASE("Acceleration statistics are weighted by distance", "[drive]") {
   CHECK(d.max_abs_acceleration[2] == 3.0);
   CHECK(d.acceleration[2] == -3.0);
   CHECK(d.max_abs_acceleration[4] == 10.0);
+}
+
+TEST_CASE("Region statistics cover the whole run and each hazard kind present", "[drive]") {
+  DriveRun run;
+  double t = 0.0;
+  run.samples.push_back({0.0, 0.0, 1.0, 1.0, 0.0});
+  for (int i = 1; i <= 1000; ++i) {
+    const double s = 0.01 * i;
+    run.samples.push_back({t += 0.01, s, 1.0, 1.0, s > 4.0 && s < 5.0 ? 7.0 : 0.5});
+  }
+  std::vector<HazardInterval> intervals{{"ditch", 3.9, 5.1, 0.2}, {"rut", 8.0, 9.0, 0.1}};
+  const RegionStats stats = region_stats(run, intervals);
+  REQUIRE(stats.size() == 3);
+  CHECK(stats.count("cross_track") == 0);
+  CHECK(stats.at("overall").peak == 7.0);
+  CHECK(stats.at("overall").distance == Approx(10.0));
+  CHECK(stats.at("ditch").peak == 7.0);
+  CHECK(stats.at("ditch").distance == Approx(1.2).margin(0.011));
+  CHECK(stats.at("rut").peak == 0.5);
+  CHECK(reduction_percent(3.0, 4.0) == Approx(25.0));
+  CHECK(reduction_percent(5.0, 4.0) == Approx(-25.0));
+}
+
+TEST_CASE("drive_experiment reports the four runs in order with their statistics", "[drive]") {
+  sim::ScenarioParams scenario = test_scenario(true);
+  scenario.traverse.waypoints = {Eigen::Vector2d(3.0, 2.0), Eigen::Vector2d(10.0, 2.0)};
+  scenario.camera.ray_step = 32;
+  const sim::Field field(scenario, 3);
+  DriveParams params;
+  params.estimator.grid.sweeps_per_update = 1;
+  params.estimator.grid.cols = 60;
+  params.estimator.grid.rows = 60;
+  const DriveReport report = drive_experiment(field, params, 5, 2);
+  CHECK(report.route.length() == Approx(7.0));
+  REQUIRE(report.runs.size() == 4);
+  REQUIRE(report.stats.size() == 4);
+  REQUIRE(report.series.size() == 4);
+  const std::vector<SpeedControl> controls = all_speed_controls();
+  REQUIRE_FALSE(report.intervals.empty());
+  REQUIRE(report.regions.front() == "overall");
+  CHECK(std::find(report.regions.begin(), report.regions.end(), "ditch") != report.regions.end());
+  for (std::size_t k = 0; k < 4; ++k) {
+    CHECK(report.runs[k].control == controls[k]);
+    const AccelerationStats overall = acceleration_stats(report.runs[k]);
+    CHECK(report.stats[k].at("overall").peak == overall.peak);
+    CHECK(report.stats[k].at("ditch").p95 ==
+          acceleration_stats(report.runs[k], stretches_of(report.intervals, "ditch")).p95);
+    CHECK(report.series[k].distance.size() ==
+          decimate(report.runs[k], report.series_spacing).distance.size());
+    // The same run alone gives the same samples.
+    if (k == 3) {
+      const DriveRun alone = simulate_drive(field, report.route, controls[k], params, 5);
+      CHECK(alone.completion_time == report.runs[k].completion_time);
+    }
+  }
+  CHECK_THROWS_AS(drive_experiment(field, params, 5, 0), std::invalid_argument);
 }
