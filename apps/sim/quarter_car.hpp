@@ -4,7 +4,8 @@
 /// @file
 /// Vertical dynamics for the simulator: one quarter-car per wheel, and the combination of the
 /// corners into the body's vertical acceleration at the INS (what the paper's Figure 6 plots).
-/// Header-only; depends on the core's types (Eigen) only.
+/// Header-only; depends on the core's types (Eigen) only. The road height r under each wheel
+/// comes from the wheel-terrain contact (sim/wheel_contact.hpp).
 ///
 /// Quarter-car: sprung mass m_s on a spring k_s and damper c_s over an unsprung mass m_u (wheel,
 /// hub, half the links), which rides on a tyre spring k_t with a small damping c_t over the road
