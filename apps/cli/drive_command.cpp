@@ -5,14 +5,11 @@
 // and drive.json (apps/experiments runs the experiment).
 
 #include <chrono>
-#include <cmath>
 #include <cstdint>
 #include <filesystem>
-#include <map>
 #include <memory>
 #include <optional>
 #include <string>
-#include <utility>
 #include <vector>
 
 #include <fmt/core.h>
