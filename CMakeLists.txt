@@ -14,6 +14,7 @@ option(UNDERGROWTH_BUILD_APPS "Build the CLI, simulator and stereo/VO adapters (
 option(UNDERGROWTH_BUILD_BENCHMARKS "Build the Google Benchmark micro-benchmarks" ${UNDERGROWTH_MASTER_PROJECT})
 option(UNDERGROWTH_INSTALL "Generate install rules" ${UNDERGROWTH_MASTER_PROJECT})
 option(UNDERGROWTH_WERROR "Treat compiler warnings as errors" OFF)
+option(UNDERGROWTH_BUILD_FUZZERS "Build the libFuzzer harnesses in tests/fuzz (clang only; docs/fuzzing.md)" OFF)
 set(UNDERGROWTH_SANITIZE "" CACHE STRING "Sanitizers for our own targets, e.g. 'address,undefined'")
 
 if(UNDERGROWTH_MASTER_PROJECT AND NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
@@ -68,6 +69,9 @@ endif()
 if(UNDERGROWTH_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(UNDERGROWTH_BUILD_FUZZERS)
+  add_subdirectory(tests/fuzz)
 endif()
 
 # ---- packaging ------------------------------------------------------------------------------

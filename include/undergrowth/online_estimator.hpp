@@ -238,6 +238,8 @@ class OnlineGroundEstimator {
   ///   - T_world_base not upright: its z axis more than kMaxBaseTilt (60 deg) from world up --
   ///     the base frame has z up on the ground, so this catches a sensor pose (a camera's z
   ///     looks forward) passed as the base pose, and a y-up or z-down world frame;
+  ///   - the window centre (window_ahead ahead of T_world_base) more than 1e8 m from grid_anchor
+  ///     in x or y (RollingWindow::kMaxOffset);
   ///   - time not finite, or earlier than the previous update's (equal is fine);
   ///   - a malformed point source (see update()).
   template <typename Source>
@@ -250,6 +252,7 @@ class OnlineGroundEstimator {
     const Clock::time_point t0 = Clock::now();
     detail::check_point_source(points_world, "points_world");
     check_base_pose(T_world_base);
+    check_window_centre(T_world_base);
     if (!std::isfinite(time)) {
       throw std::invalid_argument("OnlineGroundEstimator::update: time is not finite");
     }
@@ -336,6 +339,17 @@ class OnlineGroundEstimator {
           std::to_string(static_cast<int>(std::lround(deg))) +
           " deg from world up (more than 60); is it the sensor pose, or a world frame whose z "
           "is not up?");
+    }
+  }
+
+  /// The window can only be placed within RollingWindow::kMaxOffset (1e8 m) of grid_anchor.
+  void check_window_centre(const Pose3& T_world_base) const {
+    const Position2 d = window_centre(T_world_base, params_.window_ahead) - params_.grid_anchor;
+    if (!(std::abs(d.x()) <= RollingWindow::kMaxOffset &&
+          std::abs(d.y()) <= RollingWindow::kMaxOffset)) {
+      throw std::invalid_argument(
+          "OnlineGroundEstimator::update: T_world_base: the window centre is more than 1e8 m "
+          "from grid_anchor (x or y)");
     }
   }
 

@@ -560,3 +560,42 @@ TEST_CASE("Estimator memory and timing over 10,000 frames", "[.benchmark][estima
       sum.resampling_ms / n, sum.other_ms / n, sum.total_ms / n);
   CHECK(peak_tracked <= p.builder.max_tracked_points);
 }
+
+TEST_CASE("update rejects a base pose whose window centre is beyond 1e8 m, naming the pose",
+          "[estimator][validation]") {
+  OnlineGroundEstimator<> estimator(undergrowth::example_vehicle(), test_params());
+  const std::vector<Eigen::Vector3d> points{Eigen::Vector3d(3.0, 0.0, 0.0)};
+  for (const Eigen::Vector3d t : {Eigen::Vector3d(1e30, 0.0, 0.0), Eigen::Vector3d(0.0, -1e30, 0.0),
+                                  Eigen::Vector3d(1e8, 0.0, 0.0)}) {  // + 3.5 m ahead: beyond
+    Pose3 far = Pose3::Identity();
+    far.translation() = t;
+    const std::string message =
+        invalid_argument_from([&] { (void)estimator.update_world(points, far, 0.0); });
+    INFO(message);
+    CHECK(message.find("T_world_base") != std::string::npos);
+    CHECK(message.find("1e8 m") != std::string::npos);
+  }
+  CHECK(estimator.frames() == 0);
+  Pose3 near_bound = Pose3::Identity();
+  near_bound.translation() = Eigen::Vector3d(-1e8, 0.0, 0.0);  // centre at -1e8 + 3.5 m: fine
+  CHECK(estimator.update_world(points, near_bound, 0.0).stats.points == 1);
+}
+
+TEST_CASE("update counts points at 1e30 as outside the window", "[estimator][validation]") {
+  OnlineGroundEstimator<> estimator(undergrowth::example_vehicle(), test_params());
+  const std::vector<Eigen::Vector3d> points{Eigen::Vector3d(3.0, 0.0, 0.0),
+                                            Eigen::Vector3d(1e30, 0.0, 0.0),
+                                            Eigen::Vector3d(0.0, -1e30, 0.0)};
+  const UpdateResult r = estimator.update_world(points, Pose3::Identity(), 0.0);
+  CHECK(r.stats.used == 1);
+  CHECK(r.stats.outside_window == 2);
+}
+
+TEST_CASE("GroundGrid::center_on rejects a position beyond 1e8 m of its anchor",
+          "[estimator][validation]") {
+  undergrowth::GroundGrid<> grid(test_params().grid, undergrowth::Position2(10.0, 0.0));
+  CHECK_THROWS_AS(grid.center_on(undergrowth::Position2(1e30, 0.0)), std::invalid_argument);
+  CHECK_THROWS_AS(grid.center_on(undergrowth::Position2(10.0, 1.0001e8)), std::invalid_argument);
+  grid.center_on(undergrowth::Position2(10.0 + 1e8, 0.0));
+  CHECK(grid.geometry().origin.x() > 1e8 - 10.0);
+}

@@ -4,8 +4,10 @@
 #include <algorithm>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <map>
 #include <set>
+#include <stdexcept>
 #include <utility>
 #include <vector>
 
@@ -116,4 +118,65 @@ TEST_CASE("Entered slots equal a brute-force set difference for random moves", "
                        << ")");
     CHECK(entered == expected);
   }
+}
+
+TEST_CASE("center_on and move_to reject a place beyond 1e8 m of the anchor and do not move",
+          "[grid][rolling][validation]") {
+  const undergrowth::Position2 anchor(5.0, -3.0);
+  RollingWindow w(0.1, 10, 10, anchor);
+  w.center_on(anchor + undergrowth::Position2(1e8, -1e8));  // the bound itself is fine
+  w.center_on(undergrowth::Position2(2.0, 1.0));
+  const GlobalCell before = w.first_cell();
+  const double inf = std::numeric_limits<double>::infinity();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (const undergrowth::Position2 p :
+       {undergrowth::Position2(1e30, 0.0), undergrowth::Position2(0.0, -1e30),
+        undergrowth::Position2(-1e300, 1e300), anchor + undergrowth::Position2(1.001e8, 0.0),
+        anchor + undergrowth::Position2(0.0, -1.001e8), undergrowth::Position2(inf, 0.0),
+        undergrowth::Position2(0.0, nan)}) {
+    INFO("p = (" << p.x() << ", " << p.y() << ")");
+    CHECK_THROWS_AS(w.center_on(p), std::invalid_argument);
+    CHECK(w.first_cell() == before);
+  }
+  const std::int64_t big = std::numeric_limits<std::int64_t>::max();
+  const std::int64_t small = std::numeric_limits<std::int64_t>::min();
+  for (const GlobalCell first : {GlobalCell{big, 0}, GlobalCell{0, small}, GlobalCell{small, big},
+                                 GlobalCell{2'000'000'000, 0}, GlobalCell{0, -2'000'000'000}}) {
+    INFO("first = (" << first.col << ", " << first.row << ")");
+    CHECK_THROWS_AS(w.move_to(first), std::invalid_argument);
+    CHECK(w.first_cell() == before);
+  }
+  CHECK(w.move_to({1'000'000'000, -1'000'000'000}).size() == 100);  // 1e8 m at 0.1 m a cell
+}
+
+TEST_CASE("center_on keeps cell numbers exact at a tiny resolution",
+          "[grid][rolling][validation]") {
+  RollingWindow w(1e-12, 4, 4);  // 1e8 m would be 1e20 cells: more than int64 holds
+  CHECK_THROWS_AS(w.center_on(undergrowth::Position2(1e8, 0.0)), std::invalid_argument);
+  CHECK_FALSE(w.placed());
+  const undergrowth::Position2 p(1e5, -1e5);  // 1e17 cells from the anchor
+  w.center_on(p);
+  CHECK(w.slot_at(p).has_value());
+  CHECK(w.first_cell().col > 99'000'000'000'000'000);
+  CHECK(w.first_cell().row < -99'000'000'000'000'000);
+}
+
+TEST_CASE("local_cell_of drops points far outside any window instead of overflowing",
+          "[grid][rolling][validation]") {
+  RollingWindow w(0.1, 10, 10);
+  w.center_on(undergrowth::Position2(0.0, 0.0));
+  std::int64_t col = 7;
+  std::int64_t row = 7;
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (const auto& [x, y] : std::vector<std::pair<double, double>>{
+           {1e30, 0.0}, {0.0, -1e30}, {1e300, 1e300}, {-1e18, 0.0}, {nan, 0.0}}) {
+    INFO("x = " << x << ", y = " << y);
+    CHECK_FALSE(w.local_cell_of(x, y, col, row));
+    CHECK(col == 7);  // no output
+    CHECK(row == 7);
+  }
+  // 1e8 m from the anchor at 0.1 m a cell is 1e9 cells: kept, and far outside the window.
+  REQUIRE(w.local_cell_of(1e8 + 0.05, 0.05, col, row));
+  CHECK(col == 1'000'000'000 + 5);
+  CHECK(row == 5);
 }

@@ -20,6 +20,7 @@
 #include <limits>
 #include <optional>
 #include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "undergrowth/grid/grid_geometry.hpp"
@@ -43,6 +44,10 @@ struct GlobalRect {
 
 class RollingWindow {
  public:
+  /// The window may be placed within this distance [m] of the anchor (each of x, y); the same
+  /// bound EstimatorParams puts on grid_anchor. Beyond it, center_on() and move_to() throw.
+  static constexpr double kMaxOffset = 1e8;
+
   /// @throws std::invalid_argument for a non-positive resolution or size.
   RollingWindow(double resolution, int cols, int rows, const Position2& anchor = Position2::Zero())
       : resolution_(resolution), cols_(cols), rows_(rows), anchor_(anchor) {
@@ -51,6 +56,8 @@ class RollingWindow {
     }
     if (cols <= 0 || rows <= 0) throw std::invalid_argument("RollingWindow: size must be > 0");
     if (!anchor.allFinite()) throw std::invalid_argument("RollingWindow: anchor must be finite");
+    // Cells within kMaxOffset of the anchor, capped so that cell arithmetic stays exact in int64.
+    max_cell_ = static_cast<std::int64_t>(std::min(std::ceil(kMaxOffset / resolution_), 0x1.0p60));
     row_base_.resize(static_cast<std::size_t>(rows_));
     col_slot_.resize(static_cast<std::size_t>(cols_));
     update_slot_tables();
@@ -78,7 +85,8 @@ class RollingWindow {
     return g;
   }
 
-  /// Global lattice cell containing world position `p` (p must be finite).
+  /// Global lattice cell containing world position `p` (p must be finite and within
+  /// kMaxOffset of the anchor; local_cell_of() takes any point).
   [[nodiscard]] GlobalCell global_cell_of(const Position2& p) const noexcept {
     return {static_cast<std::int64_t>(std::floor((p.x() - anchor_.x()) / resolution_)),
             static_cast<std::int64_t>(std::floor((p.y() - anchor_.y()) / resolution_))};
@@ -155,7 +163,14 @@ class RollingWindow {
 
   /// Moves the window so that its first cell is `first`. Returns the storage slots of the cells
   /// that entered the window (every slot on the first call), in increasing slot order.
+  /// @throws std::invalid_argument (and does not move) for a first cell more than
+  /// kMaxOffset / resolution + cols columns (or + rows rows) from the anchor's cell.
   std::vector<std::size_t> move_to(const GlobalCell& first) {
+    if (!within(first.col, max_cell_ + cols_) || !within(first.row, max_cell_ + rows_)) {
+      throw std::invalid_argument("RollingWindow::move_to: first cell (" +
+                                  std::to_string(first.col) + ", " + std::to_string(first.row) +
+                                  ") is more than 1e8 m from the anchor");
+    }
     std::vector<std::size_t> entered;
     const bool all_new = !placed_ || std::llabs(first.col - first_.col) >= cols_ ||
                          std::llabs(first.row - first_.row) >= rows_;
@@ -187,12 +202,26 @@ class RollingWindow {
 
   /// Moves the window so that world position `p` falls in its central cell. Returns the entered
   /// slots as move_to() does.
+  /// @throws std::invalid_argument (and does not move) when `p` is not finite or is more than
+  /// kMaxOffset from the anchor in x or y.
   std::vector<std::size_t> center_on(const Position2& p) {
+    const Position2 d = (p - anchor_) / resolution_;  // [cells]
+    const auto max_cells = static_cast<double>(max_cell_);
+    if (!(std::abs(p.x() - anchor_.x()) <= kMaxOffset &&
+          std::abs(p.y() - anchor_.y()) <= kMaxOffset && std::abs(d.x()) <= max_cells &&
+          std::abs(d.y()) <= max_cells)) {
+      throw std::invalid_argument("RollingWindow::center_on: position (" + std::to_string(p.x()) +
+                                  ", " + std::to_string(p.y()) +
+                                  ") is not finite or more than 1e8 m from the anchor");
+    }
     const GlobalCell g = global_cell_of(p);
     return move_to({g.col - cols_ / 2, g.row - rows_ / 2});
   }
 
  private:
+  static bool within(std::int64_t v, std::int64_t bound) noexcept {
+    return v >= -bound && v <= bound;
+  }
   static std::int64_t positive_mod(std::int64_t a, std::int64_t n) noexcept {
     const std::int64_t m = a % n;
     return m < 0 ? m + n : m;
@@ -218,6 +247,7 @@ class RollingWindow {
   int cols_;
   int rows_;
   Position2 anchor_;
+  std::int64_t max_cell_ = 0;  ///< Cells within kMaxOffset of the anchor (at most 2^60).
   GlobalCell first_{};
   bool placed_ = false;
   std::vector<std::size_t>

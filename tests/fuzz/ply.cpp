@@ -1,0 +1,10 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// libFuzzer harness: io::read_ply (and io::read_points on a .ply file); docs/fuzzing.md.
+#include <cstddef>
+#include <cstdint>
+
+#include "point_harness.hpp"
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  return undergrowth::fuzz::fuzz_point_reader(undergrowth::io::read_ply, "ply", 5, data, size);
+}
