@@ -561,12 +561,13 @@ TEST_CASE("Estimator memory and timing over 10,000 frames", "[.benchmark][estima
   CHECK(peak_tracked <= p.builder.max_tracked_points);
 }
 
-TEST_CASE("update rejects a base pose whose window centre is beyond 1e8 m, naming the pose",
+TEST_CASE("update rejects a base pose whose window centre is beyond 1e8 m (naming the pose)",
           "[estimator][validation]") {
   OnlineGroundEstimator<> estimator(undergrowth::example_vehicle(), test_params());
   const std::vector<Eigen::Vector3d> points{Eigen::Vector3d(3.0, 0.0, 0.0)};
-  for (const Eigen::Vector3d t : {Eigen::Vector3d(1e30, 0.0, 0.0), Eigen::Vector3d(0.0, -1e30, 0.0),
-                                  Eigen::Vector3d(1e8, 0.0, 0.0)}) {  // + 3.5 m ahead: beyond
+  for (const Eigen::Vector3d& t :
+       {Eigen::Vector3d(1e30, 0.0, 0.0), Eigen::Vector3d(0.0, -1e30, 0.0),
+        Eigen::Vector3d(1e8, 0.0, 0.0)}) {  // + 3.5 m ahead: beyond
     Pose3 far = Pose3::Identity();
     far.translation() = t;
     const std::string message =

@@ -129,11 +129,11 @@ TEST_CASE("center_on and move_to reject a place beyond 1e8 m of the anchor and d
   const GlobalCell before = w.first_cell();
   const double inf = std::numeric_limits<double>::infinity();
   const double nan = std::numeric_limits<double>::quiet_NaN();
-  for (const undergrowth::Position2 p :
-       {undergrowth::Position2(1e30, 0.0), undergrowth::Position2(0.0, -1e30),
-        undergrowth::Position2(-1e300, 1e300), anchor + undergrowth::Position2(1.001e8, 0.0),
-        anchor + undergrowth::Position2(0.0, -1.001e8), undergrowth::Position2(inf, 0.0),
-        undergrowth::Position2(0.0, nan)}) {
+  for (const undergrowth::Position2& p : std::vector<undergrowth::Position2>{
+           undergrowth::Position2(1e30, 0.0), undergrowth::Position2(0.0, -1e30),
+           undergrowth::Position2(-1e300, 1e300), anchor + undergrowth::Position2(1.001e8, 0.0),
+           anchor + undergrowth::Position2(0.0, -1.001e8), undergrowth::Position2(inf, 0.0),
+           undergrowth::Position2(0.0, nan)}) {
     INFO("p = (" << p.x() << ", " << p.y() << ")");
     CHECK_THROWS_AS(w.center_on(p), std::invalid_argument);
     CHECK(w.first_cell() == before);
