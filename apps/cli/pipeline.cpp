@@ -63,6 +63,7 @@ struct LocalFrame {
 /// frame's lattice (cell edges at k * resolution), in the local frame.
 GridGeometry windows_union(const std::vector<apps::TimedPose>& poses,
                            const EstimatorParams& p,
+                           const VehicleGeometry& vehicle,
                            const LocalFrame& frame) {
   const double res = p.grid.resolution;
   const double margin = p.recenter_distance + res;
@@ -71,7 +72,8 @@ GridGeometry windows_union(const std::vector<apps::TimedPose>& poses,
   Eigen::Vector2d lo = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity());
   Eigen::Vector2d hi = -lo;
   for (const apps::TimedPose& pose : poses) {
-    const Eigen::Vector2d centre = window_centre(frame.to_local(pose.T_world_base), p.window_ahead);
+    const Eigen::Vector2d centre =
+        window_centre(vehicle.contact_pose(frame.to_local(pose.T_world_base)), p.window_ahead);
     lo = lo.cwiseMin(centre - Eigen::Vector2d(half_x, half_y));
     hi = hi.cwiseMax(centre + Eigen::Vector2d(half_x, half_y));
   }
@@ -142,12 +144,19 @@ const char* state_name(CellState s) {
   return "unknown";
 }
 
+/// Centre of the model's fullest bin [m] (the first of equals), relative to the contact plane.
+double model_mode(const HeightModel<double>& model) {
+  const std::vector<double>& counts = model.counts();
+  const auto fullest = std::max_element(counts.begin(), counts.end());
+  return model.bin_center(static_cast<std::size_t>(fullest - counts.begin()));
+}
+
 std::string percent(double fraction) {
   return fmt::format("{:.1f} %", 100.0 * fraction);
 }
 
 /// The run's warnings (thresholds in pipeline.hpp).
-void add_warnings(PipelineResult& r, const EstimatorParams& params) {
+void add_warnings(PipelineResult& r, const EstimatorParams& params, double contact_height) {
   if (r.frames_skipped > 0) {
     r.warnings.push_back(
         fmt::format("{} of {} frames were skipped (unreadable)", r.frames_skipped, r.frames_total));
@@ -174,6 +183,14 @@ void add_warnings(PipelineResult& r, const EstimatorParams& params) {
         kWarnContactSamples, r.warm_start_weight > 0.0 ? "warm-start" : "prior",
         params.learn_model ? "did the wheels drive over ground the sensor had seen?"
                            : "learning is off (learn_model: false)"));
+  } else if (std::abs(r.model_mode) > kWarnModelMode) {
+    r.warnings.push_back(fmt::format(
+        "the learned height model's mode sits {:+.0f} mm from the wheels' contact plane (more "
+        "than {:.0f} mm): is the base frame's origin {} the ground? Set vehicle.contact_height "
+        "in dataset.yaml (now {} m) to the base-frame z of the ground under the wheels "
+        "(docs/dataset-format.md)",
+        1000.0 * r.model_mode, 1000.0 * kWarnModelMode, r.model_mode > 0.0 ? "above" : "below",
+        contact_height));
   }
   if (r.points_read > 0) {
     const auto read = static_cast<double>(r.points_read);
@@ -226,6 +243,7 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
   vehicle.wheels = desc.vehicle.wheels;
   vehicle.wheel_width = desc.vehicle.wheel_width;
   vehicle.contact_length = desc.vehicle.contact_length;
+  vehicle.contact_height = desc.vehicle.contact_height;
 
   EstimatorParams params = options.params;
   std::optional<HeightModel<double>> warm;
@@ -239,10 +257,13 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
   PipelineResult result(HeightModel<double>(params.model));
   result.dataset = dataset.root();
   result.started = started;
+  result.warm_start_loaded_weight = warm ? warm->sample_weight() : 0.0;
+  if (warm) warm->cap_sample_weight(params.warm_start_weight);  // as the estimator will
   result.warm_start_weight = warm ? warm->sample_weight() : 0.0;
   result.truth = dataset.load_ground_truth();
   // The local frame (pipeline.hpp): x, y at the truth's origin, else at the first pose (so a
-  // shifted copy of a dataset is the same run), z at the first pose's height on the bin lattice.
+  // shifted copy of a dataset is the same run), z at the first pose's contact plane (the ground
+  // under the wheels) on the bin lattice.
   LocalFrame frame;
   if (result.truth) {
     frame.origin.head<2>() = result.truth->geometry.origin;
@@ -250,7 +271,7 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
     frame.origin.head<2>() = dataset.poses().front().T_world_base.translation().head<2>();
   }
   if (!dataset.poses().empty()) {
-    const double z = dataset.poses().front().T_world_base.translation().z();
+    const double z = vehicle.contact_pose(dataset.poses().front().T_world_base).translation().z();
     const double bin = params.model.bin_size;
     frame.origin.z() = bin * std::round(z / bin);
   }
@@ -261,7 +282,7 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
     out_local = result.truth->geometry;
     out_local.origin = Eigen::Vector2d::Zero();
   } else if (!dataset.poses().empty()) {
-    out_local = windows_union(dataset.poses(), params, frame);
+    out_local = windows_union(dataset.poses(), params, vehicle, frame);
   } else {
     // Visual odometry without ground truth: poses are unknown until the run, so the output is
     // a fixed kVoRegion x kVoRegion square centred on the start (where VO places frame 0).
@@ -407,6 +428,7 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
   result.baselines.minimum = frame.to_world(std::move(result.baselines.minimum), true);
   result.baselines.count = frame.to_world(std::move(result.baselines.count), false);
   result.model = estimator.model();
+  result.model_mode = model_mode(result.model);
 
   if (result.truth) {
     const Grid<float>& truth = *result.truth;
@@ -428,7 +450,7 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
       result.metrics[names[m]] = error_metrics(methods[m]->data, truth.data, mask);
     }
   }
-  add_warnings(result, params);
+  add_warnings(result, params, vehicle.contact_height);
   return result;
 }
 

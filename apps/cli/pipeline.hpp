@@ -50,6 +50,9 @@ inline constexpr double kWarnTruthCoverage = 0.5;      ///< Truth cells with an 
 inline constexpr double kWarnContactSamples = 1000.0;  ///< Wheel-contact samples, below.
 inline constexpr double kWarnOutsideWindow = 0.5;      ///< Fraction of points read, above.
 inline constexpr double kWarnNonFinite = 0.05;         ///< Fraction of points read, above.
+/// |mode of the learned model| [m], above: the base frame is not on the ground (checked only when
+/// the model learned from at least kWarnContactSamples).
+inline constexpr double kWarnModelMode = 0.03;
 
 struct PipelineResult {
   Grid<float> ground;      ///< The proposed estimate; NaN where never estimated.
@@ -75,7 +78,13 @@ struct PipelineResult {
   std::size_t points_outside_window = 0;  ///< Finite, but outside the window when their frame came.
   std::size_t points_in_output = 0;       ///< Used points that also fell inside the output raster.
   std::size_t contact_samples = 0;        ///< Wheel-contact samples the model learned in this run.
-  double warm_start_weight = 0.0;         ///< Sample weight of the --warm-start model (0 without).
+  /// Sample weight the --warm-start model entered the run with, after the warm_start_weight cap
+  /// (0 without a warm start).
+  double warm_start_weight = 0.0;
+  double warm_start_loaded_weight = 0.0;  ///< ... and as loaded from its file, before the cap.
+  /// Centre of the final model's fullest bin [m]: where the bulk of the points sits relative to
+  /// the wheels' contact plane (within a few cm of 0 when the base frame is on the ground).
+  double model_mode = 0.0;
   /// Output cells with an estimate, by the state of the estimator's cell that painted it
   /// ("observed", "bridged", "frozen").
   std::map<std::string, std::size_t> cells_by_state;

@@ -32,6 +32,7 @@ struct RunOptions {
   std::optional<double> budget_ms;
   std::optional<int> sweeps;
   std::string warm_start;
+  std::optional<double> warm_start_weight;
   bool skip_bad_frames = false;
   bool visual_odometry = false;
   bool quiet = false;
@@ -41,6 +42,7 @@ void run(const RunOptions& o) {
   const RunConfig config = o.config.empty() ? RunConfig{} : read_run_config(o.config);
   EstimatorParams params = config.estimator;
   apply_overrides(params, o.seed, o.threads, o.budget_ms, o.sweeps);
+  if (o.warm_start_weight) params.warm_start_weight = *o.warm_start_weight;
   apps::DatasetOpenOptions open_options;
   open_options.require_poses = !o.visual_odometry;
   const apps::Dataset dataset = apps::Dataset::open(o.dataset, open_options);
@@ -109,9 +111,15 @@ void add_run_command(CLI::App& app) {
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--sweeps", o->sweeps, "Sweeps per update when no budget is set")
       ->check(CLI::Range(0, 100000));
-  cmd->add_option("--warm-start", o->warm_start,
-                  "Height model to start from (height_model.txt of an earlier run)")
-      ->check(CLI::ExistingFile);
+  CLI::Option* warm_start =
+      cmd->add_option("--warm-start", o->warm_start,
+                      "Height model to start from (height_model.txt of an earlier run)")
+          ->check(CLI::ExistingFile);
+  cmd->add_option("--warm-start-weight", o->warm_start_weight,
+                  "Cap on the warm-start model's sample weight (its counts are scaled down to "
+                  "it; default: the config's warm_start_weight, 2000, about 2 m of driving)")
+      ->check(CLI::PositiveNumber)
+      ->needs(warm_start);
   cmd->add_flag("--skip-bad-frames", o->skip_bad_frames,
                 "Skip frames whose file cannot be read (listed at the end) instead of failing");
   cmd->add_flag("--vo", o->visual_odometry,

@@ -52,6 +52,8 @@ std::string summary_json(const PipelineResult& r,
   w.key("sample_weight").value(r.model.sample_weight());
   w.key("contact_samples").value(r.contact_samples);
   w.key("warm_start_weight").value(r.warm_start_weight);
+  w.key("warm_start_loaded_weight").value(r.warm_start_loaded_weight);
+  w.key("mode").value(r.model_mode);
   w.end_object();
   w.key("warnings").begin_array();
   for (const std::string& message : r.warnings) w.value(message);

@@ -15,6 +15,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "dataset/yaml_support.hpp"
+#include "undergrowth/vehicle.hpp"
 
 namespace undergrowth::apps {
 
@@ -140,7 +141,8 @@ DatasetDescription read_dataset_yaml(const fs::path& file) {
   }
 
   const YAML::Node vehicle = doc.require(root, "vehicle", "");
-  doc.check_mapping(vehicle, "vehicle", {"wheels", "wheel_width", "contact_length"});
+  doc.check_mapping(vehicle, "vehicle",
+                    {"wheels", "wheel_width", "contact_length", "contact_height"});
   const YAML::Node wheels = doc.require(vehicle, "wheels", "vehicle");
   if (!wheels.IsSequence() || wheels.size() == 0) {
     doc.fail("vehicle.wheels",
@@ -156,6 +158,14 @@ DatasetDescription read_dataset_yaml(const fs::path& file) {
       doc.positive_number(doc.require(vehicle, "wheel_width", "vehicle"), "vehicle.wheel_width");
   description.vehicle.contact_length = doc.positive_number(
       doc.require(vehicle, "contact_length", "vehicle"), "vehicle.contact_length");
+  if (const YAML::Node height = vehicle["contact_height"]) {
+    description.vehicle.contact_height = doc.number(height, "vehicle.contact_height");
+    if (!(std::abs(description.vehicle.contact_height) <= VehicleGeometry::kMaxContactHeight)) {
+      doc.fail("vehicle.contact_height",
+               "expected a number within +-5 (metres), got " + YamlDocument::describe(height),
+               &height);
+    }
+  }
 
   const YAML::Node sensor = doc.require(root, "sensor", "");
   doc.check_mapping(sensor, "sensor", {"type", "T_base_sensor", "stereo"});
@@ -229,6 +239,10 @@ void validate(const DatasetDescription& d) {
   }
   check_positive(d.vehicle.wheel_width, "vehicle.wheel_width");
   check_positive(d.vehicle.contact_length, "vehicle.contact_length");
+  if (!(std::abs(d.vehicle.contact_height) <= VehicleGeometry::kMaxContactHeight)) {
+    throw std::invalid_argument(
+        "dataset description: vehicle.contact_height must be finite and within +-5 m");
+  }
   if (d.sensor.type != "points" && d.sensor.type != "stereo") {
     throw std::invalid_argument(
         "dataset description: sensor.type must be 'points' or 'stereo', got '" + d.sensor.type +
@@ -278,6 +292,10 @@ void write_dataset_yaml(const fs::path& file, const DatasetDescription& d) {
   }
   y += "  wheel_width: " + yaml_number(d.vehicle.wheel_width) + "\n";
   y += "  contact_length: " + yaml_number(d.vehicle.contact_length) + "\n";
+  if (d.vehicle.contact_height != 0.0) {  // optional key: datasets without it stay as they were
+    y += "  contact_height: " + yaml_number(d.vehicle.contact_height) +
+         "  # base-frame z of the ground under the wheels [m]\n";
+  }
   y += "sensor:\n  type: " + d.sensor.type + "\n  T_base_sensor: [";
   const Eigen::Matrix4d& m = d.sensor.T_base_sensor.matrix();
   for (int r = 0; r < 4; ++r) {

@@ -42,6 +42,9 @@ struct VehicleDescription {
       wheels;                 ///< Contact points (x forward, y left) in the base frame [m]; >= 1.
   double wheel_width = 0.25;  ///< Contact patch width [m]; > 0.
   double contact_length = 0.15;  ///< Contact patch length along x [m]; > 0.
+  /// Base-frame z of the wheels' contact plane [m] (`contact_height`, optional): 0 when the base
+  /// origin is on the ground, -0.3 for a base_link 0.3 m above it. Finite, within +-5 m.
+  double contact_height = 0.0;
 };
 
 /// Pinhole intrinsics of the rectified pair, shared by both images; baseline between them.

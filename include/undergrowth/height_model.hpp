@@ -171,6 +171,22 @@ class HeightModel {
     dirty_ = true;
   }
 
+  /// Caps the weight a loaded model brings (warm starts): when sample_weight() > cap, multiplies
+  /// every count (the prior's share too) by cap / sample_weight(), so M keeps its shape and
+  /// sample_weight() becomes cap; otherwise nothing changes. cap = +infinity never scales.
+  /// @throws std::invalid_argument unless cap > 0 (NaN included).
+  void cap_sample_weight(double cap) {
+    if (!(cap > 0.0)) {
+      throw std::invalid_argument("HeightModel::cap_sample_weight: cap must be > 0, got " +
+                                  std::to_string(cap));
+    }
+    if (!(sample_weight_ > cap)) return;
+    const double factor = cap / sample_weight_;
+    for (Scalar& c : counts_) c = static_cast<Scalar>(static_cast<double>(c) * factor);
+    sample_weight_ = cap;
+    dirty_ = true;
+  }
+
   /// log M_b for every bin (dimensionless log-probabilities).
   [[nodiscard]] const std::vector<double>& log_table() const {
     refresh();

@@ -72,8 +72,9 @@ struct EstimatorParams {
   HeightModelParams model;     ///< Used when no warm-start model is given.
   ModelBuilderParams builder;  ///< Wheel-contact learning (paper 3.1).
   GroundGridParams grid;       ///< Grid and sampler (paper 3.2); grid.bin_size == model.bin_size.
-  /// The window is centred this far ahead of the base origin along its heading (projected onto
-  /// the horizontal), "placed where the sensor sees well" (paper 3.2). Paper-sized default: the
+  /// The window is centred this far ahead of the base origin (moved onto the wheels' contact
+  /// plane, VehicleGeometry::contact_pose) along its heading (projected onto the horizontal),
+  /// "placed where the sensor sees well" (paper 3.2). Paper-sized default: the
   /// 10 m window then spans from 1 m behind the base to 9 m ahead.
   double window_ahead = 4.0;
   /// The window scrolls when its wanted centre is at least this far from where it was last
@@ -86,6 +87,12 @@ struct EstimatorParams {
   /// World x, y of the grid lattice's anchor: cell edges lie at anchor + k * resolution. Set it
   /// to a ground-truth raster's origin to align the maps with it.
   Position2 grid_anchor = Position2::Zero();
+  /// A warm-start model enters with at most this sample weight (HeightModel::cap_sample_weight:
+  /// its counts are scaled down, its shape kept), so a new field's own wheel contacts outweigh
+  /// it after a few metres. Default: about 2 m of driving for the example vehicle and the
+  /// simulated stereo rig (measured 2,300 contact samples per metre at its default density;
+  /// docs/config.md). +infinity: the loaded weight as saved. > 0.
+  double warm_start_weight = 2000.0;
 
   /// @throws std::invalid_argument naming the offending field.
   void validate() const {
@@ -104,6 +111,11 @@ struct EstimatorParams {
     if (!(std::abs(grid_anchor.x()) <= 1e8 && std::abs(grid_anchor.y()) <= 1e8)) {
       throw std::invalid_argument(
           "EstimatorParams.grid_anchor must be in [-1e8, 1e8] (each of x, y)");
+    }
+    if (!(warm_start_weight > 0.0)) {
+      throw std::invalid_argument(
+          "EstimatorParams.warm_start_weight must be > 0 (+inf: no cap), got " +
+          std::to_string(warm_start_weight));
     }
   }
 };
@@ -202,8 +214,9 @@ class OnlineGroundEstimator {
   OnlineGroundEstimator(const VehicleGeometry& vehicle, const EstimatorParams& params)
       : OnlineGroundEstimator(vehicle, params, Model((params.validate(), params.model))) {}
 
-  /// Starts from a given model (e.g. io::load_height_model() of an earlier run); params.model is
-  /// then ignored, but the model's bin size must equal params.grid.bin_size.
+  /// Starts from a given model (e.g. io::load_height_model() of an earlier run), its sample
+  /// weight capped at params.warm_start_weight (Model::cap_sample_weight); params.model is then
+  /// ignored, but the model's bin size must equal params.grid.bin_size.
   /// @throws std::invalid_argument for an invalid vehicle or params, or mismatched bin sizes.
   OnlineGroundEstimator(const VehicleGeometry& vehicle,
                         const EstimatorParams& params,
@@ -211,7 +224,9 @@ class OnlineGroundEstimator {
       : params_(checked(params, warm_start_model)),
         model_(std::move(warm_start_model)),
         builder_(vehicle, params_.builder),
-        grid_(params_.grid, params_.grid_anchor) {}
+        grid_(params_.grid, params_.grid_anchor) {
+    model_.cap_sample_weight(params_.warm_start_weight);
+  }
 
   /// One frame of points in the SENSOR frame, with T_world_sensor (= T_world_base *
   /// T_base_sensor, the caller's) and the base pose at the same time [s]. The points are
@@ -339,10 +354,12 @@ class OnlineGroundEstimator {
     }
   }
 
-  /// Centres the window window_ahead metres ahead of the base along its horizontal heading,
-  /// when that point has moved recenter_distance from the last centre (always the first time).
+  /// Centres the window window_ahead metres ahead of the contact frame (the base moved onto the
+  /// contact plane) along its horizontal heading, when that point has moved recenter_distance
+  /// from the last centre (always the first time).
   void recenter(const Pose3& T_world_base) {
-    const Position2 wanted = window_centre(T_world_base, params_.window_ahead);
+    const Position2 wanted =
+        window_centre(builder_.vehicle().contact_pose(T_world_base), params_.window_ahead);
     if (!centred_ || (wanted - centre_).norm() >= params_.recenter_distance) {
       grid_.center_on(wanted);
       centre_ = wanted;

@@ -210,6 +210,10 @@ detail::if_params_t<P, EstimatorParams> visit_fields(P& p, V&& v) {
   v(ParamField{"grid_anchor", "m", "world x, y of the grid lattice: cell edges at anchor + k res",
                incl(-1e8), incl(1e8)},
     p.grid_anchor);
+  v(ParamField{"warm_start_weight", "",
+               "a warm-start model's sample weight is capped at this; .inf: no cap", excl(0.0),
+               incl(kFieldInf)},
+    p.warm_start_weight);
 }
 
 /// EstimatorParams' nested parameter structs, in the order of the config file.

@@ -5,10 +5,11 @@
 /// VehicleGeometry: where the wheels touch the ground, in the base frame (dataset.yaml's
 /// `vehicle:` block, docs/dataset-format.md).
 ///
-/// Base frame: x forward, y left, z up, origin on the ground plane under the vehicle, so every
-/// wheel's contact point has z = 0. A wheel's contact patch is the rectangle
-/// [x - contact_length / 2, x + contact_length / 2] x [y - wheel_width / 2, y + wheel_width / 2]
-/// of the base frame's z = 0 plane.
+/// Base frame: x forward, y left, z up. The wheels touch the ground on the base frame's plane
+/// z = contact_height (0 by default: the base origin on the ground under the vehicle; a ROS
+/// base_link 0.3 m above the ground has contact_height = -0.3). A wheel's contact patch is the
+/// rectangle [x - contact_length / 2, x + contact_length / 2] x [y - wheel_width / 2,
+/// y + wheel_width / 2] of that plane.
 
 #include <algorithm>
 #include <cmath>
@@ -18,12 +19,17 @@
 
 #include <Eigen/Core>
 
+#include "undergrowth/types.hpp"
+
 namespace undergrowth {
 
 struct VehicleGeometry {
   std::vector<Eigen::Vector2d> wheels;  ///< Contact point of each wheel, base frame [m]. Non-empty.
   double wheel_width = 0.25;            ///< Contact patch width across the wheel (along y) [m].
   double contact_length = 0.15;         ///< Contact patch length along the travel (x) [m].
+  /// Base-frame z of the wheels' contact plane [m]: where the ground is under the vehicle, seen
+  /// from the base origin (negative when the base origin is above the ground). In [-5, 5].
+  double contact_height = 0.0;
 
   /// @throws std::invalid_argument naming the offending field.
   void validate() const {
@@ -39,6 +45,24 @@ struct VehicleGeometry {
       throw std::invalid_argument("VehicleGeometry: contact_length must be finite and > 0, got " +
                                   std::to_string(contact_length));
     }
+    if (!(std::abs(contact_height) <= kMaxContactHeight)) {
+      throw std::invalid_argument(
+          "VehicleGeometry: contact_height must be finite and within +-5 m, got " +
+          std::to_string(contact_height));
+    }
+  }
+
+  /// The largest |contact_height| validate() accepts [m].
+  static constexpr double kMaxContactHeight = 5.0;
+
+  /// The contact frame: the base frame moved along its own z axis onto the contact plane, so
+  /// the wheels touch the ground at its z = 0. T_world_contact = T_world_base * (0, 0,
+  /// contact_height); exactly T_world_base when contact_height is 0.
+  [[nodiscard]] Pose3 contact_pose(const Pose3& T_world_base) const {
+    if (contact_height == 0.0) return T_world_base;
+    Pose3 T = T_world_base;
+    T.translation() += contact_height * T_world_base.linear().col(2);
+    return T;
   }
 
   /// Base-frame x of the rearmost contact point [m] (wheels must be non-empty).

@@ -9,11 +9,14 @@
 /// outside the wheel corridors) without being driven over are discarded, and the model's counts
 /// are forgotten exponentially with time so it follows changes of vegetation.
 ///
-/// Frames: world z up. Base frame x forward, y left, z up, origin on the ground under the vehicle
-/// (every contact point has z = 0 there). z_contact of a point is the world z of the base frame's
-/// z = 0 plane at the point's world x, y, so dz is the point's height above the contact plane
-/// measured along world z; the point is under a patch when the foot of that vertical (on the
-/// plane) lies inside the patch rectangle of the base frame (see vehicle.hpp).
+/// Frames: world z up. Base frame x forward, y left, z up; the wheels touch the ground on its
+/// plane z = vehicle.contact_height (0: origin on the ground). Internally every base pose becomes
+/// the contact frame (VehicleGeometry::contact_pose: the base frame moved along its z onto that
+/// plane), so a base origin 0.3 m above the ground with contact_height -0.3 learns exactly what
+/// a base on the ground does. z_contact of a point is the world z of the contact plane at the
+/// point's world x, y, so dz is the point's height above the contact plane measured along world
+/// z; the point is under a patch when the foot of that vertical (on the plane) lies inside the
+/// patch rectangle (see vehicle.hpp).
 
 #include <algorithm>
 #include <cmath>
@@ -160,7 +163,7 @@ class WheelContactModelBuilder {
   template <typename Source>
   std::size_t track(const Source& world_points, const Pose3& T_world_base) {
     traits::require_point_source<Source>();
-    const ContactPlane plane(T_world_base);
+    const ContactPlane plane(vehicle_.contact_pose(T_world_base));
     if (!plane.valid) return 0;
     const double half_w = 0.5 * vehicle_.wheel_width;
     const double half_l = 0.5 * vehicle_.contact_length;
@@ -211,7 +214,8 @@ class WheelContactModelBuilder {
     if (!T_world_base.matrix().allFinite()) {
       throw std::invalid_argument("WheelContactModelBuilder::update: pose must be finite");
     }
-    const double moved = has_previous_ ? wheel_displacement(T_world_base) : 0.0;
+    const Pose3 T_world_contact = vehicle_.contact_pose(T_world_base);
+    const double moved = has_previous_ ? wheel_displacement(T_world_contact) : 0.0;
     const bool moving = params_.forget_when_stationary || moved >= params_.stationary_distance;
     if (has_previous_ && time > previous_time_ && moving &&
         std::isfinite(params_.forgetting_half_life)) {
@@ -219,12 +223,12 @@ class WheelContactModelBuilder {
       model.decay(std::max(factor, 1e-12));  // 1e-12: forgotten, yet still a valid factor
     }
     std::size_t added = 0;
-    for (const Pose3& pose : sweep_poses(T_world_base, moved)) {
+    for (const Pose3& pose : sweep_poses(T_world_contact, moved)) {
       added += consume_under_patches(pose, model);
     }
-    drop_outside(T_world_base);
+    drop_outside(T_world_contact);
     if (!has_previous_ || time > previous_time_) previous_time_ = time;
-    previous_pose_ = T_world_base;
+    previous_pose_ = T_world_contact;
     has_previous_ = true;
     samples_added_ += added;
     return added;
@@ -247,15 +251,15 @@ class WheelContactModelBuilder {
     }
   };
 
-  /// The base frame's z = 0 plane at one pose, and the vertical projection onto it. The foot's
+  /// The contact frame's z = 0 plane at one pose, and the vertical projection onto it. The foot's
   /// base x, y is an affine function of the point's world x, y (the plane's z is), precomputed
   /// as a 2x2 matrix so the per-point work is a few scalar operations.
   struct ContactPlane {
-    explicit ContactPlane(const Pose3& T_world_base) {
-      const Eigen::Matrix3d R = T_world_base.linear();
-      tx = T_world_base.translation().x();
-      ty = T_world_base.translation().y();
-      tz = T_world_base.translation().z();
+    explicit ContactPlane(const Pose3& T_world_contact) {
+      const Eigen::Matrix3d R = T_world_contact.linear();
+      tx = T_world_contact.translation().x();
+      ty = T_world_contact.translation().y();
+      tz = T_world_contact.translation().z();
       nz = R(2, 2);
       valid = nz > 0.5;  // tipped less than 60 degrees
       if (!valid) return;
@@ -271,13 +275,13 @@ class WheelContactModelBuilder {
     [[nodiscard]] double z_at(const Eigen::Vector3d& p) const {
       return tz + gx * (p.x() - tx) + gy * (p.y() - ty);
     }
-    /// Base-frame x, y of the foot of p's vertical on the plane (its base z is 0).
+    /// Contact-frame (= base-frame) x, y of the foot of p's vertical on the plane.
     [[nodiscard]] Eigen::Vector2d foot_in_base(const Eigen::Vector3d& p) const {
       const double dx = p.x() - tx;
       const double dy = p.y() - ty;
       return {m00 * dx + m01 * dy, m10 * dx + m11 * dy};
     }
-    double tx = 0.0, ty = 0.0, tz = 0.0;  ///< Base origin in the world [m].
+    double tx = 0.0, ty = 0.0, tz = 0.0;  ///< Contact frame origin in the world [m].
     double nz = 1.0;                      ///< World z of the base z axis.
     double gx = 0.0, gy = 0.0;            ///< Plane slopes along world x, y.
     double m00 = 1.0, m01 = 0.0, m10 = 0.0, m11 = 1.0;
@@ -325,29 +329,29 @@ class WheelContactModelBuilder {
   }
 
   /// Largest displacement of a wheel's contact point since the previous update [m].
-  [[nodiscard]] double wheel_displacement(const Pose3& T_world_base) const {
+  [[nodiscard]] double wheel_displacement(const Pose3& T_world_contact) const {
     double moved = 0.0;
     for (const Eigen::Vector2d& w : vehicle_.wheels) {
       const Eigen::Vector3d c(w.x(), w.y(), 0.0);
       const Eigen::Vector3d a = previous_pose_ * c;
-      const Eigen::Vector3d b = T_world_base * c;
+      const Eigen::Vector3d b = T_world_contact * c;
       moved = std::max(moved, (b - a).norm());
     }
     return moved;
   }
 
-  /// Poses along the motion since the previous update (`moved`: wheel_displacement()), the
-  /// current one last.
-  std::vector<Pose3> sweep_poses(const Pose3& T_world_base, double moved) const {
+  /// Contact-frame poses along the motion since the previous update (`moved`:
+  /// wheel_displacement()), the current one last.
+  std::vector<Pose3> sweep_poses(const Pose3& T_world_contact, double moved) const {
     std::vector<Pose3> poses;
     if (has_previous_) {
       if (moved <= params_.max_sweep_distance) {
         const double step = 0.5 * vehicle_.contact_length;
         const auto n = static_cast<int>(std::ceil(moved / step));
         const Eigen::Quaterniond q0(previous_pose_.linear());
-        const Eigen::Quaterniond q1(T_world_base.linear());
+        const Eigen::Quaterniond q1(T_world_contact.linear());
         const Eigen::Vector3d t0 = previous_pose_.translation();
-        const Eigen::Vector3d t1 = T_world_base.translation();
+        const Eigen::Vector3d t1 = T_world_contact.translation();
         for (int k = 0; k < n; ++k) {  // k = 0 is the previous pose (points tracked since then)
           const double s = static_cast<double>(k) / static_cast<double>(n);
           Pose3 pose = Pose3::Identity();
@@ -357,7 +361,7 @@ class WheelContactModelBuilder {
         }
       }
     }
-    poses.push_back(T_world_base);
+    poses.push_back(T_world_contact);
     return poses;
   }
 
@@ -419,8 +423,8 @@ class WheelContactModelBuilder {
 
   /// Drops points behind the rearmost patch or far outside the corridors; whole cells at a time
   /// where the cell is entirely outside or inside, point by point near the boundary.
-  void drop_outside(const Pose3& T_world_base) {
-    const ContactPlane plane(T_world_base);
+  void drop_outside(const Pose3& T_world_contact) {
+    const ContactPlane plane(T_world_contact);
     if (!plane.valid) return;
     // Slack covering a cell: half its diagonal, stretched by the plane's tilt.
     const double slack = params_.cell_size / std::sqrt(2.0) / plane.nz;
@@ -466,7 +470,7 @@ class WheelContactModelBuilder {
   std::size_t tracked_ = 0;
   std::size_t samples_added_ = 0;
   bool has_previous_ = false;
-  Pose3 previous_pose_ = Pose3::Identity();
+  Pose3 previous_pose_ = Pose3::Identity();  ///< Contact frame at the previous update.
   double previous_time_ = 0.0;
 };
 

@@ -11,6 +11,7 @@
 #include <functional>
 #include <iterator>
 #include <limits>
+#include <optional>
 #include <set>
 #include <stdexcept>
 #include <string>
@@ -548,4 +549,135 @@ TEST_CASE("A run into an old folder leaves exactly the new run's output set",
   }
   CHECK(on_disk == std::set<std::string>(written.begin(), written.end()));
   CHECK_FALSE(fs::exists(out / "metrics.json"));
+}
+
+namespace {
+
+/// Reports the dataset's base frame `above` metres up its own z axis (a ROS base_link above the
+/// ground): every pose moves up, T_base_sensor moves down by as much, so the sensor -- and every
+/// point -- stays where it was. `contact_height` goes into dataset.yaml (0: key absent).
+void raise_base(const fs::path& dir, double above, double contact_height) {
+  std::vector<apps::TimedPose> poses = apps::read_tum_poses(dir / "poses.txt");
+  for (apps::TimedPose& p : poses) p.T_world_base = p.T_world_base * Eigen::Translation3d(0, 0, above);
+  apps::write_tum_poses(dir / "poses.txt", poses);
+  apps::DatasetDescription d = apps::read_dataset_yaml(dir / "dataset.yaml");
+  d.sensor.T_base_sensor = Eigen::Translation3d(0, 0, -above) * d.sensor.T_base_sensor;
+  d.vehicle.contact_height = contact_height;
+  apps::write_dataset_yaml(dir / "dataset.yaml", d);
+}
+
+const char* const kModeWarning = "height model's mode sits";
+
+}  // namespace
+
+TEST_CASE("A base frame 0.3 m above the ground is warned about, and contact_height fixes it",
+          "[pipeline][warnings][contact_height]") {
+  const undergrowth::test::TempDir tmp;
+  const fs::path unset = copy_of_tiny(tmp, "base_link_unset");
+  raise_base(unset, 0.3, 0.0);
+  const fs::path set = copy_of_tiny(tmp, "base_link_set");
+  raise_base(set, 0.3, -0.3);
+  REQUIRE(apps::read_dataset_yaml(set / "dataset.yaml").vehicle.contact_height == -0.3);
+
+  const cli::PipelineResult a = run_on(kTiny);
+  const cli::PipelineResult b = run_on(unset);
+  const cli::PipelineResult c = run_on(set);
+  INFO("tiny: " << warnings_of(a) << " mode " << a.model_mode);
+  INFO("unset: " << warnings_of(b) << " mode " << b.model_mode);
+  INFO("set: " << warnings_of(c) << " mode " << c.model_mode);
+  CHECK(std::abs(a.model_mode) <= cli::kWarnModelMode);  // measured -5 mm
+  CHECK_FALSE(has_warning(a, kModeWarning));
+  CHECK(b.model_mode > 0.25);  // the ground sits 0.3 m below the assumed contact plane
+  CHECK(has_warning(b, kModeWarning));
+  CHECK(has_warning(b, "base frame's origin above the ground"));
+  CHECK(has_warning(b, "vehicle.contact_height"));
+  CHECK_FALSE(has_warning(c, kModeWarning));
+  CHECK(c.model_mode == a.model_mode);
+
+  // The warning reaches summary.json; with the key the run is the original run.
+  cli::write_run_outputs(tmp / "out_unset", b);
+  CHECK(read_text(tmp / "out_unset" / "summary.json").find(kModeWarning) != std::string::npos);
+  cli::write_run_outputs(tmp / "out_set", c);
+  CHECK(read_text(tmp / "out_set" / "summary.json").find(kModeWarning) == std::string::npos);
+  CHECK(c.contact_samples == a.contact_samples);
+  REQUIRE(c.ground.data.size() == a.ground.data.size());
+  std::size_t known = 0;
+  std::size_t differ = 0;
+  for (std::size_t i = 0; i < a.ground.data.size(); ++i) {
+    const float va = a.ground.data[i];
+    const float vc = c.ground.data[i];
+    if (std::isfinite(va) != std::isfinite(vc)) {
+      ++differ;
+      continue;
+    }
+    if (!std::isfinite(va)) continue;
+    ++known;
+    if (std::abs(va - vc) > 1e-4F) ++differ;
+  }
+  INFO("known " << known << ", differ " << differ);
+  CHECK(known > 3000);
+  CHECK(differ == 0);
+  CHECK(std::abs(c.metrics.at("proposed").mean_error - a.metrics.at("proposed").mean_error) <
+        1e-5);
+  // Without it the map is lifted: the proposed method's mean error grows by most of 0.3 m.
+  CHECK(b.metrics.at("proposed").mean_error > a.metrics.at("proposed").mean_error + 0.15);
+}
+
+TEST_CASE("dataset.yaml's vehicle.contact_height: optional, finite, within +-5 m",
+          "[pipeline][contact_height]") {
+  const undergrowth::test::TempDir tmp;
+  CHECK(apps::read_dataset_yaml(kTiny / "dataset.yaml").vehicle.contact_height == 0.0);
+  const fs::path dir = copy_of_tiny(tmp, "bad_height");
+  const std::string yaml = read_text(dir / "dataset.yaml");
+  const std::string anchor = "  contact_length: 0.15\n";
+  REQUIRE(yaml.find(anchor) != std::string::npos);
+  const auto with_height = [&](const std::string& value) {
+    std::string text = yaml;
+    text.insert(text.find(anchor) + anchor.size(), "  contact_height: " + value + "\n");
+    write_text(dir / "dataset.yaml", text);
+  };
+  with_height("-0.45");
+  CHECK(apps::read_dataset_yaml(dir / "dataset.yaml").vehicle.contact_height == -0.45);
+  for (const char* bad : {"5.5", ".nan", "high"}) {
+    INFO(bad);
+    with_height(bad);
+    try {
+      (void)apps::read_dataset_yaml(dir / "dataset.yaml");
+      FAIL("accepted contact_height: " << bad);
+    } catch (const std::exception& e) {
+      const std::string what = e.what();
+      CHECK(what.find("dataset.yaml") != std::string::npos);
+      CHECK(what.find("vehicle.contact_height") != std::string::npos);
+    }
+  }
+}
+
+// tests/data/models/stubble_150_frames.txt: the model of a long run on another field, made with
+//   undergrowth simulate DIR --frames 150 --seed 7
+//   undergrowth run DIR --out OUT --seed 3        (OUT/height_model.txt; sample weight 53,705)
+TEST_CASE("A warm start from a long run no longer dominates tiny_stubble",
+          "[pipeline][warm_start]") {
+  const fs::path long_run = "tests/data/models/stubble_150_frames.txt";
+  const auto run_warm = [&](std::optional<double> cap) {
+    cli::PipelineOptions options;
+    options.params.grid.seed = 3;
+    options.warm_start = long_run;
+    if (cap) options.params.warm_start_weight = *cap;
+    return cli::run_pipeline(apps::Dataset::open(kTiny), options);
+  };
+  const cli::PipelineResult fresh = run_on(kTiny);
+  const cli::PipelineResult capped = run_warm(std::nullopt);  // the default cap
+  const cli::PipelineResult uncapped = run_warm(std::numeric_limits<double>::infinity());
+  const double me_fresh = fresh.metrics.at("proposed").mean_error;
+  const double me_capped = capped.metrics.at("proposed").mean_error;
+  const double me_uncapped = uncapped.metrics.at("proposed").mean_error;
+  INFO("proposed ME: no warm start " << 1e3 * me_fresh << " mm, warm start capped "
+                                     << 1e3 * me_capped << " mm, uncapped " << 1e3 * me_uncapped
+                                     << " mm");
+  CHECK(uncapped.warm_start_weight == Approx(53704.67));
+  CHECK(capped.warm_start_loaded_weight == Approx(53704.67));
+  CHECK(capped.warm_start_weight == Approx(2000.0));
+  // Measured (gcc 12 Release): 2.1 mm fresh, 14.7 mm uncapped; see the report for capped.
+  CHECK(std::abs(me_uncapped - me_fresh) > 0.008);  // the long run's model dominates
+  CHECK(std::abs(me_capped - me_fresh) < 0.5 * std::abs(me_uncapped - me_fresh));
 }

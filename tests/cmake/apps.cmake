@@ -267,6 +267,40 @@ undergrowth_cli_test(run_warns_about_low_truth_coverage 0
   ARGS run "${tiny}" --out "${cli_dir}/run_tiny_warn" --quiet
   STDERR "warning: only 48\\.3 % of the ground truth's 10000 cells got an estimate"
   FILES "${cli_dir}/run_tiny_warn/summary.json")
+# A base frame 0.3 m above the ground the sensor sees (T_base_sensor's z 1.55 -> 1.25 m: the
+# points, and the ground, 0.3 m lower under the same poses) is warned about; with
+# vehicle.contact_height: -0.3 it is not (FAIL_REGULAR_EXPRESSION: no such line in the output).
+broken_copy(base_link)
+file(READ "${broken}/dataset.yaml" text)
+string(REPLACE "-0.25881904510252074, 1.55," "-0.25881904510252074, 1.25," raised "${text}")
+if(raised STREQUAL text)
+  message(FATAL_ERROR "tests: the base_link copy did not change T_base_sensor")
+endif()
+file(WRITE "${broken}/dataset.yaml" "${raised}")
+undergrowth_cli_test(run_warns_when_the_base_frame_is_above_the_ground 0
+  ARGS run "${broken}" --out "${broken}_out" --quiet
+  STDERR "warning: the learned height model's mode sits \+2[0-9][0-9] mm from the wheels' contact plane.*vehicle\.contact_height"
+  FILES "${broken}_out/summary.json")
+broken_copy(base_link_height)
+string(REPLACE "  contact_length: 0.15\n" "  contact_length: 0.15\n  contact_height: -0.3\n" keyed "${raised}")
+if(keyed STREQUAL raised)
+  message(FATAL_ERROR "tests: the base_link_height copy did not get contact_height")
+endif()
+file(WRITE "${broken}/dataset.yaml" "${keyed}")
+add_test(NAME cli.run_with_contact_height_does_not_warn_about_the_mode
+  COMMAND $<TARGET_FILE:undergrowth_cli> run "${broken}" --out "${broken}_out" --quiet
+  WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}")
+set_tests_properties(cli.run_with_contact_height_does_not_warn_about_the_mode PROPERTIES
+  FAIL_REGULAR_EXPRESSION "mode sits;error")
+# --warm-start-weight needs --warm-start; both are checked before the run.
+undergrowth_cli_test(run_warm_start_weight_needs_warm_start 107
+  ARGS run "${tiny}" --out "${cli_dir}/wsw_alone" --warm-start-weight 500
+  STDERR "--warm-start-weight requires --warm-start" ABSENT "${cli_dir}/wsw_alone")
+undergrowth_cli_test(run_warm_start_weight_caps_the_loaded_model 0
+  ARGS run "${tiny}" --out "${cli_dir}/wsw" --quiet
+       --warm-start "${PROJECT_SOURCE_DIR}/tests/data/models/stubble_150_frames.txt"
+       --warm-start-weight 500
+  FILES "${cli_dir}/wsw/summary.json")
 # A re-run into an old folder removes the old run's outputs (its manifest's, and known names).
 set(old_out "${cli_dir}/run_into_old")
 add_test(NAME cli.run_into_old_setup COMMAND "${CMAKE_COMMAND}"

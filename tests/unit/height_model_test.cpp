@@ -337,3 +337,37 @@ TEST_CASE("HeightModel state constructor rejects an inconsistent state", "[heigh
   bad.bin_size = 0.0;
   CHECK_THROWS_AS(HeightModel<double>(bad, ok, 0.0), std::invalid_argument);
 }
+
+TEMPLATE_TEST_CASE("HeightModel cap_sample_weight scales a heavy model down, shape kept",
+                   "[height_model][warm_start]",
+                   float,
+                   double) {
+  HeightModel<TestType> m = skewed_model<TestType>(9);
+  const std::vector<double> before = m.log_table();
+  const double total = m.total_weight();
+  const double samples = m.sample_weight();
+  REQUIRE(samples > 100.0);
+
+  m.cap_sample_weight(2.0 * samples);  // lighter than the cap: unchanged
+  CHECK(m.sample_weight() == samples);
+  CHECK(m.total_weight() == total);
+
+  const double cap = 0.1 * samples;
+  m.cap_sample_weight(cap);
+  CHECK(m.sample_weight() == Approx(cap));
+  CHECK(m.total_weight() == Approx(0.1 * total));  // the prior's share scaled alike
+  const std::vector<double>& after = m.log_table();
+  for (std::size_t b = 0; b < before.size(); ++b) CHECK(after[b] == Approx(before[b]).margin(1e-6));
+
+  // Capped, new samples count for as much as the cap says: a spike of the cap's weight now takes
+  // about half of the mass.
+  m.add(0.505, cap);
+  CHECK(m.probability(100) > 0.4);
+
+  m.cap_sample_weight(std::numeric_limits<double>::infinity());  // never scales
+  CHECK(m.sample_weight() == Approx(2.0 * cap));
+  CHECK_THROWS_AS(m.cap_sample_weight(0.0), std::invalid_argument);
+  CHECK_THROWS_AS(m.cap_sample_weight(-1.0), std::invalid_argument);
+  CHECK_THROWS_AS(m.cap_sample_weight(std::numeric_limits<double>::quiet_NaN()),
+                  std::invalid_argument);
+}

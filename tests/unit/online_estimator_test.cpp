@@ -560,3 +560,93 @@ TEST_CASE("Estimator memory and timing over 10,000 frames", "[.benchmark][estima
       sum.resampling_ms / n, sum.other_ms / n, sum.total_ms / n);
   CHECK(peak_tracked <= p.builder.max_tracked_points);
 }
+
+namespace {
+
+// Drives `frames` frames straight along +x over `field` (world-frame points, seed 5) with the base
+// pose reported `base_above` metres up its own z axis from the ground (a ROS base_link above the
+// contact plane); the points are the same whatever base_above is.
+void drive_with_raised_base(OnlineGroundEstimator<>& estimator,
+                            const Field& field,
+                            int frames,
+                            double base_above) {
+  std::mt19937 rng(5);
+  for (int k = 0; k < frames; ++k) {
+    const Pose3 T_ground = test::pose_on(field.terrain, 0.15 * k, 0.0, 0.0, 0.95);
+    const std::vector<Eigen::Vector3d> world =
+        test::observe(field.terrain, field.vegetation, T_ground, 1500, 2.0, 10.0, -5.0, 5.0, rng);
+    const Pose3 T_world_base = T_ground * Eigen::Translation3d(0.0, 0.0, base_above);
+    estimator.update_world(world, T_world_base, 0.1 * k);
+  }
+}
+
+}  // namespace
+
+TEST_CASE("A base frame 0.3 m above the ground with contact_height -0.3 gives the same map",
+          "[estimator][contact_height]") {
+  const Field field = stubble_field();  // sloped both ways: the base is tilted
+  OnlineGroundEstimator<> on_ground(undergrowth::example_vehicle(), test_params());
+  drive_with_raised_base(on_ground, field, 30, 0.0);
+  undergrowth::VehicleGeometry raised_vehicle = undergrowth::example_vehicle();
+  raised_vehicle.contact_height = -0.3;
+  OnlineGroundEstimator<> raised(raised_vehicle, test_params());
+  drive_with_raised_base(raised, field, 30, 0.3);
+  OnlineGroundEstimator<> unknown(undergrowth::example_vehicle(), test_params());  // key missing
+  drive_with_raised_base(unknown, field, 30, 0.3);
+
+  // The model learns the same samples, so the sampler draws the same maps.
+  REQUIRE(on_ground.model().sample_weight() > 1000.0);
+  CHECK(raised.model().sample_weight() == Approx(on_ground.model().sample_weight()));
+  CHECK(raised.builder().samples_added() == on_ground.builder().samples_added());
+  const Grid<float> a = on_ground.height();
+  const Grid<float> b = raised.height();
+  const Grid<float> c = unknown.height();
+  CHECK(b.geometry.origin == a.geometry.origin);
+  REQUIRE(a.data.size() == b.data.size());
+  std::size_t known = 0;
+  double worst = 0.0;
+  double shift_unknown = 0.0;
+  for (std::size_t i = 0; i < a.data.size(); ++i) {
+    CHECK(std::isfinite(a.data[i]) == std::isfinite(b.data[i]));
+    if (!std::isfinite(a.data[i]) || !std::isfinite(b.data[i])) continue;
+    ++known;
+    worst = std::max(worst, static_cast<double>(std::abs(a.data[i] - b.data[i])));
+    if (std::isfinite(c.data[i])) shift_unknown += static_cast<double>(c.data[i] - a.data[i]);
+  }
+  shift_unknown /= static_cast<double>(known);
+  INFO("known " << known << ", largest difference " << worst * 1e3 << " mm; without the key "
+                << "the map moves by " << shift_unknown * 1e3 << " mm");
+  REQUIRE(known > 1500);
+  CHECK(worst < 1e-4);
+  // Without contact_height the same drive gives a map lifted by a large part of the 0.3 m (the
+  // model believes the ground is 0.3 m below where the wheels are).
+  CHECK(shift_unknown > 0.1);
+}
+
+TEST_CASE("A warm-start model enters with at most warm_start_weight", "[estimator][warm_start]") {
+  EstimatorParams p = test_params();
+  HeightModel<double> heavy(p.model);
+  heavy.add(0.05, 50000.0);
+  heavy.add(0.02, 10000.0);
+  REQUIRE(heavy.sample_weight() == 60000.0);
+  const double share = heavy.probability(55);  // the 0.05 bin's probability
+
+  const OnlineGroundEstimator<> capped(undergrowth::example_vehicle(), p, heavy);
+  CHECK(p.warm_start_weight == 2000.0);  // the documented default
+  CHECK(capped.model().sample_weight() == Approx(2000.0));
+  CHECK(capped.model().probability(55) == Approx(share));  // shape kept
+
+  p.warm_start_weight = 500.0;
+  CHECK(OnlineGroundEstimator<>(undergrowth::example_vehicle(), p, heavy)
+            .model()
+            .sample_weight() == Approx(500.0));
+  p.warm_start_weight = std::numeric_limits<double>::infinity();  // no cap
+  CHECK(OnlineGroundEstimator<>(undergrowth::example_vehicle(), p, heavy)
+            .model()
+            .sample_weight() == 60000.0);
+  p.warm_start_weight = 0.0;
+  CHECK_THROWS_AS(OnlineGroundEstimator<>(undergrowth::example_vehicle(), p, heavy),
+                  std::invalid_argument);
+  p.warm_start_weight = std::numeric_limits<double>::quiet_NaN();
+  CHECK_THROWS_AS(p.validate(), std::invalid_argument);
+}
