@@ -189,7 +189,7 @@ void add_warnings(PipelineResult& r, const EstimatorParams& params, double conta
         "than {:.0f} mm): is the base frame's origin {} the ground? Set vehicle.contact_height "
         "in dataset.yaml (now {} m) to the base-frame z of the ground under the wheels "
         "(docs/dataset-format.md)",
-        1000.0 * r.model_mode, 1000.0 * kWarnModelMode, r.model_mode > 0.0 ? "above" : "below",
+        1000.0 * r.model_mode, 1000.0 * kWarnModelMode, r.model_mode < 0.0 ? "above" : "below",
         contact_height));
   }
   if (r.points_read > 0) {

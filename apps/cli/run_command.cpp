@@ -115,9 +115,10 @@ void add_run_command(CLI::App& app) {
       cmd->add_option("--warm-start", o->warm_start,
                       "Height model to start from (height_model.txt of an earlier run)")
           ->check(CLI::ExistingFile);
-  cmd->add_option("--warm-start-weight", o->warm_start_weight,
-                  "Cap on the warm-start model's sample weight (its counts are scaled down to "
-                  "it; default: the config's warm_start_weight, 2000, about 2 m of driving)")
+  cmd->add_option(
+         "--warm-start-weight", o->warm_start_weight,
+         "Cap on the warm-start model's sample weight (its counts are scaled down to "
+         "it; default: the config's warm_start_weight, 2000, what 1-4 m of driving teaches)")
       ->check(CLI::PositiveNumber)
       ->needs(warm_start);
   cmd->add_flag("--skip-bad-frames", o->skip_bad_frames,

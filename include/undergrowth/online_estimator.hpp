@@ -89,9 +89,10 @@ struct EstimatorParams {
   Position2 grid_anchor = Position2::Zero();
   /// A warm-start model enters with at most this sample weight (HeightModel::cap_sample_weight:
   /// its counts are scaled down, its shape kept), so a new field's own wheel contacts outweigh
-  /// it after a few metres. Default: about 2 m of driving for the example vehicle and the
-  /// simulated stereo rig (measured 2,300 contact samples per metre at its default density;
-  /// docs/config.md). +infinity: the loaded weight as saved. > 0.
+  /// it after a few metres. Default: what 1-4 m of driving teaches the example vehicle (measured
+  /// 2,300 contact samples per metre with the simulated stereo rig at its default density, 560
+  /// at data/tiny_stubble's quarter density), twice the 1000 samples `run` wants before it calls
+  /// a model learned. +infinity: the loaded weight as saved. > 0.
   double warm_start_weight = 2000.0;
 
   /// @throws std::invalid_argument naming the offending field.

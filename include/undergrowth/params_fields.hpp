@@ -211,8 +211,8 @@ detail::if_params_t<P, EstimatorParams> visit_fields(P& p, V&& v) {
                incl(-1e8), incl(1e8)},
     p.grid_anchor);
   v(ParamField{"warm_start_weight", "",
-               "a warm-start model's sample weight is capped at this; .inf: no cap", excl(0.0),
-               incl(kFieldInf)},
+               "a warm-start model is scaled down to this sample weight (1-4 m of driving)",
+               excl(0.0), incl(kFieldInf)},
     p.warm_start_weight);
 }
 

@@ -26,8 +26,10 @@ struct PathPose {
   double yaw = 0.0;                        ///< Heading of base +x, CCW from world +x [rad].
 };
 
-/// Where the wheels touch the ground, in the base frame (x forward, y left; z = 0 by the base
-/// frame's definition). Matches the dataset's `vehicle:` block (docs/dataset-format.md).
+/// Where the wheels touch the ground, in the base frame (x forward, y left). Matches the dataset's
+/// `vehicle:` block (docs/dataset-format.md). The height of the contact plane in the base frame
+/// (VehicleGeometry::contact_height) does not enter: paths are planar poses, and the ground
+/// height under each contact's world x, y is read from the map.
 struct WheelLayout {
   std::vector<Position2> contact_points;  ///< One base-frame x, y per wheel [m]. Non-empty.
   double contact_length = 0.15;           ///< Contact patch length along the wheel's travel [m].

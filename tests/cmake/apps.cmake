@@ -279,7 +279,7 @@ endif()
 file(WRITE "${broken}/dataset.yaml" "${raised}")
 undergrowth_cli_test(run_warns_when_the_base_frame_is_above_the_ground 0
   ARGS run "${broken}" --out "${broken}_out" --quiet
-  STDERR "warning: the learned height model's mode sits \+2[0-9][0-9] mm from the wheels' contact plane.*vehicle\.contact_height"
+  STDERR "warning: the learned height model's mode sits -3[0-9][0-9] mm from the wheels' contact plane.*origin above the ground.*vehicle\.contact_height"
   FILES "${broken}_out/summary.json")
 broken_copy(base_link_height)
 string(REPLACE "  contact_length: 0.15\n" "  contact_length: 0.15\n  contact_height: -0.3\n" keyed "${raised}")

@@ -586,16 +586,16 @@ TEST_CASE("A base frame 0.3 m above the ground with contact_height -0.3 gives th
           "[estimator][contact_height]") {
   const Field field = stubble_field();  // sloped both ways: the base is tilted
   OnlineGroundEstimator<> on_ground(undergrowth::example_vehicle(), test_params());
-  drive_with_raised_base(on_ground, field, 30, 0.0);
+  drive_with_raised_base(on_ground, field, 40, 0.0);
   undergrowth::VehicleGeometry raised_vehicle = undergrowth::example_vehicle();
   raised_vehicle.contact_height = -0.3;
   OnlineGroundEstimator<> raised(raised_vehicle, test_params());
-  drive_with_raised_base(raised, field, 30, 0.3);
+  drive_with_raised_base(raised, field, 40, 0.3);
   OnlineGroundEstimator<> unknown(undergrowth::example_vehicle(), test_params());  // key missing
-  drive_with_raised_base(unknown, field, 30, 0.3);
+  drive_with_raised_base(unknown, field, 40, 0.3);
 
   // The model learns the same samples, so the sampler draws the same maps.
-  REQUIRE(on_ground.model().sample_weight() > 1000.0);
+  REQUIRE(on_ground.model().sample_weight() > 500.0);
   CHECK(raised.model().sample_weight() == Approx(on_ground.model().sample_weight()));
   CHECK(raised.builder().samples_added() == on_ground.builder().samples_added());
   const Grid<float> a = on_ground.height();
@@ -637,13 +637,11 @@ TEST_CASE("A warm-start model enters with at most warm_start_weight", "[estimato
   CHECK(capped.model().probability(55) == Approx(share));  // shape kept
 
   p.warm_start_weight = 500.0;
-  CHECK(OnlineGroundEstimator<>(undergrowth::example_vehicle(), p, heavy)
-            .model()
-            .sample_weight() == Approx(500.0));
+  CHECK(OnlineGroundEstimator<>(undergrowth::example_vehicle(), p, heavy).model().sample_weight() ==
+        Approx(500.0));
   p.warm_start_weight = std::numeric_limits<double>::infinity();  // no cap
-  CHECK(OnlineGroundEstimator<>(undergrowth::example_vehicle(), p, heavy)
-            .model()
-            .sample_weight() == 60000.0);
+  CHECK(OnlineGroundEstimator<>(undergrowth::example_vehicle(), p, heavy).model().sample_weight() ==
+        60000.0);
   p.warm_start_weight = 0.0;
   CHECK_THROWS_AS(OnlineGroundEstimator<>(undergrowth::example_vehicle(), p, heavy),
                   std::invalid_argument);

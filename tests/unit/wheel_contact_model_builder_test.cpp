@@ -115,6 +115,13 @@ TEST_CASE("VehicleGeometry and ModelBuilderParams reject invalid values", "[mode
     v.wheel_width = 0.0;
     CHECK_THROWS_AS(v.validate(), std::invalid_argument);
     v = good;
+    v.contact_height = -5.0;  // the limit itself is accepted
+    CHECK_NOTHROW(v.validate());
+    v.contact_height = 5.01;
+    CHECK_THROWS_AS(v.validate(), std::invalid_argument);
+    v.contact_height = std::numeric_limits<double>::quiet_NaN();
+    CHECK_THROWS_AS(v.validate(), std::invalid_argument);
+    v = good;
     v.contact_length = -0.1;
     CHECK_THROWS_AS(v.validate(), std::invalid_argument);
     CHECK_THROWS_AS(WheelContactModelBuilder<RecordingModel>(v, ModelBuilderParams{}),
@@ -540,4 +547,41 @@ TEST_CASE("The model builder's memory stays bounded over a long drive", "[model_
   CHECK(samples_last_quarter > 100);  // still learning at the end (measured: 725 with cap 200)
   // No growth with drive length: the second half never exceeds the first half's peak by much.
   CHECK(static_cast<double>(peak) <= 1.1 * static_cast<double>(peak_first_half));
+}
+
+TEST_CASE("The model builder measures dz above the contact plane of a raised base frame",
+          "[model_builder][contact_height]") {
+  test::Terrain terrain;
+  terrain.slope_x = 0.2;
+  terrain.slope_y = 0.1;
+  const double above = 0.3;  // the base origin 0.3 m up its z axis from the ground
+  VehicleGeometry vehicle = undergrowth::example_vehicle();
+  vehicle.contact_height = -above;
+  const auto raised = [&](const Pose3& on_ground) {
+    return Pose3(on_ground * Eigen::Translation3d(0.0, 0.0, above));
+  };
+  CHECK(vehicle.contact_pose(raised(Pose3::Identity())).isApprox(Pose3::Identity(), 1e-15));
+  WheelContactModelBuilder<RecordingModel> builder(vehicle, ModelBuilderParams{});
+  RecordingModel model;
+  const Pose3 start = test::pose_on(terrain, 0.0, 0.0, 0.3);
+  std::vector<Eigen::Vector3d> points;
+  std::vector<double> heights;
+  for (int i = 0; i < 40; ++i) {
+    const Eigen::Vector3d w = start * Eigen::Vector3d(3.0 + 0.02 * i, -0.62, 0.0);
+    const double h = 0.01 * (i % 5);
+    points.emplace_back(w.x(), w.y(), terrain.height(w.x(), w.y()) + h);
+    heights.push_back(h);
+  }
+  CHECK(builder.track(points, raised(start)) == points.size());
+  const Eigen::Vector2d dir = start.linear().col(0).head<2>().normalized();
+  for (int k = 0; k <= 60; ++k) {
+    const Eigen::Vector2d xy = 0.05 * k * dir;
+    builder.update(raised(test::pose_on(terrain, xy.x(), xy.y(), 0.3)), 0.1 * k, model);
+  }
+  REQUIRE(model.dz.size() == points.size());
+  std::multiset<long> expected;
+  std::multiset<long> got;
+  for (const double h : heights) expected.insert(std::lround(h * 1e6));
+  for (const double d : model.dz) got.insert(std::lround(d * 1e6));
+  CHECK(got == expected);  // without contact_height every dz would be about 0.3 m too high
 }
