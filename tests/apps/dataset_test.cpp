@@ -231,7 +231,7 @@ TEST_CASE("Dataset::open names the file and the problem for each invalid dataset
     with_yaml("wheel_width:", "wheel_widht:");
     check_error(open, {yaml.string(),
                        "vehicle.wheel_widht: unknown key (expected one of: wheels, "
-                       "wheel_width, contact_length)"});
+                       "wheel_width, contact_length, contact_height)"});
   }
   SECTION("negative wheel width") {
     with_yaml("wheel_width: 0.25", "wheel_width: -0.25");
