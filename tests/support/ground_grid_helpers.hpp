@@ -24,10 +24,13 @@
 namespace undergrowth::testing {
 
 using Points = std::vector<Eigen::Vector3d>;
+using undergrowth::CellState;
+using undergrowth::DataWeighting;
 using undergrowth::GroundGrid;
 using undergrowth::GroundGridParams;
 using undergrowth::HeightModel;
 using undergrowth::HeightModelParams;
+using undergrowth::Position2;
 
 inline double uniform(std::mt19937_64& rng, double a, double b) {
   return a + (b - a) * undergrowth::testing::SyntheticTerrain::uniform(rng);

@@ -1,36 +1,14 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include "undergrowth/ground_grid.hpp"
 
-#include <algorithm>
-#include <cmath>
-#include <cstddef>
-#include <cstdint>
-#include <cstring>
-#include <limits>
-#include <random>
-#include <stdexcept>
-#include <vector>
-
-#include <Eigen/Core>
 #include <catch2/catch.hpp>
 
 #include "support/ground_grid_helpers.hpp"
-#include "support/reference_sampler.hpp"
-#include "support/synthetic_terrain.hpp"
 #include "undergrowth/baselines.hpp"
-#include "undergrowth/traits/eigen.hpp"
 
 // Compile every member of the templates we ship.
 template class undergrowth::GroundGrid<undergrowth::HeightModel<double>>;
 template class undergrowth::GroundGrid<undergrowth::HeightModel<float>>;
-
-using undergrowth::CellState;
-using undergrowth::DataWeighting;
-using undergrowth::GroundGrid;
-using undergrowth::GroundGridParams;
-using undergrowth::HeightModel;
-using undergrowth::HeightModelParams;
-using undergrowth::Position2;
 
 using namespace undergrowth::testing;  // NOLINT(google-build-using-namespace): test helpers
 
