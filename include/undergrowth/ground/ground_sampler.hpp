@@ -116,6 +116,10 @@ class GroundSampler {
   void scatter_local(const GridParts& g);
   void sweep_once(const GridParts& g);
   void accumulate_samples(const GridParts& g);
+  /// Calls fn(slot, state in the padded copy) for every sampled cell of the active box, rows in
+  /// parallel.
+  template <typename F>
+  void for_each_sampled_in_box(const GridParts& g, F&& fn);
   /// One MH step of slot s (global column gc; row_key from detail::row_key()) on hl_[i].
   void mh_step(
       const GridParts& g, std::size_t s, std::size_t i, std::int64_t gc, std::uint64_t row_key);
@@ -304,7 +308,8 @@ inline void GroundSampler::gather_local(const GridParts& g) {
   });
 }
 
-inline void GroundSampler::scatter_local(const GridParts& g) {
+template <typename F>
+void GroundSampler::for_each_sampled_in_box(const GridParts& g, F&& fn) {
   const std::size_t w = static_cast<std::size_t>(g.window.cols()) + 2;
   if (active_.empty()) return;
   const auto r0 = static_cast<std::size_t>(active_.r0);
@@ -315,9 +320,13 @@ inline void GroundSampler::scatter_local(const GridParts& g) {
     const std::size_t base = g.window.row_slot_base(r);
     for (std::size_t c = c0; c < c1; ++c) {
       const std::size_t s = base + g.window.col_slot_offset(c);
-      if (g.states.sampled(s)) g.chains.h[s] = hl_[(r + 1) * w + c + 1];
+      if (g.states.sampled(s)) fn(s, hl_[(r + 1) * w + c + 1]);
     }
   });
+}
+
+inline void GroundSampler::scatter_local(const GridParts& g) {
+  for_each_sampled_in_box(g, [&](std::size_t s, double x) { g.chains.h[s] = x; });
 }
 
 inline void GroundSampler::mh_step(
@@ -392,19 +401,7 @@ inline void GroundSampler::sweep_once(const GridParts& g) {
 
 inline void GroundSampler::accumulate_samples(const GridParts& g) {
   const auto window = static_cast<std::uint32_t>(params_.average_window);
-  const std::size_t w = static_cast<std::size_t>(g.window.cols()) + 2;
-  if (active_.empty()) return;
-  const auto r0 = static_cast<std::size_t>(active_.r0);
-  const auto c0 = static_cast<std::size_t>(active_.c0);
-  const auto c1 = static_cast<std::size_t>(active_.c1);
-  g.workers.for_each(static_cast<std::size_t>(active_.r1) - r0, [&](std::size_t k) {
-    const std::size_t r = r0 + k;
-    const std::size_t base = g.window.row_slot_base(r);
-    for (std::size_t c = c0; c < c1; ++c) {
-      const std::size_t s = base + g.window.col_slot_offset(c);
-      if (g.states.sampled(s)) g.chains.add_sample(s, hl_[(r + 1) * w + c + 1], window);
-    }
-  });
+  for_each_sampled_in_box(g, [&](std::size_t s, double x) { g.chains.add_sample(s, x, window); });
 }
 
 inline std::size_t GroundSampler::resample(const GridParts& g,
