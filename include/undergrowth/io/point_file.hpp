@@ -32,10 +32,14 @@
 
 namespace undergrowth::io {
 
-/// The finite points of a file, plus how many non-finite ones were dropped.
+/// The finite points of a file, plus how many non-finite ones were dropped. A stored point is
+/// `origin + points[i]` (in double): readers of formats that carry large coordinates (LAS, with
+/// its scale and offset) subtract an origin so that float keeps millimetres; the other readers
+/// leave `origin` at zero and return the coordinates as stored.
 struct PointCloudData {
-  std::vector<Eigen::Vector3f> points;  ///< Finite points only, in file order.
+  std::vector<Eigen::Vector3f> points;  ///< Finite points only, in file order, minus `origin`.
   std::size_t dropped_non_finite = 0;   ///< Points with a NaN/inf coordinate (dropped).
+  Eigen::Vector3d origin = Eigen::Vector3d::Zero();  ///< Added to every point, in double [m].
 };
 
 /// True when `file`'s extension names a format read_points() reads: .ply .pcd .bin .xyz
