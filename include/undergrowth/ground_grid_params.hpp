@@ -26,6 +26,9 @@ enum class DataWeighting {
 /// `undergrowth bench` (stubble-like canopy noise, 30k points per frame at 10 Hz) and are to be
 /// re-tuned on real data.
 struct GroundGridParams {
+  /// bound_radius and bridge_radius limit when bound_quantile > 0 (robust lows are order
+  /// statistics over (2 r + 1)^2 cells for every cell).
+  static constexpr int kMaxRobustRadius = 16;
   int cols = 100;           ///< Cells along world x (paper: 100). > 0.
   int rows = 100;           ///< Cells along world y (paper: 100). > 0.
   double resolution = 0.1;  ///< Cell side [m] (paper: 0.1). > 0.
@@ -50,15 +53,26 @@ struct GroundGridParams {
   /// is best for 0.1-0.13 m (0.02 m: +40 % RMSE at 4 sweeps).
   double proposal_sigma = 0.1;
 
-  /// Bounds of h for a cell with observations: [min - bound_below, max + bound_above] of the
-  /// observed heights in the cells within bound_radius (Chebyshev distance, cells).
+  /// Bounds of h for a cell with observations: [low - bound_below, max + bound_above], where max
+  /// is the highest observed height in the cells within bound_radius (Chebyshev distance, cells)
+  /// and low their low height (bound_quantile).
   double bound_below = 0.3;  ///< [m] >= 0.
   double bound_above = 0.1;  ///< [m] >= 0.
-  int bound_radius = 1;      ///< [cells] >= 0.
+  int bound_radius = 1;      ///< [cells] >= 0; <= 16 when bound_quantile > 0.
+  /// Robust low heights, in [0, 0.5]. 0: low is the minimum of the observed heights (the paper's
+  /// bounds), which one outlier far below the ground (a stereo mismatch, a multipath return)
+  /// drags down, and the prior with it. > 0: a cell's own low is the lowest height below which
+  /// more than max(bound_quantile * n, 1) of its n points lie, and low is the (1 + ceil(m / 4))-th
+  /// lowest own low of the m > 1 cells with data in the neighbourhood (detail/low_quantile.hpp):
+  /// no single point, no bound_quantile of a cell's points and no quarter of the cells sets it.
+  /// Default 0.05: an outlier rate of a few per cent; real ground seen in fewer than 5 % of a
+  /// cell's returns stays within bounds when it lies less than bound_below under the rest.
+  double bound_quantile = 0.05;
   /// A cell without observations but with observations within bridge_radius cells is sampled
-  /// from prior + smoothing only (bridging obscured patches), bounded by the min/max of the data
-  /// within that radius (with the margins above). Farther from any data it is unknown (NaN).
-  int bridge_radius = 5;  ///< [cells] >= 0 (0: no bridging). Default: patches up to ~1 m.
+  /// from prior + smoothing only (bridging obscured patches), bounded by the low and highest
+  /// heights of the data within that radius (with the margins above). Farther from any data it
+  /// is unknown (NaN).
+  int bridge_radius = 5;  ///< [cells] >= 0 (0: none); <= 16 when bound_quantile > 0. ~1 m.
 
   /// Brute-force initialisation grid: heights h with (h + model min_offset) / bin_size a multiple
   /// of 1 / init_subdivisions (the lattice on which the data term has its kinks), within bounds.
@@ -115,6 +129,14 @@ struct GroundGridParams {
     if (!in(bound_below, 0.0, 100.0)) fail("bound_below must be in [0, 100]");
     if (!in(bound_above, 0.0, 100.0)) fail("bound_above must be in [0, 100]");
     if (bound_radius < 0 || bound_radius > 1000) fail("bound_radius must be in [0, 1000]");
+    if (!in(bound_quantile, 0.0, 0.5)) fail("bound_quantile must be in [0, 0.5]");
+    if (bound_quantile > 0.0 &&
+        (bound_radius > kMaxRobustRadius || bridge_radius > kMaxRobustRadius)) {
+      fail(
+          "bound_radius and bridge_radius must be <= 16 when bound_quantile > 0 (robust bounds "
+          "look at (2 r + 1)^2 cells for every cell); set bound_quantile to 0 for the minimum "
+          "over a wider radius");
+    }
     if (bridge_radius < 0 || bridge_radius > 1000) fail("bridge_radius must be in [0, 1000]");
     if (init_subdivisions < 1 || init_subdivisions > 1000) {
       fail("init_subdivisions must be in [1, 1000]");

@@ -162,8 +162,8 @@ detail::if_params_t<P, GroundGridParams> visit_fields(P& p, V&& v) {
   v(ParamField{"proposal_sigma", "m", "std of the Gaussian MH proposal", excl(0.0),
                excl(kFieldInf)},
     p.proposal_sigma);
-  v(ParamField{"bound_below", "m", "bounds of h: this below the nearby observed minimum", incl(0.0),
-               incl(100.0)},
+  v(ParamField{"bound_below", "m", "bounds of h: this below the nearby robust low height",
+               incl(0.0), incl(100.0)},
     p.bound_below);
   v(ParamField{"bound_above", "m", "bounds of h: this above the nearby observed maximum", incl(0.0),
                incl(100.0)},
@@ -171,6 +171,10 @@ detail::if_params_t<P, GroundGridParams> visit_fields(P& p, V&& v) {
   v(ParamField{"bound_radius", "cells", "radius of the bounds' neighbourhood (Chebyshev)",
                incl(0.0), incl(1000.0)},
     p.bound_radius);
+  v(ParamField{"bound_quantile", "",
+               "robust bounds: share of a cell's lowest points ignored (0: minimum)", incl(0.0),
+               incl(0.5)},
+    p.bound_quantile);
   v(ParamField{"bridge_radius", "cells", "cells without data this close to data are bridged",
                incl(0.0), incl(1000.0)},
     p.bridge_radius);

@@ -318,7 +318,7 @@ set_tests_properties(cli.run_into_an_old_folder_removes_its_outputs PROPERTIES
 find_package(fmt 9 REQUIRED)
 find_package(yaml-cpp REQUIRED)
 set(cli_src "${PROJECT_SOURCE_DIR}/apps/cli")
-undergrowth_add_test(run_pipeline_test apps/run_pipeline_test.cpp
+undergrowth_add_test(run_pipeline_test apps/run_pipeline_test.cpp apps/outlier_robustness_test.cpp
   "${cli_src}/config.cpp" "${cli_src}/output_folder.cpp" "${cli_src}/pipeline.cpp"
   "${cli_src}/run_summary.cpp" "${cli_src}/sha256.cpp")
 target_include_directories(run_pipeline_test PRIVATE "${cli_src}")

@@ -50,16 +50,23 @@ TEST_CASE("Bounds and states equal brute force while scrolling, adding and expir
   // window's entering and leaving edges). After every update, every cell is checked against a
   // brute-force scan of the histograms around it: own data <=> observed with bounds from the
   // bound_radius neighbourhood; otherwise data within bridge_radius => bridged (those bounds) or
-  // frozen; none => unknown or frozen.
+  // frozen; none => unknown or frozen. The low bound is the minimum (bound_quantile 0) or the
+  // robust low, recomputed here from its definition (quadratic scans).
   undergrowth::testing::SyntheticTerrain terrain;
   std::mt19937_64 rng(23);
   const HeightModel<> model = terrain.model(20000, rng);
-  for (const int threads : {1, 2}) {
+  struct Case {
+    int threads;
+    double quantile;
+  };
+  for (const Case k : {Case{1, 0.0}, Case{2, 0.0}, Case{1, 0.05}, Case{2, 0.3}}) {
+    const int threads = k.threads;
     GroundGridParams p = small_params(40, 31);
     p.horizon_frames = 3;
     p.bridge_radius = 3;
     p.bound_radius = 1;
     p.threads = threads;
+    p.bound_quantile = k.quantile;
     GroundGrid<> grid(p, Position2(0.13, -0.21));
     Position2 centre(2.0, 1.5);
     int checked_cells = 0;
@@ -79,7 +86,9 @@ TEST_CASE("Bounds and states equal brute force while scrolling, adding and expir
       for (int i = 0; i < n; ++i) {
         const double x = x0 + wx * uniform(rng, 0.0, 1.0);
         const double y = y0 + wy * uniform(rng, 0.0, 1.0);
-        pts.emplace_back(x, y, terrain.ground(x, y) + terrain.draw_offset(rng));
+        // 2 % outliers 0.5-5 m below the ground, which the robust bounds must ignore.
+        const double below = uniform(rng, 0.0, 1.0) < 0.02 ? uniform(rng, 0.5, 5.0) : 0.0;
+        pts.emplace_back(x, y, terrain.ground(x, y) + terrain.draw_offset(rng) - below);
       }
       grid.add_frame(pts);
       grid.resample(model);
@@ -96,19 +105,53 @@ TEST_CASE("Bounds and states equal brute force while scrolling, adding and expir
         }
         return lo <= hi;
       };
+      // A cell's own low (detail::cell_low_bin): the lowest b with more than
+      // max(q n, 1) of its n points at or below it, else its highest bin (points of weight 1).
+      const auto own_low = [&](const std::vector<undergrowth::ObservationBin>& own) {
+        double points = 0.0;
+        std::int64_t top = std::numeric_limits<std::int64_t>::min();
+        for (const undergrowth::ObservationBin& b : own) {
+          points += b.weight;
+          top = std::max(top, b.bin);
+        }
+        std::int64_t best = top;
+        for (const undergrowth::ObservationBin& b : own) {
+          double below = 0.0;
+          for (const undergrowth::ObservationBin& o : own) below += o.bin <= b.bin ? o.weight : 0.0;
+          if (below > std::max(p.bound_quantile * points, 1.0)) best = std::min(best, b.bin);
+        }
+        return best;
+      };
+      // A neighbourhood's low: the (1 + ceil(m / 4))-th lowest own low of its m > 1 cells with
+      // data, the one low of a single cell.
+      const auto robust_low = [&](int c, int r, int radius) {
+        std::vector<std::int64_t> lows;
+        for (int rr = std::max(r - radius, 0); rr <= std::min(r + radius, p.rows - 1); ++rr) {
+          for (int cc = std::max(c - radius, 0); cc <= std::min(c + radius, p.cols - 1); ++cc) {
+            const auto own = grid.histogram(slot(grid, cc, rr));
+            if (!own.empty()) lows.push_back(own_low(own));
+          }
+        }
+        std::sort(lows.begin(), lows.end());
+        const std::size_t m = lows.size();
+        return lows.at(m == 1 ? 0 : (m + 3) / 4);
+      };
       for (int r = 0; r < p.rows; ++r) {
         for (int c = 0; c < p.cols; ++c) {
           const std::size_t sl = slot(grid, c, r);
           const CellState st = grid.cell_state(sl);
           std::int64_t lo = 0;
           std::int64_t hi = 0;
-          INFO("update " << u << " threads " << threads << " cell " << c << "," << r);
+          INFO("update " << u << " threads " << threads << " quantile " << p.bound_quantile
+                         << " cell " << c << "," << r);
           if (!grid.histogram(sl).empty()) {
             REQUIRE(st == CellState::kObserved);
             REQUIRE(range_of(c, r, p.bound_radius, lo, hi));
+            if (p.bound_quantile > 0.0) lo = robust_low(c, r, p.bound_radius);
           } else if (range_of(c, r, p.bridge_radius, lo, hi)) {
             REQUIRE((st == CellState::kBridged || st == CellState::kFrozen));
             if (st == CellState::kFrozen) continue;
+            if (p.bound_quantile > 0.0) lo = robust_low(c, r, p.bridge_radius);
           } else {
             REQUIRE((st == CellState::kUnknown || st == CellState::kFrozen));
             continue;
@@ -165,4 +208,47 @@ TEST_CASE("Scrolling keeps each world cell's state and resets entered cells", "[
   grid.add_frame(terrain.frame(grid.geometry(), 3000, rng));
   CHECK(grid.initialise_new_cells(model) == static_cast<std::size_t>(12 * 10 - kept));
   CHECK(grid.resample(model) == 5);
+}
+
+TEST_CASE("Robust bounds ignore outliers far below the ground; the minimum does not",
+          "[ground_grid][outliers]") {
+  // A flat 10 x 10 patch at 0.2 m, 40 points per cell; one cell also holds a point 10 m down,
+  // and a corner cell holds nothing but a point 3 m down (a sparse outlier cell).
+  std::mt19937_64 rng(41);
+  const HeightModel<> model = ground_model(0.01, 6);
+  for (const double quantile : {0.0, 0.05}) {
+    GroundGridParams p = small_params(10, 10);
+    p.bound_quantile = quantile;
+    GroundGrid<> grid(p);
+    Points pts;
+    for (int r = 0; r < 10; ++r) {
+      for (int c = 0; c < 10; ++c) {
+        if (c == 9 && r == 9) continue;
+        add_cell_points(pts, c, r, p.resolution, 0.2, 40, [&] { return 0.01 * normal(rng); });
+      }
+    }
+    pts.emplace_back(4.5 * p.resolution, 4.5 * p.resolution, 0.2 - 10.0);  // in cell (4, 4)
+    pts.emplace_back(9.5 * p.resolution, 9.5 * p.resolution, 0.2 - 3.0);   // alone in (9, 9)
+    grid.add_frame(pts);
+    grid.initialise_new_cells(model);
+    run(grid, model, 200);  // the running average of the samples forgets the initial ones
+    const undergrowth::Grid<float> h = grid.height();
+    double lowest_bound = 0.0;
+    double lowest_height = 1.0;
+    for (int r = 0; r < 10; ++r) {
+      for (int c = 0; c < 10; ++c) {
+        lowest_bound = std::min(lowest_bound, grid.bounds(slot(grid, c, r)).lo);
+        lowest_height = std::min(lowest_height, static_cast<double>(h(r, c)));
+      }
+    }
+    INFO("bound_quantile " << quantile << ": lowest bound " << lowest_bound << ", lowest height "
+                           << lowest_height);
+    if (quantile == 0.0) {
+      CHECK(lowest_bound < -9.0);  // the paper's bounds follow the outlier down
+    } else {
+      // Every cell, the outliers' own included, keeps bounds and heights near the ground.
+      CHECK(lowest_bound > 0.2 - p.bound_below - 0.05);
+      CHECK(lowest_height > 0.2 - 0.05);
+    }
+  }
 }

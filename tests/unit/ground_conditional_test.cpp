@@ -50,6 +50,7 @@ TEST_CASE("Fast conditional log-probabilities equal the reference implementation
       GroundGridParams p = small_params(7, 6);
       p.weighting = weighting;
       p.bridge_radius = 2;
+      p.bound_quantile = 0.0;  // the reference has the paper's bounds (robust: cell_states_test)
       GroundGrid<> grid(p);
       undergrowth::testing::ReferenceSampler<HeightModel<>> ref(p, grid.geometry());
       Points pts;

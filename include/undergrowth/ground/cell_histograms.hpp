@@ -11,7 +11,7 @@
 /// so every cell sees the same operations in the same order for any thread count), removes the
 /// points of the frame that leaves the horizon and adds the new ones. Cells whose histogram
 /// changed are listed until update_dirty() recomputes their summaries (total weight n, c(n),
-/// lowest and highest bin).
+/// lowest and highest bin, and with robust bounds the low bin of detail::cell_low_bin()).
 ///
 /// Entries of a cell are kept in insertion order (a removed entry takes the last one's place):
 /// the data term sums them in that order, so maps do not depend on how the storage is laid out.
@@ -27,6 +27,7 @@
 #include <Eigen/Core>
 
 #include "undergrowth/detail/histogram_shift.hpp"
+#include "undergrowth/detail/low_quantile.hpp"
 #include "undergrowth/detail/random.hpp"
 #include "undergrowth/detail/workers.hpp"
 #include "undergrowth/grid/rolling_window.hpp"
@@ -39,7 +40,7 @@ namespace undergrowth {
 class CellHistograms {
  public:
   /// Histograms of `cells` storage slots, all empty. Uses bin_size, horizon_frames, weighting,
-  /// tempering_count and threads of `params` (validated by the caller).
+  /// tempering_count, bound_quantile and threads of `params` (validated by the caller).
   CellHistograms(const GroundGridParams& params, std::size_t cells)
       : bin_size_(params.bin_size),
         weighting_(params.weighting),
@@ -57,6 +58,8 @@ class CellHistograms {
         exactness_(cells, 0U),
         scratch_(static_cast<std::size_t>(params.threads)),
         index_(cells) {
+    low_quantile_ = params.bound_quantile;
+    if (low_quantile_ > 0.0) low_bin_.assign(cells, kEmptyMin);
     if (params.horizon_frames > 0) ring_.resize(static_cast<std::size_t>(params.horizon_frames));
   }
 
@@ -74,6 +77,7 @@ class CellHistograms {
     run_min_[s] = kEmptyMin;
     run_max_[s] = kEmptyMax;
     exactness_[s] = 0U;
+    if (!low_bin_.empty()) low_bin_[s] = kEmptyMin;
     index_[s].pos.clear();  // keeps its capacity
     ++generation_[s];
   }
@@ -110,6 +114,9 @@ class CellHistograms {
   /// Lowest / highest non-empty bin of each slot; INT32_MAX / INT32_MIN for an empty one.
   [[nodiscard]] const std::vector<std::int32_t>& min_bins() const noexcept { return min_bin_; }
   [[nodiscard]] const std::vector<std::int32_t>& max_bins() const noexcept { return max_bin_; }
+  /// With bound_quantile > 0, each slot's low bin (detail::cell_low_bin() of its points, with
+  /// fraction bound_quantile); INT32_MAX for an empty one. Empty when bound_quantile is 0.
+  [[nodiscard]] const std::vector<std::int32_t>& low_bins() const noexcept { return low_bin_; }
   /// Hint that slot s's entries will be read soon.
   void prefetch(std::size_t s) const noexcept { detail::prefetch(hist_[s].data()); }
 
@@ -128,9 +135,10 @@ class CellHistograms {
     float weight;
   };
 
-  /// Per-participant scratch: the slots it changed.
+  /// Per-participant scratch: the slots it changed, and the bins of a cell being summarised.
   struct Scratch {
     std::vector<std::uint32_t> dirty;
+    std::vector<detail::BinCount> bins;
   };
   static constexpr std::uint32_t kNone = 0xFFFFFFFFU;
   /// A cell's entry index: position of the entry of bin base + j at pos[j] (kNoEntry when
@@ -155,6 +163,9 @@ class CellHistograms {
                ? &x.pos[static_cast<std::size_t>(j)]
                : nullptr;
   }
+
+  /// update_dirty() for one slot; `bins` is the participant's scratch.
+  void update_summaries(std::uint32_t s, std::vector<detail::BinCount>& bins);
 
   void mark_dirty(std::size_t s, std::vector<std::uint32_t>& dirty) {
     if (dirty_flag_[s] == 0U) {
@@ -193,6 +204,8 @@ class CellHistograms {
   std::vector<std::uint8_t> exactness_;             ///< kInexact | kRescanRange bits.
   static constexpr std::uint8_t kInexact = 1U;      ///< A non-integer (or huge) weight was added.
   static constexpr std::uint8_t kRescanRange = 2U;  ///< An extreme bin emptied: rescan min/max.
+  double low_quantile_ = 0.0;                       ///< GroundGridParams::bound_quantile.
+  std::vector<std::int32_t> low_bin_;   ///< Per slot, when low_quantile_ > 0 (see low_bins()).
   std::vector<std::uint32_t> dirty_;    ///< Slots changed since the last update_dirty().
   std::vector<std::uint32_t> changed_;  ///< The last update_dirty()'s slots.
   std::vector<Scratch> scratch_;
@@ -431,37 +444,47 @@ std::size_t CellHistograms::add_frame(const Source& world_points,
   return binned;
 }
 
+inline void CellHistograms::update_summaries(std::uint32_t s, std::vector<detail::BinCount>& bins) {
+  const std::vector<detail::HistogramEntry>& entries = hist_[s];
+  if (entries.empty()) {  // every point expired: start afresh
+    total_[s] = 0.0;
+    run_min_[s] = kEmptyMin;
+    run_max_[s] = kEmptyMax;
+    exactness_[s] = 0U;
+  }
+  if ((exactness_[s] & kRescanRange) != 0U || (exactness_[s] & kInexact) != 0U) {
+    double w = 0.0;
+    std::int32_t lo = kEmptyMin;
+    std::int32_t hi = kEmptyMax;
+    for (const detail::HistogramEntry& e : entries) {
+      w += e.weight;
+      lo = std::min(lo, e.bin);
+      hi = std::max(hi, e.bin);
+    }
+    run_min_[s] = lo;
+    run_max_[s] = hi;
+    exactness_[s] = static_cast<std::uint8_t>(exactness_[s] & ~kRescanRange);
+    if ((exactness_[s] & kInexact) != 0U) total_[s] = w;  // the sum in entry order
+  }
+  weight_[s] = total_[s];
+  min_bin_[s] = run_min_[s];
+  max_bin_[s] = run_max_[s];
+  factor_[s] = entries.empty() ? 0.0 : data_weight(weighting_, total_[s], tempering_count_);
+  if (!low_bin_.empty()) {
+    bins.clear();
+    for (const detail::HistogramEntry& e : entries) bins.push_back({e.bin, e.count});
+    low_bin_[s] = detail::cell_low_bin(bins.data(), bins.data() + bins.size(), low_quantile_);
+  }
+  dirty_flag_[s] = 0U;
+}
+
 inline const std::vector<std::uint32_t>& CellHistograms::update_dirty(const RollingWindow& window,
                                                                       detail::Workers& workers,
                                                                       GlobalRect& changed_box) {
-  workers.for_each(dirty_.size(), [&](std::size_t k) {
-    const std::uint32_t s = dirty_[k];
-    const std::vector<detail::HistogramEntry>& entries = hist_[s];
-    if (entries.empty()) {  // every point expired: start afresh
-      total_[s] = 0.0;
-      run_min_[s] = kEmptyMin;
-      run_max_[s] = kEmptyMax;
-      exactness_[s] = 0U;
+  workers.for_ranges(dirty_.size(), [&](std::size_t begin, std::size_t end, int t) {
+    for (std::size_t k = begin; k < end; ++k) {
+      update_summaries(dirty_[k], scratch_[static_cast<std::size_t>(t)].bins);
     }
-    if ((exactness_[s] & kRescanRange) != 0U || (exactness_[s] & kInexact) != 0U) {
-      double w = 0.0;
-      std::int32_t lo = kEmptyMin;
-      std::int32_t hi = kEmptyMax;
-      for (const detail::HistogramEntry& e : entries) {
-        w += e.weight;
-        lo = std::min(lo, e.bin);
-        hi = std::max(hi, e.bin);
-      }
-      run_min_[s] = lo;
-      run_max_[s] = hi;
-      exactness_[s] = static_cast<std::uint8_t>(exactness_[s] & ~kRescanRange);
-      if ((exactness_[s] & kInexact) != 0U) total_[s] = w;  // the sum in entry order
-    }
-    weight_[s] = total_[s];
-    min_bin_[s] = run_min_[s];
-    max_bin_[s] = run_max_[s];
-    factor_[s] = entries.empty() ? 0.0 : data_weight(weighting_, total_[s], tempering_count_);
-    dirty_flag_[s] = 0U;
   });
   changed_box = GlobalRect{};
   if (!dirty_.empty()) {
@@ -485,13 +508,13 @@ inline std::size_t CellHistograms::memory_bytes() const noexcept {
   const auto bytes = [](const auto& v) {
     return v.capacity() * sizeof(v[0]);
   };
-  std::size_t total = bytes(hist_) + bytes(weight_) + bytes(factor_) + bytes(min_bin_) +
-                      bytes(max_bin_) + bytes(generation_) + bytes(dirty_flag_) + bytes(dirty_) +
-                      bytes(changed_) + bytes(scratch_) + bytes(ring_) + bytes(point_slot_) +
-                      bytes(point_bin_) + bytes(point_weight_) + bytes(slot_start_) +
-                      bytes(range_total_) + bytes(sorted_bin_) + bytes(sorted_weight_) +
-                      bytes(total_) + bytes(run_min_) + bytes(run_max_) + bytes(exactness_);
-  for (const Scratch& sc : scratch_) total += bytes(sc.dirty);
+  std::size_t total =
+      bytes(hist_) + bytes(weight_) + bytes(factor_) + bytes(min_bin_) + bytes(max_bin_) +
+      bytes(generation_) + bytes(dirty_flag_) + bytes(dirty_) + bytes(changed_) + bytes(scratch_) +
+      bytes(ring_) + bytes(point_slot_) + bytes(point_bin_) + bytes(point_weight_) +
+      bytes(slot_start_) + bytes(range_total_) + bytes(sorted_bin_) + bytes(sorted_weight_) +
+      bytes(total_) + bytes(run_min_) + bytes(run_max_) + bytes(exactness_) + bytes(low_bin_);
+  for (const Scratch& sc : scratch_) total += bytes(sc.dirty) + bytes(sc.bins);
   total += bytes(index_);
   for (const BinIndex& x : index_) total += bytes(x.pos);
   for (const auto& e : hist_) total += bytes(e);

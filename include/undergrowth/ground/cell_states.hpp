@@ -5,11 +5,14 @@
 /// CellStates: each window cell's state (see CellState) and its height bounds [lo, hi], with the
 /// regional refresh that keeps them current as data arrives, expires and scrolls.
 ///
-/// Bounds of a cell with observations: [lowest bin - bound_below, highest bin + 1 + bound_above]
+/// Bounds of a cell with observations: [low bin - bound_below, highest bin + 1 + bound_above]
 /// (bin edges, world z [m]) over the cells within bound_radius (Chebyshev, inside the window);
-/// of a cell without: the same over bridge_radius. A cell's bounds and state depend only on the
-/// own data of the cells within R = max(bound_radius, bridge_radius), so refresh() recomputes
-/// only the changed cells' rectangles dilated by R (the same result as recomputing all).
+/// of a cell without: the same over bridge_radius. The low bin is the lowest bin when
+/// bound_quantile is 0 (the paper's bounds); otherwise the robust low of
+/// GroundGridParams::bound_quantile: detail::neighbourhood_low_bin() of the cells' own low bins
+/// (CellHistograms::low_bins()). A cell's bounds and state depend only on the own data of the
+/// cells within R = max(bound_radius, bridge_radius), so refresh() recomputes only the changed
+/// cells' rectangles dilated by R (the same result as recomputing all).
 ///
 /// State transitions (refresh() applies them to the chains: a frozen cell keeps its estimate,
 /// a pending or unknown one loses its state, a sampled one is clamped into its bounds):
@@ -18,6 +21,8 @@
 /// - data within radius  -> frozen if it was observed; bridged if bridged, or frozen without
 ///                          ever being observed; else pending;
 /// - nothing             -> frozen if it has a state, else unknown.
+/// A sampled cell whose state or sample average falls outside its new bounds is clamped into
+/// them, and its average restarts.
 
 #include <algorithm>
 #include <cstddef>
@@ -26,6 +31,7 @@
 #include <vector>
 
 #include "undergrowth/detail/grid_filter.hpp"
+#include "undergrowth/detail/low_quantile.hpp"
 #include "undergrowth/detail/workers.hpp"
 #include "undergrowth/grid/rolling_window.hpp"
 #include "undergrowth/ground/cell_chains.hpp"
@@ -53,6 +59,7 @@ class CellStates {
   /// bridge_radius and threads of `params` (validated by the caller).
   CellStates(const GroundGridParams& params, std::size_t cells)
       : params_(params),
+        robust_(params.bound_quantile > 0.0),
         lo_(cells, kNaN),
         hi_(cells, kNaN),
         state_(cells, CellState::kUnknown),
@@ -116,6 +123,7 @@ class CellStates {
   struct Scratch {
     std::vector<std::uint32_t> list;
     std::vector<std::int32_t> g, h;
+    std::vector<std::int32_t> lows;
   };
 
   void refresh_region(const LocalRect& q,
@@ -134,7 +142,20 @@ class CellStates {
                     CellChains& chains,
                     std::vector<std::uint32_t>& pending);
 
+  /// R of the file comment: how far a cell's own data reaches other cells' bounds and states.
+  [[nodiscard]] std::int64_t influence_radius() const noexcept {
+    return std::max<std::int64_t>(params_.bound_radius, params_.bridge_radius);
+  }
+  /// Robust bounds: the low bin of every cell of q into robust_low_ (local order), from the
+  /// cells with data within bound_radius for a cell with data, within bridge_radius for one
+  /// without (INT32_MAX when there are none).
+  void robust_lows(const LocalRect& q,
+                   const CellHistograms& hist,
+                   const RollingWindow& window,
+                   detail::Workers& workers);
+
   GroundGridParams params_;
+  bool robust_ = false;     ///< bound_quantile > 0.
   std::vector<double> lo_;  ///< Bounds [m] (NaN for an unknown cell).
   std::vector<double> hi_;
   std::vector<CellState> state_;
@@ -150,6 +171,7 @@ class CellStates {
   std::vector<LocalRect> regions_;
   std::vector<std::uint32_t> pending_next_;
   std::vector<std::int32_t> local_min_, local_max_, min_a_, max_a_, min_b_, max_b_, tmp_;
+  std::vector<std::int32_t> robust_low_;  ///< Robust bounds: each cell's low bin.
   std::vector<Scratch> scratch_;
 };
 
@@ -205,8 +227,8 @@ inline void CellStates::refresh(const CellHistograms& hist,
        {&local_min_, &local_max_, &min_a_, &max_a_, &min_b_, &max_b_, &tmp_}) {
     v->resize(n);
   }
-  const auto radius =
-      static_cast<std::int64_t>(std::max(params_.bound_radius, params_.bridge_radius));
+  if (robust_) robust_low_.resize(n);
+  const std::int64_t radius = influence_radius();
   std::vector<LocalRect>& regions = regions_;
   regions.clear();
   std::size_t area = 0;
@@ -254,8 +276,7 @@ inline void CellStates::refresh_region(const LocalRect& q,
   const auto rows = static_cast<std::size_t>(params_.rows);
   constexpr std::int32_t kMax = std::numeric_limits<std::int32_t>::max();
   constexpr std::int32_t kMin = std::numeric_limits<std::int32_t>::min();
-  const auto radius =
-      static_cast<std::size_t>(std::max(params_.bound_radius, params_.bridge_radius));
+  const auto radius = static_cast<std::size_t>(influence_radius());
   // Input region: q dilated by the radius, within the window (whose edges are real edges).
   const std::size_t ic0 = q.c0 > radius ? q.c0 - radius : 0;
   const std::size_t ic1 = std::min(q.c1 + radius, cols);
@@ -299,7 +320,11 @@ inline void CellStates::refresh_region(const LocalRect& q,
   };
   const auto ra = static_cast<std::size_t>(params_.bound_radius);
   const auto rb = static_cast<std::size_t>(params_.bridge_radius);
-  filter(local_min_, ra, kMax, min_op, min_a_);
+  if (robust_) {
+    robust_lows(q, hist, window, workers);  // min_b_ still tells which cells have data nearby
+  } else {
+    filter(local_min_, ra, kMax, min_op, min_a_);
+  }
   filter(local_max_, ra, kMin, max_op, max_a_);
   filter(local_min_, rb, kMax, min_op, min_b_);
   filter(local_max_, rb, kMin, max_op, max_b_);
@@ -335,10 +360,12 @@ inline void CellStates::classify_row(std::size_t r,
     double lo = lo_[s];
     double hi = hi_[s];
     if (own) {
-      lo = static_cast<double>(min_a_[li]) * bin - params_.bound_below;
+      const std::int32_t low = robust_ ? robust_low_[li] : min_a_[li];
+      lo = static_cast<double>(low) * bin - params_.bound_below;
       hi = static_cast<double>(max_a_[li] + 1) * bin + params_.bound_above;
     } else if (support) {
-      lo = static_cast<double>(min_b_[li]) * bin - params_.bound_below;
+      const std::int32_t low = robust_ ? robust_low_[li] : min_b_[li];
+      lo = static_cast<double>(low) * bin - params_.bound_below;
       hi = static_cast<double>(max_b_[li] + 1) * bin + params_.bound_above;
     }
     CellState next = CellState::kUnknown;
@@ -370,6 +397,11 @@ inline void CellStates::classify_row(std::size_t r,
         chains.h[s] = std::clamp(chains.h[s], lo, hi);
         chains.data_valid[s] = 0U;
       }
+      // An average outside the bounds (samples from before the bounds rose past them, e.g. from
+      // an outlier that a cell's first sparse data could not yet outvote) is not an estimate.
+      if (chains.samples[s] > 0U && (chains.mean[s] < lo || chains.mean[s] > hi)) {
+        chains.clear_samples(s);
+      }
     } else if (next == CellState::kPending) {
       lo_[s] = lo;
       hi_[s] = hi;
@@ -385,6 +417,38 @@ inline void CellStates::classify_row(std::size_t r,
   }
 }
 
+inline void CellStates::robust_lows(const LocalRect& q,
+                                    const CellHistograms& hist,
+                                    const RollingWindow& window,
+                                    detail::Workers& workers) {
+  constexpr std::int32_t kMax = std::numeric_limits<std::int32_t>::max();
+  const auto cols = static_cast<std::size_t>(params_.cols);
+  const auto rows = static_cast<std::size_t>(params_.rows);
+  const std::vector<std::int32_t>& low = hist.low_bins();
+  workers.for_ranges(q.r1 - q.r0, [&](std::size_t b, std::size_t e, int t) {
+    std::vector<std::int32_t>& lows = scratch_[static_cast<std::size_t>(t)].lows;
+    for (std::size_t r = q.r0 + b; r < q.r0 + e; ++r) {
+      for (std::size_t c = q.c0; c < q.c1; ++c) {
+        const bool own = !hist.empty(window.row_slot_base(r) + window.col_slot_offset(c));
+        const auto radius =
+            static_cast<std::size_t>(own ? params_.bound_radius : params_.bridge_radius);
+        lows.clear();
+        for (std::size_t rr = r > radius ? r - radius : 0; rr < std::min(r + radius + 1, rows);
+             ++rr) {
+          const std::size_t base = window.row_slot_base(rr);
+          for (std::size_t cc = c > radius ? c - radius : 0; cc < std::min(c + radius + 1, cols);
+               ++cc) {
+            const std::int32_t v = low[base + window.col_slot_offset(cc)];
+            if (v != kMax) lows.push_back(v);
+          }
+        }
+        robust_low_[r * cols + c] =
+            detail::neighbourhood_low_bin(lows.data(), lows.data() + lows.size());
+      }
+    }
+  });
+}
+
 inline std::size_t CellStates::memory_bytes() const noexcept {
   const auto bytes = [](const auto& v) {
     return v.capacity() * sizeof(v[0]);
@@ -392,8 +456,11 @@ inline std::size_t CellStates::memory_bytes() const noexcept {
   std::size_t total = bytes(lo_) + bytes(hi_) + bytes(state_) + bytes(ever_observed_) +
                       bytes(pending_) + bytes(changed_) + bytes(regions_) + bytes(pending_next_) +
                       bytes(local_min_) + bytes(local_max_) + bytes(min_a_) + bytes(max_a_) +
-                      bytes(min_b_) + bytes(max_b_) + bytes(tmp_) + bytes(scratch_);
-  for (const Scratch& sc : scratch_) total += bytes(sc.list) + bytes(sc.g) + bytes(sc.h);
+                      bytes(min_b_) + bytes(max_b_) + bytes(tmp_) + bytes(scratch_) +
+                      bytes(robust_low_);
+  for (const Scratch& sc : scratch_) {
+    total += bytes(sc.list) + bytes(sc.g) + bytes(sc.h) + bytes(sc.lows);
+  }
   return total;
 }
 
