@@ -51,6 +51,7 @@ add_library(undergrowth_io
   src/io/atomic_file.cpp
   src/io/height_model_file.cpp
   src/io/io_support.cpp
+  src/io/las_reader.cpp
   src/io/pcd_reader.cpp
   src/io/ply_reader.cpp
   src/io/point_file.cpp)

@@ -27,7 +27,8 @@ std::string lower_extension(const std::filesystem::path& file) {
 
 bool is_point_file(const std::filesystem::path& file) {
   const std::string ext = lower_extension(file);
-  return ext == ".ply" || ext == ".pcd" || ext == ".bin" || ext == ".xyz";
+  return ext == ".ply" || ext == ".pcd" || ext == ".bin" || ext == ".xyz" || ext == ".las" ||
+         ext == ".laz";
 }
 
 PointCloudData read_points(const std::filesystem::path& file) {
@@ -36,8 +37,9 @@ PointCloudData read_points(const std::filesystem::path& file) {
   if (ext == ".pcd") return read_pcd(file);
   if (ext == ".bin") return read_kitti_bin(file);
   if (ext == ".xyz") return read_xyz(file);
+  if (ext == ".las" || ext == ".laz") return read_las(file);  // .laz: rejected by read_las
   internal::fail(file, "unsupported point-file extension '" + file.extension().string() +
-                           "' (expected .ply, .pcd, .bin or .xyz)");
+                           "' (expected .ply, .pcd, .bin, .xyz or .las)");
 }
 
 PointCloudData read_kitti_bin(const std::filesystem::path& file) {

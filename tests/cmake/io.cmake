@@ -2,6 +2,7 @@
 # with the apps, dataset folders.
 undergrowth_add_test(io_test
   unit/point_file_test.cpp
+  unit/las_reader_test.cpp
   unit/height_model_file_test.cpp
   unit/atomic_file_test.cpp)
 target_link_libraries(io_test PRIVATE undergrowth::io)

@@ -224,8 +224,8 @@ TEST_CASE("read_points chooses the reader by extension, case-insensitively", "[p
   CHECK(undergrowth::io::is_point_file("a/b/c.PcD"));
   CHECK_FALSE(undergrowth::io::is_point_file("a/b/c.png"));
   CHECK_FALSE(undergrowth::io::is_point_file("a/b/ply"));
-  write_bytes(dir / "scan.las", "LASF");
-  check_error(dir / "scan.las", "unsupported point-file extension '.las'");
+  write_bytes(dir / "scan.e57", "ASTM-E57");
+  check_error(dir / "scan.e57", "unsupported point-file extension '.e57'");
 }
 
 TEST_CASE("ASCII PLY skips extra properties and elements before and after the vertices",
