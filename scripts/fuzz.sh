@@ -11,7 +11,7 @@ seconds=${1:-600}
 build=${2:-build/asan}
 jobs=${JOBS:-$(nproc)}
 work=${FUZZ_WORK:-$(mktemp -d "${TMPDIR:-/tmp}/undergrowth-fuzz.XXXXXX")}
-harnesses=(ply pcd kitti xyz tum dataset_yaml config raster image)
+harnesses=(ply pcd kitti xyz las tum dataset_yaml config raster image)
 
 for h in "${harnesses[@]}"; do
   if [ ! -x "$build/tests/fuzz/fuzz_$h" ]; then

@@ -37,7 +37,7 @@ std::string compressed_message() {
 
 std::string number(double v) {
   std::ostringstream s;
-  s.precision(17);
+  s.precision(15);
   s << v;
   return s.str();
 }

@@ -21,7 +21,7 @@ foreach(lib undergrowth_io undergrowth_dataset undergrowth_cli_config)
   target_compile_options(${lib} PRIVATE -fsanitize=fuzzer-no-link)
 endforeach()
 
-set(UNDERGROWTH_FUZZERS ply pcd kitti xyz tum dataset_yaml config raster image)
+set(UNDERGROWTH_FUZZERS ply pcd kitti xyz las tum dataset_yaml config raster image)
 foreach(h IN LISTS UNDERGROWTH_FUZZERS)
   add_executable(fuzz_${h} ${h}.cpp)
   target_include_directories(fuzz_${h} PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
