@@ -124,6 +124,48 @@ void check_finite(double value, const char* key) {
   }
 }
 
+// The vehicle section of dataset.yaml into `out`.
+void read_vehicle(const YamlDocument& doc, const YAML::Node& vehicle, VehicleDescription& out) {
+  doc.check_mapping(vehicle, "vehicle",
+                    {"wheels", "wheel_width", "contact_length", "contact_height"});
+  const YAML::Node wheels = doc.require(vehicle, "wheels", "vehicle");
+  if (!wheels.IsSequence() || wheels.size() == 0) {
+    doc.fail("vehicle.wheels",
+             "expected a list of one or more [x, y] contact points, got " +
+                 YamlDocument::describe(wheels),
+             &wheels);
+  }
+  for (std::size_t i = 0; i < wheels.size(); ++i) {
+    out.wheels.push_back(doc.vector2(wheels[i], "vehicle.wheels[" + std::to_string(i) + "]"));
+  }
+  out.wheel_width =
+      doc.positive_number(doc.require(vehicle, "wheel_width", "vehicle"), "vehicle.wheel_width");
+  out.contact_length = doc.positive_number(doc.require(vehicle, "contact_length", "vehicle"),
+                                           "vehicle.contact_length");
+  if (const YAML::Node height = vehicle["contact_height"]) {
+    out.contact_height = doc.number(height, "vehicle.contact_height");
+    if (!(std::abs(out.contact_height) <= VehicleGeometry::kMaxContactHeight)) {
+      doc.fail("vehicle.contact_height",
+               "expected a number within +-5 (metres), got " + YamlDocument::describe(height),
+               &height);
+    }
+  }
+}
+
+// dataset.yaml's vehicle section, appended to `y`.
+void write_vehicle(const VehicleDescription& v, std::string& y) {
+  y += "vehicle:\n  wheels:  # contact points in the base frame [m]\n";
+  for (const Eigen::Vector2d& w : v.wheels) {
+    y += "    - [" + yaml_number(w.x()) + ", " + yaml_number(w.y()) + "]\n";
+  }
+  y += "  wheel_width: " + yaml_number(v.wheel_width) + "\n";
+  y += "  contact_length: " + yaml_number(v.contact_length) + "\n";
+  if (v.contact_height != 0.0) {  // optional key: datasets without it stay as they were
+    y += "  contact_height: " + yaml_number(v.contact_height) +
+         "  # base-frame z of the ground under the wheels [m]\n";
+  }
+}
+
 }  // namespace
 
 // ---- dataset.yaml --------------------------------------------------------------------------
@@ -140,50 +182,58 @@ DatasetDescription read_dataset_yaml(const fs::path& file) {
              &format);
   }
 
-  const YAML::Node vehicle = doc.require(root, "vehicle", "");
-  doc.check_mapping(vehicle, "vehicle",
-                    {"wheels", "wheel_width", "contact_length", "contact_height"});
-  const YAML::Node wheels = doc.require(vehicle, "wheels", "vehicle");
-  if (!wheels.IsSequence() || wheels.size() == 0) {
-    doc.fail("vehicle.wheels",
-             "expected a list of one or more [x, y] contact points, got " +
-                 YamlDocument::describe(wheels),
-             &wheels);
-  }
-  for (std::size_t i = 0; i < wheels.size(); ++i) {
-    description.vehicle.wheels.push_back(
-        doc.vector2(wheels[i], "vehicle.wheels[" + std::to_string(i) + "]"));
-  }
-  description.vehicle.wheel_width =
-      doc.positive_number(doc.require(vehicle, "wheel_width", "vehicle"), "vehicle.wheel_width");
-  description.vehicle.contact_length = doc.positive_number(
-      doc.require(vehicle, "contact_length", "vehicle"), "vehicle.contact_length");
-  if (const YAML::Node height = vehicle["contact_height"]) {
-    description.vehicle.contact_height = doc.number(height, "vehicle.contact_height");
-    if (!(std::abs(description.vehicle.contact_height) <= VehicleGeometry::kMaxContactHeight)) {
-      doc.fail("vehicle.contact_height",
-               "expected a number within +-5 (metres), got " + YamlDocument::describe(height),
-               &height);
+  // sensor.frame first: a world-frame dataset has no base frame, so its vehicle is optional.
+  const YAML::Node sensor = doc.require(root, "sensor", "");
+  doc.check_mapping(sensor, "sensor", {"type", "frame", "T_base_sensor", "stereo"});
+  if (const YAML::Node frame = sensor["frame"]) {
+    description.sensor.frame = doc.string(frame, "sensor.frame");
+    if (description.sensor.frame != kSensorFrame && description.sensor.frame != kWorldFrame) {
+      doc.fail("sensor.frame",
+               "expected 'sensor' (clouds in the sensor frame, with poses.txt) or 'world' (clouds "
+               "already in the world frame, no poses.txt), got '" +
+                   description.sensor.frame + "'",
+               &frame);
     }
   }
+  const bool world = description.sensor.frame == kWorldFrame;
 
-  const YAML::Node sensor = doc.require(root, "sensor", "");
-  doc.check_mapping(sensor, "sensor", {"type", "T_base_sensor", "stereo"});
+  const YAML::Node vehicle = world ? root["vehicle"] : doc.require(root, "vehicle", "");
+  if (vehicle.IsDefined() && !(world && vehicle.IsNull())) {
+    read_vehicle(doc, vehicle, description.vehicle);
+  }
+
   const YAML::Node type = doc.require(sensor, "type", "sensor");
   description.sensor.type = doc.string(type, "sensor.type");
   if (description.sensor.type != "points" && description.sensor.type != "stereo") {
     doc.fail("sensor.type", "expected 'points' or 'stereo', got '" + description.sensor.type + "'",
              &type);
   }
-  const YAML::Node transform = doc.require(sensor, "T_base_sensor", "sensor");
-  const Eigen::Matrix4d m =
-      matrix_from_row_major(doc.numbers(transform, "sensor.T_base_sensor", 16));
-  const std::string problem = rigid_transform_problem(m);
-  if (!problem.empty()) {
-    doc.fail("sensor.T_base_sensor",
-             "expected a rigid transform as 16 numbers in row-major order: " + problem, &transform);
+  if (world && description.sensor.type != "points") {
+    doc.fail("sensor.type",
+             "expected 'points' with frame: world (a world-frame dataset holds point clouds "
+             "already in the world frame), got '" +
+                 description.sensor.type + "'",
+             &type);
   }
-  description.sensor.T_base_sensor.matrix() = m;
+  const YAML::Node transform =
+      world ? sensor["T_base_sensor"] : doc.require(sensor, "T_base_sensor", "sensor");
+  if (transform.IsDefined()) {
+    const Eigen::Matrix4d m =
+        matrix_from_row_major(doc.numbers(transform, "sensor.T_base_sensor", 16));
+    const std::string problem = rigid_transform_problem(m);
+    if (!problem.empty()) {
+      doc.fail("sensor.T_base_sensor",
+               "expected a rigid transform as 16 numbers in row-major order: " + problem,
+               &transform);
+    }
+    if (world && !m.isIdentity(1e-12)) {
+      doc.fail("sensor.T_base_sensor",
+               "expected the identity (or no T_base_sensor) with frame: world: the clouds are "
+               "already in the world frame, there is no base frame to move them by",
+               &transform);
+    }
+    description.sensor.T_base_sensor.matrix() = m;
+  }
 
   const YAML::Node stereo = sensor["stereo"];
   if (stereo.IsDefined() && !stereo.IsNull()) {
@@ -229,7 +279,22 @@ DatasetDescription read_dataset_yaml(const fs::path& file) {
 }
 
 void validate(const DatasetDescription& d) {
-  if (d.vehicle.wheels.empty()) {
+  if (d.sensor.frame != kSensorFrame && d.sensor.frame != kWorldFrame) {
+    throw std::invalid_argument(
+        "dataset description: sensor.frame must be 'sensor' or 'world', got '" + d.sensor.frame +
+        "'");
+  }
+  const bool world = d.sensor.frame == kWorldFrame;
+  if (world && d.sensor.type != "points") {
+    throw std::invalid_argument(
+        "dataset description: sensor.frame world takes sensor.type 'points' only, got '" +
+        d.sensor.type + "'");
+  }
+  if (world && !d.sensor.T_base_sensor.matrix().isIdentity(1e-12)) {
+    throw std::invalid_argument(
+        "dataset description: sensor.T_base_sensor must be the identity with sensor.frame world");
+  }
+  if (d.vehicle.wheels.empty() && !world) {
     throw std::invalid_argument("dataset description: vehicle.wheels must hold at least one wheel");
   }
   for (const Eigen::Vector2d& w : d.vehicle.wheels) {
@@ -284,27 +349,24 @@ void validate(const DatasetDescription& d) {
 
 void write_dataset_yaml(const fs::path& file, const DatasetDescription& d) {
   validate(d);
+  const bool world = d.sensor.frame == kWorldFrame;
   std::string y;
   y += "format: " + std::string(kDatasetFormat) + "\n";
-  y += "vehicle:\n  wheels:  # contact points in the base frame [m]\n";
-  for (const Eigen::Vector2d& w : d.vehicle.wheels) {
-    y += "    - [" + yaml_number(w.x()) + ", " + yaml_number(w.y()) + "]\n";
-  }
-  y += "  wheel_width: " + yaml_number(d.vehicle.wheel_width) + "\n";
-  y += "  contact_length: " + yaml_number(d.vehicle.contact_length) + "\n";
-  if (d.vehicle.contact_height != 0.0) {  // optional key: datasets without it stay as they were
-    y += "  contact_height: " + yaml_number(d.vehicle.contact_height) +
-         "  # base-frame z of the ground under the wheels [m]\n";
-  }
-  y += "sensor:\n  type: " + d.sensor.type + "\n  T_base_sensor: [";
-  const Eigen::Matrix4d& m = d.sensor.T_base_sensor.matrix();
-  for (int r = 0; r < 4; ++r) {
-    for (int c = 0; c < 4; ++c) {
-      y += yaml_number(m(r, c));
-      if (r != 3 || c != 3) y += c == 3 ? ",  " : ", ";
+  if (!d.vehicle.wheels.empty()) write_vehicle(d.vehicle, y);  // optional with frame: world
+  y += "sensor:\n  type: " + d.sensor.type + "\n";
+  if (world) {
+    y += "  frame: world  # the clouds are in the world frame: no poses.txt, no T_base_sensor\n";
+  } else {
+    y += "  T_base_sensor: [";
+    const Eigen::Matrix4d& m = d.sensor.T_base_sensor.matrix();
+    for (int r = 0; r < 4; ++r) {
+      for (int c = 0; c < 4; ++c) {
+        y += yaml_number(m(r, c));
+        if (r != 3 || c != 3) y += c == 3 ? ",  " : ", ";
+      }
     }
+    y += "]\n";
   }
-  y += "]\n";
   if (d.sensor.stereo) {
     const StereoCalibration& s = *d.sensor.stereo;
     y += "  stereo:\n";
@@ -444,7 +506,14 @@ Dataset Dataset::open(const fs::path& dir, const DatasetOpenOptions& options) {
   }
 
   const fs::path poses = dir / "poses.txt";
-  if (fs::exists(poses, ec)) {
+  if (dataset.is_world_frame()) {
+    if (fs::exists(poses, ec)) {
+      fail_at(poses,
+              "present, but dataset.yaml says sensor.frame: world: the clouds are already in the "
+              "world frame and take no trajectory (remove poses.txt, or use frame: sensor for "
+              "sensor-frame clouds)");
+    }
+  } else if (fs::exists(poses, ec)) {
     dataset.poses_ = read_tum_poses(poses);
     if (dataset.poses_.size() != dataset.frames_.size()) {
       fail_at(poses, std::to_string(dataset.poses_.size()) + " poses but " +
@@ -547,7 +616,7 @@ DatasetWriter::DatasetWriter(const fs::path& dir, const DatasetDescription& desc
 
 std::string DatasetWriter::next_frame_stem() const {
   char stem[16];
-  std::snprintf(stem, sizeof(stem), "%06zu", poses_.size());
+  std::snprintf(stem, sizeof(stem), "%06zu", num_frames());
   return stem;
 }
 
@@ -557,7 +626,7 @@ void DatasetWriter::check_can_add(const char* type) const {
     throw std::logic_error(root_.string() + ": cannot add a " + type + " frame to a " +
                            description_.sensor.type + " dataset");
   }
-  if (poses_.size() >= 1000000) {
+  if (num_frames() >= 1000000) {
     throw std::logic_error(root_.string() + ": more than 999999 frames (%06d names)");
   }
 }
@@ -565,9 +634,23 @@ void DatasetWriter::check_can_add(const char* type) const {
 void DatasetWriter::add_cloud_frame(const TimedPose& pose,
                                     const std::vector<Eigen::Vector3f>& points_sensor) {
   check_can_add("points");
+  if (description_.sensor.frame == kWorldFrame) {
+    throw std::logic_error(root_.string() +
+                           ": a world-frame dataset takes add_world_cloud(), without a pose");
+  }
   const fs::path file = root_ / "clouds" / (next_frame_stem() + ".ply");
   io::write_ply(file, points_sensor);  // atomic itself
   poses_.push_back(pose);
+}
+
+void DatasetWriter::add_world_cloud(const std::vector<Eigen::Vector3f>& points_world) {
+  check_can_add("points");
+  if (description_.sensor.frame != kWorldFrame) {
+    throw std::logic_error(root_.string() +
+                           ": add_world_cloud() needs a world-frame dataset (sensor.frame world)");
+  }
+  io::write_ply(root_ / "clouds" / (next_frame_stem() + ".ply"), points_world);  // atomic itself
+  ++world_clouds_;
 }
 
 void DatasetWriter::set_ground_truth(const Grid<float>& dem) {
@@ -583,13 +666,15 @@ void DatasetWriter::set_ground_truth(const Grid<float>& dem) {
 
 void DatasetWriter::finish() {
   if (finished_) throw std::logic_error(root_.string() + ": finish() called twice");
-  if (poses_.empty()) throw std::logic_error(root_.string() + ": finish() without any frame");
+  if (num_frames() == 0) {
+    throw std::logic_error(root_.string() + ": finish() without any frame");
+  }
   if (description_.ground_truth && !ground_truth_written_) {
     throw std::logic_error(root_.string() +
                            ": the description declares ground truth but set_ground_truth() "
                            "was not called");
   }
-  write_tum_poses(root_ / "poses.txt", poses_);
+  if (description_.sensor.frame != kWorldFrame) write_tum_poses(root_ / "poses.txt", poses_);
   write_dataset_yaml(root_ / "dataset.yaml", description_);  // last: marks the folder complete
   finished_ = true;
 }

@@ -6,7 +6,9 @@
 ///
 ///     <dataset>/dataset.yaml       required ("format: undergrowth-dataset/1")
 ///     <dataset>/poses.txt          TUM "t tx ty tz qx qy qz qw", T_world_base, one line per frame
-///     <dataset>/clouds/*.ply ...   sensor-frame point clouds (.ply .pcd .bin .xyz), or
+///                                  (absent when sensor.frame is world)
+///     <dataset>/clouds/*.ply ...   sensor-frame point clouds (.ply .pcd .bin .xyz) -- or, with
+///                                  sensor.frame world, parts of a survey in the world frame -- or
 ///     <dataset>/left/*.png + right/*.png   rectified stereo pairs with the same names
 ///     <dataset>/ground_truth.tif   optional float32 DEM, declared by the yaml ground_truth block
 ///
@@ -58,8 +60,16 @@ struct StereoCalibration {
   double baseline = 0.0;  ///< [m] > 0
 };
 
+/// dataset.yaml's `sensor.frame` values.
+inline constexpr const char* kSensorFrame = "sensor";  ///< Clouds in the sensor frame (default).
+/// Clouds already in the world frame (a survey, a SLAM map): no poses.txt, no base frame.
+inline constexpr const char* kWorldFrame = "world";
+
 struct SensorDescription {
-  std::string type = "points";                                      ///< "points" or "stereo".
+  std::string type = "points";  ///< "points" or "stereo".
+  /// The clouds' frame: kSensorFrame (the default) or kWorldFrame. kWorldFrame takes type
+  /// "points" only, T_base_sensor identity (or absent), and a dataset without poses.txt.
+  std::string frame = kSensorFrame;
   Eigen::Isometry3d T_base_sensor = Eigen::Isometry3d::Identity();  ///< Sensor frame -> base frame.
   std::optional<StereoCalibration> stereo;                          ///< Required for type "stereo".
 };
@@ -72,6 +82,7 @@ struct GroundTruthDescription {
 };
 
 struct DatasetDescription {
+  /// Required for sensor.frame "sensor". Optional (no wheels) for "world", where nothing uses it.
   VehicleDescription vehicle;
   SensorDescription sensor;
   std::optional<GroundTruthDescription> ground_truth;
@@ -86,6 +97,9 @@ struct TimedPose {
 /// Reads and validates dataset.yaml (yaml-cpp). Unknown keys at the top level are ignored (room
 /// for notes); unknown keys inside vehicle, sensor, stereo and ground_truth are errors (typos).
 /// T_base_sensor is 16 numbers, row-major, last row 0 0 0 1, rotation orthonormal (1e-3).
+/// sensor.frame is optional ("sensor" or "world"); with "world", the vehicle section is optional
+/// (read and checked when present), T_base_sensor must be absent or the identity, and type must
+/// be points.
 /// @throws std::runtime_error "<file>: <key>: <expectation>", e.g.
 /// "dataset.yaml: vehicle.wheels[2]: expected a list of 2 numbers, got a list of 3 items (line 7)".
 DatasetDescription read_dataset_yaml(const std::filesystem::path& file);
@@ -116,7 +130,9 @@ class Dataset {
   /// Opens and validates `dir`: it exists; dataset.yaml is valid; frames come from clouds/
   /// (sensor type points: files with a point-file extension) or left/ + right/ (type stereo:
   /// image files, the same names in both); at least one frame; poses.txt (required unless
-  /// `options.require_poses` is false) has one pose per frame; the ground-truth file exists iff
+  /// `options.require_poses` is false) has one pose per frame -- with sensor.frame world,
+  /// poses.txt must be absent (the clouds are already in the world frame); the ground-truth file
+  /// exists iff
   /// the yaml declares it, and lies inside `dir` (after resolving symlinks; no absolute path, no
   /// `..` escape). Other files in the frame folders are ignored.
   /// @throws std::runtime_error naming the file and the problem.
@@ -126,6 +142,10 @@ class Dataset {
   [[nodiscard]] const std::filesystem::path& root() const noexcept { return root_; }
   [[nodiscard]] std::size_t num_frames() const noexcept { return frames_.size(); }
   [[nodiscard]] bool is_stereo() const noexcept { return description_.sensor.type == "stereo"; }
+  /// sensor.frame is world: each cloud is a part of a survey in the world frame, no poses.
+  [[nodiscard]] bool is_world_frame() const noexcept {
+    return description_.sensor.frame == kWorldFrame;
+  }
   /// One per frame; empty when poses were not required and poses.txt is absent.
   [[nodiscard]] const std::vector<TimedPose>& poses() const noexcept { return poses_; }
   /// File names of the frames (in clouds/, or in both left/ and right/), in frame order.
@@ -138,7 +158,8 @@ class Dataset {
   /// right/<name of frame k>. @throws std::out_of_range; std::logic_error for point datasets.
   [[nodiscard]] std::filesystem::path right_path(std::size_t k) const;
 
-  /// Frame k's points in the sensor frame. @throws std::runtime_error naming the file.
+  /// Frame k's points in the sensor frame (the world frame for is_world_frame() datasets).
+  /// @throws std::runtime_error naming the file.
   [[nodiscard]] io::PointCloudData load_cloud(std::size_t k) const;
   /// The ground-truth DEM with the yaml's origin/resolution and the tif's size; nullopt when the
   /// dataset declares none. @throws std::runtime_error naming the file.
@@ -169,8 +190,13 @@ class DatasetWriter {
   DatasetWriter(const std::filesystem::path& dir, const DatasetDescription& description);
 
   /// Writes clouds/%06d.ply (binary PLY, sensor frame) and records `pose` (T_world_base).
-  /// @throws std::logic_error for a stereo dataset or after finish().
+  /// @throws std::logic_error for a stereo or world-frame dataset, or after finish().
   void add_cloud_frame(const TimedPose& pose, const std::vector<Eigen::Vector3f>& points_sensor);
+
+  /// World-frame datasets (sensor.frame world): writes clouds/%06d.ply, a part of the survey in
+  /// world coordinates (float: keep them small, or write the files yourself).
+  /// @throws std::logic_error for another dataset or after finish().
+  void add_world_cloud(const std::vector<Eigen::Vector3f>& points_world);
 
   /// Writes left/%06d.png and right/%06d.png and records `pose`. Both images must be non-empty
   /// and of the calibration's size. Defined in dataset_stereo.cpp (needs OpenCV; include
@@ -182,11 +208,12 @@ class DatasetWriter {
   /// resolution.
   void set_ground_truth(const Grid<float>& dem);
 
-  /// Writes poses.txt, then dataset.yaml. @throws std::logic_error with no frames, when
+  /// Writes poses.txt (not for world-frame datasets), then dataset.yaml.
+  /// @throws std::logic_error with no frames, when
   /// ground truth was declared but not set, or when called twice.
   void finish();
 
-  [[nodiscard]] std::size_t num_frames() const noexcept { return poses_.size(); }
+  [[nodiscard]] std::size_t num_frames() const noexcept { return poses_.size() + world_clouds_; }
   [[nodiscard]] const std::filesystem::path& root() const noexcept { return root_; }
 
  private:
@@ -196,6 +223,7 @@ class DatasetWriter {
   std::filesystem::path root_;
   DatasetDescription description_;
   std::vector<TimedPose> poses_;
+  std::size_t world_clouds_ = 0;  ///< Frames of a world-frame dataset (they have no pose).
   bool ground_truth_written_ = false;
   bool finished_ = false;
 };
