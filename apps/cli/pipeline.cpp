@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <exception>
 #include <limits>
+#include <map>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -95,6 +96,73 @@ GridGeometry windows_union(const std::vector<apps::TimedPose>& poses,
   return g;
 }
 
+/// What the first pass over a world-frame dataset's clouds found.
+struct Survey {
+  Eigen::Vector2d lo = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector2d hi = -lo;                       ///< Box of the finite points, world x, y [m].
+  std::size_t finite = 0;                         ///< Finite points.
+  double median_z = 0.0;                          ///< Median of their world z, to kSurveyZBin [m].
+  std::map<std::size_t, std::string> unreadable;  ///< Frame -> error (--skip-bad-frames).
+};
+
+constexpr double kSurveyZBin = 0.01;  // [m] the median's histogram bin
+
+/// Reads every cloud once (one in memory at a time): the box of the finite points and the median
+/// of their z, from a sparse 1 cm histogram (bounded by the z range, not the point count).
+template <typename ReadCloud>
+Survey survey_clouds(const apps::Dataset& dataset, const ReadCloud& read_cloud, bool skip_bad) {
+  Survey survey;
+  std::map<double, std::size_t> z_bins;  // floor(z / kSurveyZBin) -> points
+  for (std::size_t k = 0; k < dataset.num_frames(); ++k) {
+    io::PointCloudData cloud;
+    try {
+      cloud = read_cloud(k);
+    } catch (const std::exception& e) {
+      if (!skip_bad) throw;
+      survey.unreadable.emplace(k, e.what());
+      continue;
+    }
+    for (const Eigen::Vector3f& p : cloud.points) {
+      const Eigen::Vector3d w = cloud.origin + p.cast<double>();
+      if (!w.allFinite()) continue;
+      survey.lo = survey.lo.cwiseMin(w.head<2>());
+      survey.hi = survey.hi.cwiseMax(w.head<2>());
+      ++z_bins[std::floor(w.z() / kSurveyZBin)];
+      ++survey.finite;
+    }
+  }
+  std::size_t seen = 0;
+  for (const auto& [bin, count] : z_bins) {
+    seen += count;
+    if (2 * seen >= survey.finite) {
+      survey.median_z = (bin + 0.5) * kSurveyZBin;
+      break;
+    }
+  }
+  return survey;
+}
+
+/// The estimator's window for a world-frame run: cells of `resolution` covering a raster of
+/// `width` x `height` [m] (cols, rows). `what` names the raster in the message.
+/// @throws std::runtime_error beyond GroundGridParams' cell-count bound.
+std::pair<int, int> survey_window(double width,
+                                  double height,
+                                  double resolution,
+                                  const std::string& what) {
+  const double cols = std::max(1.0, std::ceil(width / resolution - 1e-9));
+  const double rows = std::max(1.0, std::ceil(height / resolution - 1e-9));
+  constexpr double kMaxSide = 100000.0;  // GroundGridParams::validate()
+  constexpr double kMaxCells = 4e7;
+  if (!(cols <= kMaxSide && rows <= kMaxSide && cols * rows <= kMaxCells)) {
+    throw std::runtime_error(fmt::format(
+        "{} covers {:.0f} m x {:.0f} m: {:.0f} x {:.0f} cells of {} m, more than the estimator's "
+        "window may hold (4e7 cells, at most {:.0f} a side); lower the resolution "
+        "(grid.resolution in --config)",
+        what, width, height, cols, rows, resolution, kMaxSide));
+  }
+  return {static_cast<int>(cols), static_cast<int>(rows)};
+}
+
 /// The output maps and, per cell, the observation weight behind the value painted there and the
 /// state of the estimator's cell that painted it.
 struct PaintedMaps {
@@ -157,6 +225,9 @@ std::string percent(double fraction) {
 
 /// The run's warnings (thresholds in pipeline.hpp).
 void add_warnings(PipelineResult& r, const EstimatorParams& params, double contact_height) {
+  if (r.world_frame) {
+    r.warnings.push_back(world_frame_warning(r.warm_start_weight > 0.0 ? "warm-start" : "prior"));
+  }
   if (r.frames_skipped > 0) {
     r.warnings.push_back(
         fmt::format("{} of {} frames were skipped (unreadable)", r.frames_skipped, r.frames_total));
@@ -172,7 +243,9 @@ void add_warnings(PipelineResult& r, const EstimatorParams& params, double conta
     }
   }
   const double learned = static_cast<double>(r.contact_samples) + r.warm_start_weight;
-  if (learned < kWarnContactSamples) {
+  if (r.world_frame) {
+    // No wheel contact by construction (said above); no base frame whose height could be off.
+  } else if (learned < kWarnContactSamples) {
     r.warnings.push_back(fmt::format(
         "the height model learned from {} wheel-contact samples{} (fewer than {:.0f}), so the "
         "map rests on the {} model; {}",
@@ -239,11 +312,21 @@ StageStats stats_of(std::vector<double> v) {
 PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions& options) {
   const Clock::time_point started = Clock::now();
   const apps::DatasetDescription& desc = dataset.description();
+  const bool world_frame = dataset.is_world_frame();
+  const auto read_cloud = [&](std::size_t k) {
+    return options.read_cloud ? options.read_cloud(dataset, k) : dataset.load_cloud(k);
+  };
   VehicleGeometry vehicle;
-  vehicle.wheels = desc.vehicle.wheels;
-  vehicle.wheel_width = desc.vehicle.wheel_width;
-  vehicle.contact_length = desc.vehicle.contact_length;
-  vehicle.contact_height = desc.vehicle.contact_height;
+  if (world_frame) {
+    // No base frame: the vehicle section (optional) is ignored; a one-wheel stand-in at the base
+    // origin keeps the estimator's fixed pose on the median z (nothing learns from it).
+    vehicle.wheels = {Eigen::Vector2d::Zero()};
+  } else {
+    vehicle.wheels = desc.vehicle.wheels;
+    vehicle.wheel_width = desc.vehicle.wheel_width;
+    vehicle.contact_length = desc.vehicle.contact_length;
+    vehicle.contact_height = desc.vehicle.contact_height;
+  }
 
   EstimatorParams params = options.params;
   std::optional<HeightModel<double>> warm;
@@ -256,6 +339,7 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
 
   PipelineResult result(HeightModel<double>(params.model));
   result.dataset = dataset.root();
+  result.world_frame = world_frame;
   result.started = started;
   result.warm_start_loaded_weight = warm ? warm->sample_weight() : 0.0;
   if (warm) warm->cap_sample_weight(params.warm_start_weight);  // as the estimator will
@@ -264,13 +348,33 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
   // The local frame (pipeline.hpp): x, y at the truth's origin, else at the first pose (so a
   // shifted copy of a dataset is the same run), z at the first pose's contact plane (the ground
   // under the wheels) on the bin lattice.
+  // World-frame clouds: x, y at the truth's origin, else at the points' box's corner on the
+  // resolution lattice; z at the points' median z on the bin lattice.
   LocalFrame frame;
-  if (result.truth) {
+  Survey survey;
+  if (world_frame) {
+    survey = survey_clouds(dataset, read_cloud, options.skip_bad_frames);
+    if (survey.unreadable.size() == dataset.num_frames()) {
+      throw std::runtime_error(dataset.root().string() + ": no readable frame (all " +
+                               std::to_string(dataset.num_frames()) +
+                               " skipped; the first: " + survey.unreadable.begin()->second + ")");
+    }
+    if (survey.finite == 0) {
+      throw std::runtime_error(dataset.root().string() +
+                               ": nothing estimated: the clouds hold no finite point");
+    }
+    const double res = params.grid.resolution;
+    frame.origin.head<2>() = result.truth ? result.truth->geometry.origin
+                                          : Eigen::Vector2d(std::floor(survey.lo.x() / res) * res,
+                                                            std::floor(survey.lo.y() / res) * res);
+    const double bin = params.model.bin_size;
+    frame.origin.z() = bin * std::round(survey.median_z / bin);
+  } else if (result.truth) {
     frame.origin.head<2>() = result.truth->geometry.origin;
   } else if (!dataset.poses().empty()) {
     frame.origin.head<2>() = dataset.poses().front().T_world_base.translation().head<2>();
   }
-  if (!dataset.poses().empty()) {
+  if (!world_frame && !dataset.poses().empty()) {
     const double z = vehicle.contact_pose(dataset.poses().front().T_world_base).translation().z();
     const double bin = params.model.bin_size;
     frame.origin.z() = bin * std::round(z / bin);
@@ -281,6 +385,18 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
   if (result.truth) {
     out_local = result.truth->geometry;
     out_local.origin = Eigen::Vector2d::Zero();
+  } else if (world_frame) {
+    // The points' box, snapped outwards to the lattice (a point on an edge gets its cell).
+    const double res = params.grid.resolution;
+    const Eigen::Vector2d extent = survey.hi - frame.origin.head<2>();
+    const double cols = std::floor(extent.x() / res) + 1.0;
+    const double rows = std::floor(extent.y() / res) + 1.0;
+    out_local.resolution = res;
+    // The estimator's bound (checked again below), before the casts.
+    survey_window(cols * res, rows * res, res,
+                  dataset.root().string() + ": the survey (its points' box)");
+    out_local.cols = static_cast<int>(cols);
+    out_local.rows = static_cast<int>(rows);
   } else if (!dataset.poses().empty()) {
     out_local = windows_union(dataset.poses(), params, vehicle, frame);
   } else {
@@ -297,6 +413,26 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
   // The estimator's lattice is the output raster's: cell edges at its origin + k * resolution,
   // so each estimator cell is exactly one output cell.
   params.grid_anchor = out_local.origin;
+  // World-frame runs: the window is the raster, fixed, keeping every cloud; nothing to learn.
+  Eigen::Isometry3d T_world_survey = Eigen::Isometry3d::Identity();
+  if (world_frame) {
+    const double res = params.grid.resolution;
+    const auto [cols, rows] = survey_window(
+        out_local.cols * out_local.resolution, out_local.rows * out_local.resolution, res,
+        dataset.root().string() +
+            (result.truth ? ": the ground truth's raster" : ": the survey (its points' box)"));
+    params.grid.cols = cols;
+    params.grid.rows = rows;
+    params.grid.horizon_frames = 0;  // no expiry
+    params.learn_model = false;
+    params.window_ahead = 0.0;
+    // The centre of cell (cols / 2, rows / 2): RollingWindow::center_on() then puts the window's
+    // first cell on the anchor, so the window is exactly the raster's cells.
+    T_world_survey.translation() =
+        frame.origin + Eigen::Vector3d(out_local.origin.x() + res * (cols / 2 + 0.5),
+                                       out_local.origin.y() + res * (rows / 2 + 0.5),
+                                       survey.median_z - frame.origin.z());
+  }
 
   PaintedMaps painted{make_unknown_grid<float>(out_local), make_unknown_grid<float>(out_local),
                       Grid<float>(out_local, 0.0F),
@@ -324,7 +460,8 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
   constexpr double kAssumedFrameRate = 10.0;  // [Hz] frame times when there is no poses.txt
   const std::string pose_source = options.visual_odometry
                                       ? dataset.root().string() + " (visual odometry)"
-                                      : (dataset.root() / "poses.txt").string();
+                                  : world_frame ? dataset.root().string() + " (world-frame clouds)"
+                                                : (dataset.root() / "poses.txt").string();
   // Where the finite points were (local x, y), for the message when none fell on the raster.
   Eigen::Vector2f points_lo = Eigen::Vector2f::Constant(std::numeric_limits<float>::infinity());
   Eigen::Vector2f points_hi = -points_lo;
@@ -342,8 +479,15 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
         pose.timestamp = dataset.poses().empty() ? static_cast<double>(k) / kAssumedFrameRate
                                                  : dataset.poses()[k].timestamp;
         if (frame_k.vo) result.vo_poses.push_back(pose);
+      } else if (world_frame) {
+        if (const auto bad = survey.unreadable.find(k); bad != survey.unreadable.end()) {
+          throw std::runtime_error(bad->second);  // skipped (the survey pass kept its message)
+        }
+        cloud = read_cloud(k);
+        pose.T_world_base = T_world_survey;
+        pose.timestamp = static_cast<double>(k) / kAssumedFrameRate;
       } else {
-        cloud = dataset.load_cloud(k);
+        cloud = read_cloud(k);
         pose = dataset.poses()[k];
       }
     } catch (const std::exception& e) {
@@ -355,13 +499,11 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
     }
     const Clock::time_point start = Clock::now();
     const Eigen::Isometry3d T_local_base = frame.to_local(pose.T_world_base);
-    const Eigen::Isometry3f T_local_sensor = (T_local_base * T_base_sensor).cast<float>();
-    world.resize(cloud.points.size());
-    for (std::size_t i = 0; i < cloud.points.size(); ++i) {
-      world[i] = T_local_sensor * cloud.points[i];
-      if (world[i].allFinite()) {
-        points_lo = points_lo.cwiseMin(world[i].head<2>());
-        points_hi = points_hi.cwiseMax(world[i].head<2>());
+    cloud_to_local(cloud, T_local_base * T_base_sensor, world);
+    for (const Eigen::Vector3f& p : world) {
+      if (p.allFinite()) {
+        points_lo = points_lo.cwiseMin(p.head<2>());
+        points_hi = points_hi.cwiseMax(p.head<2>());
       }
     }
     const double transform_ms = ms_since(start);
@@ -407,11 +549,12 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
         raster_lo + out_geometry.resolution * Eigen::Vector2d(out_geometry.cols, out_geometry.rows);
     throw std::runtime_error(fmt::format(
         "{}: nothing estimated: no point fell inside the output raster ({}{}) in any of the {} "
-        "frames read ({} points; the finite ones spanned {}); are the poses and the ground truth "
+        "frames read ({} points; the finite ones spanned {}); are the {} and the ground truth "
         "in the same world frame?",
         dataset.root().string(), describe_box(raster_lo, raster_hi),
         result.truth ? ", the ground truth's" : "", result.frames, result.points_read,
-        describe_box(points_lo.cast<double>() + shift, points_hi.cast<double>() + shift)));
+        describe_box(points_lo.cast<double>() + shift, points_hi.cast<double>() + shift),
+        world_frame ? "clouds" : "poses"));
   }
   if (stereo && stereo->vo()) result.vo_fallback_frames = stereo->vo()->fallback_frames();
   result.contact_samples = estimator.builder().samples_added();
@@ -452,6 +595,20 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
   }
   add_warnings(result, params, vehicle.contact_height);
   return result;
+}
+
+void cloud_to_local(const io::PointCloudData& cloud,
+                    const Eigen::Isometry3d& T_local_sensor,
+                    std::vector<Eigen::Vector3f>& out) {
+  out.resize(cloud.points.size());
+  for (std::size_t i = 0; i < cloud.points.size(); ++i) {
+    out[i] = (T_local_sensor * (cloud.origin + cloud.points[i].cast<double>())).cast<float>();
+  }
+}
+
+std::string world_frame_warning(const std::string& model) {
+  return "clouds in the world frame: no trajectory, the height model is the " + model +
+         " model (no wheel contact)";
 }
 
 std::string timing_json(const std::vector<UpdateTiming>& timings) {

@@ -12,6 +12,18 @@
 /// only, computed in double before anything is cast to float): origin x, y = the output raster's
 /// origin (so the estimator's lattice is that raster's), origin z = the first pose's z rounded to
 /// the height bin. Every output is in world coordinates again (rasters' origins and heights).
+/// A cloud's point is (cloud origin + point) in double, then the sensor's pose, then the local
+/// frame's subtraction, and only then float (cloud_to_local()).
+///
+/// World-frame datasets (sensor.frame world: a survey or a SLAM map, no trajectory): a first pass
+/// over the clouds (one in memory at a time) finds the box of their finite points and the median
+/// of their z (to 1 cm). The output raster is the ground truth's, else that box snapped outwards
+/// to the resolution lattice; the local frame's x, y are the raster's origin, its z the median on
+/// the bin lattice. The estimator's window is the raster (grid rows and cols set to cover it,
+/// centred on it, no horizon, so no cloud expires), every cloud is one update with a fixed base
+/// pose at the raster's centre cell on the median z, at times k * 0.1 s. Nothing drives over the
+/// ground, so the model does not learn (learn_model off): the map rests on the prior model (or
+/// the --warm-start model), and the run says so in its warnings.
 
 #include <chrono>
 #include <cstddef>
@@ -24,11 +36,13 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 
 #include "config.hpp"
 #include "dataset/dataset.hpp"
 #include "undergrowth/baselines.hpp"
 #include "undergrowth/height_model.hpp"
+#include "undergrowth/io/point_file.hpp"
 #include "undergrowth/metrics.hpp"
 #include "undergrowth/online_estimator.hpp"
 
@@ -43,7 +57,19 @@ struct PipelineOptions {
   bool visual_odometry = false;
   /// Called after each frame with (frames done, total); may print progress.
   std::function<void(std::size_t, std::size_t)> progress;
+  /// Reads frame k's cloud of a points dataset; empty: apps::Dataset::load_cloud (tests hand in
+  /// clouds with an origin, as a LAS reader returns them).
+  std::function<io::PointCloudData(const apps::Dataset&, std::size_t)> read_cloud;
 };
+
+/// `out` = T_local_sensor * (cloud.origin + p) for every point p of `cloud`, in double, then cast
+/// to float: a georeferenced origin never passes through float.
+void cloud_to_local(const io::PointCloudData& cloud,
+                    const Eigen::Isometry3d& T_local_sensor,
+                    std::vector<Eigen::Vector3f>& out);
+
+/// The warning of every world-frame run (the map rests on `model`: "prior" or "warm-start").
+std::string world_frame_warning(const std::string& model);
 
 /// Thresholds of the run's warnings (PipelineResult::warnings; docs/outputs.md).
 inline constexpr double kWarnTruthCoverage = 0.5;      ///< Truth cells with an estimate, below.
@@ -63,7 +89,8 @@ struct PipelineResult {
   HeightModel<double> model;          ///< The model at the end of the run.
 
   explicit PipelineResult(HeightModel<double> final_model) : model(std::move(final_model)) {}
-  std::filesystem::path dataset;                     ///< The dataset folder.
+  std::filesystem::path dataset;  ///< The dataset folder.
+  bool world_frame = false;       ///< The dataset's clouds were in the world frame (no trajectory).
   std::chrono::steady_clock::time_point started;     ///< When run_pipeline() began.
   Eigen::Vector3d origin = Eigen::Vector3d::Zero();  ///< World position of the local frame [m].
   std::size_t frames = 0;
