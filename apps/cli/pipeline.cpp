@@ -499,7 +499,11 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
     }
     const Clock::time_point start = Clock::now();
     const Eigen::Isometry3d T_local_base = frame.to_local(pose.T_world_base);
-    cloud_to_local(cloud, T_local_base * T_base_sensor, world);
+    // World-frame clouds: only the local frame's shift (the fixed base pose carries none).
+    cloud_to_local(
+        cloud,
+        world_frame ? frame.to_local(Eigen::Isometry3d::Identity()) : T_local_base * T_base_sensor,
+        world);
     for (const Eigen::Vector3f& p : world) {
       if (p.allFinite()) {
         points_lo = points_lo.cwiseMin(p.head<2>());

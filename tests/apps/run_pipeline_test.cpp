@@ -28,6 +28,7 @@
 #include "sha256.hpp"
 #include "sim/field_simulator.hpp"
 #include "support/temp_dir.hpp"
+#include "support/world_survey.hpp"
 #include "undergrowth/height_model.hpp"
 #include "undergrowth/io/height_model_file.hpp"
 
@@ -717,4 +718,161 @@ TEST_CASE("A warm start from a long run no longer dominates tiny_stubble",
   INFO("proposed ME: no warm start " << 1e3 * me_fresh << " mm, capped " << 1e3 * me_capped
                                      << " mm, uncapped " << 1e3 * me_uncapped << " mm");
   CHECK(std::abs(me_capped - me_fresh) < std::abs(me_uncapped - me_fresh) - 0.001);
+}
+
+// ---- World-frame clouds (sensor.frame world: a survey, no trajectory) ---------------------
+
+TEST_CASE("cloud_to_local applies the cloud's origin in double before float", "[pipeline][world]") {
+  // A LAS-style cloud: points relative to a georeferenced origin. Float cannot hold 5.4e6 m to
+  // better than 0.5 m, so the origin must be added and the local frame subtracted in double.
+  undergrowth::io::PointCloudData cloud;
+  cloud.origin = Eigen::Vector3d(500000.0, 5400000.0, 300.0);
+  cloud.points = {{0.123F, 0.456F, 0.789F}, {-1.5F, 2.25F, -0.001F}};
+  Eigen::Isometry3d T_local_sensor = Eigen::Isometry3d::Identity();
+  T_local_sensor.translation() = Eigen::Vector3d(-500000.0, -5400000.0, -300.0);
+  std::vector<Eigen::Vector3f> local;
+  cli::cloud_to_local(cloud, T_local_sensor, local);
+  REQUIRE(local.size() == 2);
+  for (std::size_t i = 0; i < 2; ++i) {
+    CHECK((local[i] - cloud.points[i]).cwiseAbs().maxCoeff() < 1e-6F);
+  }
+  // With a rotation: R (origin + p) + t, all in double.
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::AngleAxisd(0.5 * 3.14159265358979323846, Eigen::Vector3d::UnitZ()).matrix();
+  T.translation() = Eigen::Vector3d(5400000.0, -500000.0, -300.0);  // R * origin = (-5.4e6, 5e5)
+  cli::cloud_to_local(cloud, T, local);
+  CHECK(std::abs(local[0].x() - (-0.456F)) < 1e-5F);
+  CHECK(std::abs(local[0].y() - 0.123F) < 1e-5F);
+  CHECK(std::abs(local[0].z() - 0.789F) < 1e-5F);
+}
+
+namespace {
+
+cli::PipelineResult run_world(const fs::path& dir, const cli::PipelineOptions& base = {}) {
+  cli::PipelineOptions options = base;
+  options.params.grid.seed = 3;
+  return cli::run_pipeline(apps::Dataset::open(dir), options);
+}
+
+}  // namespace
+
+TEST_CASE("A world-frame survey runs on the prior model and recovers a tilted plane",
+          "[pipeline][world]") {
+  const undergrowth::test::TempDir tmp;
+  const undergrowth::test::WorldSurvey survey;  // 12 m x 10 m, 5 points per cell, 1 cm noise
+  for (const int parts : {1, 2}) {
+    DYNAMIC_SECTION("a survey in " << parts << " cloud file(s)") {
+      const fs::path dir = tmp / ("survey_" + std::to_string(parts));
+      survey.write(dir, parts);
+      const cli::PipelineResult r = run_world(dir);
+      INFO(warnings_of(r));
+      CHECK(r.world_frame);
+      CHECK(r.frames == static_cast<std::size_t>(parts));
+      CHECK(has_warning(r, cli::world_frame_warning("prior")));
+      CHECK(r.contact_samples == 0);
+      CHECK(r.warnings.size() == 1);  // nothing else is wrong with this survey
+      // The window is the raster: every point used but the few that "%.4f" rounded onto the
+      // raster's far edge (x = 1212 or y = 3410, outside it).
+      CHECK(r.points_used <= r.points);
+      CHECK(r.points_used + 10 > r.points);
+      CHECK(r.truth_cells_estimated == r.truth_cells);
+      CHECK(r.ground.geometry.origin.isApprox(survey.origin));
+      CHECK(r.ground.geometry.cols == survey.cols);
+      CHECK(r.ground.geometry.rows == survey.rows);
+      // The points' median z: the plane's height at the survey's centre, 100 + 0.3 + 0.1 m.
+      CHECK(std::abs(r.origin.z() - 100.4) < 0.02);
+      REQUIRE(r.metrics.count("proposed") == 1);
+      for (const auto& [name, e] : r.metrics) {
+        INFO(name << ": cells " << e.cells << ", ME " << 1e3 * e.mean_error << " mm, RMSE "
+                  << 1e3 * e.rmse << " mm");
+        CHECK(e.cells == r.metrics.at("proposed").cells);
+      }
+      const undergrowth::ErrorMetrics& m = r.metrics.at("proposed");
+      const undergrowth::ErrorMetrics& median = r.metrics.at("median");
+      INFO("proposed: cells " << m.cells << ", ME " << 1e3 * m.mean_error << " mm, RMSE "
+                              << 1e3 * m.rmse << " mm; median RMSE " << 1e3 * median.rmse);
+      CHECK(static_cast<double>(m.cells) > 0.95 * survey.cols * survey.rows);
+      // The data: 1 cm noise and ~5 points a cell give the per-cell median an error of about
+      // 1.25 * 10 / sqrt(5) = 5.6 mm.
+      CHECK(median.rmse < 0.008);
+      // The estimate rests on the prior model, whose mass lies above the ground (vegetation):
+      // it puts the ground below the bare points' centre, by ~15 mm measured (gcc 12 Release:
+      // ME -15.1 / -14.7 mm, RMSE 19.2 / 19.2 mm with 1 / 2 files). Bound: that bias plus
+      // twice the median's spread, and the sign of the bias.
+      CHECK(m.rmse < 0.025);
+      CHECK(m.mean_error < 0.0);
+      CHECK(m.mean_error > -0.025);
+    }
+  }
+}
+
+TEST_CASE("A world-frame survey without ground truth maps the points' box on the lattice",
+          "[pipeline][world]") {
+  const undergrowth::test::TempDir tmp;
+  undergrowth::test::WorldSurvey survey;
+  survey.origin = Eigen::Vector2d(1200.03, 3400.07);  // off the 0.1 m lattice
+  survey.write(tmp / "no_truth", 2, false);
+  const cli::PipelineResult r = run_world(tmp / "no_truth");
+  CHECK(r.metrics.empty());
+  // Snapped outwards: x from 1200.0, y from 3400.0 (the box's corner), 12.0x m -> 121 cells.
+  CHECK(r.ground.geometry.origin.isApprox(Eigen::Vector2d(1200.0, 3400.0), 1e-12));
+  CHECK(r.ground.geometry.cols == 121);
+  CHECK(r.ground.geometry.rows == 101);
+  CHECK(r.points_used == r.points);
+  CHECK(static_cast<double>(r.cells_estimated) > 0.95 * survey.cols * survey.rows);
+  CHECK(has_warning(r, cli::world_frame_warning("prior")));
+}
+
+TEST_CASE("A world-frame survey at a georeferenced origin gives the same metrics",
+          "[pipeline][world]") {
+  // The same points handed in as LAS readers return them: relative to an origin in double,
+  // once near (1200, 3400) and once shifted by (500 km, 5400 km, 300 m), truth shifted too.
+  const undergrowth::test::TempDir tmp;
+  const undergrowth::test::WorldSurvey survey;
+  const std::vector<Eigen::Vector3d> points = survey.points();
+  const auto run_at = [&](const Eigen::Vector3d& shift, const std::string& name) {
+    undergrowth::test::WorldSurvey shifted = survey;
+    shifted.origin += shift.head<2>();
+    shifted.base_height += shift.z();
+    const fs::path dir = tmp / name;
+    shifted.write(dir, 2);  // the files only give the frame count: read_cloud hands in clouds
+    cli::PipelineOptions options;
+    options.read_cloud = [&, shift](const apps::Dataset&, std::size_t k) {
+      undergrowth::io::PointCloudData cloud;
+      cloud.origin = Eigen::Vector3d(1200.0, 3400.0, 100.0) + shift;
+      for (std::size_t i = k; i < points.size(); i += 2) {
+        cloud.points.push_back((points[i] - Eigen::Vector3d(1200.0, 3400.0, 100.0)).cast<float>());
+      }
+      return cloud;
+    };
+    return run_world(dir, options);
+  };
+  const cli::PipelineResult a = run_at(Eigen::Vector3d::Zero(), "near");
+  const cli::PipelineResult b = run_at(Eigen::Vector3d(500000.0, 5400000.0, 300.0), "utm");
+  CHECK(b.ground.geometry.origin.isApprox(a.ground.geometry.origin + Eigen::Vector2d(5e5, 5.4e6)));
+  CHECK(b.origin.z() == Approx(a.origin.z() + 300.0).margin(1e-9));
+  for (const char* method : {"mean", "median", "minimum", "proposed"}) {
+    INFO(method);
+    const undergrowth::ErrorMetrics& ma = a.metrics.at(method);
+    const undergrowth::ErrorMetrics& mb = b.metrics.at(method);
+    CHECK(mb.cells == ma.cells);
+    CHECK(mb.rmse == Approx(ma.rmse).margin(1e-5));
+    CHECK(mb.mean_error == Approx(ma.mean_error).margin(1e-5));
+  }
+  CHECK(a.metrics.at("proposed").rmse < 0.025);
+}
+
+TEST_CASE("A world-frame survey larger than the estimator's window is an error",
+          "[pipeline][world]") {
+  const undergrowth::test::TempDir tmp;
+  const fs::path dir = tmp / "huge";
+  fs::create_directories(dir / "clouds");
+  // 10 km x 10 km at 0.1 m: 1e10 cells, beyond the 4e7 bound.
+  write_text(dir / "clouds" / "a.xyz", "0 0 0\n10000 10000 1\n");
+  write_text(dir / "dataset.yaml",
+             "format: undergrowth-dataset/1\nsensor:\n  type: points\n  frame: world\n");
+  CHECK_THROWS_WITH(run_world(dir), Catch::Contains("huge: the survey") &&
+                                        Catch::Contains("covers 10000 m x 10000 m") &&
+                                        Catch::Contains("more than the estimator's window") &&
+                                        Catch::Contains("lower the resolution"));
 }
