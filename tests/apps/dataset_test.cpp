@@ -808,3 +808,134 @@ TEST_CASE("JsonWriter writes valid JSON with null for non-finite numbers", "[dat
   CHECK_THROWS_AS(bad.end_array(), std::logic_error);
   CHECK_THROWS_AS(bad.str(), std::logic_error);
 }
+
+// ---- sensor.frame: world (clouds already in the world frame) -----------------------------
+
+namespace {
+
+const char* const kWorldYaml = R"(format: undergrowth-dataset/1
+sensor:
+  type: points
+  frame: world
+)";
+
+// A world-frame survey in two parts, without poses.txt or a vehicle.
+void make_world_dataset(const fs::path& dir, const std::string& yaml = kWorldYaml) {
+  write_text(dir / "dataset.yaml", yaml);
+  write_text(dir / "clouds" / "part_a.xyz", "500000.5 5400000.5 300\n");
+  write_text(dir / "clouds" / "part_b.xyz", "500001 5400001 301\n500002 5400002 302\n");
+}
+
+}  // namespace
+
+TEST_CASE("A world-frame dataset opens without poses.txt and without a vehicle", "[dataset]") {
+  TempDir tmp;
+  const fs::path dir = tmp / "survey";
+  make_world_dataset(dir);
+  const ua::Dataset dataset = ua::Dataset::open(dir);
+  CHECK(dataset.is_world_frame());
+  CHECK(dataset.num_frames() == 2);
+  CHECK(dataset.poses().empty());
+  CHECK(dataset.description().sensor.frame == "world");
+  CHECK(dataset.description().vehicle.wheels.empty());
+  CHECK(dataset.description().sensor.T_base_sensor.matrix().isIdentity(0.0));
+  CHECK(dataset.load_cloud(1).points.size() == 2);
+
+  // frame: sensor is the default and may be written out.
+  const fs::path sensor = tmp / "sensor";
+  make_valid_dataset(sensor);
+  CHECK_FALSE(ua::Dataset::open(sensor).is_world_frame());
+  std::string text = kValidYaml;
+  text.replace(text.find("  type: points\n"), 14, "  type: points\n  frame: sensor\n");
+  write_text(sensor / "dataset.yaml", text);
+  CHECK(ua::Dataset::open(sensor).description().sensor.frame == "sensor");
+
+  // A vehicle section and an identity T_base_sensor are accepted (and ignored by run).
+  const fs::path with_vehicle = tmp / "with_vehicle";
+  make_world_dataset(with_vehicle,
+                     std::string(kWorldYaml) +
+                         "  T_base_sensor: [1, 0, 0, 0,  0, 1, 0, 0,  0, 0, 1, 0,  0, 0, 0, 1]\n"
+                         "vehicle:\n  wheels: [[0, 0]]\n  wheel_width: 0.2\n  "
+                         "contact_length: 0.1\n");
+  CHECK(ua::Dataset::open(with_vehicle).description().vehicle.wheels.size() == 1);
+}
+
+TEST_CASE("dataset.yaml's sensor.frame rules name the file and the key", "[dataset]") {
+  TempDir tmp;
+  const fs::path dir = tmp / "survey";
+  const fs::path yaml = dir / "dataset.yaml";
+  const auto open = [&] {
+    (void)ua::Dataset::open(dir);
+  };
+  SECTION("an unknown frame") {
+    make_world_dataset(dir,
+                       "format: undergrowth-dataset/1\nsensor:\n  type: points\n  "
+                       "frame: map\n");
+    check_error(open, {yaml.string(), "sensor.frame", "'sensor'", "'world'", "got 'map'"});
+  }
+  SECTION("poses.txt with frame: world") {
+    make_world_dataset(dir);
+    write_text(dir / "poses.txt", "0 0 0 0 0 0 0 1\n1 0 0 0 0 0 0 1\n");
+    check_error(
+        open, {(dir / "poses.txt").string(), "sensor.frame: world", "already in the world frame"});
+  }
+  SECTION("a T_base_sensor other than the identity with frame: world") {
+    make_world_dataset(dir, std::string(kWorldYaml) +
+                                "  T_base_sensor: [1, 0, 0, 0.5,  0, 1, "
+                                "0, 0,  0, 0, 1, 0,  0, 0, 0, 1]\n");
+    check_error(open, {yaml.string(), "sensor.T_base_sensor", "identity", "frame: world"});
+  }
+  SECTION("type stereo with frame: world") {
+    make_world_dataset(dir,
+                       "format: undergrowth-dataset/1\nsensor:\n  type: stereo\n  frame: "
+                       "world\n");
+    check_error(open, {yaml.string(), "sensor.type", "'points' with frame: world", "'stereo'"});
+  }
+  SECTION("a vehicle section with a typo is still an error") {
+    make_world_dataset(dir, std::string(kWorldYaml) +
+                                "vehicle:\n  wheels: [[0, 0]]\n  "
+                                "wheel_widht: 0.2\n");
+    check_error(open, {yaml.string(), "wheel_widht"});
+  }
+  SECTION("frame: sensor still needs a vehicle and poses.txt") {
+    make_world_dataset(dir,
+                       "format: undergrowth-dataset/1\nsensor:\n  type: points\n  frame: "
+                       "sensor\n  T_base_sensor: [1, 0, 0, 0,  0, 1, 0, 0,  0, 0, 1, 0,  0, "
+                       "0, 0, 1]\n");
+    check_error(open, {yaml.string(), "vehicle", "missing"});
+  }
+}
+
+TEST_CASE("A world-frame description round-trips, and DatasetWriter writes one", "[dataset]") {
+  TempDir tmp;
+  ua::DatasetDescription d;
+  d.sensor.frame = ua::kWorldFrame;
+  ua::write_dataset_yaml(tmp / "dataset.yaml", d);
+  const ua::DatasetDescription back = ua::read_dataset_yaml(tmp / "dataset.yaml");
+  CHECK(back.sensor.frame == "world");
+  CHECK(back.vehicle.wheels.empty());
+  CHECK(read_text(tmp / "dataset.yaml").find("T_base_sensor: [") == std::string::npos);
+
+  ua::DatasetDescription bad = d;
+  bad.sensor.T_base_sensor.translation().x() = 1.0;
+  CHECK_THROWS_AS(ua::write_dataset_yaml(tmp / "bad.yaml", bad), std::invalid_argument);
+  bad = d;
+  bad.sensor.frame = "map";
+  CHECK_THROWS_AS(ua::write_dataset_yaml(tmp / "bad.yaml", bad), std::invalid_argument);
+
+  ua::DatasetWriter writer(tmp / "written", d);
+  CHECK_THROWS_AS(writer.add_cloud_frame(ua::TimedPose{}, {}), std::logic_error);
+  writer.add_world_cloud({{1.0F, 2.0F, 3.0F}});
+  writer.add_world_cloud({{4.0F, 5.0F, 6.0F}, {7.0F, 8.0F, 9.0F}});
+  writer.finish();
+  CHECK_FALSE(fs::exists(tmp / "written" / "poses.txt"));
+  const ua::Dataset dataset = ua::Dataset::open(tmp / "written");
+  CHECK(dataset.is_world_frame());
+  REQUIRE(dataset.num_frames() == 2);
+  CHECK(dataset.load_cloud(1).points[1] == Eigen::Vector3f(7.0F, 8.0F, 9.0F));
+
+  ua::DatasetDescription sensor_frame;
+  sensor_frame.vehicle.wheels = {{0.0, 0.0}};
+  ua::DatasetWriter sensor_writer(tmp / "sensor_written", sensor_frame);
+  CHECK_THROWS_AS(sensor_writer.add_world_cloud({}), std::logic_error);
+}
