@@ -313,6 +313,40 @@ undergrowth_cli_test(run_into_an_old_folder_removes_its_outputs 0
 set_tests_properties(cli.run_into_an_old_folder_removes_its_outputs PROPERTIES
   FIXTURES_REQUIRED run_into_old)
 
+# World-frame clouds (sensor.frame world, no poses.txt): a survey of a tilted plane with 1 cm
+# noise (tests/support/world_survey.hpp) in one and in two .xyz files, with the plane as truth.
+# The map rests on the prior model, which sits ~15 mm below bare points (RMSE 19 mm measured,
+# the per-cell median's 5.7 mm): RMSE < 25 mm. Georeferenced origins need a reader that returns
+# one (float .xyz/.ply cannot hold 5.4e6 m); run_pipeline_test covers them with such clouds.
+add_executable(make_world_survey apps/make_world_survey.cpp)
+target_include_directories(make_world_survey PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
+target_link_libraries(make_world_survey PRIVATE undergrowth_dataset)
+undergrowth_target_defaults(make_world_survey)
+set(world_dir "${cli_dir}/world_survey")
+add_test(NAME cli.run_world_setup COMMAND make_world_survey "${world_dir}")
+set_tests_properties(cli.run_world_setup PROPERTIES FIXTURES_SETUP world_survey)
+foreach(parts one two)
+  undergrowth_cli_test(run_world_frame_survey_in_${parts}_files 0
+    ARGS run "${world_dir}/${parts}" --out "${world_dir}/${parts}_out" --seed 3
+    STDERR "undergrowth: warning: clouds in the world frame: no trajectory, the height model is the prior model \\(no wheel contact\\)"
+    STDOUT "proposed +-[0-9]+\\.[0-9] +(1?[0-9]|2[0-4])\\.[0-9] "
+    FILES "${world_dir}/${parts}_out/metrics.json" "${world_dir}/${parts}_out/ground.tif"
+          "${world_dir}/${parts}_out/ground.yaml" "${world_dir}/${parts}_out/summary.json")
+  set_tests_properties(cli.run_world_frame_survey_in_${parts}_files PROPERTIES
+    FIXTURES_REQUIRED world_survey)
+endforeach()
+# A world-frame dataset with a trajectory is contradictory: exit 1, naming poses.txt.
+set(world_poses "${cli_dir}/world_with_poses")
+file(REMOVE_RECURSE "${world_poses}")
+file(WRITE "${world_poses}/dataset.yaml"
+     "format: undergrowth-dataset/1\nsensor:\n  type: points\n  frame: world\n")
+file(WRITE "${world_poses}/clouds/a.xyz" "0 0 0\n1 1 0\n")
+file(WRITE "${world_poses}/poses.txt" "0 0 0 0 0 0 0 1\n")
+undergrowth_cli_test(run_rejects_poses_for_world_frame_clouds 1
+  ARGS run "${world_poses}" --out "${world_poses}_out"
+  STDERR "poses\\.txt: present, but dataset\\.yaml says sensor\\.frame: world"
+  ABSENT "${world_poses}_out/ground.tif")
+
 # The `run` pipeline at library level (georeferenced and off-lattice copies of tiny_stubble,
 # the run's warnings, summary.json, the output folder): the CLI's pipeline sources compiled in.
 find_package(fmt 9 REQUIRED)
