@@ -876,3 +876,29 @@ TEST_CASE("A world-frame survey larger than the estimator's window is an error",
                                         Catch::Contains("more than the estimator's window") &&
                                         Catch::Contains("lower the resolution"));
 }
+
+TEST_CASE("Sensor-frame clouds with an origin give the same run as without", "[pipeline][world]") {
+  // tiny_stubble's clouds handed in relative to an origin (in the sensor frame), as a LAS reader
+  // returns them: the run must add it back before the sensor's pose (ignoring it moves every
+  // point by it, 12 m ahead here, and the metrics with them).
+  const cli::PipelineResult plain = run_on(kTiny);
+  cli::PipelineOptions options;
+  options.params.grid.seed = 3;
+  const Eigen::Vector3d origin(12.0, -3.0, 0.5);
+  options.read_cloud = [&](const apps::Dataset& dataset, std::size_t k) {
+    undergrowth::io::PointCloudData cloud = dataset.load_cloud(k);
+    cloud.origin = origin;
+    for (Eigen::Vector3f& p : cloud.points) p = (p.cast<double>() - origin).cast<float>();
+    return cloud;
+  };
+  const cli::PipelineResult shifted = cli::run_pipeline(apps::Dataset::open(kTiny), options);
+  CHECK(shifted.points_used == plain.points_used);
+  for (const char* method : {"median", "proposed"}) {
+    INFO(method);
+    const undergrowth::ErrorMetrics& a = plain.metrics.at(method);
+    const undergrowth::ErrorMetrics& b = shifted.metrics.at(method);
+    CHECK(b.cells == a.cells);
+    CHECK(b.rmse == Approx(a.rmse).margin(2e-4));
+    CHECK(b.mean_error == Approx(a.mean_error).margin(2e-4));
+  }
+}
