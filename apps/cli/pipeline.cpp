@@ -99,20 +99,21 @@ GridGeometry windows_union(const std::vector<apps::TimedPose>& poses,
 /// What the first pass over a world-frame dataset's clouds found.
 struct Survey {
   Eigen::Vector2d lo = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity());
-  Eigen::Vector2d hi = -lo;                       ///< Box of the finite points, world x, y [m].
-  std::size_t finite = 0;                         ///< Finite points.
-  double median_z = 0.0;                          ///< Median of their world z, to kSurveyZBin [m].
+  Eigen::Vector2d hi = -lo;  ///< Box of the finite points, world x, y [m].
+  std::size_t finite = 0;    ///< Finite points.
+  double median_z = 0.0;     ///< Median of their world z, to z_bin [m].
+  double z_bin = 0.01;       ///< Resolution of median_z [m]: 1 cm, coarser for huge z ranges.
   std::map<std::size_t, std::string> unreadable;  ///< Frame -> error (--skip-bad-frames).
 };
 
-constexpr double kSurveyZBin = 0.01;  // [m] the median's histogram bin
-
 /// Reads every cloud once (one in memory at a time): the box of the finite points and the median
-/// of their z, from a sparse 1 cm histogram (bounded by the z range, not the point count).
+/// of their z, from a sparse histogram of 1 cm bins, merged pairwise (bins twice as wide)
+/// whenever it holds more than kMaxZBins bins, so its memory stays bounded whatever the data.
 template <typename ReadCloud>
 Survey survey_clouds(const apps::Dataset& dataset, const ReadCloud& read_cloud, bool skip_bad) {
   Survey survey;
-  std::map<double, std::size_t> z_bins;  // floor(z / kSurveyZBin) -> points
+  constexpr std::size_t kMaxZBins = 65536;
+  std::map<double, std::size_t> z_bins;  // floor(z / z_bin) -> points
   for (std::size_t k = 0; k < dataset.num_frames(); ++k) {
     io::PointCloudData cloud;
     try {
@@ -127,15 +128,21 @@ Survey survey_clouds(const apps::Dataset& dataset, const ReadCloud& read_cloud, 
       if (!w.allFinite()) continue;
       survey.lo = survey.lo.cwiseMin(w.head<2>());
       survey.hi = survey.hi.cwiseMax(w.head<2>());
-      ++z_bins[std::floor(w.z() / kSurveyZBin)];
+      ++z_bins[std::floor(w.z() / survey.z_bin)];
       ++survey.finite;
+      if (z_bins.size() > kMaxZBins) {
+        std::map<double, std::size_t> merged;
+        for (const auto& [bin, count] : z_bins) merged[std::floor(bin / 2.0)] += count;
+        z_bins.swap(merged);
+        survey.z_bin *= 2.0;
+      }
     }
   }
   std::size_t seen = 0;
   for (const auto& [bin, count] : z_bins) {
     seen += count;
     if (2 * seen >= survey.finite) {
-      survey.median_z = (bin + 0.5) * kSurveyZBin;
+      survey.median_z = (bin + 0.5) * survey.z_bin;
       break;
     }
   }

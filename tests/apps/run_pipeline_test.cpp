@@ -902,3 +902,24 @@ TEST_CASE("Sensor-frame clouds with an origin give the same run as without", "[p
     CHECK(b.mean_error == Approx(a.mean_error).margin(2e-4));
   }
 }
+
+TEST_CASE("A world-frame survey's median height holds over a huge z range", "[pipeline][world]") {
+  // 70,000 points 1 cm apart in z (0 to 700 m) over 1 m x 1 m: more distinct 1 cm bins than the
+  // survey's histogram keeps, so it merges them; the median is still 350 m (to 2 cm).
+  const undergrowth::test::TempDir tmp;
+  const fs::path dir = tmp / "tower";
+  fs::create_directories(dir / "clouds");
+  std::string xyz;
+  for (int i = 0; i < 70000; ++i) {
+    xyz += std::to_string(0.05 + 0.1 * (i % 10)) + " " +
+           std::to_string(0.05 + 0.1 * (i / 10 % 10)) + " " + std::to_string(0.01 * i + 0.005) +
+           "\n";
+  }
+  write_text(dir / "clouds" / "a.xyz", xyz);
+  write_text(dir / "dataset.yaml",
+             "format: undergrowth-dataset/1\nsensor:\n  type: points\n  frame: world\n");
+  const cli::PipelineResult r = run_world(dir);
+  CHECK(std::abs(r.origin.z() - 350.0) < 0.02);
+  CHECK(r.ground.geometry.cols == 10);
+  CHECK(r.ground.geometry.rows == 10);
+}
