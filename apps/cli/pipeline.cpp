@@ -278,8 +278,10 @@ void add_warnings(PipelineResult& r, const EstimatorParams& params, double conta
     if (outside > kWarnOutsideWindow) {
       r.warnings.push_back(fmt::format(
           "{} of the {} points fell outside the estimator's window (more than {}) and were not "
-          "used: check T_base_sensor and the poses, or the window size",
-          percent(outside), r.points_read, percent(kWarnOutsideWindow)));
+          "used: {}",
+          percent(outside), r.points_read, percent(kWarnOutsideWindow),
+          r.world_frame ? "the clouds reach far beyond the ground truth's raster (the window)"
+                        : "check T_base_sensor and the poses, or the window size"));
     }
     const double non_finite = static_cast<double>(r.points_non_finite) / read;
     if (non_finite > kWarnNonFinite) {

@@ -904,22 +904,26 @@ TEST_CASE("Sensor-frame clouds with an origin give the same run as without", "[p
 }
 
 TEST_CASE("A world-frame survey's median height holds over a huge z range", "[pipeline][world]") {
-  // 70,000 points 1 cm apart in z (0 to 700 m) over 1 m x 1 m: more distinct 1 cm bins than the
-  // survey's histogram keeps, so it merges them; the median is still 350 m (to 2 cm).
+  // 70,000 points 1 cm apart in z (0 to 700 m): more distinct 1 cm bins than the survey's
+  // histogram keeps, so it merges them; the median is still 350 m (to 2 cm). They stand beside
+  // a one-cell ground truth (which gets 10 points), so the estimator's window stays small.
   const undergrowth::test::TempDir tmp;
   const fs::path dir = tmp / "tower";
   fs::create_directories(dir / "clouds");
   std::string xyz;
-  for (int i = 0; i < 70000; ++i) {
-    xyz += std::to_string(0.05 + 0.1 * (i % 10)) + " " +
-           std::to_string(0.05 + 0.1 * (i / 10 % 10)) + " " + std::to_string(0.01 * i + 0.005) +
-           "\n";
-  }
+  for (int i = 0; i < 70000; ++i) xyz += "5.05 0.05 " + std::to_string(0.01 * i + 0.005) + "\n";
+  for (int i = 0; i < 10; ++i) xyz += "0.05 0.05 350\n";
   write_text(dir / "clouds" / "a.xyz", xyz);
+  GridGeometry g;
+  g.resolution = 0.1;
+  g.cols = g.rows = 1;
+  apps::write_raster_tif(dir / "ground_truth.tif", Grid<float>(g, 350.0F));
   write_text(dir / "dataset.yaml",
-             "format: undergrowth-dataset/1\nsensor:\n  type: points\n  frame: world\n");
+             "format: undergrowth-dataset/1\nsensor:\n  type: points\n  frame: world\n"
+             "ground_truth:\n  file: ground_truth.tif\n  origin: [0, 0]\n  resolution: 0.1\n");
   const cli::PipelineResult r = run_world(dir);
   CHECK(std::abs(r.origin.z() - 350.0) < 0.02);
-  CHECK(r.ground.geometry.cols == 10);
-  CHECK(r.ground.geometry.rows == 10);
+  CHECK(r.points_used == 10);
+  CHECK(r.points_outside_window == 70000);
+  CHECK(has_warning(r, "the clouds reach far beyond the ground truth's raster"));
 }
