@@ -205,7 +205,19 @@ TEST_CASE("validate() enforces every documented range and names the field", "[co
     check_ranges<ug::ModelBuilderParams>();
   }
   SECTION("grid") {
-    check_ranges<ug::GroundGridParams>();
+    // Radii above 16 cells need bound_quantile 0 (the robust lows are order statistics over
+    // (2 r + 1)^2 cells): the cross-field rule is checked below.
+    check_ranges<ug::GroundGridParams>({"bound_radius", "bridge_radius"});
+    ug::GroundGridParams p;
+    p.bridge_radius = ug::GroundGridParams::kMaxRobustRadius;
+    p.bound_radius = ug::GroundGridParams::kMaxRobustRadius;
+    CHECK(validate_error(p).empty());
+    p.bridge_radius = 17;
+    CHECK(validate_error(p).find("bound_quantile") != std::string::npos);
+    p.bound_quantile = 0.0;
+    p.bridge_radius = 1000;
+    p.bound_radius = 1000;
+    CHECK(validate_error(p).empty());
   }
   SECTION("top level") {
     check_ranges<ug::EstimatorParams>();
