@@ -166,6 +166,10 @@ class CellHistograms {
 
   /// update_dirty() for one slot; `bins` is the participant's scratch.
   void update_summaries(std::uint32_t s, std::vector<detail::BinCount>& bins);
+  /// detail::cell_low_bin() of slot s's entries: one pass over them, then a walk up the bin
+  /// index from its base, which is a few bins below the cell's lowest (only entries outside the
+  /// index span are sorted). `bins` is scratch.
+  [[nodiscard]] std::int32_t low_bin_of(std::size_t s, std::vector<detail::BinCount>& bins) const;
 
   void mark_dirty(std::size_t s, std::vector<std::uint32_t>& dirty) {
     if (dirty_flag_[s] == 0U) {
@@ -472,10 +476,52 @@ inline void CellHistograms::update_summaries(std::uint32_t s, std::vector<detail
   factor_[s] = entries.empty() ? 0.0 : data_weight(weighting_, total_[s], tempering_count_);
   if (!low_bin_.empty()) {
     bins.clear();
-    for (const detail::HistogramEntry& e : entries) bins.push_back({e.bin, e.count});
-    low_bin_[s] = detail::cell_low_bin(bins.data(), bins.data() + bins.size(), low_quantile_);
+    low_bin_[s] = low_bin_of(s, bins);
   }
   dirty_flag_[s] = 0U;
+}
+
+inline std::int32_t CellHistograms::low_bin_of(std::size_t s,
+                                               std::vector<detail::BinCount>& bins) const {
+  const std::vector<detail::HistogramEntry>& entries = hist_[s];
+  const BinIndex& x = index_[s];
+  bins.clear();
+  if (entries.empty()) return kEmptyMin;
+  if (x.pos.empty()) {
+    for (const detail::HistogramEntry& e : entries) bins.push_back({e.bin, e.count});
+    return detail::cell_low_bin(bins.data(), bins.data() + bins.size(), low_quantile_);
+  }
+  const std::int64_t span_end =
+      static_cast<std::int64_t>(x.base) + static_cast<std::int64_t>(x.pos.size());
+  double n = 0.0;
+  for (const detail::HistogramEntry& e : entries) {
+    n += e.count;
+    if (e.bin < x.base || e.bin >= span_end) bins.push_back({e.bin, e.count});
+  }
+  const double skip = std::max(low_quantile_ * n, 1.0);
+  std::sort(bins.begin(), bins.end(),
+            [](const detail::BinCount& a, const detail::BinCount& b) { return a.bin < b.bin; });
+  double below = 0.0;
+  std::size_t k = 0;
+  const auto take_outside = [&] {  // adds the next outside bin; true when it qualifies
+    const std::int32_t bin = bins[k].bin;
+    for (; k < bins.size() && bins[k].bin == bin; ++k) below += bins[k].count;
+    return below > skip;
+  };
+  while (k < bins.size() && bins[k].bin < x.base) {
+    const std::int32_t bin = bins[k].bin;
+    if (take_outside()) return bin;
+  }
+  for (std::size_t j = 0; j < x.pos.size(); ++j) {
+    if (x.pos[j] == kNoEntry) continue;
+    below += entries[x.pos[j]].count;
+    if (below > skip) return static_cast<std::int32_t>(x.base + static_cast<std::int64_t>(j));
+  }
+  while (k < bins.size()) {
+    const std::int32_t bin = bins[k].bin;
+    if (take_outside()) return bin;
+  }
+  return max_bin_[s];  // no bin qualifies (n = 1): the highest
 }
 
 inline const std::vector<std::uint32_t>& CellHistograms::update_dirty(const RollingWindow& window,

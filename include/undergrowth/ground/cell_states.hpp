@@ -148,7 +148,7 @@ class CellStates {
   }
   /// Robust bounds: the low bin of every cell of q into robust_low_ (local order), from the
   /// cells with data within bound_radius for a cell with data, within bridge_radius for one
-  /// without (INT32_MAX when there are none).
+  /// without (INT32_MAX when there are none). Needs min_b_ over q.
   void robust_lows(const LocalRect& q,
                    const CellHistograms& hist,
                    const RollingWindow& window,
@@ -320,14 +320,14 @@ inline void CellStates::refresh_region(const LocalRect& q,
   };
   const auto ra = static_cast<std::size_t>(params_.bound_radius);
   const auto rb = static_cast<std::size_t>(params_.bridge_radius);
+  filter(local_min_, rb, kMax, min_op, min_b_);  // also tells which cells have data nearby
+  filter(local_max_, ra, kMin, max_op, max_a_);
+  filter(local_max_, rb, kMin, max_op, max_b_);
   if (robust_) {
-    robust_lows(q, hist, window, workers);  // min_b_ still tells which cells have data nearby
+    robust_lows(q, hist, window, workers);
   } else {
     filter(local_min_, ra, kMax, min_op, min_a_);
   }
-  filter(local_max_, ra, kMin, max_op, max_a_);
-  filter(local_min_, rb, kMax, min_op, min_b_);
-  filter(local_max_, rb, kMin, max_op, max_b_);
 
   workers.for_ranges(q.r1 - q.r0, [&](std::size_t b, std::size_t e, int t) {
     std::vector<std::uint32_t>& list = scratch_[static_cast<std::size_t>(t)].list;
@@ -430,6 +430,10 @@ inline void CellStates::robust_lows(const LocalRect& q,
     for (std::size_t r = q.r0 + b; r < q.r0 + e; ++r) {
       for (std::size_t c = q.c0; c < q.c1; ++c) {
         const bool own = !hist.empty(window.row_slot_base(r) + window.col_slot_offset(c));
+        if (!own && min_b_[r * cols + c] == kMax) {  // no data within bridge_radius: unknown
+          robust_low_[r * cols + c] = kMax;
+          continue;
+        }
         const auto radius =
             static_cast<std::size_t>(own ? params_.bound_radius : params_.bridge_radius);
         lows.clear();
