@@ -11,6 +11,7 @@ add_executable(undergrowth_cli
   main.cpp
   config_command.cpp
   output_folder.cpp
+  memory_estimate.cpp
   pipeline.cpp
   run_command.cpp
   run_summary.cpp

@@ -22,6 +22,7 @@
 #include "dataset/image_file.hpp"
 #include "dataset/json_writer.hpp"
 #include "dataset/raster.hpp"
+#include "memory_estimate.hpp"
 #include "render/render.hpp"
 #include "run_summary.hpp"
 #include "undergrowth/io/height_model_file.hpp"
@@ -441,6 +442,23 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
         frame.origin + Eigen::Vector3d(out_local.origin.x() + res * (cols / 2 + 0.5),
                                        out_local.origin.y() + res * (rows / 2 + 0.5),
                                        survey.median_z - frame.origin.z());
+  }
+
+  // Before the big allocations (and, but for a world-frame survey's first pass, before any
+  // frame is read): do the window and the output rasters fit in the memory available?
+  if (const std::optional<std::uint64_t> available =
+          options.memory_available ? options.memory_available : memory_available()) {
+    const int pixels_per_cell =
+        std::min(render::MapStyle{}.pixels_per_cell,
+                 render::fit_pixels_per_cell(out_local, 4800));  // ground.png
+    const std::string output_what =
+        result.truth ? "the ground truth's raster: crop it, or coarsen its resolution"
+        : world_frame
+            ? "the survey's box at grid.resolution: raise grid.resolution"
+            : "the area the drive covers at grid.resolution: raise grid.resolution or add "
+              "a ground truth raster";
+    check_run_memory(estimate_run_memory(params.grid, out_local, pixels_per_cell), *available,
+                     dataset.root().string(), output_what);
   }
 
   PaintedMaps painted{make_unknown_grid<float>(out_local), make_unknown_grid<float>(out_local),

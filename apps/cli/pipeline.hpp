@@ -27,6 +27,7 @@
 
 #include <chrono>
 #include <cstddef>
+#include <cstdint>
 #include <filesystem>
 #include <functional>
 #include <map>
@@ -60,6 +61,10 @@ struct PipelineOptions {
   /// Reads frame k's cloud of a points dataset; empty: apps::Dataset::load_cloud (tests hand in
   /// clouds with an origin, as a LAS reader returns them).
   std::function<io::PointCloudData(const apps::Dataset&, std::size_t)> read_cloud;
+  /// Bytes of memory the run may use (memory_estimate.hpp checks the window and the output
+  /// rasters against it before they are allocated); empty: MemAvailable from /proc/meminfo, and no
+  /// check when that cannot be read. Tests set it to force the check.
+  std::optional<std::uint64_t> memory_available;
 };
 
 /// `out` = T_local_sensor * (cloud.origin + p) for every point p of `cloud`, in double, then cast

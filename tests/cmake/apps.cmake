@@ -372,3 +372,31 @@ if(UNDERGROWTH_INSTALL)
             -- "${CMAKE_COMMAND}" --install "${PROJECT_BINARY_DIR}" --prefix "${doc_prefix}")
   set_tests_properties(package.installs_the_docs PROPERTIES FIXTURES_REQUIRED install_docs)
 endif()
+
+# Memory checks and LAS clouds in dataset folders: the memory estimate (apps/cli/memory_estimate)
+# and the pipeline on .las copies of tiny_stubble and of a world-frame survey, in the pipeline
+# test's executable (which compiles the CLI's pipeline sources).
+target_sources(run_pipeline_test PRIVATE apps/memory_estimate_test.cpp apps/las_dataset_test.cpp
+               "${cli_src}/memory_estimate.cpp")
+# `run` on .las frames (tests/support/las_writer.hpp): a truncated frame and a .laz frame each
+# stop the run with exit 1 and one message that starts with the frame's path.
+add_executable(make_las_datasets apps/make_las_datasets.cpp)
+target_include_directories(make_las_datasets PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
+target_link_libraries(make_las_datasets PRIVATE undergrowth::io)
+undergrowth_target_defaults(make_las_datasets)
+set(las_dir "${cli_dir}/las")
+add_test(NAME cli.run_las_setup COMMAND make_las_datasets "${tiny}" "${las_dir}")
+set_tests_properties(cli.run_las_setup PROPERTIES FIXTURES_SETUP las_datasets)
+undergrowth_cli_test(run_reads_las_frames 0
+  ARGS run "${las_dir}/tiny_las" --out "${las_dir}/tiny_las_out" --seed 3
+  STDOUT "run: 20 frames \\(0 skipped\\).*proposed" FILES "${las_dir}/tiny_las_out/summary.json")
+undergrowth_cli_test(run_stops_on_a_truncated_las_frame 1
+  ARGS run "${las_dir}/truncated" --out "${las_dir}/truncated_out"
+  STDERR "^undergrowth: error: [^\n]*truncated/clouds/000002\\.las: [^\n]*\n$"
+  ABSENT "${las_dir}/truncated_out/summary.json")
+undergrowth_cli_test(run_rejects_a_laz_frame 1
+  ARGS run "${las_dir}/laz" --out "${las_dir}/laz_out"
+  STDERR "^undergrowth: error: [^\n]*laz/clouds/000002\\.laz: compressed LAS \\(LAZ\\) is not supported[^\n]*\n$"
+  ABSENT "${las_dir}/laz_out/summary.json")
+set_tests_properties(cli.run_reads_las_frames cli.run_stops_on_a_truncated_las_frame
+                     cli.run_rejects_a_laz_frame PROPERTIES FIXTURES_REQUIRED las_datasets)

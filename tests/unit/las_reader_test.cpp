@@ -18,11 +18,14 @@
 #include <Eigen/Core>
 #include <catch2/catch.hpp>
 
+#include "support/las_writer.hpp"
 #include "support/temp_dir.hpp"
 #include "undergrowth/io/point_file.hpp"
 
 namespace fs = std::filesystem;
 using undergrowth::io::PointCloudData;
+using undergrowth::test::LasFile;
+using namespace undergrowth::test::las_field;  // header field offsets, kRecordBytes
 
 namespace {
 
@@ -44,89 +47,6 @@ void poke(std::string& bytes, std::size_t at, T value) {
   REQUIRE(at + sizeof(T) <= bytes.size());
   std::memcpy(&bytes[at], &value, sizeof(T));
 }
-
-// Header field offsets (ASPRS LAS 1.4 public header block).
-constexpr std::size_t kVersionMajor = 24, kVersionMinor = 25, kHeaderSize = 94,
-                      kOffsetToPoints = 96, kFormat = 104, kRecordLength = 105, kLegacyCount = 107,
-                      kScale = 131, kOffset = 155, kMax = 179, kMin = 187, kWaveform = 227,
-                      kEvlr = 235, kCount64 = 247;
-constexpr std::array<std::size_t, 11> kRecordBytes = {20, 28, 26, 34, 57, 63, 30, 36, 38, 59, 67};
-
-// A LAS file to write: the int32 records are the points quantised to `scale` around `offset`.
-struct LasFile {
-  unsigned minor = 2;
-  unsigned format = 0;
-  std::size_t record_length = 0;  // 0: the format's minimum
-  std::size_t vlr_bytes = 0;      // opaque bytes between the header and the points
-  bool legacy_count = true;       // LAS 1.4: also write the 32-bit count (else 0)
-  Eigen::Vector3d scale = Eigen::Vector3d::Constant(0.001);
-  Eigen::Vector3d offset = Eigen::Vector3d::Zero();
-  std::vector<Eigen::Vector3d> points;
-
-  [[nodiscard]] std::size_t header_bytes() const {
-    return minor <= 2 ? 227 : minor == 3 ? 235 : 375;
-  }
-  [[nodiscard]] std::size_t stride() const {
-    return record_length != 0 ? record_length : kRecordBytes[format];
-  }
-  [[nodiscard]] std::array<std::int32_t, 3> raw(const Eigen::Vector3d& p) const {
-    std::array<std::int32_t, 3> r{};
-    for (int k = 0; k < 3; ++k) {
-      r[k] = static_cast<std::int32_t>(std::llround((p[k] - offset[k]) / scale[k]));
-    }
-    return r;
-  }
-  // The double value a record stands for: offset + scale * raw.
-  [[nodiscard]] Eigen::Vector3d stored(const Eigen::Vector3d& p) const {
-    const std::array<std::int32_t, 3> r = raw(p);
-    Eigen::Vector3d s;
-    for (int k = 0; k < 3; ++k) s[k] = offset[k] + scale[k] * static_cast<double>(r[k]);
-    return s;
-  }
-  [[nodiscard]] Eigen::Vector3d min_bound() const {
-    Eigen::Vector3d m = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
-    for (const auto& p : points) m = m.cwiseMin(stored(p));
-    return m;
-  }
-  [[nodiscard]] Eigen::Vector3d max_bound() const {
-    Eigen::Vector3d m = Eigen::Vector3d::Constant(-std::numeric_limits<double>::infinity());
-    for (const auto& p : points) m = m.cwiseMax(stored(p));
-    return m;
-  }
-
-  [[nodiscard]] std::string bytes() const {
-    const std::size_t header = header_bytes();
-    std::string out(header + vlr_bytes, '\0');
-    std::memcpy(out.data(), "LASF", 4);
-    out[kVersionMajor] = 1;
-    out[kVersionMinor] = static_cast<char>(minor);
-    std::memcpy(&out[26], "undergrowth test", 16);
-    poke<std::uint16_t>(out, kHeaderSize, static_cast<std::uint16_t>(header));
-    poke<std::uint32_t>(out, kOffsetToPoints, static_cast<std::uint32_t>(header + vlr_bytes));
-    out[kFormat] = static_cast<char>(format);
-    poke<std::uint16_t>(out, kRecordLength, static_cast<std::uint16_t>(stride()));
-    const auto n = static_cast<std::uint32_t>(points.size());
-    poke<std::uint32_t>(out, kLegacyCount, minor < 4 || legacy_count ? n : 0U);
-    if (minor >= 4) poke<std::uint64_t>(out, kCount64, points.size());
-    const Eigen::Vector3d lo = min_bound(), hi = max_bound();
-    for (int k = 0; k < 3; ++k) {
-      poke<double>(out, kScale + 8 * k, scale[k]);
-      poke<double>(out, kOffset + 8 * k, offset[k]);
-      poke<double>(out, kMax + 16 * k, points.empty() ? 0.0 : hi[k]);
-      poke<double>(out, kMin + 16 * k, points.empty() ? 0.0 : lo[k]);
-    }
-    for (std::size_t i = 0; i < vlr_bytes; ++i) out[header + i] = static_cast<char>(0x5A);
-    for (std::size_t i = 0; i < points.size(); ++i) {
-      // The other fields (intensity, returns, GPS time, colour, ...) and extra bytes: a pattern
-      // the reader must skip.
-      std::string record(stride(), static_cast<char>(0xA0 + (i % 16)));
-      const std::array<std::int32_t, 3> r = raw(points[i]);
-      std::memcpy(record.data(), r.data(), 12);
-      out += record;
-    }
-    return out;
-  }
-};
 
 // UTM-sized points (zone 32N-like: x ~ 5e5 m, y ~ 5.4e6 m, z ~ 300 m) over a 200 m field.
 std::vector<Eigen::Vector3d> utm_points(std::size_t n, unsigned seed) {
