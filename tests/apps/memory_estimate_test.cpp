@@ -34,6 +34,18 @@ namespace {
 
 const fs::path kTiny = "data/tiny_stubble";
 
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kAddressSanitizer = true;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+constexpr bool kAddressSanitizer = true;
+#else
+constexpr bool kAddressSanitizer = false;
+#endif
+#else
+constexpr bool kAddressSanitizer = false;
+#endif
+
 std::string read_text(const fs::path& file) {
   std::ifstream in(file, std::ios::binary);
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
@@ -204,8 +216,11 @@ TEST_CASE("A 2000 x 2000-cell truth gives a ground.png within 4800 px, in the es
   // The estimate the run checks: the default window and the 2000 x 2000 raster at 2 px a cell.
   const cli::MemoryEstimate e = cli::estimate_run_memory(options.params.grid, g, 2);
   // Peak resident memory of the run and its outputs, from a reset high-water mark (Linux 4.0+).
-  const bool peak_reset = static_cast<bool>(std::ofstream("/proc/self/clear_refs") << "5");
+  std::ofstream reset("/proc/self/clear_refs");
+  reset << "5" << std::flush;
   const double rss_before = status_bytes("VmRSS");
+  const bool peak_reset = reset.good() && rss_before > 0.0 &&
+                          status_bytes("VmHWM") < 1.05 * rss_before + 4e6;  // it did reset
   const cli::PipelineResult r = cli::run_pipeline(apps::Dataset::open(dir), options);
   const fs::path out = tmp / "out";
   cli::write_run_outputs(out, r);
@@ -220,9 +235,12 @@ TEST_CASE("A 2000 x 2000-cell truth gives a ground.png within 4800 px, in the es
   CHECK(width >= 4000U);  // 2 px a cell: the map itself is 4000 px wide
   INFO("estimate " << e.total_bytes() / 1e6 << " MB, measured peak growth " << peak_growth / 1e6
                    << " MB");
-  if (peak_reset && rss_before > 0.0) {
-    // A lower bound by design (the data's share is left out), but most of the peak here.
+  if (peak_reset) {
+    // A lower bound by design (the data's share is left out), but most of the peak here
+    // (gcc 12 Release: 214 MB estimated, 268-304 MB measured).
     CHECK(peak_growth > e.total_bytes());
-    CHECK(peak_growth < 2.0 * e.total_bytes());
+    if (!kAddressSanitizer) {  // its quarantine keeps up to 256 MB of freed memory resident
+      CHECK(peak_growth < 2.0 * e.total_bytes());
+    }
   }
 }
