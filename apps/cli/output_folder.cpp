@@ -50,9 +50,10 @@ bool is_temporary_of(const std::string& name, const std::string& known) {
 
 const std::vector<std::string>& run_output_names() {
   static const std::vector<std::string> names{
-      "ground.tif",       "ground_std.tif", "baseline_mean.tif", "baseline_median.tif",
-      "baseline_min.tif", "ground.yaml",    "ground.png",        "timing.json",
-      "height_model.txt", "metrics.json",   "poses_vo.txt",      kSummaryFile};
+      "ground.tif",          "ground_std.tif",   "ground_state.tif", "baseline_mean.tif",
+      "baseline_median.tif", "baseline_min.tif", "ground.yaml",      "ground.png",
+      "timing.json",         "height_model.txt", "metrics.json",     "poses_vo.txt",
+      kSummaryFile};
   return names;
 }
 

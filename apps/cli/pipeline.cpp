@@ -24,6 +24,7 @@
 #include "dataset/raster.hpp"
 #include "render/render.hpp"
 #include "run_summary.hpp"
+#include "undergrowth/ground_state.hpp"
 #include "undergrowth/io/height_model_file.hpp"
 #include "undergrowth/traits/eigen.hpp"
 
@@ -171,7 +172,7 @@ std::pair<int, int> survey_window(double width,
 }
 
 /// The output maps and, per cell, the observation weight behind the value painted there and the
-/// state of the estimator's cell that painted it.
+/// GroundState of the estimator's cell that painted it (0, unknown, where never painted).
 struct PaintedMaps {
   Grid<float> height;
   Grid<float> std;
@@ -187,7 +188,7 @@ void paint(const OnlineGroundEstimator<HeightModel<double>>& estimator, PaintedM
   const Grid<float> height = estimator.height();
   const Grid<float> std = estimator.height_std();
   const Grid<float> count = estimator.observation_count();
-  const GroundGrid<HeightModel<double>>& grid = estimator.grid();
+  const Grid<std::uint8_t> state = estimator.cell_states();
   for (int r = 0; r < height.rows(); ++r) {
     for (int c = 0; c < height.cols(); ++c) {
       const float v = height(r, c);
@@ -197,23 +198,21 @@ void paint(const OnlineGroundEstimator<HeightModel<double>>& estimator, PaintedM
       out.height.at(*cell) = v;
       out.std.at(*cell) = std(r, c);
       out.support.at(*cell) = count(r, c);
-      out.state.at(*cell) =
-          static_cast<std::uint8_t>(grid.cell_state(grid.window().slot_of_local({c, r})));
+      out.state.at(*cell) = state(r, c);
     }
   }
 }
 
-const char* state_name(CellState s) {
+/// summary.json's name of a painted state (its by_state keys; measured cells are "observed").
+const char* state_name(GroundState s) {
   switch (s) {
-    case CellState::kUnknown:
+    case GroundState::kUnknown:
       return "unknown";
-    case CellState::kPending:
-      return "pending";
-    case CellState::kObserved:
+    case GroundState::kMeasured:
       return "observed";
-    case CellState::kBridged:
+    case GroundState::kBridged:
       return "bridged";
-    case CellState::kFrozen:
+    case GroundState::kFrozen:
       return "frozen";
   }
   return "unknown";
@@ -574,9 +573,11 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
   for (std::size_t i = 0; i < painted.height.data.size(); ++i) {
     if (!std::isfinite(painted.height.data[i])) continue;
     ++result.cells_estimated;
-    ++result.cells_by_state[state_name(static_cast<CellState>(painted.state.data[i]))];
+    ++result.cells_by_state[state_name(static_cast<GroundState>(painted.state.data[i]))];
   }
   result.ground = frame.to_world(std::move(painted.height), true);
+  result.ground_state = std::move(painted.state);
+  result.ground_state.geometry = result.ground.geometry;
   result.ground_std = frame.to_world(std::move(painted.std), false);
   result.baselines = baselines.maps();
   result.baselines.mean = frame.to_world(std::move(result.baselines.mean), true);
@@ -689,6 +690,8 @@ std::vector<std::string> write_run_outputs(const std::filesystem::path& out,
   wrote("ground.tif");
   apps::write_raster_tif(out / "ground_std.tif", result.ground_std);
   wrote("ground_std.tif");
+  apps::write_raster_tif(out / "ground_state.tif", result.ground_state);
+  wrote("ground_state.tif");
   apps::write_raster_tif(out / "baseline_mean.tif", result.baselines.mean);
   wrote("baseline_mean.tif");
   apps::write_raster_tif(out / "baseline_median.tif", result.baselines.median);

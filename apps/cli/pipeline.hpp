@@ -27,6 +27,7 @@
 
 #include <chrono>
 #include <cstddef>
+#include <cstdint>
 #include <filesystem>
 #include <functional>
 #include <map>
@@ -83,6 +84,9 @@ inline constexpr double kWarnModelMode = 0.03;
 struct PipelineResult {
   Grid<float> ground;      ///< The proposed estimate; NaN where never estimated.
   Grid<float> ground_std;  ///< Std of the sampler's periodic samples [m].
+  /// Per cell, the GroundState (undergrowth/ground_state.hpp) of the estimator cell that painted
+  /// `ground`'s value; 0 (unknown) exactly where `ground` is NaN. Same geometry as `ground`.
+  Grid<std::uint8_t> ground_state;
   BaselineMaps baselines;  ///< Mean / median / minimum of the same observations.
   std::optional<Grid<float>> truth;
   std::vector<UpdateTiming> timings;  ///< One per processed frame.
@@ -134,11 +138,11 @@ struct PipelineResult {
 /// fell inside the output raster (nothing could be estimated).
 PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions& options);
 
-/// Writes ground.tif, ground_std.tif, baseline_{mean,median,min}.tif, ground.yaml, ground.png,
-/// timing.json, height_model.txt, (with ground truth) metrics.json and (with visual odometry)
-/// poses_vo.txt into `out`, each atomically, then summary.json (the manifest: every file above
-/// with its size and SHA-256, and the run's statistics and warnings) as the last file.
-/// Returns the names written, summary.json last.
+/// Writes ground.tif, ground_std.tif, ground_state.tif, baseline_{mean,median,min}.tif,
+/// ground.yaml, ground.png, timing.json, height_model.txt, (with ground truth) metrics.json and
+/// (with visual odometry) poses_vo.txt into `out`, each atomically, then summary.json (the
+/// manifest: every file above with its size and SHA-256, and the run's statistics and warnings) as
+/// the last file. Returns the names written, summary.json last.
 std::vector<std::string> write_run_outputs(const std::filesystem::path& out,
                                            const PipelineResult& result);
 

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include "dataset/raster.hpp"
 
+#include <cstdint>
 #include <cstring>
 #include <stdexcept>
 #include <string>
@@ -15,7 +16,12 @@
 
 namespace undergrowth::apps {
 
-void write_raster_tif(const std::filesystem::path& file, const Grid<float>& grid) {
+namespace {
+
+/// The image header over `grid`'s row-major storage (image row r = grid row r), after checking
+/// that the grid can be written. imencode only reads it.
+template <typename T>
+cv::Mat raster_image(const std::filesystem::path& file, const Grid<T>& grid, int type) {
   grid.geometry.validate();
   if (grid.rows() == 0 || grid.cols() == 0) {
     throw std::invalid_argument(file.string() + ": cannot write an empty raster (" +
@@ -25,19 +31,21 @@ void write_raster_tif(const std::filesystem::path& file, const Grid<float>& grid
   if (grid.data.size() != grid.geometry.size()) {
     throw std::invalid_argument(file.string() + ": grid data size does not match its geometry");
   }
-  // A header over the grid's row-major storage: image row r = grid row r. imencode only reads it.
-  const cv::Mat image(grid.rows(), grid.cols(), CV_32FC1, const_cast<float*>(grid.data.data()));
-  write_image_atomically(file, image, ".tif");
+  return cv::Mat(grid.rows(), grid.cols(), type, const_cast<T*>(grid.data.data()));
 }
 
-Grid<float> read_raster_tif(const std::filesystem::path& file,
-                            const Eigen::Vector2d& origin,
-                            double resolution) {
+/// Reads a single-channel TIFF of OpenCV type `type` (`what` names it in the message) into a
+/// grid with the given geometry.
+template <typename T>
+Grid<T> read_raster(const std::filesystem::path& file,
+                    const Eigen::Vector2d& origin,
+                    double resolution,
+                    int type,
+                    const char* what) {
   const cv::Mat image = read_image(file, cv::IMREAD_UNCHANGED, kTiffImage);
-  if (image.type() != CV_32FC1) {
-    throw std::runtime_error(file.string() +
-                             ": expected a single-channel 32-bit float raster, got " +
-                             describe_mat_type(image.type()));
+  if (image.type() != type) {
+    throw std::runtime_error(file.string() + ": expected a single-channel " + what +
+                             " raster, got " + describe_mat_type(image.type()));
   }
   GridGeometry geometry;
   geometry.origin = origin;
@@ -49,12 +57,33 @@ Grid<float> read_raster_tif(const std::filesystem::path& file,
   } catch (const std::invalid_argument& e) {
     throw std::runtime_error(file.string() + ": " + e.what());
   }
-  Grid<float> grid(geometry);
+  Grid<T> grid(geometry);
   for (int r = 0; r < image.rows; ++r) {
-    std::memcpy(&grid(r, 0), image.ptr<float>(r),
-                sizeof(float) * static_cast<std::size_t>(image.cols));
+    std::memcpy(&grid(r, 0), image.ptr<T>(r), sizeof(T) * static_cast<std::size_t>(image.cols));
   }
   return grid;
+}
+
+}  // namespace
+
+void write_raster_tif(const std::filesystem::path& file, const Grid<float>& grid) {
+  write_image_atomically(file, raster_image(file, grid, CV_32FC1), ".tif");
+}
+
+void write_raster_tif(const std::filesystem::path& file, const Grid<std::uint8_t>& grid) {
+  write_image_atomically(file, raster_image(file, grid, CV_8UC1), ".tif");
+}
+
+Grid<float> read_raster_tif(const std::filesystem::path& file,
+                            const Eigen::Vector2d& origin,
+                            double resolution) {
+  return read_raster<float>(file, origin, resolution, CV_32FC1, "32-bit float");
+}
+
+Grid<std::uint8_t> read_raster_u8_tif(const std::filesystem::path& file,
+                                      const Eigen::Vector2d& origin,
+                                      double resolution) {
+  return read_raster<std::uint8_t>(file, origin, resolution, CV_8UC1, "8-bit unsigned");
 }
 
 void write_grid_yaml(const std::filesystem::path& file, const GridGeometry& geometry) {

@@ -47,6 +47,7 @@
 #include "undergrowth/ground/ground_sampler.hpp"
 #include "undergrowth/ground_conditional.hpp"
 #include "undergrowth/ground_grid_params.hpp"
+#include "undergrowth/ground_state.hpp"
 #include "undergrowth/height_model.hpp"
 #include "undergrowth/traits/point_source.hpp"
 #include "undergrowth/types.hpp"
@@ -166,6 +167,18 @@ class GroundGrid {
     for_each_local([&](int r, int c, std::size_t s) {
       if (parts_->states.has_state(s) && parts_->chains.samples[s] >= 2U) {
         out(r, c) = static_cast<float>(std::sqrt(parts_->chains.var[s]));
+      }
+    });
+    return out;
+  }
+  /// Each cell's GroundState (window geometry, as height()): unknown exactly where height() is
+  /// NaN, measured where the cell has its own observations (and an estimate), bridged or frozen
+  /// where it has an estimate without them.
+  [[nodiscard]] Grid<std::uint8_t> cell_states() const {
+    Grid<std::uint8_t> out(geometry(), static_cast<std::uint8_t>(GroundState::kUnknown));
+    for_each_local([&](int r, int c, std::size_t s) {
+      if (parts_->states.has_state(s) && !std::isnan(parts_->chains.estimate(s))) {
+        out(r, c) = static_cast<std::uint8_t>(to_ground_state(parts_->states.state(s)));
       }
     });
     return out;

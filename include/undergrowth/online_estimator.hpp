@@ -17,6 +17,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
 #include <limits>
 #include <stdexcept>
 #include <string>
@@ -333,6 +334,13 @@ class OnlineGroundEstimator {
   [[nodiscard]] Grid<float> height_std() const { return grid_.height_std(); }
   /// Sum of point weights per cell on the current window.
   [[nodiscard]] Grid<float> observation_count() const { return grid_.observation_count(); }
+  /// Per-cell GroundState (ground_state.hpp) on the current window, the geometry of height():
+  /// 0 (unknown) exactly where height() is NaN; 1 (measured) where the cell has observations
+  /// of its own (after an update: exactly where observation_count() > 0); 2 (bridged) where it
+  /// has none but some cell within bridge_radius (Chebyshev, cells) has; 3 (frozen) where its
+  /// data (a bridged cell's: its neighbours') expired (horizon_frames) or scrolled out of
+  /// the window, its last estimate kept.
+  [[nodiscard]] Grid<std::uint8_t> cell_states() const { return grid_.cell_states(); }
 
  private:
   static const EstimatorParams& checked(const EstimatorParams& params, const Model& model) {

@@ -15,6 +15,7 @@
 #include "undergrowth/ground_conditional.hpp"
 #include "undergrowth/ground_grid.hpp"
 #include "undergrowth/ground_grid_params.hpp"
+#include "undergrowth/ground_state.hpp"
 #include "undergrowth/height_model.hpp"
 #include "undergrowth/metrics.hpp"
 #include "undergrowth/online_estimator.hpp"

@@ -492,6 +492,51 @@ TEST_CASE("Rasters round-trip through float32 TIFF with NaN, row r = grid row r"
   }
 }
 
+TEST_CASE("uint8 rasters round-trip through 8-bit TIFF, row r = grid row r", "[dataset]") {
+  TempDir tmp;
+  undergrowth::Grid<std::uint8_t> grid(truth_geometry(), std::uint8_t{0});
+  for (int r = 0; r < grid.rows(); ++r) {
+    for (int c = 0; c < grid.cols(); ++c) grid(r, c) = static_cast<std::uint8_t>((7 * r + c) % 4);
+  }
+  grid(0, 1) = 255;  // the whole range, not only 0-3
+  const fs::path file = tmp / "ground_state.tif";
+  ua::write_raster_tif(file, grid);
+  CHECK(count_entries(tmp.path()) == 1);  // no temporary left behind
+
+  const cv::Mat image = cv::imread(file.string(), cv::IMREAD_UNCHANGED);
+  REQUIRE(image.type() == CV_8UC1);
+  REQUIRE(image.rows == grid.rows());
+  REQUIRE(image.cols == grid.cols());
+  CHECK(image.at<std::uint8_t>(3, 5) == grid(3, 5));
+  CHECK(image.at<std::uint8_t>(2, 0) == grid(2, 0));
+  CHECK(image.at<std::uint8_t>(0, 1) == 255);
+
+  const undergrowth::Grid<std::uint8_t> back = ua::read_raster_u8_tif(file, {1.0, 2.0}, 0.25);
+  CHECK(back.geometry.origin == Eigen::Vector2d(1.0, 2.0));
+  CHECK(back.geometry.resolution == 0.25);
+  CHECK(back.geometry.rows == grid.rows());
+  CHECK(back.geometry.cols == grid.cols());
+  CHECK(back.data == grid.data);
+
+  // Each reader rejects the other's raster, naming the file and what it got.
+  check_error(
+      [&] {
+        (void)ua::read_raster_tif(file, {0.0, 0.0}, 0.1);
+      },
+      {file.string(),
+       "expected a single-channel 32-bit float raster, got 1-channel "
+       "8-bit unsigned"});
+  const fs::path heights = tmp / "ground.tif";
+  ua::write_raster_tif(heights, ramp_grid(truth_geometry()));
+  check_error(
+      [&] {
+        (void)ua::read_raster_u8_tif(heights, {0.0, 0.0}, 0.1);
+      },
+      {heights.string(), "expected a single-channel 8-bit unsigned raster, got"});
+  CHECK_THROWS_AS(ua::write_raster_tif(tmp / "empty.tif", undergrowth::Grid<std::uint8_t>()),
+                  std::invalid_argument);
+}
+
 TEST_CASE("read_raster_tif rejects what is not a float32 single-channel raster", "[dataset]") {
   TempDir tmp;
   const fs::path colour = tmp / "colour.tif";

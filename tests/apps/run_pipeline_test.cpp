@@ -19,6 +19,7 @@
 
 #include <Eigen/Core>
 #include <catch2/catch.hpp>
+#include <opencv2/imgcodecs.hpp>
 
 #include "dataset/dataset.hpp"
 #include "dataset/raster.hpp"
@@ -444,7 +445,7 @@ TEST_CASE("summary.json is the manifest: every output with its size and SHA-256"
 
   const fs::path out = tmp / "out";
   const std::vector<std::string> written = cli::write_run_outputs(out, r);
-  REQUIRE(written.size() == 11);
+  REQUIRE(written.size() == 12);
   CHECK(written.back() == cli::kSummaryFile);
   // Every file in the folder is listed, and only those; summary.json lists the others.
   std::set<std::string> on_disk;
@@ -472,6 +473,74 @@ TEST_CASE("summary.json is the manifest: every output with its size and SHA-256"
   CHECK_THAT(summary, Catch::Contains("\"contact_samples\": " + std::to_string(r.contact_samples)));
   CHECK_THAT(summary, Catch::Contains("\"wall_time_s\": "));
   CHECK_THAT(summary, Catch::Contains("\"warnings\": [\"only 48.3 % of the ground truth's"));
+}
+
+TEST_CASE(
+    "ground_state.tif: 0 exactly where ground.tif is NaN, 1 exactly where the baselines "
+    "saw points, bridged and frozen never beyond bridge_radius of them",
+    "[pipeline][state]") {
+  const undergrowth::test::TempDir tmp;
+  const cli::PipelineResult r = run_on(kTiny);
+  const fs::path out = tmp / "out";
+  cli::write_run_outputs(out, r);
+  const cv::Mat state = cv::imread((out / "ground_state.tif").string(), cv::IMREAD_UNCHANGED);
+  REQUIRE(state.type() == CV_8UC1);
+  const GridGeometry geometry = apps::read_grid_yaml(out / "ground.yaml");
+  REQUIRE(state.rows == geometry.rows);
+  REQUIRE(state.cols == geometry.cols);
+  const Grid<float> ground =
+      apps::read_raster_tif(out / "ground.tif", geometry.origin, geometry.resolution);
+  const Grid<float>& count = r.baselines.count;  // points the baselines saw, per cell
+  REQUIRE(count.geometry.rows == geometry.rows);
+  REQUIRE(count.geometry.cols == geometry.cols);
+  const int radius = cli::PipelineOptions{}.params.grid.bridge_radius;
+  // Chebyshev distance from (r, c) to the nearest cell with points, if within `radius`.
+  const auto near_points = [&](int row, int col) {
+    for (int rr = std::max(row - radius, 0); rr <= std::min(row + radius, count.rows() - 1); ++rr) {
+      for (int cc = std::max(col - radius, 0); cc <= std::min(col + radius, count.cols() - 1);
+           ++cc) {
+        if (count(rr, cc) > 0.0F) return true;
+      }
+    }
+    return false;
+  };
+  std::size_t by_value[256] = {};
+  std::size_t nan_mismatch = 0;
+  std::size_t measured_mismatch = 0;
+  std::size_t too_far = 0;
+  for (int row = 0; row < state.rows; ++row) {
+    for (int col = 0; col < state.cols; ++col) {
+      const std::uint8_t v = state.at<std::uint8_t>(row, col);
+      ++by_value[v];
+      if ((v == 0) != std::isnan(ground(row, col))) ++nan_mismatch;
+      // Measured where the baselines saw points: a point the estimator binned makes its cell
+      // measured in the same update, painted with support > 0, which a later visit without data
+      // cannot overwrite; and the estimator bins only points the baselines also see (tiny_stubble
+      // has none beyond the window's height range, which the estimator alone drops).
+      if ((v == 1) != (count(row, col) > 0.0F)) ++measured_mismatch;
+      // Bridged (and frozen, which was bridged when painted) only within bridge_radius of data.
+      if (v >= 2 && !near_points(row, col)) ++too_far;
+    }
+  }
+  CHECK(by_value[0] + by_value[1] + by_value[2] + by_value[3] ==
+        static_cast<std::size_t>(state.rows * state.cols));  // values in {0, 1, 2, 3}
+  CHECK(nan_mismatch == 0);
+  CHECK(measured_mismatch == 0);
+  CHECK(too_far == 0);
+  CHECK(by_value[1] > 0);
+  CHECK(by_value[2] > 0);  // bridging happens here, so the checks above are not vacuous
+  CHECK(by_value[0] > 0);
+  // summary.json's account agrees with the file.
+  CHECK(r.cells_by_state.count("observed") == 1);
+  CHECK(r.cells_by_state.at("observed") == by_value[1]);
+  CHECK(r.cells_by_state.at("bridged") == by_value[2]);
+  CHECK(r.cells_by_state.count("frozen") == (by_value[3] > 0 ? 1U : 0U));
+  CHECK(r.cells_estimated == by_value[1] + by_value[2] + by_value[3]);
+  const std::string summary = read_text(out / cli::kSummaryFile);
+  CHECK_THAT(summary,
+             Catch::Contains("\"by_state\": {\n      \"observed\": " + std::to_string(by_value[1]) +
+                             ",\n      \"bridged\": " + std::to_string(by_value[2]) +
+                             ",\n      \"frozen\": " + std::to_string(by_value[3]) + "\n"));
 }
 
 TEST_CASE("SHA-256 matches the FIPS 180-4 examples", "[pipeline][summary]") {

@@ -115,7 +115,8 @@ file(REMOVE_RECURSE "${run_out}")
 undergrowth_cli_test(run_tiny_dataset_writes_every_output 0
   ARGS run "${tiny}" --out "${run_out}" --seed 3
   STDOUT "proposed"
-  FILES "${run_out}/ground.tif" "${run_out}/ground_std.tif" "${run_out}/baseline_mean.tif"
+  FILES "${run_out}/ground.tif" "${run_out}/ground_std.tif" "${run_out}/ground_state.tif"
+        "${run_out}/baseline_mean.tif"
         "${run_out}/baseline_median.tif" "${run_out}/baseline_min.tif" "${run_out}/ground.yaml"
         "${run_out}/ground.png" "${run_out}/timing.json" "${run_out}/metrics.json"
         "${run_out}/height_model.txt" "${run_out}/summary.json")

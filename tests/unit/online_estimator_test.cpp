@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
 #include <cstdio>
 #include <limits>
 #include <random>
@@ -17,6 +18,7 @@
 
 #include "synthetic_drive.hpp"
 #include "undergrowth/baselines.hpp"
+#include "undergrowth/ground_state.hpp"
 #include "undergrowth/height_model.hpp"
 #include "undergrowth/metrics.hpp"
 #include "undergrowth/traits/eigen.hpp"
@@ -688,4 +690,181 @@ TEST_CASE("A warm-start model enters with at most warm_start_weight", "[estimato
                   std::invalid_argument);
   p.warm_start_weight = std::numeric_limits<double>::quiet_NaN();
   CHECK_THROWS_AS(p.validate(), std::invalid_argument);
+}
+
+namespace {
+
+using undergrowth::GroundState;
+
+/// 8 points per cell of flat ground (z ~ N(0, 5 mm)) at random places in the local cells
+/// [c0, c1) x [r0, r1) of `g`.
+void add_patch(const GridGeometry& g,
+               int c0,
+               int c1,
+               int r0,
+               int r1,
+               std::mt19937& rng,
+               std::vector<Eigen::Vector3d>& out) {
+  std::uniform_real_distribution<double> u(0.05, 0.95);
+  std::normal_distribution<double> z(0.0, 0.005);
+  for (int r = r0; r < r1; ++r) {
+    for (int c = c0; c < c1; ++c) {
+      for (int i = 0; i < 8; ++i) {
+        const double x = g.origin.x() + g.resolution * (c + u(rng));
+        const double y = g.origin.y() + g.resolution * (r + u(rng));
+        out.emplace_back(x, y, z(rng));
+      }
+    }
+  }
+}
+
+/// Chebyshev distance [cells] from each cell to the nearest cell with count > 0 (1e6 if none).
+std::vector<int> distance_to_data(const Grid<float>& count) {
+  std::vector<int> d(count.data.size(), 1000000);
+  for (int r = 0; r < count.rows(); ++r) {
+    for (int c = 0; c < count.cols(); ++c) {
+      for (int rr = 0; rr < count.rows(); ++rr) {
+        for (int cc = 0; cc < count.cols(); ++cc) {
+          if (count(rr, cc) > 0.0F) {
+            const auto i = static_cast<std::size_t>(r * count.cols() + c);
+            d[i] = std::min(d[i], std::max(std::abs(rr - r), std::abs(cc - c)));
+          }
+        }
+      }
+    }
+  }
+  return d;
+}
+
+/// Cells of `states` (the estimator's cell_states()) that break the contract with height() and
+/// observation_count(): 0 exactly where the height is NaN, 1 exactly where the count is > 0.
+std::size_t contract_violations(const OnlineGroundEstimator<>& estimator) {
+  const Grid<std::uint8_t> states = estimator.cell_states();
+  const Grid<float> h = estimator.height();
+  const Grid<float> count = estimator.observation_count();
+  std::size_t bad = 0;
+  for (std::size_t i = 0; i < states.data.size(); ++i) {
+    const auto s = static_cast<GroundState>(states.data[i]);
+    if (states.data[i] > undergrowth::kGroundStateMax) ++bad;
+    if ((s == GroundState::kUnknown) != std::isnan(h.data[i])) ++bad;
+    if ((s == GroundState::kMeasured) != (count.data[i] > 0.0F)) ++bad;
+  }
+  return bad;
+}
+
+}  // namespace
+
+TEST_CASE("The public state encoding maps the sampler's states", "[estimator][state]") {
+  using undergrowth::CellState;
+  using undergrowth::to_ground_state;
+  CHECK(static_cast<int>(GroundState::kUnknown) == 0);
+  CHECK(static_cast<int>(GroundState::kMeasured) == 1);
+  CHECK(static_cast<int>(GroundState::kBridged) == 2);
+  CHECK(static_cast<int>(GroundState::kFrozen) == 3);
+  CHECK(to_ground_state(CellState::kUnknown) == GroundState::kUnknown);
+  CHECK(to_ground_state(CellState::kPending) == GroundState::kUnknown);  // no estimate yet
+  CHECK(to_ground_state(CellState::kObserved) == GroundState::kMeasured);
+  CHECK(to_ground_state(CellState::kBridged) == GroundState::kBridged);
+  CHECK(to_ground_state(CellState::kFrozen) == GroundState::kFrozen);
+}
+
+TEST_CASE(
+    "cell_states(): measured on data, bridged up to bridge_radius and never farther, "
+    "frozen once the data expire",
+    "[estimator][state]") {
+  EstimatorParams p = test_params();
+  p.learn_model = false;
+  p.grid.horizon_frames = 3;
+  const int radius = p.grid.bridge_radius;
+  REQUIRE(radius == 5);  // the patches below are laid out for it
+  OnlineGroundEstimator<> estimator(undergrowth::example_vehicle(), p);
+  const std::vector<Eigen::Vector3d> none;
+  estimator.update_world(none, Pose3::Identity(), 0.0);  // places the window (it stays put)
+  const GridGeometry g = estimator.grid().geometry();
+  {
+    const Grid<std::uint8_t> s0 = estimator.cell_states();
+    CHECK(s0.geometry.origin == g.origin);
+    CHECK(s0.rows() == g.rows);
+    CHECK(s0.cols() == g.cols);
+    CHECK(std::all_of(s0.data.begin(), s0.data.end(), [](std::uint8_t v) { return v == 0; }));
+  }
+  std::mt19937 rng(5);
+  // Patch A: cols [10, 15), patch B: cols [25, 30), both rows [10, 15): 10 cells apart, so every
+  // gap cell is within 5 cells of one of them; the rest of the 60 x 60 window is far from both.
+  const auto frame = [&](bool with_a) {
+    std::vector<Eigen::Vector3d> pts;
+    if (with_a) add_patch(g, 10, 15, 10, 15, rng, pts);
+    add_patch(g, 25, 30, 10, 15, rng, pts);
+    return pts;
+  };
+  double t = 0.0;
+  std::vector<int> d_first;  // distance to data while both patches are there
+  for (int k = 0; k < 3; ++k) {
+    estimator.update_world(frame(true), Pose3::Identity(), t += 0.1);
+    CHECK(contract_violations(estimator) == 0);
+    const Grid<std::uint8_t> s = estimator.cell_states();
+    d_first = distance_to_data(estimator.observation_count());
+    std::size_t wrong = 0;
+    std::size_t bridged = 0;
+    std::size_t unknown = 0;
+    for (std::size_t i = 0; i < s.data.size(); ++i) {
+      const int d = d_first[i];
+      const GroundState want = d == 0        ? GroundState::kMeasured
+                               : d <= radius ? GroundState::kBridged
+                                             : GroundState::kUnknown;
+      if (static_cast<GroundState>(s.data[i]) != want) ++wrong;
+      bridged += static_cast<std::size_t>(s.data[i] == 2);
+      unknown += static_cast<std::size_t>(s.data[i] == 0);
+    }
+    INFO("frame " << k);
+    CHECK(wrong == 0);
+    // The patches dilated by 5 cells (rows 5-19, cols 5-34) less the 50 patch cells.
+    CHECK(bridged == 15 * 30 - 50);
+    CHECK(unknown == 3600 - 15 * 30);
+  }
+  const Grid<float> h_observed = estimator.height();
+
+  // Patch A is no longer seen: its points stay for horizon_frames (3) add_frame() calls.
+  estimator.update_world(frame(false), Pose3::Identity(), t += 0.1);
+  estimator.update_world(frame(false), Pose3::Identity(), t += 0.1);
+  {
+    const Grid<std::uint8_t> s = estimator.cell_states();
+    CHECK(s(12, 12) == 1);  // A's last points (3 frames ago) are still kept
+    CHECK(contract_violations(estimator) == 0);
+  }
+  estimator.update_world(frame(false), Pose3::Identity(), t += 0.1);
+  CHECK(contract_violations(estimator) == 0);
+  const Grid<std::uint8_t> s = estimator.cell_states();
+  const Grid<float> h = estimator.height();
+  const std::vector<int> d_now = distance_to_data(estimator.observation_count());
+  std::size_t wrong = 0;
+  std::size_t frozen = 0;
+  double worst_frozen = 0.0;
+  for (std::size_t i = 0; i < s.data.size(); ++i) {
+    const bool had_state = d_first[i] <= radius;
+    const GroundState want = d_now[i] == 0        ? GroundState::kMeasured
+                             : d_now[i] <= radius ? GroundState::kBridged
+                             : had_state          ? GroundState::kFrozen
+                                                  : GroundState::kUnknown;
+    if (static_cast<GroundState>(s.data[i]) != want) ++wrong;
+    if (want == GroundState::kFrozen) {
+      ++frozen;
+      worst_frozen = std::max(worst_frozen, std::abs(static_cast<double>(h.data[i])));
+    }
+  }
+  CHECK(wrong == 0);
+  // A dilated by 5 cells (rows 5-19, cols 5-19) beyond B's reach (cols 20-34): A's own cells,
+  // its bridged ring and the gap columns 15-19.
+  CHECK(frozen == 15 * 15);
+  CHECK(worst_frozen < 0.05);  // a kept estimate of the flat ground, not a made-up one
+  // Patch A's own cells: frozen with their last estimate; it stays as it is.
+  CHECK(s(12, 12) == 3);
+  CHECK(std::isfinite(h_observed(12, 12)));
+  estimator.update_world(frame(false), Pose3::Identity(), t += 0.1);
+  const Grid<float> h_later = estimator.height();
+  std::size_t changed = 0;
+  for (std::size_t i = 0; i < s.data.size(); ++i) {
+    if (s.data[i] == 3 && !(h_later.data[i] == h.data[i])) ++changed;
+  }
+  CHECK(changed == 0);
 }
