@@ -822,16 +822,16 @@ TEST_CASE(
     CHECK(bridged == 15 * 30 - 50);
     CHECK(unknown == 3600 - 15 * 30);
   }
-  const Grid<float> h_observed = estimator.height();
-
   // Patch A is no longer seen: its points stay for horizon_frames (3) add_frame() calls.
   estimator.update_world(frame(false), Pose3::Identity(), t += 0.1);
   estimator.update_world(frame(false), Pose3::Identity(), t += 0.1);
-  {
-    const Grid<std::uint8_t> s = estimator.cell_states();
-    CHECK(s(12, 12) == 1);  // A's last points (3 frames ago) are still kept
-    CHECK(contract_violations(estimator) == 0);
-  }
+  CHECK(contract_violations(estimator) == 0);
+  const Grid<std::uint8_t> s_before = estimator.cell_states();
+  CHECK(s_before(12, 12) == 1);  // A's last points (2 frames ago) are still kept
+  const Grid<float> h_before = estimator.height();
+
+  // The next frame expires them: before this update resamples, A and every cell bridged only
+  // from A freeze with the estimate they had.
   estimator.update_world(frame(false), Pose3::Identity(), t += 0.1);
   CHECK(contract_violations(estimator) == 0);
   const Grid<std::uint8_t> s = estimator.cell_states();
@@ -839,7 +839,8 @@ TEST_CASE(
   const std::vector<int> d_now = distance_to_data(estimator.observation_count());
   std::size_t wrong = 0;
   std::size_t frozen = 0;
-  double worst_frozen = 0.0;
+  std::size_t frozen_measured = 0;  // ... of which were measured before (patch A)
+  std::size_t not_kept = 0;
   for (std::size_t i = 0; i < s.data.size(); ++i) {
     const bool had_state = d_first[i] <= radius;
     const GroundState want = d_now[i] == 0        ? GroundState::kMeasured
@@ -847,24 +848,24 @@ TEST_CASE(
                              : had_state          ? GroundState::kFrozen
                                                   : GroundState::kUnknown;
     if (static_cast<GroundState>(s.data[i]) != want) ++wrong;
-    if (want == GroundState::kFrozen) {
-      ++frozen;
-      worst_frozen = std::max(worst_frozen, std::abs(static_cast<double>(h.data[i])));
-    }
+    if (s.data[i] != 3) continue;
+    ++frozen;
+    frozen_measured += static_cast<std::size_t>(s_before.data[i] == 1);
+    if (!(h.data[i] == h_before.data[i])) ++not_kept;
   }
   CHECK(wrong == 0);
   // A dilated by 5 cells (rows 5-19, cols 5-19) beyond B's reach (cols 20-34): A's own cells,
   // its bridged ring and the gap columns 15-19.
   CHECK(frozen == 15 * 15);
-  CHECK(worst_frozen < 0.05);  // a kept estimate of the flat ground, not a made-up one
-  // Patch A's own cells: frozen with their last estimate; it stays as it is.
-  CHECK(s(12, 12) == 3);
-  CHECK(std::isfinite(h_observed(12, 12)));
+  CHECK(frozen_measured == 25);
+  CHECK(not_kept == 0);
+  // ... and it stays as it is: frozen cells are not resampled.
   estimator.update_world(frame(false), Pose3::Identity(), t += 0.1);
   const Grid<float> h_later = estimator.height();
+  const Grid<std::uint8_t> s_later = estimator.cell_states();
   std::size_t changed = 0;
   for (std::size_t i = 0; i < s.data.size(); ++i) {
-    if (s.data[i] == 3 && !(h_later.data[i] == h.data[i])) ++changed;
+    if (s.data[i] == 3 && !(s_later.data[i] == 3 && h_later.data[i] == h.data[i])) ++changed;
   }
   CHECK(changed == 0);
 }
