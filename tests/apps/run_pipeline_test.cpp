@@ -480,7 +480,13 @@ TEST_CASE(
     "saw points, bridged and frozen never beyond bridge_radius of them",
     "[pipeline][state]") {
   const undergrowth::test::TempDir tmp;
-  const cli::PipelineResult r = run_on(kTiny);
+  cli::PipelineOptions options;
+  options.params.grid.seed = 3;
+  SECTION("no expiry (the default)") {}
+  SECTION("horizon_frames 3: cells whose data expired freeze") {
+    options.params.grid.horizon_frames = 3;
+  }
+  const cli::PipelineResult r = cli::run_pipeline(apps::Dataset::open(kTiny), options);
   const fs::path out = tmp / "out";
   cli::write_run_outputs(out, r);
   const cv::Mat state = cv::imread((out / "ground_state.tif").string(), cv::IMREAD_UNCHANGED);
@@ -493,7 +499,7 @@ TEST_CASE(
   const Grid<float>& count = r.baselines.count;  // points the baselines saw, per cell
   REQUIRE(count.geometry.rows == geometry.rows);
   REQUIRE(count.geometry.cols == geometry.cols);
-  const int radius = cli::PipelineOptions{}.params.grid.bridge_radius;
+  const int radius = options.params.grid.bridge_radius;
   // Chebyshev distance from (r, c) to the nearest cell with points, if within `radius`.
   const auto near_points = [&](int row, int col) {
     for (int rr = std::max(row - radius, 0); rr <= std::min(row + radius, count.rows() - 1); ++rr) {
@@ -530,6 +536,8 @@ TEST_CASE(
   CHECK(by_value[1] > 0);
   CHECK(by_value[2] > 0);  // bridging happens here, so the checks above are not vacuous
   CHECK(by_value[0] > 0);
+  INFO("frozen " << by_value[3]);
+  if (options.params.grid.horizon_frames > 0) CHECK(by_value[3] > 0);
   // summary.json's account agrees with the file.
   CHECK(r.cells_by_state.count("observed") == 1);
   CHECK(r.cells_by_state.at("observed") == by_value[1]);
