@@ -14,6 +14,7 @@ option(UNDERGROWTH_BUILD_APPS "Build the CLI, simulator and stereo/VO adapters (
 option(UNDERGROWTH_BUILD_BENCHMARKS "Build the Google Benchmark micro-benchmarks" ${UNDERGROWTH_MASTER_PROJECT})
 option(UNDERGROWTH_INSTALL "Generate install rules" ${UNDERGROWTH_MASTER_PROJECT})
 option(UNDERGROWTH_WERROR "Treat compiler warnings as errors" OFF)
+option(UNDERGROWTH_BUILD_HEADER_CHECK "With the tests: compile every public header on its own (tests/CMakeLists.txt)" ON)
 option(UNDERGROWTH_BUILD_FUZZERS "Build the libFuzzer harnesses in tests/fuzz (clang only; docs/fuzzing.md)" OFF)
 set(UNDERGROWTH_SANITIZE "" CACHE STRING "Sanitizers for our own targets, e.g. 'address,undefined'")
 

@@ -34,24 +34,27 @@ endif()
 
 # Every public header must compile on its own, and twice in one binary (a header function
 # missing `inline` then fails to link with "multiple definition").
-file(GLOB_RECURSE UNDERGROWTH_PUBLIC_HEADERS CONFIGURE_DEPENDS
-     RELATIVE "${PROJECT_SOURCE_DIR}/include" "${PROJECT_SOURCE_DIR}/include/undergrowth/*.hpp")
-list(FILTER UNDERGROWTH_PUBLIC_HEADERS EXCLUDE REGEX "traits/opencv\\.hpp$")  # needs OpenCV
-set(header_tus "")
-foreach(header IN LISTS UNDERGROWTH_PUBLIC_HEADERS)
-  string(MAKE_C_IDENTIFIER "${header}" tu_name)
-  foreach(copy a b)
-    set(tu "${CMAKE_CURRENT_BINARY_DIR}/headers/${tu_name}_${copy}.cpp")
-    file(CONFIGURE OUTPUT "${tu}" CONTENT "#include \"${header}\"\n#include \"${header}\"\n")
-    list(APPEND header_tus "${tu}")
+# (UNDERGROWTH_BUILD_HEADER_CHECK: 74 translation units; CI checks them once, with gcc.)
+if(UNDERGROWTH_BUILD_HEADER_CHECK)
+  file(GLOB_RECURSE UNDERGROWTH_PUBLIC_HEADERS CONFIGURE_DEPENDS
+       RELATIVE "${PROJECT_SOURCE_DIR}/include" "${PROJECT_SOURCE_DIR}/include/undergrowth/*.hpp")
+  list(FILTER UNDERGROWTH_PUBLIC_HEADERS EXCLUDE REGEX "traits/opencv\\.hpp$")  # needs OpenCV
+  set(header_tus "")
+  foreach(header IN LISTS UNDERGROWTH_PUBLIC_HEADERS)
+    string(MAKE_C_IDENTIFIER "${header}" tu_name)
+    foreach(copy a b)
+      set(tu "${CMAKE_CURRENT_BINARY_DIR}/headers/${tu_name}_${copy}.cpp")
+      file(CONFIGURE OUTPUT "${tu}" CONTENT "#include \"${header}\"\n#include \"${header}\"\n")
+      list(APPEND header_tus "${tu}")
+    endforeach()
   endforeach()
-endforeach()
-file(CONFIGURE OUTPUT "${CMAKE_CURRENT_BINARY_DIR}/headers/main.cpp"
-     CONTENT "int main() { return 0; }\n")
-add_executable(undergrowth_header_check ${header_tus} "${CMAKE_CURRENT_BINARY_DIR}/headers/main.cpp")
-target_link_libraries(undergrowth_header_check PRIVATE undergrowth::undergrowth undergrowth::io)
-undergrowth_target_defaults(undergrowth_header_check)
-add_test(NAME headers.self_contained COMMAND undergrowth_header_check)
+  file(CONFIGURE OUTPUT "${CMAKE_CURRENT_BINARY_DIR}/headers/main.cpp"
+       CONTENT "int main() { return 0; }\n")
+  add_executable(undergrowth_header_check ${header_tus} "${CMAKE_CURRENT_BINARY_DIR}/headers/main.cpp")
+  target_link_libraries(undergrowth_header_check PRIVATE undergrowth::undergrowth undergrowth::io)
+  undergrowth_target_defaults(undergrowth_header_check)
+  add_test(NAME headers.self_contained COMMAND undergrowth_header_check)
+endif()
 
 # Consumer test: configure, build and run a small outside project against the build tree's
 # undergrowthConfig.cmake.

@@ -7,15 +7,23 @@ target_link_libraries(undergrowth_cli_config PUBLIC undergrowth::undergrowth und
                       fmt::fmt PRIVATE yaml-cpp)
 undergrowth_target_defaults(undergrowth_cli_config)
 
-add_executable(undergrowth_cli
-  main.cpp
-  config_command.cpp
+# The `run` pipeline and its outputs (also linked by tests/apps/run_pipeline_test).
+add_library(undergrowth_cli_run STATIC
   output_folder.cpp
   memory_estimate.cpp
   pipeline.cpp
-  run_command.cpp
   run_summary.cpp
-  sha256.cpp
+  sha256.cpp)
+target_include_directories(undergrowth_cli_run PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
+target_link_libraries(undergrowth_cli_run PUBLIC
+  undergrowth_cli_config undergrowth::undergrowth undergrowth::io undergrowth_dataset
+  undergrowth_adapters undergrowth_render fmt::fmt)
+undergrowth_target_defaults(undergrowth_cli_run)
+
+add_executable(undergrowth_cli
+  main.cpp
+  config_command.cpp
+  run_command.cpp
   simulate_command.cpp
   demo_command.cpp
   drive_command.cpp
@@ -23,7 +31,7 @@ add_executable(undergrowth_cli
 set_target_properties(undergrowth_cli PROPERTIES OUTPUT_NAME undergrowth)
 target_include_directories(undergrowth_cli PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
 target_link_libraries(undergrowth_cli PRIVATE
-  undergrowth_cli_config undergrowth::undergrowth undergrowth::io undergrowth_dataset undergrowth_sim undergrowth_experiments
+  undergrowth_cli_run undergrowth_cli_config undergrowth::undergrowth undergrowth::io undergrowth_dataset undergrowth_sim undergrowth_experiments
   undergrowth_adapters undergrowth_render
   fmt::fmt CLI11::CLI11 yaml-cpp opencv_core opencv_imgproc opencv_imgcodecs)
 undergrowth_target_defaults(undergrowth_cli)

@@ -353,11 +353,9 @@ undergrowth_cli_test(run_rejects_poses_for_world_frame_clouds 1
 find_package(fmt 9 REQUIRED)
 find_package(yaml-cpp REQUIRED)
 set(cli_src "${PROJECT_SOURCE_DIR}/apps/cli")
-undergrowth_add_test(run_pipeline_test apps/run_pipeline_test.cpp apps/outlier_robustness_test.cpp
-  "${cli_src}/config.cpp" "${cli_src}/output_folder.cpp" "${cli_src}/pipeline.cpp"
-  "${cli_src}/run_summary.cpp" "${cli_src}/sha256.cpp")
+undergrowth_add_test(run_pipeline_test apps/run_pipeline_test.cpp apps/outlier_robustness_test.cpp)
 target_include_directories(run_pipeline_test PRIVATE "${cli_src}")
-target_link_libraries(run_pipeline_test PRIVATE undergrowth_dataset undergrowth_adapters
+target_link_libraries(run_pipeline_test PRIVATE undergrowth_cli_run undergrowth_dataset undergrowth_adapters
   undergrowth_render undergrowth_sim fmt::fmt yaml-cpp)
 
 if(UNDERGROWTH_INSTALL)
@@ -377,8 +375,7 @@ endif()
 # Memory checks and LAS clouds in dataset folders: the memory estimate (apps/cli/memory_estimate)
 # and the pipeline on .las copies of tiny_stubble and of a world-frame survey, in the pipeline
 # test's executable (which compiles the CLI's pipeline sources).
-target_sources(run_pipeline_test PRIVATE apps/memory_estimate_test.cpp apps/las_dataset_test.cpp
-               "${cli_src}/memory_estimate.cpp")
+target_sources(run_pipeline_test PRIVATE apps/memory_estimate_test.cpp apps/las_dataset_test.cpp)
 # `run` on .las frames (tests/support/las_writer.hpp): a truncated frame and a .laz frame each
 # stop the run with exit 1 and one message that starts with the frame's path.
 add_executable(make_las_datasets apps/make_las_datasets.cpp)
