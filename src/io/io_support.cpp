@@ -161,4 +161,11 @@ std::string quote_token(std::string_view token) {
   return "'" + shown + "'";
 }
 
+std::string lower_extension(const std::filesystem::path& file) {
+  std::string ext = file.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return ext;
+}
+
 }  // namespace undergrowth::io::internal

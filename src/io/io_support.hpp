@@ -120,4 +120,7 @@ inline void add_point(PointCloudData& cloud, double x, double y, double z) {
 /// Quotes a token for an error message, shortening it and replacing unprintable bytes.
 std::string quote_token(std::string_view token);
 
+/// `file`'s extension in lower case, with its dot (".ply"); empty when it has none.
+std::string lower_extension(const std::filesystem::path& file);
+
 }  // namespace undergrowth::io::internal

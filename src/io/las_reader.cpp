@@ -191,17 +191,10 @@ Eigen::Vector3d choose_origin(
   return origin.allFinite() ? origin : Eigen::Vector3d::Zero();
 }
 
-std::string lower_extension(const std::filesystem::path& file) {
-  std::string ext = file.extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(),
-                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  return ext;
-}
-
 }  // namespace
 
 PointCloudData read_las(const std::filesystem::path& file) {
-  if (lower_extension(file) == ".laz") fail(file, compressed_message());
+  if (internal::lower_extension(file) == ".laz") fail(file, compressed_message());
   internal::FileReader reader(file);
   const std::uint64_t size = reader.size();
   char raw[kHeaderBytes14] = {};

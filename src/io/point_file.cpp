@@ -14,25 +14,14 @@
 
 namespace undergrowth::io {
 
-namespace {
-
-std::string lower_extension(const std::filesystem::path& file) {
-  std::string ext = file.extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(),
-                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  return ext;
-}
-
-}  // namespace
-
 bool is_point_file(const std::filesystem::path& file) {
-  const std::string ext = lower_extension(file);
+  const std::string ext = internal::lower_extension(file);
   return ext == ".ply" || ext == ".pcd" || ext == ".bin" || ext == ".xyz" || ext == ".las" ||
          ext == ".laz";
 }
 
 PointCloudData read_points(const std::filesystem::path& file) {
-  const std::string ext = lower_extension(file);
+  const std::string ext = internal::lower_extension(file);
   if (ext == ".ply") return read_ply(file);
   if (ext == ".pcd") return read_pcd(file);
   if (ext == ".bin") return read_kitti_bin(file);
