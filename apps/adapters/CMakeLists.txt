@@ -1,4 +1,4 @@
-# Owner: stereo/VO area. Stereo pairs -> disparity and points; stereo visual odometry.
+# Stereo pairs -> disparity and points; stereo visual odometry.
 # KLT (calcOpticalFlowPyrLK) lives in OpenCV's video module.
 find_package(OpenCV 4 REQUIRED COMPONENTS video)
 

@@ -65,25 +65,13 @@ struct StereoParams {
   int stride = 1;           ///< Keep every stride-th pixel in x and y for the points (not the
                             ///< disparity image). >= 1.
   /// Texture filter: a pixel whose grey-level standard deviation over the SGBM block (of the
-  /// image SGBM sees) is below this gets no disparity [grey levels, 0..255]. Blank areas (sky,
-  /// saturation, dark corners) give SGBM nothing to match, and what survives its filters there
-  /// is noise. Measured: on rendered stubble fields (sky with 1 grey level of noise) 6.5 % of
-  /// the sky pixels came back as points within 20 m, floating over the field; with 1.5, 0.4 %,
-  /// and no surface matches lost. On Middlebury Aloe it costs 5 points of density (87.9 % to
-  /// 82.7 %, its smoothest background) and leaves the bad-pixel rate at 2.2 %. 0 disables.
+  /// image SGBM sees) is below this gets no disparity [grey levels, 0..255]; 0 disables. Blank
+  /// areas (sky, saturation) give SGBM nothing to match (measurements: docs/stereo.md).
   double min_texture = 1.5;
   /// Left-border filter, with SGBM's left-right check on (SgbmParams::disp12_max_diff >= 0):
   /// drops a left pixel at column x with disparity d unless x - d >= num_disparities (of the
-  /// image SGBM sees). SGBM matches only left columns x >= min_disparity + num_disparities, so
-  /// the right pixel x - d of a match closer to the border than that is checked against a
-  /// truncated search that cannot contain its true, smaller disparity: a wrong match with too
-  /// large a disparity (a point in front of the surface) passes the check there. Measured on
-  /// rendered stubble (600 px, 0.75 m, search [16, 240)): in left columns 240-255 the median
-  /// disparity error was +82 px (the rest of the image: -0.2 px), a 0.6 m high false patch in
-  /// the ground map. Costs a wedge of x < num_disparities + d at the left edge. Applies to the
-  /// points only: the wedge stays in StereoPoints::disparity, whose reader (the visual
-  /// odometry) rejects outliers by RANSAC and loses features without it (200-frame drive with
-  /// the wedge dropped there too: an untracked frame, ground RMSE 138 instead of 123 mm).
+  /// image SGBM sees), where the check runs against a truncated search and passes wrong matches
+  /// (docs/stereo.md). Applies to the points only, not to StereoPoints::disparity.
   bool drop_unchecked_left = true;
 
   /// @throws std::invalid_argument naming the offending field.

@@ -1,4 +1,4 @@
-# Owner: dataset/I/O area. Dataset folder format v1 (docs/dataset-format.md), rasters, atomic writes.
+# Dataset folder format v1 (docs/dataset-format.md), rasters, atomic writes.
 add_library(undergrowth_dataset STATIC
   atomic_file.cpp
   dataset.cpp

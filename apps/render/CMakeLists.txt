@@ -1,4 +1,4 @@
-# Owner: render area. Figures (height maps, colour bars, line plots, Figure 5 / 6 compositions) as
+# Figures (height maps, colour bars, line plots, Figure 5 / 6 compositions) as
 # BGR cv::Mat images; OpenCV core + imgproc for drawing only (the caller writes the files).
 add_library(undergrowth_render STATIC
   color.cpp

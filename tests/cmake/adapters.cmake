@@ -1,4 +1,4 @@
-# adapters tests: apps/adapters (stereo disparity/points, visual odometry). Owner: stereo/VO area.
+# adapters tests: apps/adapters (stereo disparity/points, visual odometry).
 # stereo_test needs Debian's opencv-doc (the Middlebury Aloe pair) at run time.
 # The test-support renderer (apps/stereo_scene.cpp) is compiled optimised in every build type so
 # that the tests stay fast under Debug + sanitizers (it is still instrumented).

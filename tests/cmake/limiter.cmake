@@ -1,4 +1,4 @@
-# Owner: limiter area (traversability: curvature speed limits; the simulator's quarter-car).
+# limiter tests (traversability: curvature speed limits; the simulator's quarter-car).
 undergrowth_add_test(limiter_test
   unit/curvature_speed_limiter_test.cpp)
 
