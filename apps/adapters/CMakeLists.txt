@@ -6,7 +6,10 @@ add_library(undergrowth_adapters STATIC
   stereo_calibration.cpp
   stereo_dataset.cpp
   stereo_points.cpp
-  visual_odometry.cpp)
+  visual_odometry.cpp
+  disparity_score.cpp
+  odometry_drift.cpp
+  rendered_dataset_score.cpp)
 target_include_directories(undergrowth_adapters PUBLIC "${PROJECT_SOURCE_DIR}/apps")
 target_link_libraries(undergrowth_adapters
   PUBLIC undergrowth::undergrowth undergrowth_dataset opencv_core

@@ -27,7 +27,8 @@ add_executable(undergrowth_cli
   simulate_command.cpp
   demo_command.cpp
   drive_command.cpp
-  bench_command.cpp)
+  bench_command.cpp
+  score_stereo_command.cpp)
 set_target_properties(undergrowth_cli PROPERTIES OUTPUT_NAME undergrowth)
 target_include_directories(undergrowth_cli PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
 target_link_libraries(undergrowth_cli PRIVATE

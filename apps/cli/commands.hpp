@@ -10,11 +10,12 @@
 
 namespace undergrowth::cli {
 
-void add_run_command(CLI::App& app);       // run_command.cpp
-void add_simulate_command(CLI::App& app);  // simulate_command.cpp
-void add_demo_command(CLI::App& app);      // demo_command.cpp
-void add_drive_command(CLI::App& app);     // drive_command.cpp
-void add_bench_command(CLI::App& app);     // bench_command.cpp
-void add_config_command(CLI::App& app);    // config_command.cpp
+void add_run_command(CLI::App& app);           // run_command.cpp
+void add_simulate_command(CLI::App& app);      // simulate_command.cpp
+void add_demo_command(CLI::App& app);          // demo_command.cpp
+void add_drive_command(CLI::App& app);         // drive_command.cpp
+void add_bench_command(CLI::App& app);         // bench_command.cpp
+void add_config_command(CLI::App& app);        // config_command.cpp
+void add_score_stereo_command(CLI::App& app);  // score_stereo_command.cpp
 
 }  // namespace undergrowth::cli

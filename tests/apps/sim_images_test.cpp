@@ -3,8 +3,8 @@
 // writes is readable and self-consistent (yaml stereo block = renderer camera, image sizes,
 // disparity_true, poses), shares its ground truth and poses with the points dataset of the same
 // seed, does not depend on the thread count, and the adapter's SGBM disparity on a rendered
-// stubble pair agrees with the rendered truth. A hidden [figures] case scores a whole rendered
-// dataset (disparity error, VO drift) for the README.
+// stubble pair agrees with the rendered truth (DisparityScore, what `undergrowth score-stereo`
+// prints for a whole dataset).
 
 #include <algorithm>
 #include <cmath>
@@ -22,6 +22,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "adapters/disparity_score.hpp"
 #include "adapters/stereo_calibration.hpp"
 #include "adapters/stereo_dataset.hpp"
 #include "adapters/stereo_points.hpp"
@@ -53,47 +54,6 @@ std::string file_bytes(const fs::path& file) {
   REQUIRE(in);
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
 }
-
-using undergrowth::median;
-
-// SGBM (the settings `undergrowth run` uses for this rig) against the true disparity. Scored
-// pixels: the truth lies inside the search [min_d, min_d + num) and the range window of the
-// points, and the column is far enough right for the whole search (u >= min_d + num).
-struct DisparityScore {
-  std::size_t considered = 0;  // pixels with a scorable truth
-  std::vector<double> abs_error;
-  std::size_t bad3 = 0;
-
-  void add(const StereoMatcher& matcher,
-           const cv::Mat& truth,
-           const cv::Mat& left,
-           const cv::Mat& right) {
-    const StereoParams& p = matcher.params();
-    const RectifiedStereo& rig = matcher.rectifier().rectified();
-    const StereoPoints out = matcher.compute(left, right);
-    const double fb = rig.fx * rig.baseline;
-    const double d_lo = std::max<double>(p.sgbm.min_disparity, fb / p.max_range);
-    const double d_hi =
-        std::min<double>(p.sgbm.min_disparity + p.sgbm.num_disparities - 1, fb / p.min_range);
-    for (int v = 0; v < truth.rows; ++v) {
-      for (int u = p.sgbm.min_disparity + p.sgbm.num_disparities; u < truth.cols; ++u) {
-        const double t = static_cast<double>(truth.at<float>(v, u));
-        if (!(t >= d_lo && t <= d_hi)) continue;
-        ++considered;
-        const double d = static_cast<double>(out.disparity.at<float>(v, u));
-        if (!std::isfinite(d)) continue;
-        abs_error.push_back(std::abs(d - t));
-        bad3 += abs_error.back() > 3.0 ? 1 : 0;
-      }
-    }
-  }
-  [[nodiscard]] double density() const {
-    return static_cast<double>(abs_error.size()) / static_cast<double>(considered);
-  }
-  [[nodiscard]] double bad3_rate() const {
-    return static_cast<double>(bad3) / static_cast<double>(abs_error.size());
-  }
-};
 
 SimulationOptions image_options(int frames, int threads) {
   SimulationOptions options;
@@ -214,15 +174,15 @@ TEST_CASE("Adapter disparity on a rendered stubble pair agrees with the truth", 
   const RectifiedStereo rig =
       undergrowth::apps::rectified_stereo(*dataset.description().sensor.stereo);
   const StereoMatcher matcher(StereoRectifier(rig), undergrowth::apps::stereo_params_for(rig));
-  DisparityScore score;
+  undergrowth::apps::DisparityScore score;
   score.add(matcher, undergrowth::apps::read_image(tmp / "pair" / "disparity_true" / "000000.tif"),
             undergrowth::apps::read_image(dataset.left_path(0)),
             undergrowth::apps::read_image(dataset.right_path(0)));
-  REQUIRE(score.considered > 5000);
-  CAPTURE(score.density(), score.bad3_rate(), median(score.abs_error));
+  REQUIRE(score.considered() > 5000);
+  CAPTURE(score.density(), score.bad3_rate(), score.median_abs_error());
   CHECK(score.density() > 0.4);
   CHECK(score.bad3_rate() < 0.25);
-  CHECK(median(score.abs_error) < 1.2);
+  CHECK(score.median_abs_error() < 1.2);
 }
 
 // The front end's below-ground filter on a rendered dataset: the points it drops are exactly
@@ -277,93 +237,4 @@ TEST_CASE("The stereo front end drops points far below the wheel plane", "[sim_i
   bad.max_grade_deg = 10.0;
   bad.margin = -0.1;
   CHECK_THROWS_AS(bad.validate(), std::invalid_argument);
-}
-
-// Figures, hidden: `sim_images_test "[figures]"` with UNDERGROWTH_FIGURES_DATASET set to a
-// dataset written by `undergrowth simulate --images` (and optionally UNDERGROWTH_FIGURES_VO to
-// the poses_vo.txt of `undergrowth run --vo` on it, UNDERGROWTH_FIGURES_VO_FRAMES="FIRST LAST"
-// to score the VO over those frames only, and UNDERGROWTH_FIGURES_STRIDE to score every N-th
-// frame's disparity). Prints SGBM's disparity error against disparity_true, and the
-// VO drift against poses_true.txt: the end point's error, and KITTI-style averages over every
-// 10 m stretch (translation % of distance, rotation deg/m).
-TEST_CASE("Figures: adapter disparity and VO drift on a rendered dataset", "[.][figures]") {
-  const char* dir = std::getenv("UNDERGROWTH_FIGURES_DATASET");
-  if (dir == nullptr) {
-    WARN("set UNDERGROWTH_FIGURES_DATASET to a dataset written by simulate --images");
-    return;
-  }
-  const char* stride_env = std::getenv("UNDERGROWTH_FIGURES_STRIDE");
-  const std::size_t stride = stride_env ? std::max(1, std::atoi(stride_env)) : 1;
-  DatasetOpenOptions open;
-  open.require_poses = false;
-  const Dataset dataset = Dataset::open(dir, open);
-  const RectifiedStereo rig =
-      undergrowth::apps::rectified_stereo(*dataset.description().sensor.stereo);
-  const StereoParams stereo = undergrowth::apps::stereo_params_for(rig);
-  const StereoMatcher matcher(StereoRectifier(rig), stereo);
-  DisparityScore score;
-  for (std::size_t k = 0; k < dataset.num_frames(); k += stride) {
-    const fs::path truth = fs::path(dir) / "disparity_true" /
-                           (fs::path(dataset.frame_names()[k]).stem().string() + ".tif");
-    score.add(matcher, undergrowth::apps::read_image(truth),
-              undergrowth::apps::read_image(dataset.left_path(k)),
-              undergrowth::apps::read_image(dataset.right_path(k)));
-  }
-  WARN(dir << ": " << (dataset.num_frames() + stride - 1) / stride << " frames " << rig.width << "x"
-           << rig.height << ", SGBM d in [" << stereo.sgbm.min_disparity << ", "
-           << stereo.sgbm.min_disparity + stereo.sgbm.num_disparities << "): density "
-           << 100.0 * score.density() << " %, bad(>3px) " << 100.0 * score.bad3_rate()
-           << " %, median |error| " << median(score.abs_error) << " px");
-
-  const char* vo_file = std::getenv("UNDERGROWTH_FIGURES_VO");
-  if (vo_file == nullptr) return;
-  std::vector<TimedPose> vo = undergrowth::apps::read_tum_poses(vo_file);
-  std::vector<TimedPose> truth =
-      undergrowth::apps::read_tum_poses(fs::path(dir) / "poses_true.txt");
-  REQUIRE(vo.size() == truth.size());
-  // Optional UNDERGROWTH_FIGURES_VO_FRAMES="FIRST LAST": score frames FIRST..LAST only.
-  if (const char* range = std::getenv("UNDERGROWTH_FIGURES_VO_FRAMES")) {
-    char* end = nullptr;
-    const auto first = static_cast<std::size_t>(std::strtoul(range, &end, 10));
-    const auto last = static_cast<std::size_t>(std::strtoul(end, nullptr, 10));
-    REQUIRE(first < last);
-    REQUIRE(last < truth.size());
-    const auto b = static_cast<std::ptrdiff_t>(first), e = static_cast<std::ptrdiff_t>(last) + 1;
-    vo = std::vector<TimedPose>(vo.begin() + b, vo.begin() + e);
-    truth = std::vector<TimedPose>(truth.begin() + b, truth.begin() + e);
-  }
-  std::vector<double> s(truth.size(), 0.0);  // distance driven [m]
-  for (std::size_t k = 1; k < truth.size(); ++k) {
-    s[k] = s[k - 1] +
-           (truth[k].T_world_base.translation() - truth[k - 1].T_world_base.translation()).norm();
-  }
-  auto error = [&](std::size_t i, std::size_t j, double& translation, double& rotation_deg) {
-    const Eigen::Isometry3d true_motion = truth[i].T_world_base.inverse() * truth[j].T_world_base;
-    const Eigen::Isometry3d vo_motion = vo[i].T_world_base.inverse() * vo[j].T_world_base;
-    const Eigen::Isometry3d e = true_motion.inverse() * vo_motion;
-    translation = e.translation().norm();
-    rotation_deg =
-        Eigen::AngleAxisd(Eigen::Matrix3d(e.linear())).angle() * 180.0 / 3.14159265358979323846;
-  };
-  double t_end = 0.0, r_end = 0.0;
-  error(0, truth.size() - 1, t_end, r_end);
-  double t_sum = 0.0, r_sum = 0.0;
-  std::size_t segments = 0;
-  const double length = 10.0;
-  for (std::size_t i = 0; i < truth.size(); ++i) {
-    std::size_t j = i;
-    while (j < truth.size() && s[j] - s[i] < length) ++j;
-    if (j == truth.size()) break;
-    double t = 0.0, r = 0.0;
-    error(i, j, t, r);
-    t_sum += t / (s[j] - s[i]);
-    r_sum += r / (s[j] - s[i]);
-    ++segments;
-  }
-  WARN("VO over " << s.back() << " m (" << truth.size() << " frames): end point "
-                  << 100.0 * t_end / s.back() << " % of distance, " << r_end / s.back()
-                  << " deg/m; over " << segments << " 10 m stretches: "
-                  << 100.0 * t_sum / static_cast<double>(std::max<std::size_t>(1, segments))
-                  << " %, " << r_sum / static_cast<double>(std::max<std::size_t>(1, segments))
-                  << " deg/m");
 }

@@ -17,7 +17,6 @@
 #include <opencv2/imgproc.hpp>
 
 #include "adapters/stereo_points.hpp"
-#include "adapters/visual_odometry.hpp"
 #include "undergrowth/metrics.hpp"
 
 using undergrowth::apps::RectifiedStereo;
@@ -175,72 +174,4 @@ TEST_CASE("SGBM meets the rendered field", "[renderer]") {
   CHECK(density > 0.8);
   CHECK(bad_rate < 0.15);
   CHECK(median(error) < 0.4);
-}
-
-// Figures, hidden (minutes in Debug): `stereo_renderer_test "[figures]"`. For each scenario, 30
-// frames of the survey route (6 m at 2 m/s, 10 Hz) rendered at half resolution (480x300):
-// SGBM against the true disparity over every frame, and stereo VO drift against the true poses.
-TEST_CASE("Figures: SGBM and VO on rendered survey segments", "[.][figures]") {
-  const std::string name = GENERATE(std::string("bare"), std::string("stubble"),
-                                    std::string("grass"), std::string("tussock"));
-  ScenarioParams params = undergrowth::sim::scenario(name);
-  const undergrowth::sim::RouteFrames route = undergrowth::sim::route_frames(params, "survey");
-  const int first = 20, n = 30;
-  const std::vector<Eigen::Vector3d> poses(route.poses.begin() + first,
-                                           route.poses.begin() + first + n);
-  params.extent = undergrowth::sim::route_extent(params, poses);
-  const Field field(params, 11);
-  StereoRenderParams render_params;
-  render_params.downscale = 2;
-  const StereoRenderer renderer(field, render_params);
-  const RectifiedStereo rig = undergrowth::apps::rectified_stereo(renderer.camera());
-  StereoParams stereo;
-  stereo.sgbm.min_disparity = 8;
-  stereo.sgbm.num_disparities = 112;
-  const StereoMatcher matcher(StereoRectifier(rig), stereo);
-  undergrowth::apps::StereoVisualOdometry vo(rig);
-
-  std::vector<double> error;
-  std::size_t considered = 0, bad1 = 0, bad3 = 0;
-  std::vector<Eigen::Isometry3d> truth;
-  for (int k = 0; k < n; ++k) {
-    const Eigen::Vector3d& p = poses[static_cast<std::size_t>(k)];
-    truth.push_back(sensor_pose(field, p.x(), p.y(), p.z()));
-    const RenderedStereo pair = renderer.render(truth.back(), static_cast<std::uint64_t>(k));
-    const StereoPoints out = matcher.compute(pair.left, pair.right);
-    for (int v = 0; v < rig.height; ++v) {
-      for (int u = 120; u < rig.width; ++u) {
-        const float t = pair.disparity.at<float>(v, u);
-        if (!(t >= 8.0f && t < 120.0f)) continue;
-        ++considered;
-        const float d = out.disparity.at<float>(v, u);
-        if (!std::isfinite(d)) continue;
-        error.push_back(std::abs(static_cast<double>(d - t)));
-        bad1 += error.back() > 1.0 ? 1 : 0;
-        bad3 += error.back() > 3.0 ? 1 : 0;
-      }
-    }
-    vo.process(out.left_rectified, out.disparity);
-  }
-  double distance = 0.0;
-  for (int k = 1; k < n; ++k) {
-    distance += (truth[static_cast<std::size_t>(k)].translation() -
-                 truth[static_cast<std::size_t>(k - 1)].translation())
-                    .norm();
-  }
-  const Eigen::Isometry3d true_motion = truth.front().inverse() * truth.back();
-  const Eigen::Isometry3d estimated = vo.frames().back().T_cam0_cam;
-  const double translation = (estimated.translation() - true_motion.translation()).norm();
-  const double rotation =
-      Eigen::AngleAxisd(Eigen::Matrix3d(true_motion.linear().transpose() * estimated.linear()))
-          .angle() *
-      180.0 / 3.14159265358979;
-  const double matched = static_cast<double>(error.size());
-  WARN(name << ": SGBM density " << 100.0 * matched / static_cast<double>(considered)
-            << " %, bad(>1px) " << 100.0 * static_cast<double>(bad1) / matched << " %, bad(>3px) "
-            << 100.0 * static_cast<double>(bad3) / matched << " %, median |error| " << median(error)
-            << " px; VO over " << distance << " m: translation " << 100.0 * translation / distance
-            << " %, rotation " << rotation / distance << " deg/m, " << vo.fallback_frames()
-            << " fallback frames");
-  CHECK(vo.frames().size() == static_cast<std::size_t>(n));
 }

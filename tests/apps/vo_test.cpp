@@ -13,6 +13,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "adapters/odometry_drift.hpp"
 #include "adapters/stereo_dataset.hpp"
 #include "adapters/stereo_points.hpp"
 #include "adapters/visual_odometry.hpp"
@@ -352,4 +353,49 @@ TEST_CASE("The stereo front end turns dataset frames into points and VO poses", 
               seq.frames[4].left(cv::Rect(0, 0, 320, 200)));
   CHECK_THROWS_WITH(again.process(4), Catch::Matchers::Contains("left/000004.png") &&
                                           Catch::Matchers::Contains("320x200"));
+}
+
+// odometry_drift (what `score-stereo` reports) against drifts known in closed form: a straight
+// 20 m drive whose estimate is 2 % too long has 2 % translation drift end to end and over every
+// 10 m stretch, and no rotation drift; the same estimate seen from another world frame (any
+// rigid transform applied on the left) has the same drift, because only relative motion counts.
+TEST_CASE("odometry_drift measures known drifts", "[vo]") {
+  std::vector<Eigen::Isometry3d> truth, estimate, rotated;
+  Eigen::Isometry3d world = Eigen::Isometry3d::Identity();
+  world.rotate(Eigen::AngleAxisd(0.7, Eigen::Vector3d(0.2, 0.3, 1.0).normalized()));
+  world.translation() = Eigen::Vector3d(500.0, -20.0, 3.0);
+  for (int k = 0; k <= 20; ++k) {
+    Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+    t.translation() = Eigen::Vector3d(1.0 * k, 0.0, 0.0);
+    truth.push_back(t);
+    t.translation() *= 1.02;
+    estimate.push_back(t);
+    rotated.push_back(world * t);
+  }
+  for (const auto* e : {&estimate, &rotated}) {
+    const undergrowth::apps::OdometryDrift d = undergrowth::apps::odometry_drift(truth, *e, 10.0);
+    CHECK(d.distance == Approx(20.0));
+    CHECK(d.end_translation == Approx(0.02));
+    CHECK(d.end_rotation_deg_per_m == Approx(0.0).margin(1e-9));
+    CHECK(d.segments == 11);  // stretches starting at 0..10 m
+    CHECK(d.segment_translation == Approx(0.02));
+    CHECK(d.segment_rotation_deg_per_m == Approx(0.0).margin(1e-9));
+  }
+  // A heading error of 1 degree growing linearly over the drive: 0.05 deg/m end to end.
+  std::vector<Eigen::Isometry3d> turning = truth;
+  for (std::size_t k = 0; k < turning.size(); ++k) {
+    turning[k].linear() =
+        Eigen::AngleAxisd(0.05 * static_cast<double>(k) * 3.14159265358979 / 180.0,
+                          Eigen::Vector3d::UnitZ())
+            .toRotationMatrix();
+  }
+  const undergrowth::apps::OdometryDrift d = undergrowth::apps::odometry_drift(truth, turning);
+  CHECK(d.end_rotation_deg_per_m == Approx(0.05));
+  CHECK(d.segment_rotation_deg_per_m == Approx(0.05));
+
+  CHECK_THROWS_AS(undergrowth::apps::odometry_drift(truth, {truth.begin(), truth.end() - 1}),
+                  std::invalid_argument);
+  const std::vector<Eigen::Isometry3d> still(3, Eigen::Isometry3d::Identity());
+  CHECK_THROWS_AS(undergrowth::apps::odometry_drift(still, still), std::invalid_argument);
+  CHECK_THROWS_AS(undergrowth::apps::odometry_drift(truth, truth, 0.0), std::invalid_argument);
 }

@@ -19,7 +19,7 @@ undergrowth_add_test(stereo_renderer_test
 target_link_libraries(stereo_renderer_test PRIVATE undergrowth_sim undergrowth_adapters opencv_core
                                                    opencv_imgproc)
 # `simulate --images` datasets (apps/sim simulate_dataset with ImageOptions) and the adapter's
-# disparity against their rendered truth; a hidden [figures] case scores a rendered dataset.
+# disparity against their rendered truth.
 undergrowth_add_test(sim_images_test
   apps/sim_images_test.cpp)
 target_link_libraries(sim_images_test PRIVATE undergrowth_sim undergrowth_adapters
@@ -52,7 +52,23 @@ undergrowth_cli_test(run_vo_on_simulated_images 0
   STDOUT "visual odometry over 4 frames"
   FILES "${images_cli_dir}/run_vo/ground.tif" "${images_cli_dir}/run_vo/metrics.json"
         "${images_cli_dir}/run_vo/poses_vo.txt")
-set_tests_properties(cli.run_vo_on_simulated_images PROPERTIES FIXTURES_REQUIRED images_cli_ds)
+set_tests_properties(cli.run_vo_on_simulated_images PROPERTIES FIXTURES_REQUIRED images_cli_ds
+                                                             FIXTURES_SETUP images_cli_vo)
+# `score-stereo`: SGBM against disparity_true/ and the --vo trajectory against poses_true.txt.
+undergrowth_cli_test(score_stereo_on_simulated_images 0
+  ARGS score-stereo "${images_cli_dir}/ds" --vo-poses "${images_cli_dir}/run_vo/poses_vo.txt"
+  STDOUT "4 of 4 frames scored, 240x150 px, SGBM d in \\[[0-9]+, [0-9]+\\): density [0-9.]+ %.*VO over [0-9.]+ m \\(frames 0-3\\)")
+set_tests_properties(cli.score_stereo_on_simulated_images PROPERTIES
+  FIXTURES_REQUIRED "images_cli_ds;images_cli_vo")
+file(WRITE "${images_cli_dir}_two_poses.txt" "0 0 0 0 0 0 0 1\n0.1 0.2 0 0 0 0 0 1\n")
+undergrowth_cli_test(score_stereo_rejects_a_trajectory_of_other_frames 1
+  ARGS score-stereo "${images_cli_dir}/ds" --vo-poses "${images_cli_dir}_two_poses.txt"
+  STDERR "_two_poses\\.txt: 2 poses, but .*poses_true\\.txt has 4")
+set_tests_properties(cli.score_stereo_rejects_a_trajectory_of_other_frames PROPERTIES
+  FIXTURES_REQUIRED images_cli_ds)
+undergrowth_cli_test(score_stereo_rejects_a_points_dataset 1
+  ARGS score-stereo "${PROJECT_SOURCE_DIR}/data/tiny_stubble"
+  STDERR "tiny_stubble/dataset\\.yaml: not a stereo dataset")
 # --config's stereo section reaches the front end: nothing lies within 0.6 m of the camera, so
 # nothing is estimated and the run stops (exit 1) saying so.
 file(WRITE "${images_cli_dir}_near_only.yaml" "stereo:\n  max_range: 0.6\n")
