@@ -53,12 +53,15 @@ void add_score_stereo_command(CLI::App& app) {
         s.disparity.median_abs_error());
     if (!s.drift) return;
     const apps::OdometryDrift& d = *s.drift;
-    fmt::print(
-        "VO over {:.1f} m (frames {}-{}): end point {:.2f} % of distance, {:.3f} deg/m; "
-        "over {} 10 m stretches: {:.2f} %, {:.3f} deg/m\n",
-        d.distance, s.drift_first, s.drift_last, 100.0 * d.end_translation,
-        d.end_rotation_deg_per_m, d.segments, 100.0 * d.segment_translation,
-        d.segment_rotation_deg_per_m);
+    fmt::print("VO over {:.1f} m (frames {}-{}): end point {:.2f} % of distance, {:.3f} deg/m; ",
+               d.distance, s.drift_first, s.drift_last, 100.0 * d.end_translation,
+               d.end_rotation_deg_per_m);
+    if (d.segments == 0) {
+      fmt::print("no 10 m stretch (the drive is shorter)\n");
+    } else {
+      fmt::print("over {} 10 m stretches: {:.2f} %, {:.3f} deg/m\n", d.segments,
+                 100.0 * d.segment_translation, d.segment_rotation_deg_per_m);
+    }
   });
 }
 
