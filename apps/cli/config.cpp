@@ -171,6 +171,11 @@ void StereoRunSettings::apply(apps::StereoParams& params) const {
   params.sgbm.speckle_window_size = speckle_window_size;
 }
 
+namespace {
+// The --config document `root` (from the file or text `name`), read and validated.
+RunConfig parse_run_config(const YAML::Node& root, const std::string& name);
+}  // namespace
+
 RunConfig read_run_config(const std::filesystem::path& file) {
   const std::string name = file.string();
   YAML::Node root;
@@ -182,6 +187,22 @@ RunConfig read_run_config(const std::filesystem::path& file) {
     throw std::runtime_error(
         fmt::format("{}: line {}: invalid YAML: {}", name, e.mark.line + 1, e.msg));
   }
+  return parse_run_config(root, name);
+}
+
+RunConfig read_run_config_text(const std::string& yaml, const std::string& name) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(yaml);
+  } catch (const YAML::Exception& e) {
+    throw std::runtime_error(
+        fmt::format("{}: line {}: invalid YAML: {}", name, e.mark.line + 1, e.msg));
+  }
+  return parse_run_config(root, name);
+}
+
+namespace {
+RunConfig parse_run_config(const YAML::Node& root, const std::string& name) {
   RunConfig config;
   if (root.IsNull()) return config;  // an empty file keeps every default
   if (!root.IsMap()) throw std::runtime_error(name + ": expected a mapping of parameters");
@@ -212,6 +233,7 @@ RunConfig read_run_config(const std::filesystem::path& file) {
   });
   return config;
 }
+}  // namespace
 
 EstimatorParams read_estimator_config(const std::filesystem::path& file) {
   return read_run_config(file).estimator;

@@ -78,6 +78,8 @@ struct RunConfig {
 
 /// @throws std::runtime_error naming the file, the key and the problem.
 RunConfig read_run_config(const std::filesystem::path& file);
+/// The same from YAML text; `name` stands for the file in messages (e.g. "config").
+RunConfig read_run_config_text(const std::string& yaml, const std::string& name);
 /// read_run_config(file).estimator.
 EstimatorParams read_estimator_config(const std::filesystem::path& file);
 
