@@ -12,8 +12,13 @@ add_library(undergrowth_cli_run STATIC
   output_folder.cpp
   memory_estimate.cpp
   pipeline.cpp
+  run_frame.cpp
+  run_outputs.cpp
+  run_reports.cpp
   run_summary.cpp
-  sha256.cpp)
+  run_warnings.cpp
+  sha256.cpp
+  survey.cpp)
 target_include_directories(undergrowth_cli_run PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
 target_link_libraries(undergrowth_cli_run PUBLIC
   undergrowth_cli_config undergrowth::undergrowth undergrowth::io undergrowth_dataset

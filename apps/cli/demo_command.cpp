@@ -108,7 +108,7 @@ void print_tables(const PipelineResult& r, double simulate_s, double run_s) {
              run_s, r.frames, r.points);
 }
 
-/// Figure 5 analogue: truth, each method's map, and its error over the common cell set.
+/// Figure 5 analogue: truth, each method's map, and its error over the cells the metrics score.
 cv::Mat figure5(const PipelineResult& r, bool detrend) {
   const Grid<float>& truth = *r.truth;
   std::vector<render::Panel> maps{{"Mean", r.baselines.mean},
@@ -117,13 +117,7 @@ cv::Mat figure5(const PipelineResult& r, bool detrend) {
                                   {"Proposed", r.ground}};
   std::vector<render::Panel> errors;
   for (const render::Panel& m : maps) {
-    Grid<float> e = render::subtract(m.grid, truth);
-    for (std::size_t i = 0; i < e.data.size(); ++i) {
-      if (r.baselines.count.data[i] < 1.0F || !std::isfinite(r.ground.data[i])) {
-        e.data[i] = std::numeric_limits<float>::quiet_NaN();
-      }
-    }
-    errors.push_back({m.title + " error", std::move(e)});
+    errors.push_back({m.title + " error", error_map(m.grid, truth, r.evaluated_cells)});
   }
   render::Figure5Options options;
   options.title =

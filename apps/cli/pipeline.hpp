@@ -4,8 +4,12 @@
 /// @file
 /// The online pipeline over a dataset folder, shared by `undergrowth run` and `undergrowth demo`:
 /// every frame goes to the OnlineGroundEstimator and, restricted to the same cells the estimator
-/// sees at that moment, to the baselines. Results are painted onto one output raster (the ground
-/// truth's geometry when there is one, else the union of the estimator's windows).
+/// sees at that moment, to the baselines. After each frame the window's estimate is painted into
+/// one output raster, a GlobalGroundMap (undergrowth/global_ground_map.hpp): the ground truth's
+/// geometry when there is one, else the union of the estimator's windows (run_frame.hpp).
+/// The run's result (run_result.hpp), its warnings (run_warnings.hpp), its JSON reports
+/// (run_reports.hpp) and its output folder (run_outputs.hpp) are declared in their own headers,
+/// included here.
 ///
 /// Frames: poses may be georeferenced (UTM northings of 5e6 m), which float cannot hold to the
 /// millimetre. The run therefore works in a local frame, local = world - origin (a translation
@@ -41,10 +45,11 @@
 
 #include "config.hpp"
 #include "dataset/dataset.hpp"
-#include "undergrowth/baselines.hpp"
-#include "undergrowth/height_model.hpp"
+#include "run_outputs.hpp"
+#include "run_reports.hpp"
+#include "run_result.hpp"
+#include "run_warnings.hpp"
 #include "undergrowth/io/point_file.hpp"
-#include "undergrowth/metrics.hpp"
 #include "undergrowth/online_estimator.hpp"
 
 namespace undergrowth::cli {
@@ -73,87 +78,10 @@ void cloud_to_local(const io::PointCloudData& cloud,
                     const Eigen::Isometry3d& T_local_sensor,
                     std::vector<Eigen::Vector3f>& out);
 
-/// The warning of every world-frame run (the map rests on `model`: "prior" or "warm-start").
-std::string world_frame_warning(const std::string& model);
-
-/// Thresholds of the run's warnings (PipelineResult::warnings; docs/outputs.md).
-inline constexpr double kWarnTruthCoverage = 0.5;      ///< Truth cells with an estimate, below.
-inline constexpr double kWarnContactSamples = 1000.0;  ///< Wheel-contact samples, below.
-inline constexpr double kWarnOutsideWindow = 0.5;      ///< Fraction of points read, above.
-inline constexpr double kWarnNonFinite = 0.05;         ///< Fraction of points read, above.
-/// |mode of the learned model| [m], above: the base frame is not on the ground (checked only when
-/// the model learned from at least kWarnContactSamples).
-inline constexpr double kWarnModelMode = 0.03;
-
-struct PipelineResult {
-  Grid<float> ground;      ///< The proposed estimate; NaN where never estimated.
-  Grid<float> ground_std;  ///< Std of the sampler's periodic samples [m].
-  /// Per cell, the GroundState (undergrowth/ground_state.hpp) of the estimator cell that painted
-  /// `ground`'s value; 0 (unknown) exactly where `ground` is NaN. Same geometry as `ground`.
-  Grid<std::uint8_t> ground_state;
-  BaselineMaps baselines;  ///< Mean / median / minimum of the same observations.
-  std::optional<Grid<float>> truth;
-  std::vector<UpdateTiming> timings;  ///< One per processed frame.
-  HeightModel<double> model;          ///< The model at the end of the run.
-
-  explicit PipelineResult(HeightModel<double> final_model) : model(std::move(final_model)) {}
-  std::filesystem::path dataset;  ///< The dataset folder.
-  bool world_frame = false;       ///< The dataset's clouds were in the world frame (no trajectory).
-  std::chrono::steady_clock::time_point started;     ///< When run_pipeline() began.
-  Eigen::Vector3d origin = Eigen::Vector3d::Zero();  ///< World position of the local frame [m].
-  std::size_t frames = 0;
-  std::size_t frames_skipped = 0;
-  std::size_t frames_total = 0;
-  std::vector<std::string> skipped_messages;
-  std::size_t points = 0;  ///< Finite points the frames delivered.
-  std::size_t points_non_finite =
-      0;                        ///< Non-finite points (dropped by the reader or the estimator).
-  std::size_t points_read = 0;  ///< points + the reader's non-finite drops.
-  std::size_t points_used = 0;  ///< Binned into the estimator's window.
-  std::size_t points_outside_window = 0;  ///< Finite, but outside the window when their frame came.
-  std::size_t points_in_output = 0;       ///< Used points that also fell inside the output raster.
-  std::size_t contact_samples = 0;        ///< Wheel-contact samples the model learned in this run.
-  /// Sample weight the --warm-start model entered the run with, after the warm_start_weight cap
-  /// (0 without a warm start).
-  double warm_start_weight = 0.0;
-  double warm_start_loaded_weight = 0.0;  ///< ... and as loaded from its file, before the cap.
-  /// Centre of the final model's fullest bin [m]: where the bulk of the points sits relative to
-  /// the wheels' contact plane (within a few cm of 0 when the base frame is on the ground).
-  double model_mode = 0.0;
-  /// Output cells with an estimate, by the state of the estimator's cell that painted it
-  /// ("observed", "bridged", "frozen").
-  std::map<std::string, std::size_t> cells_by_state;
-  std::size_t cells_estimated = 0;        ///< Output cells with an estimate.
-  std::size_t truth_cells = 0;            ///< Finite ground-truth cells.
-  std::size_t truth_cells_estimated = 0;  ///< ... of which have an estimate.
-  /// Everything the user should know about the run's quality (also printed on stderr by `run`).
-  std::vector<std::string> warnings;
-  /// Metrics per method ("mean", "median", "minimum", "proposed") over one common cell set:
-  /// cells with ground truth, at least one observation, and every method finite.
-  std::map<std::string, ErrorMetrics> metrics;
-  std::size_t cells_observed_without_estimate = 0;  ///< Observed truth cells the sampler left NaN.
-  std::vector<apps::TimedPose> vo_poses;  ///< The poses visual odometry estimated (--vo runs).
-  std::size_t vo_fallback_frames = 0;     ///< Frames VO could not track (constant velocity).
-};
-
 /// Runs the estimator and the baselines over every frame of `dataset`.
 /// @throws std::runtime_error naming the file on a bad frame (unless skipping), on bad data (a
 /// pose the estimator rejects: the poses file, the frame and the problem), and when no point
 /// fell inside the output raster (nothing could be estimated).
 PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions& options);
-
-/// Writes ground.tif, ground_std.tif, ground_state.tif, baseline_{mean,median,min}.tif,
-/// ground.yaml, ground.png, timing.json, height_model.txt, (with ground truth) metrics.json and
-/// (with visual odometry) poses_vo.txt into `out`, each atomically, then summary.json (the
-/// manifest: every file above with its size and SHA-256, and the run's statistics and warnings) as
-/// the last file. Returns the names written, summary.json last.
-std::vector<std::string> write_run_outputs(const std::filesystem::path& out,
-                                           const PipelineResult& result);
-
-/// The per-stage timing summary as JSON (medians, means, p95 in ms, and every update).
-std::string timing_json(const std::vector<UpdateTiming>& timings);
-
-/// The metrics as JSON (mm).
-std::string metrics_json(const PipelineResult& result);
 
 }  // namespace undergrowth::cli

@@ -13,7 +13,7 @@
 #include <string>
 #include <vector>
 
-#include "pipeline.hpp"
+#include "run_result.hpp"
 
 namespace undergrowth::cli {
 

@@ -96,4 +96,43 @@ std::vector<bool> common_cells(const Grid<T>& truth, const std::vector<const Gri
   return mask;
 }
 
+/// The evaluation protocol (`run`'s metrics.json, `demo`'s tables and Figure 5, the tests): every
+/// method is scored over one common cell set, common_cells(truth, maps), so the figures of the
+/// methods compare the same cells. (A baseline map is NaN exactly where a cell has no
+/// observation, so with the baselines among `maps` the set is also "observed at least once".)
+struct Evaluation {
+  std::vector<bool> cells;            ///< common_cells(truth, maps).
+  std::vector<ErrorMetrics> methods;  ///< error_metrics() of each map over `cells`, in order.
+};
+
+/// Scores `maps` against `truth` by the protocol above.
+/// @throws std::invalid_argument when a map's size differs from the truth's.
+template <typename T>
+Evaluation evaluate(const Grid<T>& truth, const std::vector<const Grid<float>*>& maps) {
+  Evaluation e;
+  e.cells = common_cells(truth, maps);
+  e.methods.reserve(maps.size());
+  for (const Grid<float>* m : maps)
+    e.methods.push_back(error_metrics(m->data, truth.data, e.cells));
+  return e;
+}
+
+/// The error map of `estimate` on `cells` (an Evaluation's): estimate - truth in float, NaN
+/// outside `cells` (so a figure shows exactly the cells the metrics are computed over).
+/// @throws std::invalid_argument when the sizes differ.
+template <typename T>
+Grid<float> error_map(const Grid<float>& estimate,
+                      const Grid<T>& truth,
+                      const std::vector<bool>& cells) {
+  if (estimate.data.size() != truth.data.size() || cells.size() != truth.data.size()) {
+    throw std::invalid_argument("error_map: estimate, truth and cells differ in size");
+  }
+  Grid<float> e = estimate;
+  for (std::size_t i = 0; i < e.data.size(); ++i) {
+    e.data[i] = cells[i] ? estimate.data[i] - static_cast<float>(truth.data[i])
+                         : std::numeric_limits<float>::quiet_NaN();
+  }
+  return e;
+}
+
 }  // namespace undergrowth

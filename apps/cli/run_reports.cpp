@@ -1,0 +1,84 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "run_reports.hpp"
+
+#include <utility>
+
+#include "dataset/json_writer.hpp"
+
+namespace undergrowth::cli {
+namespace {
+
+struct StageStats {
+  double median = 0.0;
+  double mean = 0.0;
+  double p95 = 0.0;
+};
+
+StageStats stats_of(std::vector<double> v) {
+  StageStats s;
+  if (v.empty()) return s;
+  double sum = 0.0;
+  for (const double x : v) sum += x;
+  s.mean = sum / static_cast<double>(v.size());
+  s.median = percentile(v, 50.0);
+  s.p95 = percentile(std::move(v), 95.0);
+  return s;
+}
+
+}  // namespace
+
+std::string timing_json(const std::vector<UpdateTiming>& timings) {
+  const std::pair<const char*, double UpdateTiming::*> stages[] = {
+      {"model_construction", &UpdateTiming::model_construction_ms},
+      {"histogram_construction", &UpdateTiming::histogram_ms},
+      {"new_sample_initialisation", &UpdateTiming::initialisation_ms},
+      {"resampling", &UpdateTiming::resampling_ms},
+      {"other", &UpdateTiming::other_ms},
+      {"total", &UpdateTiming::total_ms}};
+  apps::JsonWriter w;
+  w.begin_object().key("units").value("ms").key("updates").value(timings.size());
+  w.key("stages").begin_object();
+  for (const auto& [name, field] : stages) {
+    std::vector<double> v;
+    v.reserve(timings.size());
+    for (const UpdateTiming& t : timings) v.push_back(t.*field);
+    const StageStats st = stats_of(v);
+    w.key(name).begin_object();
+    w.key("median").value(st.median).key("mean").value(st.mean).key("p95").value(st.p95);
+    w.end_object();
+  }
+  w.end_object();
+  w.key("per_update_columns").begin_array();
+  for (const auto& stage : stages) w.value(stage.first);
+  w.end_array();
+  w.key("per_update").begin_array();
+  for (const UpdateTiming& t : timings) {
+    w.begin_array();
+    for (const auto& stage : stages) w.value(t.*(stage.second));
+    w.end_array();
+  }
+  w.end_array().end_object();
+  return w.str();
+}
+
+std::string metrics_json(const PipelineResult& result) {
+  apps::JsonWriter w;
+  w.begin_object().key("units").value("mm").key("error").value("estimate - truth");
+  const std::size_t cells = result.metrics.empty() ? 0 : result.metrics.begin()->second.cells;
+  w.key("cells").value(cells);
+  w.key("cells_observed_without_estimate").value(result.cells_observed_without_estimate);
+  w.key("methods").begin_object();
+  for (const char* name : {"mean", "median", "minimum", "proposed"}) {
+    const auto it = result.metrics.find(name);
+    if (it == result.metrics.end()) continue;
+    const ErrorMetrics& m = it->second;
+    w.key(name).begin_object();
+    w.key("me").value(1000.0 * m.mean_error).key("rmse").value(1000.0 * m.rmse);
+    w.key("p95").value(1000.0 * m.p95_abs_error);
+    w.end_object();
+  }
+  w.end_object().end_object();
+  return w.str();
+}
+
+}  // namespace undergrowth::cli
