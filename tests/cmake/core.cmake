@@ -1,7 +1,8 @@
-# Core: traits, grid geometry, rolling window, height model, baselines, metrics.
+# Core: traits, grid geometry, rolling window, height model, baselines, metrics, global map.
 undergrowth_add_test(core_test
   unit/point_source_test.cpp
   unit/grid_geometry_test.cpp
   unit/rolling_window_test.cpp
   unit/baselines_test.cpp
-  unit/metrics_test.cpp)
+  unit/metrics_test.cpp
+  unit/global_ground_map_test.cpp)

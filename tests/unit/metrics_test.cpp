@@ -51,3 +51,31 @@ TEST_CASE("Common cells need finite truth and every map finite", "[metrics]") {
   const auto mask = undergrowth::common_cells(truth, {&a, &b});
   CHECK(mask == std::vector<bool>{false, true, false});
 }
+
+TEST_CASE("evaluate() scores every method over the same cells; error_map() shows those cells",
+          "[metrics]") {
+  undergrowth::GridGeometry g;
+  g.cols = 4;
+  g.rows = 1;
+  constexpr float nan = std::numeric_limits<float>::quiet_NaN();
+  undergrowth::Grid<float> truth(g, 0.F);
+  truth.data = {0.F, 1.F, 2.F, nan};
+  undergrowth::Grid<float> a(g);
+  a.data = {1.F, 1.F, 4.F, 5.F};  // errors +1, 0, +2 (cell 3: no truth)
+  undergrowth::Grid<float> b(g);
+  b.data = {0.F, nan, 3.F, 5.F};  // unknown in cell 1: cell 1 leaves the set for a too
+  const undergrowth::Evaluation e = undergrowth::evaluate(truth, {&a, &b});
+  CHECK(e.cells == std::vector<bool>{true, false, true, false});
+  REQUIRE(e.methods.size() == 2);
+  CHECK(e.methods[0].cells == 2);
+  CHECK(e.methods[1].cells == 2);
+  CHECK(e.methods[0].mean_error == Approx(1.5));  // (+1 +2) / 2, not (+1 + 0 + 2) / 3
+  CHECK(e.methods[1].mean_error == Approx(0.5));
+
+  const undergrowth::Grid<float> err = undergrowth::error_map(a, truth, e.cells);
+  CHECK(err.data[0] == 1.F);
+  CHECK(std::isnan(err.data[1]));  // a is finite there, but the cell is not scored
+  CHECK(err.data[2] == 2.F);
+  CHECK(std::isnan(err.data[3]));
+  CHECK_THROWS_AS(undergrowth::error_map(a, truth, {true}), std::invalid_argument);
+}

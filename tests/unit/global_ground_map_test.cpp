@@ -1,0 +1,263 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "undergrowth/global_ground_map.hpp"
+
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <optional>
+#include <stdexcept>
+#include <vector>
+
+#include <catch2/catch.hpp>
+
+#include "undergrowth/ground_grid_params.hpp"
+
+using undergrowth::CellIndex;
+using undergrowth::GlobalGroundMap;
+using undergrowth::Grid;
+using undergrowth::GridGeometry;
+using undergrowth::Position2;
+
+namespace {
+
+constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+
+/// One snapshot of a scrolling window, shaped like an estimator (GlobalGroundMap::paint's
+/// template takes anything with these four methods).
+struct WindowSnapshot {
+  Grid<float> h, s, n;
+  Grid<std::uint8_t> st;
+  [[nodiscard]] Grid<float> height() const { return h; }
+  [[nodiscard]] Grid<float> height_std() const { return s; }
+  [[nodiscard]] Grid<float> observation_count() const { return n; }
+  [[nodiscard]] Grid<std::uint8_t> cell_states() const { return st; }
+};
+
+/// A deterministic pseudo-random integer of (window, row, col) (a fixed integer hash).
+std::uint32_t hash3(int k, int r, int c) {
+  std::uint32_t x = static_cast<std::uint32_t>(k) * 73856093U ^
+                    static_cast<std::uint32_t>(r) * 19349663U ^
+                    static_cast<std::uint32_t>(c) * 83492791U;
+  x ^= x >> 13;
+  x *= 0x5bd1e995U;
+  x ^= x >> 15;
+  return x;
+}
+
+/// Window k of a drive: `g` (its origin scrolled along the path), each layer sampled directly
+/// from functions of the world cell centre and k. Counts repeat (0 ... 4) so ties occur; some
+/// heights are NaN (cells the sampler has not initialised).
+WindowSnapshot sample_window(const GridGeometry& g, int k) {
+  WindowSnapshot w{Grid<float>(g), Grid<float>(g), Grid<float>(g), Grid<std::uint8_t>(g)};
+  for (int r = 0; r < g.rows; ++r) {
+    for (int c = 0; c < g.cols; ++c) {
+      const Position2 p = g.cell_center({c, r});
+      const std::uint32_t u = hash3(k, r, c);
+      const bool unknown = u % 7 == 0;
+      w.h(r, c) = unknown ? kNaN : static_cast<float>(std::sin(p.x()) + 0.5 * p.y() + 0.01 * k);
+      w.s(r, c) = unknown ? kNaN : static_cast<float>(0.001 * (1 + (u >> 8) % 50));
+      w.n(r, c) = static_cast<float>((u >> 4) % 5);
+      w.st(r, c) = static_cast<std::uint8_t>(unknown ? 0 : 1 + (u >> 12) % 3);
+    }
+  }
+  return w;
+}
+
+/// The oracle: for each map cell, every (window, window cell) whose centre lies in it, in paint
+/// order (window, then row-major); of those with a finite height, the last with the largest count
+/// gives the cell's layers. Unpainted cells: NaN, NaN, 0, 0.
+GlobalGroundMap::Layers oracle(const GridGeometry& map,
+                               const std::vector<WindowSnapshot>& windows) {
+  GlobalGroundMap::Layers out{Grid<float>(map, kNaN), Grid<float>(map, kNaN), Grid<float>(map, 0.F),
+                              Grid<std::uint8_t>(map, std::uint8_t{0})};
+  for (int mr = 0; mr < map.rows; ++mr) {
+    for (int mc = 0; mc < map.cols; ++mc) {
+      const CellIndex m{mc, mr};
+      const WindowSnapshot* best = nullptr;
+      CellIndex best_cell;
+      float best_count = -1.F;
+      for (const WindowSnapshot& w : windows) {
+        for (int r = 0; r < w.h.rows(); ++r) {
+          for (int c = 0; c < w.h.cols(); ++c) {
+            const std::optional<CellIndex> in = map.cell_of(w.h.geometry.cell_center({c, r}));
+            if (!in || *in != m || !std::isfinite(w.h(r, c))) continue;
+            if (w.n(r, c) >= best_count) {  // the largest count, the last of equals
+              best = &w;
+              best_cell = {c, r};
+              best_count = w.n(r, c);
+            }
+          }
+        }
+      }
+      if (best == nullptr) continue;
+      out.height.at(m) = best->h.at(best_cell);
+      out.height_std.at(m) = best->s.at(best_cell);
+      out.observation_count.at(m) = best->n.at(best_cell);
+      out.state.at(m) = best->st.at(best_cell);
+    }
+  }
+  return out;
+}
+
+/// Bitwise-equal layers (NaN equals NaN).
+template <typename T>
+std::size_t mismatches(const Grid<T>& a, const Grid<T>& b) {
+  REQUIRE(a.data.size() == b.data.size());
+  std::size_t bad = 0;
+  for (std::size_t i = 0; i < a.data.size(); ++i) {
+    const bool both_nan =
+        std::isnan(static_cast<double>(a.data[i])) && std::isnan(static_cast<double>(b.data[i]));
+    if (!both_nan && a.data[i] != b.data[i]) ++bad;
+  }
+  return bad;
+}
+
+/// Paints windows of `window` (its origin moved along a curved path, `step` [m] per window) into
+/// a map of `map`, and compares with the oracle.
+void check_drive(const GridGeometry& map, GridGeometry window, double step, int n_windows) {
+  GlobalGroundMap painted(map);
+  std::vector<WindowSnapshot> windows;
+  const Position2 start = window.origin;
+  for (int k = 0; k < n_windows; ++k) {
+    window.origin = start + Position2(step * k, 0.3 * std::sin(0.4 * k));
+    windows.push_back(sample_window(window, k));
+    painted.paint(windows.back());
+  }
+  const GlobalGroundMap::Layers expected = oracle(map, windows);
+  std::size_t painted_cells = 0;
+  for (const float v : painted.height().data) painted_cells += std::isfinite(v) ? 1 : 0;
+  INFO(painted_cells << " of " << map.size() << " map cells painted");
+  CHECK(painted_cells > map.size() / 4);  // the drive crosses the map: the check is not vacuous
+  CHECK(mismatches(painted.height(), expected.height) == 0);
+  CHECK(mismatches(painted.height_std(), expected.height_std) == 0);
+  CHECK(mismatches(painted.observation_count(), expected.observation_count) == 0);
+  CHECK(mismatches(painted.state(), expected.state) == 0);
+}
+
+}  // namespace
+
+TEST_CASE("GlobalGroundMap starts unknown and rejects a bad geometry or mismatched layers",
+          "[global_map]") {
+  GridGeometry g;
+  g.cols = 4;
+  g.rows = 3;
+  const GlobalGroundMap map(g);
+  for (const float v : map.height().data) CHECK(std::isnan(v));
+  for (const float v : map.height_std().data) CHECK(std::isnan(v));
+  for (const float v : map.observation_count().data) CHECK(v == 0.F);
+  for (const std::uint8_t v : map.state().data) CHECK(v == 0);
+  CHECK(map.geometry().size() == 12);
+
+  GridGeometry bad = g;
+  bad.resolution = 0.0;
+  CHECK_THROWS_AS(GlobalGroundMap(bad), std::invalid_argument);
+
+  GlobalGroundMap m(g);
+  const Grid<float> one(g, 1.F);
+  GridGeometry smaller = g;
+  smaller.cols = 3;
+  CHECK_THROWS_AS(m.paint(one, one, Grid<float>(smaller, 1.F), Grid<std::uint8_t>(g)),
+                  std::invalid_argument);
+}
+
+TEST_CASE("Painting a scrolling window equals the oracle over every window sampled directly",
+          "[global_map]") {
+  GridGeometry map;
+  map.origin = Position2(-0.3, -0.5);
+  map.resolution = 0.1;
+  map.cols = 60;
+  map.rows = 20;
+  GridGeometry window;
+  window.resolution = 0.1;
+  window.cols = 12;
+  window.rows = 9;
+  SECTION("window on the map's lattice, scrolling by whole cells") {
+    window.origin = Position2(-1.0, -0.7);
+    check_drive(map, window, 0.2, 35);
+  }
+  SECTION("window off the lattice, scrolling by fractions of a cell") {
+    window.origin = Position2(-1.013, -0.671);
+    check_drive(map, window, 0.137, 45);
+  }
+  SECTION("map coarser than the window: several window cells per map cell") {
+    map.resolution = 0.25;
+    map.cols = 26;
+    map.rows = 9;
+    window.origin = Position2(-0.95, -0.7);
+    check_drive(map, window, 0.15, 40);
+  }
+}
+
+TEST_CASE("A later window with less data does not overwrite a cell; one with as much does",
+          "[global_map]") {
+  GridGeometry g;
+  g.cols = 1;
+  g.rows = 1;
+  GlobalGroundMap map(g);
+  const auto window = [&](float h, float n, std::uint8_t state) {
+    return WindowSnapshot{Grid<float>(g, h), Grid<float>(g, 0.01F), Grid<float>(g, n),
+                          Grid<std::uint8_t>(g, state)};
+  };
+  map.paint(window(1.F, 5.F, 1));
+  map.paint(window(2.F, 4.F, 3));  // fewer observations: kept out
+  CHECK(map.height().data[0] == 1.F);
+  CHECK(map.state().data[0] == 1);
+  map.paint(window(3.F, 5.F, 2));  // as many: the later wins
+  CHECK(map.height().data[0] == 3.F);
+  CHECK(map.observation_count().data[0] == 5.F);
+  CHECK(map.state().data[0] == 2);
+  map.paint(window(kNaN, 9.F, 0));  // no estimate: nothing painted
+  CHECK(map.height().data[0] == 3.F);
+  const GlobalGroundMap::Layers layers = std::move(map).release();
+  CHECK(layers.height.data[0] == 3.F);
+}
+
+TEST_CASE("covering_windows holds every window plus its margin, on the lattice, and no more",
+          "[global_map]") {
+  undergrowth::GroundGridParams grid;
+  grid.cols = 30;
+  grid.rows = 20;
+  grid.resolution = 0.1;
+  const double recenter = 0.5;
+  const std::vector<Position2> centres{{1.234, -2.05}, {7.5, -1.0}, {4.0, 3.333}};
+  const GridGeometry g = GlobalGroundMap::covering_windows(centres, grid, recenter, 1e7);
+  const double res = grid.resolution;
+  CHECK(g.resolution == res);
+  // The origin is on the lattice of multiples of the resolution.
+  CHECK(std::abs(g.origin.x() / res - std::round(g.origin.x() / res)) < 1e-9);
+  CHECK(std::abs(g.origin.y() / res - std::round(g.origin.y() / res)) < 1e-9);
+  // Each window, widened by the recentring distance and one cell, lies inside ...
+  const double half_x = 0.5 * grid.cols * res + recenter + res;
+  const double half_y = 0.5 * grid.rows * res + recenter + res;
+  double lo_x = 1e9, lo_y = 1e9, hi_x = -1e9, hi_y = -1e9;
+  for (const Position2& c : centres) {
+    CHECK(c.x() - half_x >= g.origin.x() - 1e-9);
+    CHECK(c.y() - half_y >= g.origin.y() - 1e-9);
+    CHECK(c.x() + half_x <= g.origin.x() + g.cols * res + 1e-9);
+    CHECK(c.y() + half_y <= g.origin.y() + g.rows * res + 1e-9);
+    lo_x = std::min(lo_x, c.x() - half_x);
+    lo_y = std::min(lo_y, c.y() - half_y);
+    hi_x = std::max(hi_x, c.x() + half_x);
+    hi_y = std::max(hi_y, c.y() + half_y);
+  }
+  // ... and the raster is less than a cell larger on each side than their union.
+  CHECK(lo_x - g.origin.x() < res);
+  CHECK(lo_y - g.origin.y() < res);
+  CHECK(g.origin.x() + g.cols * res - hi_x < res);
+  CHECK(g.origin.y() + g.rows * res - hi_y < res);
+
+  // Non-finite centres are skipped; none at all gives an empty raster.
+  std::vector<Position2> with_nan = centres;
+  with_nan.emplace_back(std::numeric_limits<double>::quiet_NaN(), 0.0);
+  const GridGeometry same = GlobalGroundMap::covering_windows(with_nan, grid, recenter, 1e7);
+  CHECK(same.origin == g.origin);
+  CHECK(same.cols == g.cols);
+  CHECK(same.rows == g.rows);
+  CHECK(GlobalGroundMap::covering_windows({}, grid, recenter, 1e7).size() == 0);
+
+  CHECK_THROWS_AS(GlobalGroundMap::covering_windows(centres, grid, recenter, 100.0),
+                  std::runtime_error);
+  CHECK_THROWS_AS(GlobalGroundMap::covering_windows(centres, grid, -1.0, 1e7),
+                  std::invalid_argument);
+}
