@@ -97,12 +97,8 @@ void print_tables(const PipelineResult& r, double simulate_s, double run_s) {
       r.timings.size());
   fmt::print("{:<27} {:>9} {:>9} {:>9}\n", "step", "median", "mean", "paper");
   for (const Stage& s : stages) {
-    std::vector<double> v;
-    for (const UpdateTiming& t : r.timings) v.push_back(t.*(s.field));
-    double sum = 0.0;
-    for (const double x : v) sum += x;
-    const double mean = v.empty() ? 0.0 : sum / static_cast<double>(v.size());
-    fmt::print("{:<27} {:>9.2f} {:>9.2f} {:>9.1f}\n", s.name, percentile(v, 50.0), mean, s.paper);
+    const StageStats st = stage_stats(r.timings, s.field);
+    fmt::print("{:<27} {:>9.2f} {:>9.2f} {:>9.1f}\n", s.name, st.median, st.mean, s.paper);
   }
   fmt::print("\nsimulation {:.1f} s, estimation {:.1f} s; {} frames, {} points\n", simulate_s,
              run_s, r.frames, r.points);

@@ -6,17 +6,12 @@
 #include "dataset/json_writer.hpp"
 
 namespace undergrowth::cli {
-namespace {
-
-struct StageStats {
-  double median = 0.0;
-  double mean = 0.0;
-  double p95 = 0.0;
-};
-
-StageStats stats_of(std::vector<double> v) {
+StageStats stage_stats(const std::vector<UpdateTiming>& timings, double UpdateTiming::*field) {
   StageStats s;
-  if (v.empty()) return s;
+  if (timings.empty()) return s;
+  std::vector<double> v;
+  v.reserve(timings.size());
+  for (const UpdateTiming& t : timings) v.push_back(t.*field);
   double sum = 0.0;
   for (const double x : v) sum += x;
   s.mean = sum / static_cast<double>(v.size());
@@ -24,8 +19,6 @@ StageStats stats_of(std::vector<double> v) {
   s.p95 = percentile(std::move(v), 95.0);
   return s;
 }
-
-}  // namespace
 
 std::string timing_json(const std::vector<UpdateTiming>& timings) {
   const std::pair<const char*, double UpdateTiming::*> stages[] = {
@@ -39,10 +32,7 @@ std::string timing_json(const std::vector<UpdateTiming>& timings) {
   w.begin_object().key("units").value("ms").key("updates").value(timings.size());
   w.key("stages").begin_object();
   for (const auto& [name, field] : stages) {
-    std::vector<double> v;
-    v.reserve(timings.size());
-    for (const UpdateTiming& t : timings) v.push_back(t.*field);
-    const StageStats st = stats_of(v);
+    const StageStats st = stage_stats(timings, field);
     w.key(name).begin_object();
     w.key("median").value(st.median).key("mean").value(st.mean).key("p95").value(st.p95);
     w.end_object();

@@ -12,6 +12,17 @@
 
 namespace undergrowth::cli {
 
+/// One stage's time per update [ms] over a run's updates (all 0 for none).
+struct StageStats {
+  double median = 0.0;  ///< percentile() 50.
+  double mean = 0.0;
+  double p95 = 0.0;  ///< percentile() 95.
+};
+
+/// The statistics of `field` (e.g. &UpdateTiming::resampling_ms) over `timings`: what
+/// timing.json reports and `demo` prints.
+StageStats stage_stats(const std::vector<UpdateTiming>& timings, double UpdateTiming::*field);
+
 /// The per-stage timing summary as JSON (medians, means, p95 in ms, and every update).
 std::string timing_json(const std::vector<UpdateTiming>& timings);
 

@@ -65,11 +65,9 @@ cli::PipelineResult run_on(const fs::path& dir) {
 std::vector<double> rmse_over_common_cells(const std::vector<cli::PipelineResult>& runs,
                                            std::size_t& common) {
   const undergrowth::Grid<float>& truth = *runs.front().truth;
-  std::vector<bool> mask(truth.data.size(), true);
-  for (std::size_t i = 0; i < mask.size(); ++i) {
-    mask[i] = std::isfinite(truth.data[i]);
-    for (const cli::PipelineResult& r : runs) mask[i] = mask[i] && std::isfinite(r.ground.data[i]);
-  }
+  std::vector<const undergrowth::Grid<float>*> maps;
+  for (const cli::PipelineResult& r : runs) maps.push_back(&r.ground);
+  const std::vector<bool> mask = undergrowth::common_cells(truth, maps);
   common = static_cast<std::size_t>(std::count(mask.begin(), mask.end(), true));
   std::vector<double> rmse;
   for (const cli::PipelineResult& r : runs) {

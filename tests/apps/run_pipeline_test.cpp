@@ -308,6 +308,34 @@ TEST_CASE("A ground truth half a cell off the lattice gives the same scores",
   CHECK(a.rmse < 0.03);
 }
 
+TEST_CASE("Every method is scored over one cell set: truth, observed, every map finite",
+          "[pipeline][metrics]") {
+  const cli::PipelineResult r = run_on(kTiny);
+  REQUIRE(r.truth);
+  const Grid<float>& truth = *r.truth;
+  REQUIRE(r.evaluated_cells.size() == truth.data.size());
+  const std::vector<const Grid<float>*> maps{&r.baselines.mean, &r.baselines.median,
+                                             &r.baselines.minimum, &r.ground};
+  std::size_t scored = 0;
+  std::size_t observed_truth = 0;
+  for (std::size_t i = 0; i < truth.data.size(); ++i) {
+    bool all = std::isfinite(truth.data[i]) && r.baselines.count.data[i] >= 1.0F;
+    observed_truth += all ? 1 : 0;
+    for (const Grid<float>* m : maps) all = all && std::isfinite(m->data[i]);
+    CHECK(r.evaluated_cells[i] == all);
+    scored += all ? 1 : 0;
+  }
+  // The proposed map leaves some observed cells unknown, and those leave every method's set.
+  CHECK(observed_truth == scored + r.cells_observed_without_estimate);
+  REQUIRE(scored > 1000);
+  for (const char* name : {"mean", "median", "minimum", "proposed"}) {
+    CHECK(r.metrics.at(name).cells == scored);
+  }
+  const undergrowth::ErrorMetrics proposed =
+      undergrowth::error_metrics(r.ground.data, truth.data, r.evaluated_cells);
+  CHECK(r.metrics.at("proposed").rmse == proposed.rmse);
+}
+
 TEST_CASE("run stops when no point falls inside the output raster", "[pipeline][warnings]") {
   // A ground truth 10 km away (poses in another frame than the truth): nothing to estimate.
   const undergrowth::test::TempDir tmp;
