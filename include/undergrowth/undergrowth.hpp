@@ -3,12 +3,13 @@
 
 /// @file
 /// The whole core (Eigen only): point-source traits, grids, the height model and its
-/// wheel-contact builder, the ground grid, the online estimator, the speed limiter, baselines
-/// and metrics. The point-file readers (undergrowth::io) and the OpenCV adaptor
+/// wheel-contact builder, the ground grid, the online estimator, the global map, the speed
+/// limiter, baselines and metrics. The point-file readers (undergrowth::io) and the OpenCV adaptor
 /// (traits/opencv.hpp) are separate.
 
 #include "undergrowth/baselines.hpp"
 #include "undergrowth/curvature_speed_limiter.hpp"
+#include "undergrowth/global_ground_map.hpp"
 #include "undergrowth/grid/grid.hpp"
 #include "undergrowth/grid/grid_geometry.hpp"
 #include "undergrowth/grid/rolling_window.hpp"
