@@ -150,7 +150,7 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
                      dataset.root().string(), output_what);
   }
 
-  GlobalGroundMap painted(out_local);
+  GlobalGroundMap global_map(out_local);  // the rolling window, stitched
   BaselineAccumulator baselines(out_local);
 
   OnlineGroundEstimator<HeightModel<double>> estimator =
@@ -245,7 +245,7 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
       if (window.slot_at(p.head<2>().cast<double>())) seen.push_back(p);
     }
     result.points_in_output += baselines.insert(seen);
-    painted.paint(estimator);
+    global_map.paint(estimator);
 
     ++result.frames;
     result.points += cloud.points.size();
@@ -276,7 +276,7 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
   }
   if (stereo && stereo->vo()) result.vo_fallback_frames = stereo->vo()->fallback_frames();
   result.contact_samples = estimator.builder().samples_added();
-  GlobalGroundMap::Layers layers = std::move(painted).release();
+  GlobalGroundMap::Layers layers = std::move(global_map).release();
   for (std::size_t i = 0; i < layers.height.data.size(); ++i) {
     if (!std::isfinite(layers.height.data[i])) continue;
     ++result.cells_estimated;
