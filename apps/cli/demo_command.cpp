@@ -97,18 +97,14 @@ void print_tables(const PipelineResult& r, double simulate_s, double run_s) {
       r.timings.size());
   fmt::print("{:<27} {:>9} {:>9} {:>9}\n", "step", "median", "mean", "paper");
   for (const Stage& s : stages) {
-    std::vector<double> v;
-    for (const UpdateTiming& t : r.timings) v.push_back(t.*(s.field));
-    double sum = 0.0;
-    for (const double x : v) sum += x;
-    const double mean = v.empty() ? 0.0 : sum / static_cast<double>(v.size());
-    fmt::print("{:<27} {:>9.2f} {:>9.2f} {:>9.1f}\n", s.name, percentile(v, 50.0), mean, s.paper);
+    const StageStats st = stage_stats(r.timings, s.field);
+    fmt::print("{:<27} {:>9.2f} {:>9.2f} {:>9.1f}\n", s.name, st.median, st.mean, s.paper);
   }
   fmt::print("\nsimulation {:.1f} s, estimation {:.1f} s; {} frames, {} points\n", simulate_s,
              run_s, r.frames, r.points);
 }
 
-/// Figure 5 analogue: truth, each method's map, and its error over the common cell set.
+/// Figure 5 analogue: truth, each method's map, and its error over the cells the metrics score.
 cv::Mat figure5(const PipelineResult& r, bool detrend) {
   const Grid<float>& truth = *r.truth;
   std::vector<render::Panel> maps{{"Mean", r.baselines.mean},
@@ -117,13 +113,7 @@ cv::Mat figure5(const PipelineResult& r, bool detrend) {
                                   {"Proposed", r.ground}};
   std::vector<render::Panel> errors;
   for (const render::Panel& m : maps) {
-    Grid<float> e = render::subtract(m.grid, truth);
-    for (std::size_t i = 0; i < e.data.size(); ++i) {
-      if (r.baselines.count.data[i] < 1.0F || !std::isfinite(r.ground.data[i])) {
-        e.data[i] = std::numeric_limits<float>::quiet_NaN();
-      }
-    }
-    errors.push_back({m.title + " error", std::move(e)});
+    errors.push_back({m.title + " error", error_map(m.grid, truth, r.evaluated_cells)});
   }
   render::Figure5Options options;
   options.title =
