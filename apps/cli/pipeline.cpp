@@ -128,9 +128,10 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
     // The centre of cell (cols / 2, rows / 2): RollingWindow::center_on() then puts the window's
     // first cell on the anchor, so the window is exactly the raster's cells.
     T_world_survey.translation() =
-        frame.origin + Eigen::Vector3d(out_local.origin.x() + res * (cols / 2 + 0.5),
-                                       out_local.origin.y() + res * (rows / 2 + 0.5),
-                                       survey.median_z - frame.origin.z());
+        frame.origin +
+        Eigen::Vector3d(out_local.origin.x() + res * (static_cast<double>(cols / 2) + 0.5),
+                        out_local.origin.y() + res * (static_cast<double>(rows / 2) + 0.5),
+                        survey.median_z - frame.origin.z());
   }
 
   // Before the big allocations (and, but for a world-frame survey's first pass, before any
