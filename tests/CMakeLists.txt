@@ -30,6 +30,9 @@ if(UNDERGROWTH_BUILD_APPS)
   foreach(area apps sim render adapters bench)
     include(cmake/${area}.cmake)
   endforeach()
+  if(UNDERGROWTH_BUILD_PYTHON)
+    include(cmake/python.cmake)
+  endif()
 endif()
 
 # Every public header must compile on its own, and twice in one binary (a header function

@@ -9,6 +9,7 @@
 #include <pybind11/stl/filesystem.h>
 
 #include "bindings.hpp"
+#include "undergrowth/global_ground_map.hpp"
 #include "undergrowth/io/height_model_file.hpp"
 #include "undergrowth/online_estimator.hpp"
 
@@ -165,6 +166,29 @@ non-finite or non-rigid poses (nothing changes then).)doc")
           "The window's GridGeometry (it moves with the vehicle).")
       .def_property_readonly("model", &Estimator::model, "The learned HeightModel (a copy).")
       .def_property_readonly("frames", &Estimator::frames, "Updates so far.");
+
+  py::class_<GlobalGroundMap>(m, "GlobalGroundMap", R"doc(
+A fixed world-frame raster that collects the estimator's moving window (what `undergrowth run`
+writes as ground.tif): GlobalGroundMap(geometry), then paint(estimator) after each update. A map
+cell keeps the values of the window visit that saw it with the most observations.)doc")
+      .def(py::init<const GridGeometry&>(), py::arg("geometry"))
+      .def(
+          "paint", [](GlobalGroundMap& g, const Estimator& e) { g.paint(e); }, py::arg("estimator"),
+          "Paints the estimator's current window into the map.")
+      .def(
+          "height", [](const GlobalGroundMap& g) { return grid_to_array(g.height()); },
+          "(rows, cols) float32 [m]; NaN where never painted.")
+      .def(
+          "height_std", [](const GlobalGroundMap& g) { return grid_to_array(g.height_std()); },
+          "(rows, cols) float32 [m]; NaN where never painted.")
+      .def(
+          "state", [](const GlobalGroundMap& g) { return grid_to_array(g.state()); },
+          "(rows, cols) uint8 cell states (0 unknown, 1 measured, 2 bridged, 3 frozen).")
+      .def(
+          "observation_count",
+          [](const GlobalGroundMap& g) { return grid_to_array(g.observation_count()); },
+          "(rows, cols) float32 observations behind each painted value.")
+      .def_property_readonly("geometry", &GlobalGroundMap::geometry);
 }
 
 }  // namespace undergrowth::python

@@ -1,0 +1,54 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// The C++ reference for the Python tests: OnlineGroundEstimator over every frame of a dataset, as
+// the Python loop does it (points in the sensor frame as read, T_world_sensor = T_world_base *
+// T_base_sensor, the pose's time), then the window's height and std written as
+//   int32 rows, int32 cols, float32 height[rows * cols], float32 std[rows * cols]
+// (row-major, row 0 at min y). Usage: estimator_loop DATASET CONFIG.yaml OUT.bin
+
+#include <cstdint>
+#include <cstdio>
+#include <exception>
+#include <fstream>
+#include <vector>
+
+#include "config.hpp"
+#include "dataset/dataset.hpp"
+#include "undergrowth/online_estimator.hpp"
+#include "undergrowth/traits/eigen.hpp"
+
+int main(int argc, char** argv) {
+  if (argc != 4) {
+    std::fprintf(stderr, "usage: estimator_loop DATASET CONFIG.yaml OUT.bin\n");
+    return 2;
+  }
+  try {
+    using undergrowth::apps::Dataset;
+    const Dataset ds = Dataset::open(argv[1]);
+    const undergrowth::EstimatorParams params = undergrowth::cli::read_estimator_config(argv[2]);
+    const auto& v = ds.description().vehicle;
+    undergrowth::VehicleGeometry vehicle;
+    vehicle.wheels = v.wheels;
+    vehicle.wheel_width = v.wheel_width;
+    vehicle.contact_length = v.contact_length;
+    vehicle.contact_height = v.contact_height;
+    undergrowth::OnlineGroundEstimator<> estimator(vehicle, params);
+    for (std::size_t k = 0; k < ds.num_frames(); ++k) {
+      const undergrowth::io::PointCloudData cloud = ds.load_cloud(k);
+      const undergrowth::apps::TimedPose& pose = ds.poses()[k];
+      estimator.update(cloud.points, pose.T_world_base * ds.description().sensor.T_base_sensor,
+                       pose.T_world_base, pose.timestamp);
+    }
+    const undergrowth::Grid<float> h = estimator.height(), s = estimator.height_std();
+    std::ofstream out(argv[3], std::ios::binary);
+    const std::int32_t dims[2] = {h.rows(), h.cols()};
+    out.write(reinterpret_cast<const char*>(dims), sizeof dims);
+    out.write(reinterpret_cast<const char*>(h.data.data()),
+              static_cast<std::streamsize>(h.data.size() * sizeof(float)));
+    out.write(reinterpret_cast<const char*>(s.data.data()),
+              static_cast<std::streamsize>(s.data.size() * sizeof(float)));
+    return out ? 0 : 1;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "estimator_loop: %s\n", e.what());
+    return 1;
+  }
+}
