@@ -4,7 +4,10 @@
 // T_base_sensor, the pose's time), then the window's height and std written as
 //   int32 rows, int32 cols, float32 height[rows * cols], float32 std[rows * cols]
 // (row-major, row 0 at min y). Usage: estimator_loop DATASET CONFIG.yaml OUT.bin
+// The frames are read first; stdout gets the wall time of the update loop alone
+// ("update_loop_ms <ms>"), which scripts/python_speed.py compares with the Python loop.
 
+#include <chrono>
 #include <cstdint>
 #include <cstdio>
 #include <exception>
@@ -32,12 +35,16 @@ int main(int argc, char** argv) {
     vehicle.contact_length = v.contact_length;
     vehicle.contact_height = v.contact_height;
     undergrowth::OnlineGroundEstimator<> estimator(vehicle, params);
+    std::vector<undergrowth::io::PointCloudData> clouds;
+    for (std::size_t k = 0; k < ds.num_frames(); ++k) clouds.push_back(ds.load_cloud(k));
+    const auto start = std::chrono::steady_clock::now();
     for (std::size_t k = 0; k < ds.num_frames(); ++k) {
-      const undergrowth::io::PointCloudData cloud = ds.load_cloud(k);
       const undergrowth::apps::TimedPose& pose = ds.poses()[k];
-      estimator.update(cloud.points, pose.T_world_base * ds.description().sensor.T_base_sensor,
+      estimator.update(clouds[k].points, pose.T_world_base * ds.description().sensor.T_base_sensor,
                        pose.T_world_base, pose.timestamp);
     }
+    const std::chrono::duration<double, std::milli> loop = std::chrono::steady_clock::now() - start;
+    std::printf("update_loop_ms %.3f\n", loop.count());
     const undergrowth::Grid<float> h = estimator.height(), s = estimator.height_std();
     std::ofstream out(argv[3], std::ios::binary);
     const std::int32_t dims[2] = {h.rows(), h.cols()};
