@@ -110,7 +110,7 @@ other Python threads keep running meanwhile).)doc")
              return warm_start ? Estimator(vehicle, params, *warm_start)
                                : Estimator(vehicle, params);
            }),
-           py::arg("vehicle"), py::arg("params") = EstimatorParams{},
+           py::arg("vehicle"), py::arg_v("params", EstimatorParams{}, "EstimatorParams()"),
            py::arg("warm_start") = py::none())
       .def(
           "update",
