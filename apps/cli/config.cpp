@@ -235,6 +235,24 @@ RunConfig parse_run_config(const YAML::Node& root, const std::string& name) {
 }
 }  // namespace
 
+SpeedLimiterParams read_speed_limiter_text(const std::string& yaml, const std::string& name) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(yaml);
+  } catch (const YAML::Exception& e) {
+    throw std::runtime_error(
+        fmt::format("{}: line {}: invalid YAML: {}", name, e.mark.line + 1, e.msg));
+  }
+  SpeedLimiterParams p;
+  if (root.IsNull()) return p;
+  if (!root.IsMap()) throw std::runtime_error(name + ": expected a mapping of parameters");
+  Reader reader(name, root, "");
+  visit_fields(p, reader);
+  reader.reject_unknown();
+  validated(name, "", [&] { p.validate(); });
+  return p;
+}
+
 EstimatorParams read_estimator_config(const std::filesystem::path& file) {
   return read_run_config(file).estimator;
 }

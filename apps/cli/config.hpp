@@ -80,6 +80,9 @@ struct RunConfig {
 RunConfig read_run_config(const std::filesystem::path& file);
 /// The same from YAML text; `name` stands for the file in messages (e.g. "config").
 RunConfig read_run_config_text(const std::string& yaml, const std::string& name);
+/// SpeedLimiterParams from YAML text whose keys are its field list's (params_fields.hpp), read
+/// and validated like a --config section; `name` stands for the source in messages.
+SpeedLimiterParams read_speed_limiter_text(const std::string& yaml, const std::string& name);
 /// read_run_config(file).estimator.
 EstimatorParams read_estimator_config(const std::filesystem::path& file);
 

@@ -20,9 +20,14 @@ namespace undergrowth::python {
 
 namespace py = pybind11;
 
-void register_params(py::module_& m);     // params_bindings.cpp
-void register_estimator(py::module_& m);  // estimator_bindings.cpp
-void register_dataset(py::module_& m);    // dataset_bindings.cpp
+void register_params(py::module_& m);         // params_bindings.cpp
+void register_estimator(py::module_& m);      // estimator_bindings.cpp
+void register_dataset(py::module_& m);        // dataset_bindings.cpp
+void register_speed_limiter(py::module_& m);  // speed_limiter_bindings.cpp
+
+/// A dict (nested like a YAML file) or YAML text as YAML text for the --config readers; None
+/// gives "" (every default). @throws std::invalid_argument naming `what` for another type.
+std::string config_text(const py::object& config, const char* what);
 
 /// A 4x4 array (any float dtype, any strides) as a Pose3. Rigidity is the library's to check.
 /// @throws std::invalid_argument naming `what` on another shape.

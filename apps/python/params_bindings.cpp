@@ -70,17 +70,23 @@ void dict_to_yaml(const py::dict& d,
   }
 }
 
-EstimatorParams params_from(const py::object& config) {
-  if (config.is_none()) return EstimatorParams{};
-  if (py::isinstance<py::str>(config)) {
-    return cli::read_run_config_text(config.cast<std::string>(), "config").estimator;
-  }
+}  // namespace
+
+std::string config_text(const py::object& config, const char* what) {
+  if (config.is_none()) return "";
+  if (py::isinstance<py::str>(config)) return config.cast<std::string>();
   if (py::isinstance<py::dict>(config)) {
     std::ostringstream yaml;
     dict_to_yaml(config.cast<py::dict>(), "", "", yaml);
-    return cli::read_run_config_text(yaml.str(), "config").estimator;
+    return yaml.str();
   }
-  throw std::invalid_argument("EstimatorParams: config must be a dict, a YAML string or None");
+  throw std::invalid_argument(std::string(what) + ": config must be a dict, a YAML string or None");
+}
+
+namespace {
+
+EstimatorParams params_from(const py::object& config) {
+  return cli::read_run_config_text(config_text(config, "EstimatorParams"), "config").estimator;
 }
 
 VehicleGeometry vehicle_from(const py::object& wheels,
