@@ -8,7 +8,8 @@ shift || true
 
 packages=(cmake ninja-build g++ pkg-config libeigen3-dev catch2 libfmt-dev libcli11-dev
           libyaml-cpp-dev libopencv-dev libbenchmark-dev opencv-doc
-          pybind11-dev python3-dev python3-numpy python3-pytest python3-matplotlib)
+          pybind11-dev python3-dev python3-numpy python3-pytest python3-matplotlib
+          libtiff-dev libgeotiff-dev gdal-bin dpkg-dev)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
