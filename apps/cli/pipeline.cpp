@@ -331,10 +331,7 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
     // origin keeps the estimator's fixed pose on the median z (nothing learns from it).
     vehicle.wheels = {Eigen::Vector2d::Zero()};
   } else {
-    vehicle.wheels = desc.vehicle.wheels;
-    vehicle.wheel_width = desc.vehicle.wheel_width;
-    vehicle.contact_length = desc.vehicle.contact_length;
-    vehicle.contact_height = desc.vehicle.contact_height;
+    vehicle = desc.vehicle;
   }
 
   EstimatorParams params = options.params;

@@ -125,7 +125,7 @@ void check_finite(double value, const char* key) {
 }
 
 // The vehicle section of dataset.yaml into `out`.
-void read_vehicle(const YamlDocument& doc, const YAML::Node& vehicle, VehicleDescription& out) {
+void read_vehicle(const YamlDocument& doc, const YAML::Node& vehicle, VehicleGeometry& out) {
   doc.check_mapping(vehicle, "vehicle",
                     {"wheels", "wheel_width", "contact_length", "contact_height"});
   const YAML::Node wheels = doc.require(vehicle, "wheels", "vehicle");
@@ -153,7 +153,7 @@ void read_vehicle(const YamlDocument& doc, const YAML::Node& vehicle, VehicleDes
 }
 
 // dataset.yaml's vehicle section, appended to `y`.
-void write_vehicle(const VehicleDescription& v, std::string& y) {
+void write_vehicle(const VehicleGeometry& v, std::string& y) {
   y += "vehicle:\n  wheels:  # contact points in the base frame [m]\n";
   for (const Eigen::Vector2d& w : v.wheels) {
     y += "    - [" + yaml_number(w.x()) + ", " + yaml_number(w.y()) + "]\n";

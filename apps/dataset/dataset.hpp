@@ -29,6 +29,7 @@
 #include "dataset/raster.hpp"
 #include "undergrowth/grid/grid.hpp"
 #include "undergrowth/io/point_file.hpp"
+#include "undergrowth/vehicle.hpp"
 
 namespace cv {
 class Mat;  // DatasetWriter::add_stereo_frame; callers that use it include OpenCV themselves
@@ -38,16 +39,6 @@ namespace undergrowth::apps {
 
 /// The value of dataset.yaml's `format` key this code reads and writes.
 inline constexpr const char* kDatasetFormat = "undergrowth-dataset/1";
-
-struct VehicleDescription {
-  std::vector<Eigen::Vector2d>
-      wheels;                 ///< Contact points (x forward, y left) in the base frame [m]; >= 1.
-  double wheel_width = 0.25;  ///< Contact patch width [m]; > 0.
-  double contact_length = 0.15;  ///< Contact patch length along x [m]; > 0.
-  /// Base-frame z of the wheels' contact plane [m] (`contact_height`, optional): 0 when the base
-  /// origin is on the ground, -0.3 for a base_link 0.3 m above it. Finite, within +-5 m.
-  double contact_height = 0.0;
-};
 
 /// Pinhole intrinsics of the rectified pair, shared by both images; baseline between them.
 struct StereoCalibration {
@@ -82,8 +73,11 @@ struct GroundTruthDescription {
 };
 
 struct DatasetDescription {
-  /// Required for sensor.frame "sensor". Optional (no wheels) for "world", where nothing uses it.
-  VehicleDescription vehicle;
+  /// dataset.yaml's `vehicle:` block (wheels, wheel_width, contact_length, optional
+  /// contact_height). Required for sensor.frame "sensor". Optional for "world", where nothing
+  /// uses it: then `wheels` is empty (so vehicle.validate() would fail; validate() below does not
+  /// ask for it).
+  VehicleGeometry vehicle;
   SensorDescription sensor;
   std::optional<GroundTruthDescription> ground_truth;
 };

@@ -101,18 +101,15 @@ DriveRun simulate_drive(const sim::Field& field,
   if (!(length > 0.0)) throw std::invalid_argument("simulate_drive: the route has zero length");
   using Clock = std::chrono::steady_clock;
 
-  const sim::VehicleParams& vehicle = field.vehicle_params();
-  std::vector<Position2> wheels(vehicle.wheels.begin(), vehicle.wheels.end());
+  const VehicleGeometry& vehicle = field.vehicle();
+  const std::vector<Position2>& wheels = vehicle.wheels;
   Position2 ins = Position2::Zero();
   for (const Position2& w : wheels) ins += w;
   ins /= static_cast<double>(wheels.size());
   if (params.ins) ins = *params.ins;
   sim::VehicleVerticalDynamics dynamics(wheels, ins, params.suspension);
 
-  WheelLayout layout;
-  layout.contact_points = wheels;
-  layout.contact_length = vehicle.contact_length;
-  const CurvatureSpeedLimiter limiter(params.limiter_params(), layout);
+  const CurvatureSpeedLimiter limiter(params.limiter_params(), vehicle);
   const std::vector<PathPose> plan = plan_poses(route, params.plan_spacing);
 
   // The run's map.
@@ -120,14 +117,10 @@ DriveRun simulate_drive(const sim::Field& field,
   std::optional<OnlineGroundEstimator<>> estimator;
   std::optional<OnlineMedianMap> median;
   if (control == SpeedControl::kProposed) {
-    VehicleGeometry geometry;
-    geometry.wheels = vehicle.wheels;
-    geometry.wheel_width = vehicle.wheel_width;
-    geometry.contact_length = vehicle.contact_length;
     EstimatorParams ep = params.estimator;
     ep.grid.threads = 1;
     ep.grid.seed = mix_seed(seed, 17);
-    estimator.emplace(geometry, ep);
+    estimator.emplace(vehicle, ep);
   } else if (control == SpeedControl::kMedian) {
     median.emplace(median_map_geometry(route), params.median_fill_radius);
   }

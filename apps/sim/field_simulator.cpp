@@ -81,19 +81,25 @@ StalkLayer understorey_layer() {
 
 // ---- validation -------------------------------------------------------------------------
 
-void VehicleParams::validate() const {
-  require(wheels.size() >= 3, "VehicleParams: at least 3 wheels are needed");
-  for (const Eigen::Vector2d& w : wheels)
-    require(w.allFinite(), "VehicleParams: wheels must be finite");
+namespace {
+
+// The vehicle as the simulator needs it: valid, and able to rest on a plane through its wheels.
+void validate_simulated_vehicle(const VehicleGeometry& vehicle) {
+  vehicle.validate();
+  require(vehicle.wheels.size() >= 3, "ScenarioParams.vehicle: at least 3 wheels are needed");
   Eigen::Matrix3d a = Eigen::Matrix3d::Zero();
-  for (const Eigen::Vector2d& w : wheels) {
+  for (const Position2& w : vehicle.wheels) {
     const Eigen::Vector3d row(1.0, w.x(), w.y());
     a += row * row.transpose();
   }
-  require(std::abs(a.determinant()) > 1e-9, "VehicleParams: the wheels must not be collinear");
-  require(wheel_width > 0.0 && contact_length > 0.0,
-          "VehicleParams: wheel_width and contact_length must be > 0");
+  require(std::abs(a.determinant()) > 1e-9,
+          "ScenarioParams.vehicle: the wheels must not be collinear");
+  require(vehicle.contact_height == 0.0,
+          "ScenarioParams.vehicle: contact_height must be 0 (the simulated base origin is on the "
+          "ground)");
 }
+
+}  // namespace
 
 Eigen::Isometry3d CameraParams::T_base_sensor() const {
   // Camera axes in the base frame: z (forward) pitched down, x right (= -y base), y down.
@@ -156,7 +162,7 @@ void ScenarioParams::validate() const {
   rows.validate();
   terrain.validate();
   vegetation.validate();
-  vehicle.validate();
+  validate_simulated_vehicle(vehicle);
   camera.validate();
   stereo.validate();
   pose_noise.validate();
@@ -382,9 +388,6 @@ Field::Field(const ScenarioParams& params, std::uint64_t seed)
       vegetation_(
           params.vegetation, params.rows, terrain_, hash_key(seed, 2), vegetation_grid(terrain_)),
       T_base_sensor_(params.camera.T_base_sensor()) {
-  vehicle_.wheels = params_.vehicle.wheels;
-  vehicle_.wheel_width = params_.vehicle.wheel_width;
-  vehicle_.contact_length = params_.vehicle.contact_length;
   update_clearance();
 }
 
@@ -412,7 +415,7 @@ void Field::add_stalk(const Eigen::Vector2d& base, double z_top, double radius) 
 
 double Field::contact_height(
     double x, double y, double yaw, double slope_along, double slope_across) const {
-  const VehicleParams& v = params_.vehicle;
+  const VehicleGeometry& v = params_.vehicle;
   const double c = std::cos(yaw);
   const double s = std::sin(yaw);
   double h = -std::numeric_limits<double>::infinity();

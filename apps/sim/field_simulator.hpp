@@ -25,19 +25,9 @@
 #include "sim/terrain.hpp"
 #include "sim/vegetation.hpp"
 #include "undergrowth/grid/grid.hpp"
+#include "undergrowth/vehicle.hpp"
 
 namespace undergrowth::sim {
-
-/// John Deere TE Gator-like vehicle (paper section 4: ~2.6 m x 1.5 m).
-struct VehicleParams {
-  /// Wheel contact points in the base frame [m]: wheelbase 1.9 m, track 1.24 m.
-  std::vector<Eigen::Vector2d> wheels{{1.9, 0.62}, {1.9, -0.62}, {0.0, 0.62}, {0.0, -0.62}};
-  double wheel_width = 0.25;     ///< Contact patch width [m].
-  double contact_length = 0.15;  ///< Contact patch length along x [m].
-
-  /// @throws std::invalid_argument naming the offending field.
-  void validate() const;
-};
 
 /// The paper's stereo rig (section 4): Point Grey Grasshopper pair, 0.75 m baseline, 10 Hz,
 /// 1.55 m above the ground, pitched 15 degrees down; rectified pinhole intrinsics.
@@ -166,7 +156,10 @@ struct ScenarioParams {
   CropRows rows;
   TerrainParams terrain;
   VegetationParams vegetation;
-  VehicleParams vehicle;
+  /// The vehicle (a John Deere TE Gator-like vehicle, paper section 4: ~2.6 m x 1.5 m). The
+  /// simulator settles it on the ground by its wheels, so it needs at least 3 wheels, not
+  /// collinear, and contact_height 0 (the base origin on the ground).
+  VehicleGeometry vehicle = example_vehicle();
   CameraParams camera;
   StereoNoiseParams stereo;
   PoseNoiseParams pose_noise;
@@ -272,9 +265,8 @@ class Field {
   /// Hazards the wheel paths cross along `path` (rut, cross_track, ditch).
   [[nodiscard]] std::vector<Hazard> hazards_along(const Path& path) const;
 
-  /// The vehicle as the dataset format describes it.
-  [[nodiscard]] const apps::VehicleDescription& vehicle() const noexcept { return vehicle_; }
-  [[nodiscard]] const VehicleParams& vehicle_params() const noexcept { return params_.vehicle; }
+  /// The vehicle (ScenarioParams::vehicle), as the dataset format describes it.
+  [[nodiscard]] const VehicleGeometry& vehicle() const noexcept { return params_.vehicle; }
   [[nodiscard]] const Eigen::Isometry3d& T_base_sensor() const noexcept { return T_base_sensor_; }
   [[nodiscard]] const ScenarioParams& params() const noexcept { return params_; }
   [[nodiscard]] const Terrain& terrain() const noexcept { return terrain_; }
@@ -294,7 +286,6 @@ class Field {
   Terrain terrain_;
   Vegetation vegetation_;
   Eigen::Isometry3d T_base_sensor_;
-  apps::VehicleDescription vehicle_;
   double clearance_ = 0.0;  // vegetation tops above the terrain block maxima [m]
 };
 

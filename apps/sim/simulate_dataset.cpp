@@ -175,9 +175,7 @@ SimulationSummary simulate_dataset(const std::filesystem::path& out,
                                               route.poses.begin() + last);
   // The writer first: a bad output folder fails before the field is built.
   apps::DatasetDescription description;
-  description.vehicle.wheels = params.vehicle.wheels;
-  description.vehicle.wheel_width = params.vehicle.wheel_width;
-  description.vehicle.contact_length = params.vehicle.contact_length;
+  description.vehicle = params.vehicle;
   description.sensor.type = "points";
   description.sensor.T_base_sensor = params.camera.T_base_sensor();
   if (options.images.enabled) {

@@ -13,7 +13,7 @@ double wheel_road_height(const Field& field, double x, double y, double yaw, dou
   if (radius <= 0.0) return field.contact_height(x, y, yaw);
   const double c = std::cos(yaw);
   const double s = std::sin(yaw);
-  const double width = field.vehicle_params().wheel_width;
+  const double width = field.vehicle().wheel_width;
   constexpr int kAlong = 12;
   double best = -std::numeric_limits<double>::infinity();
   for (int i = -kAlong; i <= kAlong; ++i) {

@@ -45,7 +45,7 @@
 ///
 /// Typical use, once per control step:
 ///
-///     const undergrowth::CurvatureSpeedLimiter limiter(params, undergrowth::gator_wheel_layout());
+///     const undergrowth::CurvatureSpeedLimiter limiter(params, undergrowth::example_vehicle());
 ///     const undergrowth::PathAhead ahead = undergrowth::path_ahead(plan, vehicle_xy, 8.0, seg);
 ///     seg = ahead.segment;
 ///     const undergrowth::SpeedLimitResult r =
@@ -68,6 +68,7 @@
 #include "undergrowth/detail/speed_profile_fit.hpp"
 #include "undergrowth/traits/height_field.hpp"
 #include "undergrowth/types.hpp"
+#include "undergrowth/vehicle.hpp"
 #include "undergrowth/wheel_paths.hpp"
 
 namespace undergrowth {
@@ -95,7 +96,7 @@ struct SpeedLimiterParams {
 };
 
 /// Output of CurvatureSpeedLimiter::limit for n base-path points and W wheels. Per-wheel matrices
-/// are n x W (column w = wheel w of the WheelLayout). Speeds are base (vehicle) speeds [m/s],
+/// are n x W (column w = VehicleGeometry::wheels[w]). Speeds are base (vehicle) speeds [m/s],
 /// always finite.
 struct SpeedLimitResult {
   std::vector<double> s;            ///< Base arc length from the path's first pose [m].
@@ -119,13 +120,15 @@ struct SpeedLimitResult {
   double window = 0.0;  ///< Smoothing window W actually used [m].
 };
 
-/// Curvature-based speed limiter for a fixed vehicle (wheel layout) and parameters.
+/// Curvature-based speed limiter for a fixed vehicle and parameters. It uses the vehicle's
+/// wheels (contact points) and contact_length; wheel_width and contact_height do not enter
+/// (paths are planar poses and the ground height under each contact is read from the map).
 /// limit() is const and keeps no state: safe to call from several threads. It keeps no reference
 /// to the path or the height fields.
 class CurvatureSpeedLimiter {
  public:
-  /// @throws std::invalid_argument for invalid params or wheels, or ds > window / 2.
-  CurvatureSpeedLimiter(const SpeedLimiterParams& params, const WheelLayout& wheels);
+  /// @throws std::invalid_argument for invalid params or vehicle, or ds > window / 2.
+  CurvatureSpeedLimiter(const SpeedLimiterParams& params, const VehicleGeometry& vehicle);
 
   /// Speed limits along `path` (its first pose is the vehicle's current pose) over `ground`.
   /// @param ground any type with a traits::HeightField specialisation (world z [m], NaN unknown).
@@ -159,7 +162,7 @@ class CurvatureSpeedLimiter {
   }
 
   [[nodiscard]] const SpeedLimiterParams& params() const noexcept { return params_; }
-  [[nodiscard]] const WheelLayout& wheels() const noexcept { return wheels_; }
+  [[nodiscard]] const VehicleGeometry& vehicle() const noexcept { return vehicle_; }
   /// Smoothing window W [m] (see the file comment).
   [[nodiscard]] double window() const noexcept { return window_; }
 
@@ -172,7 +175,7 @@ class CurvatureSpeedLimiter {
                            std::optional<double> current_speed) const;
 
   SpeedLimiterParams params_;
-  WheelLayout wheels_;
+  VehicleGeometry vehicle_;
   double window_ = 0.0;
 };
 
@@ -207,12 +210,12 @@ inline void SpeedLimiterParams::validate() const {
 }
 
 inline CurvatureSpeedLimiter::CurvatureSpeedLimiter(const SpeedLimiterParams& params,
-                                                    const WheelLayout& wheels)
-    : params_(params), wheels_(wheels) {
+                                                    const VehicleGeometry& vehicle)
+    : params_(params), vehicle_(vehicle) {
   params_.validate();
-  wheels_.validate();
+  vehicle_.validate();
   const double requested =
-      params_.smoothing_length > 0.0 ? params_.smoothing_length : wheels_.contact_length;
+      params_.smoothing_length > 0.0 ? params_.smoothing_length : vehicle_.contact_length;
   window_ = std::max(requested, params_.min_smoothing_length);
   if (params_.ds > 0.5 * window_) {
     throw std::invalid_argument("SpeedLimiterParams: ds must be <= half the smoothing window (" +
@@ -262,7 +265,7 @@ SpeedLimitResult CurvatureSpeedLimiter::compute(const std::vector<PathPose>& pat
   const double cap = std::min(params_.v_cap, planner_speed);
   const ResampledPath base = resample_path(path, params_.ds);
   const std::size_t n = base.s.size();
-  const auto num_wheels = static_cast<Eigen::Index>(wheels_.contact_points.size());
+  const auto num_wheels = static_cast<Eigen::Index>(vehicle_.wheels.size());
   const auto rows = static_cast<Eigen::Index>(n);
 
   SpeedLimitResult r;
@@ -284,7 +287,7 @@ SpeedLimitResult CurvatureSpeedLimiter::compute(const std::vector<PathPose>& pat
   r.wheel_v_max.setConstant(rows, num_wheels, cap);
 
   for (Eigen::Index w = 0; w < num_wheels; ++w) {
-    const Position2& offset = wheels_.contact_points[static_cast<std::size_t>(w)];
+    const Position2& offset = vehicle_.wheels[static_cast<std::size_t>(w)];
     // Wheel contact at every base sample, and the wheel's own arc length there.
     std::vector<PathPose> track(n);
     std::vector<Position2> track_xy(n);

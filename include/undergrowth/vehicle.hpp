@@ -3,7 +3,8 @@
 
 /// @file
 /// VehicleGeometry: where the wheels touch the ground, in the base frame (dataset.yaml's
-/// `vehicle:` block, docs/dataset-format.md).
+/// `vehicle:` block, docs/dataset-format.md). The one vehicle type: the estimator's model
+/// builder, the speed limiter, the dataset reader and the simulator all take it.
 ///
 /// Base frame: x forward, y left, z up. The wheels touch the ground on the base frame's plane
 /// z = contact_height (0 by default: the base origin on the ground under the vehicle; a ROS
@@ -24,9 +25,9 @@
 namespace undergrowth {
 
 struct VehicleGeometry {
-  std::vector<Eigen::Vector2d> wheels;  ///< Contact point of each wheel, base frame [m]. Non-empty.
-  double wheel_width = 0.25;            ///< Contact patch width across the wheel (along y) [m].
-  double contact_length = 0.15;         ///< Contact patch length along the travel (x) [m].
+  std::vector<Position2> wheels;  ///< Contact point of each wheel, base frame x, y [m]. Non-empty.
+  double wheel_width = 0.25;      ///< Contact patch width across the wheel (along y) [m].
+  double contact_length = 0.15;   ///< Contact patch length along the travel (x) [m].
   /// Base-frame z of the wheels' contact plane [m]: where the ground is under the vehicle, seen
   /// from the base origin (negative when the base origin is above the ground). In [-5, 5].
   double contact_height = 0.0;
@@ -34,7 +35,7 @@ struct VehicleGeometry {
   /// @throws std::invalid_argument naming the offending field.
   void validate() const {
     if (wheels.empty()) throw std::invalid_argument("VehicleGeometry: wheels must not be empty");
-    for (const Eigen::Vector2d& w : wheels) {
+    for (const Position2& w : wheels) {
       if (!w.allFinite()) throw std::invalid_argument("VehicleGeometry: wheels must be finite");
     }
     if (!(wheel_width > 0.0) || !std::isfinite(wheel_width)) {
@@ -68,23 +69,25 @@ struct VehicleGeometry {
   /// Base-frame x of the rearmost contact point [m] (wheels must be non-empty).
   [[nodiscard]] double rear_x() const {
     double x = wheels.front().x();
-    for (const Eigen::Vector2d& w : wheels) x = std::min(x, w.x());
+    for (const Position2& w : wheels) x = std::min(x, w.x());
     return x;
   }
   /// Base-frame x of the frontmost contact point [m] (wheels must be non-empty).
   [[nodiscard]] double front_x() const {
     double x = wheels.front().x();
-    for (const Eigen::Vector2d& w : wheels) x = std::max(x, w.x());
+    for (const Position2& w : wheels) x = std::max(x, w.x());
     return x;
   }
 };
 
-/// The four-wheel vehicle of the dataset format's example (docs/dataset-format.md): base origin on
-/// the rear axle, 1.9 m wheelbase, 1.24 m track, 0.25 m x 0.15 m contact patches.
+/// The four-wheel vehicle of the dataset format's example (docs/dataset-format.md) and of the
+/// simulator (a John Deere TE Gator-like vehicle, paper section 4): base origin on the rear axle,
+/// 1.9 m wheelbase, 1.24 m track, 0.25 m x 0.15 m contact patches, contact plane at base z = 0.
+/// The one vehicle factory.
 inline VehicleGeometry example_vehicle() {
   VehicleGeometry v;
-  v.wheels = {Eigen::Vector2d(1.9, 0.62), Eigen::Vector2d(1.9, -0.62), Eigen::Vector2d(0.0, 0.62),
-              Eigen::Vector2d(0.0, -0.62)};
+  v.wheels = {Position2(1.9, 0.62), Position2(1.9, -0.62), Position2(0.0, 0.62),
+              Position2(0.0, -0.62)};
   return v;
 }
 

@@ -6,7 +6,8 @@
 /// through the ground height map is calculated using their known offset from the robot").
 ///
 /// All positions are world-frame x, y [m]; yaw is the heading of the base frame's x axis, counter-
-/// clockwise from world +x [rad]. Arc lengths are horizontal (x, y) distances [m].
+/// clockwise from world +x [rad]. Arc lengths are horizontal (x, y) distances [m]. The wheels'
+/// base-frame contact points are VehicleGeometry::wheels (vehicle.hpp).
 
 #include <algorithm>
 #include <cmath>
@@ -25,41 +26,6 @@ struct PathPose {
   Position2 position = Position2::Zero();  ///< World x, y of the base origin [m].
   double yaw = 0.0;                        ///< Heading of base +x, CCW from world +x [rad].
 };
-
-/// Where the wheels touch the ground, in the base frame (x forward, y left). Matches the dataset's
-/// `vehicle:` block (docs/dataset-format.md). The height of the contact plane in the base frame
-/// (VehicleGeometry::contact_height) does not enter: paths are planar poses, and the ground
-/// height under each contact's world x, y is read from the map.
-struct WheelLayout {
-  std::vector<Position2> contact_points;  ///< One base-frame x, y per wheel [m]. Non-empty.
-  double contact_length = 0.15;           ///< Contact patch length along the wheel's travel [m].
-
-  /// @throws std::invalid_argument naming the offending field.
-  void validate() const {
-    if (contact_points.empty()) {
-      throw std::invalid_argument("WheelLayout: contact_points must not be empty");
-    }
-    for (const Position2& p : contact_points) {
-      if (!p.allFinite()) {
-        throw std::invalid_argument("WheelLayout: contact_points must be finite");
-      }
-    }
-    if (!(contact_length > 0.0) || !std::isfinite(contact_length)) {
-      throw std::invalid_argument("WheelLayout: contact_length must be finite and > 0, got " +
-                                  std::to_string(contact_length));
-    }
-  }
-};
-
-/// The four-wheel layout of the dataset format's example (a John Deere TE Gator-like vehicle:
-/// base origin on the rear axle, 1.9 m wheelbase, 1.24 m track, 0.15 m contact length).
-inline WheelLayout gator_wheel_layout() {
-  WheelLayout w;
-  w.contact_points = {Position2(1.9, 0.62), Position2(1.9, -0.62), Position2(0.0, 0.62),
-                      Position2(0.0, -0.62)};
-  w.contact_length = 0.15;
-  return w;
-}
 
 /// World position of a base-frame point `offset` when the base is at `pose`.
 [[nodiscard]] inline Position2 world_point(const PathPose& pose, const Position2& offset) noexcept {

@@ -12,6 +12,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include <Eigen/Core>
@@ -25,6 +26,7 @@
 #include "dataset/json_writer.hpp"
 #include "dataset/raster.hpp"
 #include "support/temp_dir.hpp"
+#include "undergrowth/vehicle.hpp"
 
 namespace fs = std::filesystem;
 namespace ua = undergrowth::apps;
@@ -396,6 +398,9 @@ TEST_CASE("write_dataset_yaml then read_dataset_yaml gives the same description 
   ua::write_dataset_yaml(file, d);
   INFO(read_text(file));
   const ua::DatasetDescription back = ua::read_dataset_yaml(file);
+  // The dataset holds the library's vehicle type: what it reads goes to the estimator as is.
+  static_assert(std::is_same_v<decltype(back.vehicle), undergrowth::VehicleGeometry>);
+  CHECK_NOTHROW(back.vehicle.validate());
   CHECK(back.vehicle.wheels == d.vehicle.wheels);
   CHECK(back.vehicle.wheel_width == d.vehicle.wheel_width);
   CHECK(back.vehicle.contact_length == d.vehicle.contact_length);

@@ -13,6 +13,7 @@
 #include <numeric>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include <Eigen/Core>
@@ -22,6 +23,7 @@
 #include "dataset/dataset.hpp"
 #include "sim/field_simulator.hpp"
 #include "sim/random.hpp"
+#include "undergrowth/vehicle.hpp"
 
 namespace sim = undergrowth::sim;
 namespace fs = std::filesystem;
@@ -110,6 +112,20 @@ TEST_CASE("scenario() knows the four scenarios and lists them for an unknown nam
                     Catch::Contains("stubble") && Catch::Contains("tussock"));
 }
 
+TEST_CASE("The simulator's vehicle is the library's example vehicle, and the one vehicle type",
+          "[sim]") {
+  static_assert(
+      std::is_same_v<decltype(sim::ScenarioParams::vehicle), undergrowth::VehicleGeometry>);
+  const undergrowth::VehicleGeometry example = undergrowth::example_vehicle();
+  for (const std::string& name : sim::scenario_names()) {
+    const sim::ScenarioParams p = sim::scenario(name);
+    CHECK(p.vehicle.wheels == example.wheels);
+    CHECK(p.vehicle.wheel_width == example.wheel_width);
+    CHECK(p.vehicle.contact_length == example.contact_length);
+    CHECK(p.vehicle.contact_height == 0.0);
+  }
+}
+
 TEST_CASE("Invalid simulator parameters are rejected", "[sim]") {
   sim::ScenarioParams p = plane_params(0.0, 0.0);
   p.extent = box(0, 0, 2, 2);
@@ -125,6 +141,15 @@ TEST_CASE("Invalid simulator parameters are rejected", "[sim]") {
   }
   SECTION("collinear wheels") {
     p.vehicle.wheels = {{0, 0}, {1, 0}, {2, 0}};
+  }
+  SECTION("two wheels") {
+    p.vehicle.wheels = {{0, 0.5}, {0, -0.5}};
+  }
+  SECTION("base origin off the ground") {
+    p.vehicle.contact_height = -0.3;
+  }
+  SECTION("wheel width") {
+    p.vehicle.wheel_width = 0.0;
   }
   SECTION("disparity noise") {
     p.stereo.disparity_sigma = -0.1;

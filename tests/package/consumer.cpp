@@ -9,6 +9,7 @@
 
 #include <undergrowth/baselines.hpp>
 #include <undergrowth/curvature_speed_limiter.hpp>
+#include <undergrowth/vehicle.hpp>
 #include <undergrowth/version.hpp>
 #include <undergrowth/wheel_paths.hpp>
 
@@ -87,7 +88,7 @@ bool limiter_ok() {
   std::vector<undergrowth::PathPose> path;
   for (int i = 0; i <= 100; ++i) path.push_back({undergrowth::Position2(0.1 * i, 0.0), 0.0});
   const undergrowth::CurvatureSpeedLimiter limiter(undergrowth::SpeedLimiterParams{},
-                                                   undergrowth::gator_wheel_layout());
+                                                   undergrowth::example_vehicle());
   const undergrowth::SpeedLimitResult r = limiter.limit(path, flat, 2.0);
   std::printf("limiter: command %.3f m/s on flat ground (planner 2.0)\n", r.command);
   return std::abs(r.command - 2.0) < 1e-9;  // flat ground never limits

@@ -16,6 +16,7 @@
 #include "undergrowth/detail/speed_profile_fit.hpp"
 #include "undergrowth/grid/grid.hpp"
 #include "undergrowth/traits/height_field.hpp"
+#include "undergrowth/vehicle.hpp"
 #include "undergrowth/wheel_paths.hpp"
 
 namespace {
@@ -124,11 +125,11 @@ using undergrowth::PathPose;
 using undergrowth::Position2;
 using undergrowth::SpeedLimiterParams;
 using undergrowth::SpeedLimitResult;
-using undergrowth::WheelLayout;
+using undergrowth::VehicleGeometry;
 
-WheelLayout single_wheel() {
-  WheelLayout w;
-  w.contact_points = {Position2(0.0, 0.0)};
+VehicleGeometry single_wheel() {
+  VehicleGeometry w;
+  w.wheels = {Position2(0.0, 0.0)};
   w.contact_length = 0.15;
   return w;
 }
@@ -209,10 +210,10 @@ TEST_CASE("SpeedLimiterParams defaults are valid and each bad field is named", "
 
 TEST_CASE("CurvatureSpeedLimiter rejects bad wheels, a too coarse ds and bad speeds", "[limiter]") {
   SpeedLimiterParams p;
-  WheelLayout none;
-  none.contact_points.clear();
-  CHECK_THROWS_WITH(CurvatureSpeedLimiter(p, none), Catch::Contains("contact_points"));
-  WheelLayout flat = single_wheel();
+  VehicleGeometry none;
+  none.wheels.clear();
+  CHECK_THROWS_WITH(CurvatureSpeedLimiter(p, none), Catch::Contains("wheels"));
+  VehicleGeometry flat = single_wheel();
   flat.contact_length = 0.0;
   CHECK_THROWS_WITH(CurvatureSpeedLimiter(p, flat), Catch::Contains("contact_length"));
   p.ds = 0.15;  // window is max(0.15, 0.2) = 0.2: ds must be <= 0.1
@@ -230,7 +231,7 @@ TEST_CASE("CurvatureSpeedLimiter rejects bad wheels, a too coarse ds and bad spe
 
 TEST_CASE("The smoothing window follows the contact length and never drops below the floor",
           "[limiter]") {
-  WheelLayout w = single_wheel();
+  VehicleGeometry w = single_wheel();
   w.contact_length = 0.4;
   CHECK(CurvatureSpeedLimiter(SpeedLimiterParams{}, w).window() == Approx(0.4));
   SpeedLimiterParams p;
@@ -289,8 +290,8 @@ TEST_CASE("A cylinder or sphere of radius R has curvature 1/R and speed sqrt(a_m
     }
   }
   SECTION("sphere, wheels off the centre line") {
-    WheelLayout axle;
-    axle.contact_points = {Position2(0.0, 0.62), Position2(0.0, -0.62)};
+    VehicleGeometry axle;
+    axle.wheels = {Position2(0.0, 0.62), Position2(0.0, -0.62)};
     const CurvatureSpeedLimiter limiter(p, axle);
     const SpeedLimitResult r =
         limiter.limit(straight({-0.5 * radius, 0}, {0.5 * radius, 0}), SphereGround{radius}, 100.0);
@@ -312,8 +313,8 @@ TEST_CASE("Fitted curvature matches the analytic curvature of a smooth surface",
   SpeedLimiterParams p;
   p.v_cap = 100.0;
   p.smoothing_length = window;
-  WheelLayout w;
-  w.contact_points = {Position2(0.0, 0.0), Position2(0.5, 0.8)};
+  VehicleGeometry w;
+  w.wheels = {Position2(0.0, 0.0), Position2(0.5, 0.8)};
   const CurvatureSpeedLimiter limiter(p, w);
   const Position2 start(-2.0, 1.0);
   const Position2 dir(std::cos(heading), std::sin(heading));
@@ -407,7 +408,7 @@ TEST_CASE("The propagated std of y'' matches a brute-force perturbation of the f
 TEST_CASE("A constant slope is only capped; a step is limited hard", "[limiter]") {
   SpeedLimiterParams p;
   p.v_cap = 5.0;
-  const CurvatureSpeedLimiter limiter(p, undergrowth::gator_wheel_layout());
+  const CurvatureSpeedLimiter limiter(p, undergrowth::example_vehicle());
 
   SECTION("tilted plane, Grid<float>") {
     const Grid<float> plane = make_grid<float>(
@@ -449,7 +450,7 @@ TEST_CASE("A constant slope is only capped; a step is limited hard", "[limiter]"
 TEST_CASE("Scaling a bump up never raises the speed", "[limiter]") {
   SpeedLimiterParams p;
   p.v_cap = 8.0;
-  const CurvatureSpeedLimiter limiter(p, undergrowth::gator_wheel_layout());
+  const CurvatureSpeedLimiter limiter(p, undergrowth::example_vehicle());
   const std::vector<PathPose> path = straight({2, 5}, {14, 5});
   std::vector<double> previous_v;
   std::vector<double> previous_profile;
@@ -487,7 +488,7 @@ TEST_CASE("The limited profile is achievable and below every wheel's limit", "[l
   p.accel = GENERATE(0.3, 1.0);
   p.decel = GENERATE(0.5, 3.0);
   p.v_cap = 4.0;
-  const CurvatureSpeedLimiter limiter(p, undergrowth::gator_wheel_layout());
+  const CurvatureSpeedLimiter limiter(p, undergrowth::example_vehicle());
   const std::vector<PathPose> path =
       undergrowth::poses_from_polyline({{2, 2}, {8, 3}, {12, 7}, {14, 8.5}});
   const double current = GENERATE(0.0, 1.5, 4.0);
@@ -537,7 +538,7 @@ TEST_CASE("The passes keep |v1^2 - v0^2| <= 2 a ds on arbitrary profiles", "[lim
 TEST_CASE("A bump under only the left wheels limits the combined profile", "[limiter]") {
   SpeedLimiterParams p;
   p.v_cap = 5.0;
-  const CurvatureSpeedLimiter limiter(p, undergrowth::gator_wheel_layout());
+  const CurvatureSpeedLimiter limiter(p, undergrowth::example_vehicle());
   // A 6 cm, 0.6 m long ridge across y in [5.4, 5.85] only: the left track (y = 5.62).
   const Grid<float> ridge = make_grid<float>(200, 100, 0.1, [](const Position2& c) {
     const bool under_left = c.y() > 5.4 && c.y() < 5.85;
@@ -568,7 +569,7 @@ TEST_CASE("On a turn each wheel's limit is converted to base speed", "[limiter]"
   // v_base rho / R, so every wheel gives v_base <= R sqrt(a_max / (A n^2)), whatever its rho.
   SpeedLimiterParams p;
   p.v_cap = 50.0;
-  const CurvatureSpeedLimiter limiter(p, undergrowth::gator_wheel_layout());
+  const CurvatureSpeedLimiter limiter(p, undergrowth::example_vehicle());
   const double radius = 4.0;
   std::vector<Position2> arc;
   for (int i = 0; i <= 400; ++i) {
@@ -603,7 +604,7 @@ TEST_CASE("Unknown ground gets the unknown speed and the vehicle slows down befo
   p.v_cap = 4.0;
   p.unknown_speed = GENERATE(0.0, 1.0);
   p.decel = 1.0;
-  const CurvatureSpeedLimiter limiter(p, undergrowth::gator_wheel_layout());
+  const CurvatureSpeedLimiter limiter(p, undergrowth::example_vehicle());
   Grid<float> map = make_grid<float>(200, 100, 0.1, [](const Position2&) { return 0.0; });
   map(56, 80) = std::numeric_limits<float>::quiet_NaN();  // cell centre (8.05, 5.65): left track
   const SpeedLimitResult r = limiter.limit(straight({2, 5}, {12, 5}), map, 4.0);
@@ -645,7 +646,7 @@ TEST_CASE("Unknown ground gets the unknown speed and the vehicle slows down befo
 TEST_CASE("The command is never above the planner's speed", "[limiter]") {
   SpeedLimiterParams p;
   p.v_cap = 4.0;
-  const CurvatureSpeedLimiter limiter(p, undergrowth::gator_wheel_layout());
+  const CurvatureSpeedLimiter limiter(p, undergrowth::example_vehicle());
   const Grid<float> bump = make_grid<float>(200, 100, 0.1, [](const Position2& c) {
     return 0.05 * std::exp(-0.5 * (c - Position2(7.0, 5.0)).squaredNorm() / 0.09);
   });
@@ -668,10 +669,10 @@ TEST_CASE("Uncertain ground lowers the speed only when asked to", "[limiter]") {
   const std::vector<PathPose> path = straight({3, 5}, {6, 5});
   SpeedLimiterParams p;
   p.v_cap = 5.0;
-  const CurvatureSpeedLimiter off(p, undergrowth::gator_wheel_layout());
+  const CurvatureSpeedLimiter off(p, undergrowth::example_vehicle());
   CHECK(off.limit(path, flat, ConstantStd{0.05}, 5.0).command == 5.0);
   p.use_uncertainty = true;
-  const CurvatureSpeedLimiter on(p, undergrowth::gator_wheel_layout());
+  const CurvatureSpeedLimiter on(p, undergrowth::example_vehicle());
   CHECK(on.limit(path, flat, ConstantStd{0.0}, 5.0).command == 5.0);
   double previous = 5.0;
   for (double sd : {0.001, 0.005, 0.02, 0.05}) {
@@ -685,13 +686,13 @@ TEST_CASE("Uncertain ground lowers the speed only when asked to", "[limiter]") {
   for (double v : unknown.v_max) CHECK(v == p.unknown_speed);
   // k scales the inflation: a larger k is slower.
   p.uncertainty_k = 3.0;
-  const CurvatureSpeedLimiter strict(p, undergrowth::gator_wheel_layout());
+  const CurvatureSpeedLimiter strict(p, undergrowth::example_vehicle());
   CHECK(strict.limit(path, flat, ConstantStd{0.005}, 5.0).v_max[30] <
         on.limit(path, flat, ConstantStd{0.005}, 5.0).v_max[30]);
 }
 
 TEST_CASE("A zero-length path gives one point at the cap", "[limiter]") {
-  const CurvatureSpeedLimiter limiter(SpeedLimiterParams{}, undergrowth::gator_wheel_layout());
+  const CurvatureSpeedLimiter limiter(SpeedLimiterParams{}, undergrowth::example_vehicle());
   const Grid<float> flat = make_grid<float>(100, 100, 0.1, [](const Position2&) { return 0.0; });
   PathPose pose;
   pose.position = Position2(4.0, 4.0);
@@ -759,7 +760,7 @@ TEST_CASE("Limiter benchmark", "[.benchmark][limiter]") {
   std::uniform_real_distribution<double> noise(0.0, 0.03);
   const Grid<float> rough =
       make_grid<float>(100, 100, 0.1, [&](const Position2&) { return noise(rng); });
-  const CurvatureSpeedLimiter limiter(SpeedLimiterParams{}, undergrowth::gator_wheel_layout());
+  const CurvatureSpeedLimiter limiter(SpeedLimiterParams{}, undergrowth::example_vehicle());
   const std::vector<PathPose> path = straight({1, 5}, {9, 5});
   BENCHMARK("8 m path, 4 wheels") {
     return limiter.limit(path, rough, 3.0).command;
