@@ -6,6 +6,9 @@ if(NOT benchmark_FOUND)
   return()
 endif()
 add_executable(undergrowth_micro_bench micro_benchmarks.cpp)
-target_include_directories(undergrowth_micro_bench PRIVATE "${PROJECT_SOURCE_DIR}/tests")
-target_link_libraries(undergrowth_micro_bench PRIVATE undergrowth::undergrowth benchmark::benchmark)
+if(NOT TARGET undergrowth_test_support)  # the tests may be off
+  add_subdirectory("${PROJECT_SOURCE_DIR}/tests/support" "${PROJECT_BINARY_DIR}/tests/support")
+endif()
+target_link_libraries(undergrowth_micro_bench PRIVATE undergrowth::undergrowth undergrowth_test_support
+                      benchmark::benchmark)
 undergrowth_target_defaults(undergrowth_micro_bench)

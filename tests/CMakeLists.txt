@@ -8,12 +8,18 @@ target_link_libraries(undergrowth_test_main PUBLIC Catch2::Catch2)
 target_compile_definitions(undergrowth_test_main PUBLIC CATCH_CONFIG_ENABLE_BENCHMARKING)
 target_compile_features(undergrowth_test_main PUBLIC cxx_std_17)
 
+# The helpers every test may use (tests/support, "support/<name>.hpp").
+if(NOT TARGET undergrowth_test_support)
+  add_subdirectory(support)
+endif()
+
 # undergrowth_add_test(<name> <sources>...): one executable per area; each TEST_CASE becomes its
 # own ctest entry "<name>.<test case name>". Tests run from the source root (to open data/...).
 function(undergrowth_add_test name)
   add_executable(${name} ${ARGN})
   target_include_directories(${name} PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
-  target_link_libraries(${name} PRIVATE undergrowth::undergrowth undergrowth_test_main)
+  target_link_libraries(${name} PRIVATE undergrowth::undergrowth undergrowth_test_support
+                        undergrowth_test_main)
   undergrowth_target_defaults(${name})
   catch_discover_tests(${name}
     TEST_PREFIX "${name}."

@@ -2,17 +2,25 @@
 #pragma once
 
 /// @file
-/// Counter-based randomness for the simulator. Every random quantity is a pure function of
-/// (seed, a few integer coordinates): a stalk of tile (i, j), the noise of pixel k of frame n.
-/// This makes the field independent of its extent and of the order in which things are built,
-/// and makes frames independent of thread scheduling. The distributions are implemented here on
-/// raw 64-bit output (not <random>'s, which differ between standard libraries), so a seed gives
-/// the same field with any standard library; only libm rounding of log/cos can differ.
+/// The simulator's distributions, on the core's counter-based random layer
+/// (undergrowth/detail/random.hpp: mix64, hash_key, unit_interval, CounterRng). Every random
+/// quantity is a pure function of (seed, a few integer coordinates): a stalk of tile (i, j), the
+/// noise of pixel k of frame n (keys from detail::hash_key). This makes the field independent of
+/// its extent and of the order in which things are built, and makes frames independent of thread
+/// scheduling. The distributions are implemented here on raw 64-bit output (not <random>'s, which
+/// differ between standard libraries), so a seed gives the same field with any standard library;
+/// only libm rounding of log/cos can differ.
 
 #include <cmath>
 #include <cstdint>
 
+#include "undergrowth/detail/random.hpp"
+
 namespace undergrowth::sim {
+
+using undergrowth::detail::hash_key;
+using undergrowth::detail::mix64;
+using undergrowth::detail::unit_interval;
 
 /// x such that P(N(0, 1) > x) = p, by bisection to double precision (called a few times per
 /// field, not per ray).
@@ -30,40 +38,14 @@ inline double upper_normal_quantile(double p) {
   return 0.5 * (lo + hi);
 }
 
-/// SplitMix64 finaliser: a bijective 64-bit mix with good avalanche.
-[[nodiscard]] inline std::uint64_t mix64(std::uint64_t z) noexcept {
-  z += 0x9e3779b97f4a7c15ULL;
-  z = (z ^ (z >> 30U)) * 0xbf58476d1ce4e5b9ULL;
-  z = (z ^ (z >> 27U)) * 0x94d049bb133111ebULL;
-  return z ^ (z >> 31U);
-}
-
-/// Hash of a seed and up to three signed integer coordinates (two SplitMix64 rounds; the
-/// coordinates enter through odd multipliers, so distinct small tuples do not collide).
-[[nodiscard]] inline std::uint64_t hash_key(std::uint64_t seed,
-                                            std::int64_t a,
-                                            std::int64_t b = 0,
-                                            std::int64_t c = 0) noexcept {
-  const std::uint64_t h = mix64(seed + static_cast<std::uint64_t>(a) * 0xd1b54a32d192ed03ULL);
-  return mix64(h ^ (static_cast<std::uint64_t>(b) * 0x9e3779b97f4a7c15ULL +
-                    static_cast<std::uint64_t>(c) * 0xc2b2ae3d27d4eb4fULL));
-}
-
-/// Uniform double in [0, 1) from the top 53 bits of `bits`.
-[[nodiscard]] inline double unit_interval(std::uint64_t bits) noexcept {
-  return static_cast<double>(bits >> 11U) * 0x1.0p-53;
-}
-
-/// A small random stream (SplitMix64) started from a hash key. Not a std engine on purpose: see
-/// the file comment. Copyable; each copy continues independently.
+/// Random draws for the simulator from one counter stream (detail::CounterRng) keyed by a hash
+/// key: draw i of the 64-bit words is mix64(key + (i + 1) * kGoldenGamma). Not a std engine on
+/// purpose: see the file comment. Copyable; each copy continues independently.
 class Stream {
  public:
-  explicit Stream(std::uint64_t key) noexcept : state_(key) {}
+  explicit Stream(std::uint64_t key) noexcept : rng_(key + undergrowth::detail::kGoldenGamma) {}
 
-  std::uint64_t next() noexcept {
-    state_ += 0x9e3779b97f4a7c15ULL;
-    return mix64(state_);
-  }
+  std::uint64_t next() noexcept { return rng_.next(); }
   /// Uniform in [0, 1).
   double uniform() noexcept { return unit_interval(next()); }
   /// Uniform in [lo, hi).
@@ -103,7 +85,7 @@ class Stream {
   }
 
  private:
-  std::uint64_t state_;
+  undergrowth::detail::CounterRng rng_;
   double spare_ = 0.0;
   bool has_spare_ = false;
 };

@@ -49,25 +49,11 @@
 #include "undergrowth/ground_grid_params.hpp"
 #include "undergrowth/ground_state.hpp"
 #include "undergrowth/height_model.hpp"
+#include "undergrowth/traits/height_model.hpp"
 #include "undergrowth/traits/point_source.hpp"
 #include "undergrowth/types.hpp"
 
 namespace undergrowth {
-
-namespace detail {
-/// True for a type usable as GroundGrid's Model: bin_size(), min_offset(), log_floor() convertible
-/// to double and log_table() a std::vector<double> (HeightModel<double> / <float>).
-template <typename M, typename = void>
-struct is_ground_model : std::false_type {};
-template <typename M>
-struct is_ground_model<
-    M,
-    std::void_t<decltype(static_cast<double>(std::declval<const M&>().bin_size())),
-                decltype(static_cast<double>(std::declval<const M&>().min_offset())),
-                decltype(static_cast<double>(std::declval<const M&>().log_floor())),
-                decltype(std::declval<std::vector<double>&>() =
-                             std::declval<const M&>().log_table())>> : std::true_type {};
-}  // namespace detail
 
 /// One non-empty bin of a cell's observation histogram, for inspection and tests.
 struct ObservationBin {
@@ -85,7 +71,7 @@ struct HeightBounds {
 /// with bin_size(), min_offset(), log_table(), log_floor()).
 template <typename Model = HeightModel<double>>
 class GroundGrid {
-  static_assert(detail::is_ground_model<Model>::value,
+  static_assert(traits::is_ground_model_v<Model>,
                 "GroundGrid<Model>: Model must provide bin_size(), min_offset(), log_floor() "
                 "and log_table() returning std::vector<double>, as HeightModel does");
 

@@ -76,10 +76,11 @@ inline double default_prior_density(double dz) {
 /// Histogram model M of heights relative to the true ground.
 ///
 /// M_b = (1 - floor_fraction) * c_b / sum(c) + floor_fraction / B for bin b of B, so M is a proper
-/// distribution over the bins and log M_b >= log(floor_fraction / B). Class invariant: counts are
-/// finite and >= 0. Writers (add, decay) mark the log table stale and the next query rebuilds it,
-/// so const queries are safe from several threads only after one query has followed the last
-/// write (call log_table() once before sharing the model).
+/// distribution over the bins and log M_b >= log(floor_fraction / B). Class invariants: counts are
+/// finite and >= 0, and the log table always matches them: every writer (add, add_samples, decay,
+/// cap_sample_weight, the constructors) rebuilds it before it returns (O(B) logs, B = num_bins()),
+/// so const queries only read and are safe from several threads whenever no writer runs. Add
+/// many samples with add_samples() (one rebuild for the batch), not add() in a loop.
 template <typename Scalar = double>
 class HeightModel {
  public:
@@ -126,7 +127,7 @@ class HeightModel {
     params_.prior_strength = params.prior_strength;
     counts_ = std::move(counts);
     sample_weight_ = sample_weight;
-    dirty_ = true;
+    rebuild_table();
   }
 
   [[nodiscard]] const HeightModelParams& params() const noexcept { return params_; }
@@ -139,24 +140,30 @@ class HeightModel {
   }
   /// Raw (weighted, decayed) counts, prior included.
   [[nodiscard]] const std::vector<Scalar>& counts() const noexcept { return counts_; }
-  [[nodiscard]] double total_weight() const {
-    refresh();
-    return total_;
-  }
+  [[nodiscard]] double total_weight() const noexcept { return total_; }
   /// Weight of real samples added since construction/load, after decay (prior excluded).
   [[nodiscard]] double sample_weight() const noexcept { return sample_weight_; }
 
   /// Adds one sample dz = z_point - z_ground [m] with a weight >= 0. Samples outside
-  /// [min_offset, max_offset) or non-finite are ignored (returns false). O(1) plus a table refresh
-  /// on the next query.
+  /// [min_offset, max_offset) or non-finite are ignored (returns false; nothing changes).
+  /// O(B): the table is rebuilt; use add_samples() for many samples.
   bool add(double dz, double weight = 1.0) {
-    if (!std::isfinite(dz) || !(weight >= 0.0) || !std::isfinite(weight)) return false;
-    const double u = (dz - params_.min_offset) / params_.bin_size;
-    if (!(u >= 0.0) || u >= static_cast<double>(counts_.size())) return false;
-    counts_[static_cast<std::size_t>(u)] += static_cast<Scalar>(weight);
-    sample_weight_ += weight;
-    dirty_ = true;
+    if (!accumulate(dz, weight)) return false;
+    rebuild_table();
     return true;
+  }
+
+  /// Adds samples dz[i] with weights[i], in order, as add() would one by one (the same counts
+  /// bit for bit), and rebuilds the table once. Returns the number of samples used.
+  /// O(n + B). @throws std::invalid_argument when the sizes differ.
+  std::size_t add_samples(const std::vector<double>& dz, const std::vector<double>& weights) {
+    if (dz.size() != weights.size()) {
+      throw std::invalid_argument("HeightModel::add_samples: dz and weights differ in size");
+    }
+    std::size_t used = 0;
+    for (std::size_t i = 0; i < dz.size(); ++i) used += accumulate(dz[i], weights[i]) ? 1 : 0;
+    if (used > 0) rebuild_table();
+    return used;
   }
 
   /// Exponential forgetting: multiplies every count by `factor` in (0, 1]. Forgetting alone does
@@ -168,7 +175,7 @@ class HeightModel {
     }
     for (Scalar& c : counts_) c = static_cast<Scalar>(static_cast<double>(c) * factor);
     sample_weight_ *= factor;
-    dirty_ = true;
+    rebuild_table();
   }
 
   /// Caps the weight a loaded model brings (warm starts): when sample_weight() > cap, multiplies
@@ -184,26 +191,19 @@ class HeightModel {
     const double factor = cap / sample_weight_;
     for (Scalar& c : counts_) c = static_cast<Scalar>(static_cast<double>(c) * factor);
     sample_weight_ = cap;
-    dirty_ = true;
+    rebuild_table();
   }
 
   /// log M_b for every bin (dimensionless log-probabilities).
-  [[nodiscard]] const std::vector<double>& log_table() const {
-    refresh();
-    return log_table_;
-  }
+  [[nodiscard]] const std::vector<double>& log_table() const noexcept { return log_table_; }
   /// log M beyond the model's range: log(floor_fraction / B).
-  [[nodiscard]] double log_floor() const {
-    refresh();
-    return log_floor_;
-  }
+  [[nodiscard]] double log_floor() const noexcept { return log_floor_; }
   /// Probability of bin b.
   [[nodiscard]] double probability(std::size_t b) const { return std::exp(log_table()[b]); }
 
   /// log M at a continuous offset dz [m]: linear interpolation of log M between bin centres,
   /// the edge bin's value within half a bin of the range, and log_floor() beyond. Always finite.
-  [[nodiscard]] double log_density(double dz) const {
-    refresh();
+  [[nodiscard]] double log_density(double dz) const noexcept {
     const double u = (dz - params_.min_offset) / params_.bin_size - 0.5;
     const auto last = static_cast<double>(counts_.size() - 1);
     if (!(u >= -0.5 && u <= last + 0.5)) return log_floor_;  // also NaN dz
@@ -253,10 +253,17 @@ class HeightModel {
     params.prior_strength = 0.0;
     return params;
   }
-  void refresh() const {
-    if (dirty_) rebuild_table();
+  /// Adds one sample to the counts (the table is left to the caller); false when ignored.
+  bool accumulate(double dz, double weight) noexcept {
+    if (!std::isfinite(dz) || !(weight >= 0.0) || !std::isfinite(weight)) return false;
+    const double u = (dz - params_.min_offset) / params_.bin_size;
+    if (!(u >= 0.0) || u >= static_cast<double>(counts_.size())) return false;
+    counts_[static_cast<std::size_t>(u)] += static_cast<Scalar>(weight);
+    sample_weight_ += weight;
+    return true;
   }
-  void rebuild_table() const {
+  /// log_table_, log_floor_ and total_ from counts_ (no allocation after construction).
+  void rebuild_table() {
     total_ = 0.0;
     for (const Scalar c : counts_) total_ += static_cast<double>(c);
     const auto bins = static_cast<double>(counts_.size());
@@ -267,16 +274,14 @@ class HeightModel {
       log_table_[b] = std::log((1.0 - params_.floor_fraction) * share + floor);
     }
     log_floor_ = std::log(floor);
-    dirty_ = false;
   }
 
   HeightModelParams params_;
   std::vector<Scalar> counts_;
   double sample_weight_ = 0.0;
-  mutable std::vector<double> log_table_;
-  mutable double log_floor_ = 0.0;
-  mutable double total_ = 0.0;
-  mutable bool dirty_ = true;
+  std::vector<double> log_table_;  ///< log M_b, rebuilt by every writer.
+  double log_floor_ = 0.0;
+  double total_ = 0.0;  ///< Sum of counts_ at the last rebuild (= now).
 };
 
 }  // namespace undergrowth

@@ -10,8 +10,10 @@
 
 namespace undergrowth {
 
-using Position2 = Eigen::Vector2d;  ///< World-frame x, y [m].
-using Position3 = Eigen::Vector3d;  ///< World-frame x, y, z [m].
-using Pose3 = Eigen::Isometry3d;    ///< Rigid transform, named T_<to>_<from>.
+/// x, y [m]; world frame unless the name says otherwise (VehicleGeometry::wheels: base frame).
+using Position2 = Eigen::Vector2d;
+/// x, y, z [m]; world frame unless the name says otherwise.
+using Position3 = Eigen::Vector3d;
+using Pose3 = Eigen::Isometry3d;  ///< Rigid transform, named T_<to>_<from>.
 
 }  // namespace undergrowth

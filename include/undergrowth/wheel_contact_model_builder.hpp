@@ -33,6 +33,7 @@
 #include <Eigen/Geometry>
 
 #include "undergrowth/detail/random.hpp"
+#include "undergrowth/traits/height_model.hpp"
 #include "undergrowth/traits/point_source.hpp"
 #include "undergrowth/types.hpp"
 #include "undergrowth/vehicle.hpp"
@@ -107,8 +108,10 @@ struct ModelBuilderParams {
 
 /// Builds the height model from wheel contacts (paper section 3.1).
 ///
-/// `Model` needs `add(double dz, double weight)` returning something convertible to bool (true:
-/// the sample was used) and `decay(double factor)` with factor in (0, 1] (HeightModel has both).
+/// `Model` is a learnable model (traits/height_model.hpp): `add_samples(dz, weights)` (two
+/// std::vector<double>, returning the number of samples used) and `decay(double factor)` with
+/// factor in (0, 1] (HeightModel has both). update() hands it each update's samples as one batch,
+/// in the order they were found.
 ///
 /// Memory: at most params.max_tracked_points points whatever the drive, and in practice at most
 /// max_points_per_cell points per hash cell of the wheel corridors. Measured: about 37 bytes per
@@ -120,6 +123,11 @@ struct ModelBuilderParams {
 /// Not thread-safe; one builder per vehicle.
 template <typename Model>
 class WheelContactModelBuilder {
+  static_assert(traits::is_learnable_model_v<Model>,
+                "WheelContactModelBuilder<Model>: Model must provide add_samples(const "
+                "std::vector<double>& dz, const std::vector<double>& weights) returning the "
+                "number of samples used, and decay(double factor), as HeightModel does");
+
  public:
   /// @throws std::invalid_argument for an invalid vehicle or params.
   WheelContactModelBuilder(const VehicleGeometry& vehicle, const ModelBuilderParams& params)
@@ -128,7 +136,7 @@ class WheelContactModelBuilder {
     params_.validate();
     rear_limit_ = vehicle_.rear_x() - 0.5 * vehicle_.contact_length;
     front_limit_ = vehicle_.front_x() + 0.5 * vehicle_.contact_length + params_.look_ahead;
-    for (const Eigen::Vector2d& w : vehicle_.wheels) wheel_y_.push_back(w.y());
+    for (const Position2& w : vehicle_.wheels) wheel_y_.push_back(w.y());
     lateral_keep_ = 0.5 * vehicle_.wheel_width + params_.corridor_margin + params_.retain_margin;
   }
 
@@ -170,17 +178,17 @@ class WheelContactModelBuilder {
     std::size_t offered = 0;
     const std::size_t n = traits::size(world_points);
     for (std::size_t i = 0; i < n; ++i) {
-      const Eigen::Vector3d p = traits::point(world_points, i);
+      const Position3 p = traits::point(world_points, i);
       if (!p.allFinite()) continue;
       const double w = traits::weight(world_points, i);
       if (!(w > 0.0) || !std::isfinite(w)) continue;
       const double z_contact = plane.z_at(p);
       if (!(std::abs(p.z() - z_contact) <= params_.height_band)) continue;
-      const Eigen::Vector2d q = plane.foot_in_base(p);
+      const Position2 q = plane.foot_in_base(p);
       if (q.x() > front_limit_) continue;
       bool in_corridor = false;
       bool near_wheel = false;
-      for (const Eigen::Vector2d& wheel : vehicle_.wheels) {
+      for (const Position2& wheel : vehicle_.wheels) {
         const double dy = std::abs(q.y() - wheel.y());
         const double dx = q.x() - wheel.x();
         if (dy <= half_w + params_.corridor_margin && dx >= half_l + params_.wheel_clearance) {
@@ -203,7 +211,8 @@ class WheelContactModelBuilder {
   ///    params.forget_when_stationary, when no wheel moved params.stationary_distance);
   /// 2. every tracked point under a contact patch anywhere along the motion from the previous
   ///    pose to this one (patches swept through interpolated poses at most half a patch length
-  ///    apart) goes into the model as model.add(z_point - z_contact, weight) and is dropped;
+  ///    apart) is dropped, and its z_point - z_contact with its weight goes to the model (one
+  ///    model.add_samples() call for the whole update, in the order found);
   /// 3. points behind the rearmost patch or far outside the corridors are dropped.
   /// @return the number of samples the model accepted.
   /// @throws std::invalid_argument for a non-finite time or pose.
@@ -222,10 +231,11 @@ class WheelContactModelBuilder {
       const double factor = std::exp2(-(time - previous_time_) / params_.forgetting_half_life);
       model.decay(std::max(factor, 1e-12));  // 1e-12: forgotten, yet still a valid factor
     }
-    std::size_t added = 0;
-    for (const Pose3& pose : sweep_poses(T_world_contact, moved)) {
-      added += consume_under_patches(pose, model);
-    }
+    batch_dz_.clear();
+    batch_w_.clear();
+    for (const Pose3& pose : sweep_poses(T_world_contact, moved)) consume_under_patches(pose);
+    const std::size_t added =
+        batch_dz_.empty() ? 0 : static_cast<std::size_t>(model.add_samples(batch_dz_, batch_w_));
     drop_outside(T_world_contact);
     if (!has_previous_ || time > previous_time_) previous_time_ = time;
     previous_pose_ = T_world_contact;
@@ -236,8 +246,8 @@ class WheelContactModelBuilder {
 
  private:
   struct TrackedPoint {
-    Eigen::Vector3d p;  ///< World frame [m].
-    double w;           ///< Weight from the point source.
+    Position3 p;  ///< World frame [m].
+    double w;     ///< Weight from the point source.
   };
   struct Cell {
     double centre_x = 0.0;  ///< World x, y of the cell's centre [m].
@@ -272,11 +282,11 @@ class WheelContactModelBuilder {
       m11 = R(1, 1) + R(2, 1) * gy;
     }
     /// World z of the plane at p's world x, y.
-    [[nodiscard]] double z_at(const Eigen::Vector3d& p) const {
+    [[nodiscard]] double z_at(const Position3& p) const {
       return tz + gx * (p.x() - tx) + gy * (p.y() - ty);
     }
     /// Contact-frame (= base-frame) x, y of the foot of p's vertical on the plane.
-    [[nodiscard]] Eigen::Vector2d foot_in_base(const Eigen::Vector3d& p) const {
+    [[nodiscard]] Position2 foot_in_base(const Position3& p) const {
       const double dx = p.x() - tx;
       const double dy = p.y() - ty;
       return {m00 * dx + m01 * dy, m10 * dx + m11 * dy};
@@ -301,7 +311,7 @@ class WheelContactModelBuilder {
   }
 
   /// Reservoir insert into p's cell; false when the store is full and p's cell does not exist.
-  bool insert(const Eigen::Vector3d& p, double w) {
+  bool insert(const Position3& p, double w) {
     if (!in_key_range(p.x(), p.y())) return false;
     const std::uint64_t key = key_of(cell_coord(p.x()), cell_coord(p.y()));
     auto it = cells_.find(key);
@@ -331,10 +341,10 @@ class WheelContactModelBuilder {
   /// Largest displacement of a wheel's contact point since the previous update [m].
   [[nodiscard]] double wheel_displacement(const Pose3& T_world_contact) const {
     double moved = 0.0;
-    for (const Eigen::Vector2d& w : vehicle_.wheels) {
-      const Eigen::Vector3d c(w.x(), w.y(), 0.0);
-      const Eigen::Vector3d a = previous_pose_ * c;
-      const Eigen::Vector3d b = T_world_contact * c;
+    for (const Position2& w : vehicle_.wheels) {
+      const Eigen::Vector3d c(w.x(), w.y(), 0.0);  // contact frame
+      const Position3 a = previous_pose_ * c;
+      const Position3 b = T_world_contact * c;
       moved = std::max(moved, (b - a).norm());
     }
     return moved;
@@ -350,8 +360,8 @@ class WheelContactModelBuilder {
         const auto n = static_cast<int>(std::ceil(moved / step));
         const Eigen::Quaterniond q0(previous_pose_.linear());
         const Eigen::Quaterniond q1(T_world_contact.linear());
-        const Eigen::Vector3d t0 = previous_pose_.translation();
-        const Eigen::Vector3d t1 = T_world_contact.translation();
+        const Position3 t0 = previous_pose_.translation();
+        const Position3 t1 = T_world_contact.translation();
         for (int k = 0; k < n; ++k) {  // k = 0 is the previous pose (points tracked since then)
           const double s = static_cast<double>(k) / static_cast<double>(n);
           Pose3 pose = Pose3::Identity();
@@ -365,21 +375,21 @@ class WheelContactModelBuilder {
     return poses;
   }
 
-  /// Adds and drops the tracked points under every wheel's patch at `pose`.
-  std::size_t consume_under_patches(const Pose3& pose, Model& model) {
+  /// Drops the tracked points under every wheel's patch at `pose`, appending their samples to
+  /// batch_dz_ / batch_w_.
+  void consume_under_patches(const Pose3& pose) {
     const ContactPlane plane(pose);
-    if (!plane.valid || cells_.empty()) return 0;
+    if (!plane.valid || cells_.empty()) return;
     const double half_w = 0.5 * vehicle_.wheel_width;
     const double half_l = 0.5 * vehicle_.contact_length;
-    std::size_t added = 0;
-    for (const Eigen::Vector2d& wheel : vehicle_.wheels) {
+    for (const Position2& wheel : vehicle_.wheels) {
       // World x, y bounding box of the patch (the plane's vertical projection keeps x, y).
-      Eigen::Vector2d lo = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity());
-      Eigen::Vector2d hi = -lo;
+      Position2 lo = Position2::Constant(std::numeric_limits<double>::infinity());
+      Position2 hi = -lo;
       for (const double sx : {-1.0, 1.0}) {
         for (const double sy : {-1.0, 1.0}) {
           const Eigen::Vector3d corner(wheel.x() + sx * half_l, wheel.y() + sy * half_w, 0.0);
-          const Eigen::Vector3d c = pose * corner;
+          const Position3 c = pose * corner;
           lo = lo.cwiseMin(c.head<2>());
           hi = hi.cwiseMax(c.head<2>());
         }
@@ -392,9 +402,10 @@ class WheelContactModelBuilder {
           std::vector<TrackedPoint>& pts = it->second.points;
           for (std::size_t i = 0; i < pts.size();) {
             const double z_contact = plane.z_at(pts[i].p);
-            const Eigen::Vector2d q = plane.foot_in_base(pts[i].p);
+            const Position2 q = plane.foot_in_base(pts[i].p);
             if (std::abs(q.x() - wheel.x()) <= half_l && std::abs(q.y() - wheel.y()) <= half_w) {
-              if (model.add(pts[i].p.z() - z_contact, pts[i].w)) ++added;
+              batch_dz_.push_back(pts[i].p.z() - z_contact);
+              batch_w_.push_back(pts[i].w);
               pts[i] = pts.back();
               pts.pop_back();
               --tracked_;
@@ -406,7 +417,6 @@ class WheelContactModelBuilder {
         }
       }
     }
-    return added;
   }
 
   /// Whether base-frame foot (qx, qy) is to be dropped at the current pose, with `slack` [m] of
@@ -442,7 +452,7 @@ class WheelContactModelBuilder {
       if (outside(qx, qy, -slack)) {
         std::vector<TrackedPoint>& pts = cell.points;
         for (std::size_t i = 0; i < pts.size();) {
-          const Eigen::Vector2d q = plane.foot_in_base(pts[i].p);
+          const Position2 q = plane.foot_in_base(pts[i].p);
           if (outside(q.x(), q.y(), 0.0)) {
             pts[i] = pts.back();
             pts.pop_back();
@@ -467,6 +477,8 @@ class WheelContactModelBuilder {
   double rear_limit_ = 0.0;      ///< Base x of the rearmost patch's rear edge [m].
   double front_limit_ = 0.0;     ///< Base x of the end of the look-ahead [m].
   std::unordered_map<std::uint64_t, Cell, KeyHash> cells_;
+  std::vector<double> batch_dz_;  ///< This update's samples for the model [m] (reused buffers).
+  std::vector<double> batch_w_;   ///< Their weights.
   std::size_t tracked_ = 0;
   std::size_t samples_added_ = 0;
   bool has_previous_ = false;

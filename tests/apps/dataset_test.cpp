@@ -36,9 +36,9 @@ namespace {
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 
 // A fresh temporary directory per test, removed with its contents.
-class TempDir : public undergrowth::test::TempDir {
+class TempDir : public undergrowth::testing::TempDir {
  public:
-  TempDir() : undergrowth::test::TempDir("undergrowth_dataset_test_") {}
+  TempDir() : undergrowth::testing::TempDir("undergrowth_dataset_test_") {}
 };
 
 void write_text(const fs::path& file, const std::string& text) {

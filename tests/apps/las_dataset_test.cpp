@@ -24,7 +24,7 @@
 namespace fs = std::filesystem;
 namespace apps = undergrowth::apps;
 namespace cli = undergrowth::cli;
-using undergrowth::test::LasFile;
+using undergrowth::testing::LasFile;
 
 namespace {
 
@@ -44,12 +44,12 @@ std::size_t count_files(const fs::path& dir, const std::string& extension) {
 
 TEST_CASE("tiny_stubble with its clouds as .las gives the PLY original's metrics",
           "[pipeline][las]") {
-  const undergrowth::test::TempDir tmp;
+  const undergrowth::testing::TempDir tmp;
   const fs::path dir = tmp / "tiny_las";
   fs::copy("data/tiny_stubble", dir, fs::copy_options::recursive);
   // 0.1 mm records (the finest common LAS scale): the conversion moves each point by at most
   // 0.05 mm, plus the float rounding of the reader's point - origin (~1 um at 20 m).
-  undergrowth::test::convert_clouds_to_las(dir, 1e-4);
+  undergrowth::testing::convert_clouds_to_las(dir, 1e-4);
   REQUIRE(count_files(dir / "clouds", ".ply") == 0);
   REQUIRE(count_files(dir / "clouds", ".las") == 20);
   {
@@ -94,8 +94,8 @@ TEST_CASE("tiny_stubble with its clouds as .las gives the PLY original's metrics
 
 TEST_CASE("A world-frame survey as .las at UTM coordinates gives the metrics it has near zero",
           "[pipeline][las][world]") {
-  const undergrowth::test::TempDir tmp;
-  const undergrowth::test::WorldSurvey survey;  // 12 m x 10 m at (1200, 3400), z ~ 100 m
+  const undergrowth::testing::TempDir tmp;
+  const undergrowth::testing::WorldSurvey survey;  // 12 m x 10 m at (1200, 3400), z ~ 100 m
   const std::vector<Eigen::Vector3d> points = survey.points();
   const Eigen::Vector3d near_offset(survey.origin.x(), survey.origin.y(), survey.base_height);
   // The records of both copies are the same int32 values (the points quantised to 0.1 mm around
@@ -110,7 +110,7 @@ TEST_CASE("A world-frame survey as .las at UTM coordinates gives the metrics it 
     }
   }
   const auto run_at = [&](const Eigen::Vector3d& shift, const std::string& name) {
-    undergrowth::test::WorldSurvey shifted = survey;
+    undergrowth::testing::WorldSurvey shifted = survey;
     shifted.origin += shift.head<2>();
     shifted.base_height += shift.z();
     const fs::path dir = tmp / name;

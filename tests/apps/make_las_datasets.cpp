@@ -27,7 +27,7 @@ int main(int argc, char** argv) {
     fs::remove_all(out);
     fs::create_directories(out);
     fs::copy(tiny, out / "tiny_las", fs::copy_options::recursive);
-    undergrowth::test::convert_clouds_to_las(out / "tiny_las", 1e-4);
+    undergrowth::testing::convert_clouds_to_las(out / "tiny_las", 1e-4);
 
     fs::copy(out / "tiny_las", out / "truncated", fs::copy_options::recursive);
     const fs::path victim = out / "truncated" / "clouds" / "000002.las";

@@ -17,7 +17,7 @@ int main(int argc, char** argv) {
   try {
     const std::filesystem::path out = argv[1];
     std::filesystem::remove_all(out);
-    const undergrowth::test::WorldSurvey survey;
+    const undergrowth::testing::WorldSurvey survey;
     survey.write(out / "one", 1);
     survey.write(out / "two", 2);
   } catch (const std::exception& e) {

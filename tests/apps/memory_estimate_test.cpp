@@ -195,7 +195,7 @@ TEST_CASE("A 2000 x 2000-cell truth gives a ground.png within 4800 px, in the es
           "[limits][memory][pipeline]") {
   // tiny_stubble with a ground truth of 2000 x 2000 cells at 0.1 m (200 m x 200 m around its
   // drive): a plane at the tiny truth's mean height.
-  const undergrowth::test::TempDir tmp;
+  const undergrowth::testing::TempDir tmp;
   const fs::path dir = tmp / "big_truth";
   fs::copy(kTiny, dir, fs::copy_options::recursive);
   apps::DatasetDescription d = apps::read_dataset_yaml(dir / "dataset.yaml");

@@ -83,7 +83,7 @@ std::vector<double> rmse_over_common_cells(const std::vector<cli::PipelineResult
 
 TEST_CASE("1 % of the points moved below the ground change the RMSE by less than 10 %",
           "[pipeline][outliers]") {
-  const undergrowth::test::TempDir tmp;
+  const undergrowth::testing::TempDir tmp;
   // Short grass at another seed than any tuned scene: a field the defaults never saw.
   undergrowth::sim::SimulationOptions sim;
   sim.max_frames = 80;

@@ -49,7 +49,7 @@ cli::PipelineResult run_on(const fs::path& dir) {
   return cli::run_pipeline(apps::Dataset::open(dir), options);
 }
 
-fs::path copy_of_tiny(const undergrowth::test::TempDir& tmp, const std::string& name) {
+fs::path copy_of_tiny(const undergrowth::testing::TempDir& tmp, const std::string& name) {
   const fs::path dir = tmp / name;
   fs::copy(kTiny, dir, fs::copy_options::recursive);
   return dir;
@@ -129,7 +129,7 @@ void write_text(const fs::path& file, const std::string& text) {
 
 TEST_CASE("A georeferenced copy (shifted by 500 km, 5400 km, 300 m) gives the same maps",
           "[pipeline][georeferenced]") {
-  const undergrowth::test::TempDir tmp;
+  const undergrowth::testing::TempDir tmp;
   const fs::path utm = copy_of_tiny(tmp, "utm");
   const Eigen::Vector3d shift(500000.0, 5400000.0, 300.0);
   shift_dataset(utm, shift);
@@ -183,7 +183,7 @@ TEST_CASE("A georeferenced copy (shifted by 500 km, 5400 km, 300 m) gives the sa
 
 TEST_CASE("Without ground truth a georeferenced copy also gives the same map",
           "[pipeline][georeferenced]") {
-  const undergrowth::test::TempDir tmp;
+  const undergrowth::testing::TempDir tmp;
   const fs::path local = copy_of_tiny(tmp, "local");
   remove_truth(local);
   const fs::path utm = copy_of_tiny(tmp, "utm");
@@ -261,7 +261,7 @@ TEST_CASE("A ground truth half a cell off the lattice gives the same scores",
   GridGeometry off = aligned;
   off.origin = Eigen::Vector2d(0.05, 0.05);
 
-  const undergrowth::test::TempDir tmp;
+  const undergrowth::testing::TempDir tmp;
   const fs::path dir_aligned = copy_of_tiny(tmp, "aligned");
   set_truth(dir_aligned, cell_mean_truth(field, aligned));
   const fs::path dir_off = copy_of_tiny(tmp, "off");
@@ -310,7 +310,7 @@ TEST_CASE("A ground truth half a cell off the lattice gives the same scores",
 
 TEST_CASE("run stops when no point falls inside the output raster", "[pipeline][warnings]") {
   // A ground truth 10 km away (poses in another frame than the truth): nothing to estimate.
-  const undergrowth::test::TempDir tmp;
+  const undergrowth::testing::TempDir tmp;
   const fs::path dir = copy_of_tiny(tmp, "far_truth");
   const apps::DatasetDescription d = apps::read_dataset_yaml(dir / "dataset.yaml");
   Grid<float> truth = read_truth(dir, d);
@@ -333,7 +333,7 @@ TEST_CASE("run stops when no point falls inside the output raster", "[pipeline][
 }
 
 TEST_CASE("run warns when the truth is mostly not covered", "[pipeline][warnings]") {
-  const undergrowth::test::TempDir tmp;
+  const undergrowth::testing::TempDir tmp;
   const cli::PipelineResult tiny = run_on(kTiny);
   // The truth cropped to the cells the drive covers: no coverage warning.
   const fs::path covered = copy_of_tiny(tmp, "covered");
@@ -383,7 +383,7 @@ TEST_CASE("run warns when the truth is mostly not covered", "[pipeline][warnings
 }
 
 TEST_CASE("run warns when the model learned from few wheel contacts", "[pipeline][warnings]") {
-  const undergrowth::test::TempDir tmp;
+  const undergrowth::testing::TempDir tmp;
   // The first 4 frames: the wheels have not yet reached ground the camera saw.
   rewrite_tiny(tmp / "short", 4, [](std::vector<Eigen::Vector3f>&) {});
   const cli::PipelineResult short_run = run_on(tmp / "short");
@@ -400,7 +400,7 @@ TEST_CASE("run warns when the model learned from few wheel contacts", "[pipeline
 }
 
 TEST_CASE("run warns when most points fall outside the window", "[pipeline][warnings]") {
-  const undergrowth::test::TempDir tmp;
+  const undergrowth::testing::TempDir tmp;
   // Each cloud gets twice its points again, 60 m farther along the camera's z (forward).
   rewrite_tiny(tmp / "far", 20, [](std::vector<Eigen::Vector3f>& points) {
     const std::size_t n = points.size();
@@ -418,7 +418,7 @@ TEST_CASE("run warns when most points fall outside the window", "[pipeline][warn
 }
 
 TEST_CASE("run warns when many points are non-finite", "[pipeline][warnings]") {
-  const undergrowth::test::TempDir tmp;
+  const undergrowth::testing::TempDir tmp;
   rewrite_tiny(tmp / "nan", 20, [](std::vector<Eigen::Vector3f>& points) {
     const std::size_t n = points.size();
     const float nan = std::numeric_limits<float>::quiet_NaN();
@@ -432,7 +432,7 @@ TEST_CASE("run warns when many points are non-finite", "[pipeline][warnings]") {
 
 TEST_CASE("summary.json is the manifest: every output with its size and SHA-256",
           "[pipeline][summary]") {
-  const undergrowth::test::TempDir tmp;
+  const undergrowth::testing::TempDir tmp;
   const cli::PipelineResult r = run_on(kTiny);
   // The account adds up.
   CHECK(r.points_read == r.points_used + r.points_outside_window + r.points_non_finite);
@@ -479,7 +479,7 @@ TEST_CASE(
     "ground_state.tif: 0 exactly where ground.tif is NaN, 1 exactly where the baselines "
     "saw points, bridged and frozen never beyond bridge_radius of them",
     "[pipeline][state]") {
-  const undergrowth::test::TempDir tmp;
+  const undergrowth::testing::TempDir tmp;
   cli::PipelineOptions options;
   options.params.grid.seed = 3;
   SECTION("no expiry (the default)") {}
@@ -572,7 +572,7 @@ TEST_CASE("SHA-256 matches the FIPS 180-4 examples", "[pipeline][summary]") {
 
 TEST_CASE("prepare_output_folder removes the previous run's outputs and nothing else",
           "[pipeline][output]") {
-  const undergrowth::test::TempDir tmp;
+  const undergrowth::testing::TempDir tmp;
   const fs::path out = tmp / "out";
   fs::create_directories(out / "poses_vo.txt");  // a directory with an output's name: kept
   write_text(tmp / "escape.txt", "outside the folder\n");
@@ -602,7 +602,7 @@ TEST_CASE("prepare_output_folder removes the previous run's outputs and nothing 
 }
 
 TEST_CASE("prepare_output_folder checks --out before the run", "[pipeline][output]") {
-  const undergrowth::test::TempDir tmp;
+  const undergrowth::testing::TempDir tmp;
   write_text(tmp / "a_file", "x");
   CHECK_THROWS_WITH(cli::prepare_output_folder(tmp / "a_file"),
                     Catch::Contains("a_file: the output folder exists and is not a directory"));
@@ -615,7 +615,7 @@ TEST_CASE("prepare_output_folder checks --out before the run", "[pipeline][outpu
 
 TEST_CASE("A run into an old folder leaves exactly the new run's output set",
           "[pipeline][output]") {
-  const undergrowth::test::TempDir tmp;
+  const undergrowth::testing::TempDir tmp;
   const fs::path out = tmp / "out";
   cli::write_run_outputs(out, run_on(kTiny));
   REQUIRE(fs::exists(out / "metrics.json"));
@@ -654,7 +654,7 @@ const char* const kModeWarning = "height model's mode sits";
 
 TEST_CASE("A base frame 0.3 m above the ground is warned about, and contact_height fixes it",
           "[pipeline][warnings][contact_height]") {
-  const undergrowth::test::TempDir tmp;
+  const undergrowth::testing::TempDir tmp;
   const fs::path unset = copy_of_tiny(tmp, "base_link_unset");
   raise_base(unset, 0.3, 0.0);
   const fs::path set = copy_of_tiny(tmp, "base_link_set");
@@ -707,7 +707,7 @@ TEST_CASE("A base frame 0.3 m above the ground is warned about, and contact_heig
 
 TEST_CASE("dataset.yaml's vehicle.contact_height: optional, finite, within +-5 m",
           "[pipeline][contact_height]") {
-  const undergrowth::test::TempDir tmp;
+  const undergrowth::testing::TempDir tmp;
   CHECK(apps::read_dataset_yaml(kTiny / "dataset.yaml").vehicle.contact_height == 0.0);
   const fs::path dir = copy_of_tiny(tmp, "bad_height");
   const std::string yaml = read_text(dir / "dataset.yaml");
@@ -835,8 +835,8 @@ cli::PipelineResult run_world(const fs::path& dir, const cli::PipelineOptions& b
 
 TEST_CASE("A world-frame survey runs on the prior model and recovers a tilted plane",
           "[pipeline][world]") {
-  const undergrowth::test::TempDir tmp;
-  const undergrowth::test::WorldSurvey survey;  // 12 m x 10 m, 5 points per cell, 1 cm noise
+  const undergrowth::testing::TempDir tmp;
+  const undergrowth::testing::WorldSurvey survey;  // 12 m x 10 m, 5 points per cell, 1 cm noise
   for (const int parts : {1, 2}) {
     DYNAMIC_SECTION("a survey in " << parts << " cloud file(s)") {
       const fs::path dir = tmp / ("survey_" + std::to_string(parts));
@@ -885,8 +885,8 @@ TEST_CASE("A world-frame survey runs on the prior model and recovers a tilted pl
 
 TEST_CASE("A world-frame survey without ground truth maps the points' box on the lattice",
           "[pipeline][world]") {
-  const undergrowth::test::TempDir tmp;
-  undergrowth::test::WorldSurvey survey;
+  const undergrowth::testing::TempDir tmp;
+  undergrowth::testing::WorldSurvey survey;
   survey.origin = Eigen::Vector2d(1200.03, 3400.07);  // off the 0.1 m lattice
   survey.write(tmp / "no_truth", 2, false);
   const cli::PipelineResult r = run_world(tmp / "no_truth");
@@ -904,11 +904,11 @@ TEST_CASE("A world-frame survey at a georeferenced origin gives the same metrics
           "[pipeline][world]") {
   // The same points handed in as LAS readers return them: relative to an origin in double,
   // once near (1200, 3400) and once shifted by (500 km, 5400 km, 300 m), truth shifted too.
-  const undergrowth::test::TempDir tmp;
-  const undergrowth::test::WorldSurvey survey;
+  const undergrowth::testing::TempDir tmp;
+  const undergrowth::testing::WorldSurvey survey;
   const std::vector<Eigen::Vector3d> points = survey.points();
   const auto run_at = [&](const Eigen::Vector3d& shift, const std::string& name) {
-    undergrowth::test::WorldSurvey shifted = survey;
+    undergrowth::testing::WorldSurvey shifted = survey;
     shifted.origin += shift.head<2>();
     shifted.base_height += shift.z();
     const fs::path dir = tmp / name;
@@ -941,7 +941,7 @@ TEST_CASE("A world-frame survey at a georeferenced origin gives the same metrics
 
 TEST_CASE("A world-frame survey larger than the estimator's window is an error",
           "[pipeline][world]") {
-  const undergrowth::test::TempDir tmp;
+  const undergrowth::testing::TempDir tmp;
   const fs::path dir = tmp / "huge";
   fs::create_directories(dir / "clouds");
   // 10 km x 10 km at 0.1 m: 1e10 cells, beyond the 4e7 bound.
@@ -984,7 +984,7 @@ TEST_CASE("A world-frame survey's median height holds over a huge z range", "[pi
   // 70,000 points 1 cm apart in z (0 to 700 m): more distinct 1 cm bins than the survey's
   // histogram keeps, so it merges them; the median is still 350 m (to 2 cm). They stand beside
   // a one-cell ground truth (which gets 10 points), so the estimator's window stays small.
-  const undergrowth::test::TempDir tmp;
+  const undergrowth::testing::TempDir tmp;
   const fs::path dir = tmp / "tower";
   fs::create_directories(dir / "clouds");
   std::string xyz;

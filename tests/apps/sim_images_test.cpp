@@ -109,7 +109,7 @@ SimulationOptions image_options(int frames, int threads) {
 }  // namespace
 
 TEST_CASE("simulate --images writes a consistent stereo dataset", "[sim_images]") {
-  const undergrowth::test::TempDir tmp("undergrowth_sim_images_");
+  const undergrowth::testing::TempDir tmp("undergrowth_sim_images_");
   const ScenarioParams params = undergrowth::sim::scenario("stubble");
   const SimulationSummary summary =
       undergrowth::sim::simulate_dataset(tmp / "images", params, 4, image_options(2, 2));
@@ -184,7 +184,7 @@ TEST_CASE("simulate --images writes a consistent stereo dataset", "[sim_images]"
 }
 
 TEST_CASE("simulate --images rejects bad image options before writing", "[sim_images]") {
-  const undergrowth::test::TempDir tmp("undergrowth_sim_images_");
+  const undergrowth::testing::TempDir tmp("undergrowth_sim_images_");
   const ScenarioParams params = undergrowth::sim::scenario("stubble");
   SimulationOptions options = image_options(1, 1);
   options.images.downscale = 3;
@@ -205,7 +205,7 @@ TEST_CASE("simulate --images rejects bad image options before writing", "[sim_im
 // median 0.83 px (seed 2, frame 30). The bounds leave margin for that and still fail for a
 // misaligned pair or truth (errors of tens of pixels).
 TEST_CASE("Adapter disparity on a rendered stubble pair agrees with the truth", "[sim_images]") {
-  const undergrowth::test::TempDir tmp("undergrowth_sim_images_");
+  const undergrowth::testing::TempDir tmp("undergrowth_sim_images_");
   SimulationOptions options = image_options(1, 2);
   options.images.supersample = 2;
   undergrowth::sim::simulate_dataset(tmp / "pair", undergrowth::sim::scenario("stubble"), 2,
@@ -229,7 +229,7 @@ TEST_CASE("Adapter disparity on a rendered stubble pair agrees with the truth", 
 // those under the bound (brute-force oracle in the base frame), it keeps every point within
 // 0.1 m of the true ground, and it drops nothing when disabled.
 TEST_CASE("The stereo front end drops points far below the wheel plane", "[sim_images]") {
-  const undergrowth::test::TempDir tmp("undergrowth_sim_images_");
+  const undergrowth::testing::TempDir tmp("undergrowth_sim_images_");
   undergrowth::sim::simulate_dataset(tmp / "ds", undergrowth::sim::scenario("stubble"), 3,
                                      image_options(1, 2));
   const Dataset dataset = Dataset::open(tmp / "ds");

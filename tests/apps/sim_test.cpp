@@ -4,7 +4,6 @@
 // and datasets written through DatasetWriter (read back, byte-identical for the same seed).
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
@@ -23,11 +22,14 @@
 #include "dataset/dataset.hpp"
 #include "sim/field_simulator.hpp"
 #include "sim/random.hpp"
+#include "support/temp_dir.hpp"
 #include "undergrowth/vehicle.hpp"
 
 namespace sim = undergrowth::sim;
 namespace fs = std::filesystem;
 using undergrowth::GridGeometry;
+
+using undergrowth::testing::TempDir;
 
 namespace {
 
@@ -70,24 +72,6 @@ std::string read_file(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
 }
-
-// A fresh, unique temporary directory name (not created), removed by the guard's destructor.
-struct TempDir {
-  fs::path path;
-  explicit TempDir(const std::string& tag) {
-    static int counter = 0;
-    path = fs::temp_directory_path() /
-           ("undergrowth_sim_test_" + tag + "_" +
-            std::to_string(std::chrono::steady_clock::now().time_since_epoch().count()) + "_" +
-            std::to_string(counter++));
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-};
 
 double stddev(const std::vector<double>& v) {
   const double mean = std::accumulate(v.begin(), v.end(), 0.0) / static_cast<double>(v.size());
@@ -691,20 +675,20 @@ TEST_CASE("simulate_dataset writes a dataset that reads back, byte-identical for
   sim::SimulationOptions options;
   options.start_frame = 10;
   options.max_frames = 3;
-  const TempDir a("a");
-  const TempDir b("b");
-  const TempDir c("c");
+  const TempDir a("undergrowth_sim_test_a_");
+  const TempDir b("undergrowth_sim_test_b_");
+  const TempDir c("undergrowth_sim_test_c_");
   options.threads = 1;
-  const sim::SimulationSummary sa = sim::simulate_dataset(a.path, p, 42, options);
+  const sim::SimulationSummary sa = sim::simulate_dataset(a.path(), p, 42, options);
   options.threads = 2;
-  const sim::SimulationSummary sb = sim::simulate_dataset(b.path, p, 42, options);
-  const sim::SimulationSummary sc = sim::simulate_dataset(c.path, p, 43, options);
+  const sim::SimulationSummary sb = sim::simulate_dataset(b.path(), p, 42, options);
+  const sim::SimulationSummary sc = sim::simulate_dataset(c.path(), p, 43, options);
   CHECK(sc.frames == 3);
   CHECK(sa.frames == 3);
   CHECK(sa.points == sb.points);
   CHECK(sa.points > 3000);
 
-  const undergrowth::apps::Dataset ds = undergrowth::apps::Dataset::open(a.path);
+  const undergrowth::apps::Dataset ds = undergrowth::apps::Dataset::open(a.path());
   REQUIRE(ds.num_frames() == 3);
   REQUIRE(ds.poses().size() == 3);
   CHECK(ds.description().sensor.type == "points");
@@ -731,15 +715,16 @@ TEST_CASE("simulate_dataset writes a dataset that reads back, byte-identical for
   }
   CHECK(ds.load_cloud(0).points.size() > 500);
 
-  for (const fs::directory_entry& e : fs::recursive_directory_iterator(a.path)) {
+  for (const fs::directory_entry& e : fs::recursive_directory_iterator(a.path())) {
     if (!e.is_regular_file()) continue;
-    const fs::path rel = fs::relative(e.path(), a.path);
+    const fs::path rel = fs::relative(e.path(), a.path());
     INFO(rel.string());
-    CHECK(read_file(e.path()) == read_file(b.path / rel));
+    CHECK(read_file(e.path()) == read_file(b.path() / rel));
   }
-  CHECK(read_file(a.path / "clouds" / "000000.ply") != read_file(c.path / "clouds" / "000000.ply"));
+  CHECK(read_file(a.path() / "clouds" / "000000.ply") !=
+        read_file(c.path() / "clouds" / "000000.ply"));
   // A second write into the now non-empty folder is refused.
-  CHECK_THROWS_AS(sim::simulate_dataset(a.path, p, 42, options), std::runtime_error);
+  CHECK_THROWS_AS(sim::simulate_dataset(a.path(), p, 42, options), std::runtime_error);
 }
 
 TEST_CASE("data/tiny_stubble is what the simulator writes (regenerate it if this fails)",

@@ -10,7 +10,7 @@
 
 #include <opencv2/imgproc.hpp>
 
-namespace undergrowth::test {
+namespace undergrowth::testing {
 
 MipTexture::MipTexture(int size, double texel, std::uint64_t seed, double min_wavelength)
     : texel_(texel) {
@@ -234,4 +234,4 @@ StereoFrame render_stereo(const Scene& scene,
   return frame;
 }
 
-}  // namespace undergrowth::test
+}  // namespace undergrowth::testing

@@ -17,7 +17,7 @@
 
 #include "adapters/stereo_calibration.hpp"
 
-namespace undergrowth::test {
+namespace undergrowth::testing {
 
 /// A periodic grey texture in [0, 1] of side size * texel metres (size a power of two), pink
 /// (1/f) spectrum cut off at `min_wavelength` texels, with box-filtered mip levels for
@@ -85,4 +85,4 @@ inline Eigen::Isometry3d camera_mount(double pitch, const Eigen::Vector3d& posit
   return T_base_cam;
 }
 
-}  // namespace undergrowth::test
+}  // namespace undergrowth::testing

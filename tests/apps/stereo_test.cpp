@@ -642,15 +642,15 @@ TEST_CASE("SGBM on a rendered field scene agrees with the true disparity", "[ste
   rig.cx = 239.5;
   rig.cy = 149.5;
   rig.baseline = 0.75;
-  undergrowth::test::Scene scene;
+  undergrowth::testing::Scene scene;
   scene.boxes.push_back({Eigen::Vector3d(5.0, -1.5, 0.0), Eigen::Vector3d(6.0, -0.5, 1.2), 0.8f});
   scene.boxes.push_back({Eigen::Vector3d(8.0, 1.0, 0.0), Eigen::Vector3d(9.0, 2.5, 1.8), 0.8f});
-  const undergrowth::test::MipTexture texture(2048, 0.02, 17);
+  const undergrowth::testing::MipTexture texture(2048, 0.02, 17);
   std::mt19937_64 rng(3);
   const Eigen::Isometry3d T_world_cam =
-      undergrowth::test::camera_mount(12.0 * 3.14159265358979 / 180.0, {0.0, 0.0, 1.5});
-  const undergrowth::test::StereoFrame frame =
-      undergrowth::test::render_stereo(scene, texture, rig, T_world_cam, rng);
+      undergrowth::testing::camera_mount(12.0 * 3.14159265358979 / 180.0, {0.0, 0.0, 1.5});
+  const undergrowth::testing::StereoFrame frame =
+      undergrowth::testing::render_stereo(scene, texture, rig, T_world_cam, rng);
 
   StereoParams params;
   params.sgbm.min_disparity = 8;

@@ -28,7 +28,7 @@ using undergrowth::apps::StereoRectifier;
 using undergrowth::apps::StereoVisualOdometry;
 using undergrowth::apps::VoFrame;
 using undergrowth::apps::VoParams;
-namespace test = undergrowth::test;
+namespace testing = undergrowth::testing;
 
 namespace {
 
@@ -56,8 +56,8 @@ StereoParams vo_stereo_params() {
   return params;
 }
 
-test::Scene field_scene() {
-  test::Scene scene;
+testing::Scene field_scene() {
+  testing::Scene scene;
   auto box = [&scene](double x, double y, double size, double height, float albedo) {
     scene.boxes.push_back({Eigen::Vector3d(x - size / 2, y - size / 2, 0.0),
                            Eigen::Vector3d(x + size / 2, y + size / 2, height), albedo});
@@ -88,24 +88,24 @@ Eigen::Isometry3d base_pose(int k) {
 }
 
 const Eigen::Isometry3d& T_base_cam() {
-  static const Eigen::Isometry3d T = test::camera_mount(12.0 * kPi / 180.0, {0.5, 0.1, 1.5});
+  static const Eigen::Isometry3d T = testing::camera_mount(12.0 * kPi / 180.0, {0.5, 0.1, 1.5});
   return T;
 }
 
 struct Sequence {
-  std::vector<test::StereoFrame> frames;
+  std::vector<testing::StereoFrame> frames;
   std::vector<Eigen::Isometry3d> T_world_base;
 };
 
 Sequence render_sequence(int n, std::uint64_t seed) {
-  const test::MipTexture texture(2048, 0.02, seed);
-  const test::Scene scene = field_scene();
+  const testing::MipTexture texture(2048, 0.02, seed);
+  const testing::Scene scene = field_scene();
   std::mt19937_64 rng(seed + 1);
   Sequence seq;
   for (int k = 0; k < n; ++k) {
     seq.T_world_base.push_back(base_pose(k));
     seq.frames.push_back(
-        test::render_stereo(scene, texture, vo_rig(), base_pose(k) * T_base_cam(), rng));
+        testing::render_stereo(scene, texture, vo_rig(), base_pose(k) * T_base_cam(), rng));
   }
   return seq;
 }
@@ -197,7 +197,7 @@ TEST_CASE("Stereo VO on a rendered field tracks the known motion", "[vo]") {
   const StereoMatcher matcher(StereoRectifier(vo_rig()), vo_stereo_params());
   StereoVisualOdometry vo(vo_rig());
   for (int k = 0; k < n; ++k) {
-    const test::StereoFrame& f = seq.frames[static_cast<std::size_t>(k)];
+    const testing::StereoFrame& f = seq.frames[static_cast<std::size_t>(k)];
     const StereoPoints points = matcher.compute(f.left, f.right);
     const VoFrame& out = vo.process(points.left_rectified, points.disparity);
     CAPTURE(k, out.tracks, out.inliers);
@@ -234,7 +234,7 @@ TEST_CASE("VO falls back to constant velocity over an unusable frame", "[vo]") {
   const StereoMatcher matcher(StereoRectifier(vo_rig()), vo_stereo_params());
   StereoVisualOdometry vo(vo_rig());
   for (int k = 0; k < n; ++k) {
-    const test::StereoFrame& f = seq.frames[static_cast<std::size_t>(k)];
+    const testing::StereoFrame& f = seq.frames[static_cast<std::size_t>(k)];
     const StereoPoints points = matcher.compute(f.left, f.right);
     vo.process(points.left_rectified, points.disparity);
   }

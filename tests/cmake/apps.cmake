@@ -320,7 +320,7 @@ set_tests_properties(cli.run_into_an_old_folder_removes_its_outputs PROPERTIES
 # the per-cell median's 5.7 mm): RMSE < 25 mm. Georeferenced origins need a reader that returns
 # one (float .xyz/.ply cannot hold 5.4e6 m); run_pipeline_test covers them with such clouds.
 add_executable(make_world_survey apps/make_world_survey.cpp)
-target_include_directories(make_world_survey PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
+target_link_libraries(make_world_survey PRIVATE undergrowth_test_support)
 target_link_libraries(make_world_survey PRIVATE undergrowth_dataset)
 undergrowth_target_defaults(make_world_survey)
 set(world_dir "${cli_dir}/world_survey")
@@ -379,7 +379,7 @@ target_sources(run_pipeline_test PRIVATE apps/memory_estimate_test.cpp apps/las_
 # `run` on .las frames (tests/support/las_writer.hpp): a truncated frame and a .laz frame each
 # stop the run with exit 1 and one message that starts with the frame's path.
 add_executable(make_las_datasets apps/make_las_datasets.cpp)
-target_include_directories(make_las_datasets PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
+target_link_libraries(make_las_datasets PRIVATE undergrowth_test_support)
 target_link_libraries(make_las_datasets PRIVATE undergrowth::io)
 undergrowth_target_defaults(make_las_datasets)
 set(las_dir "${cli_dir}/las")

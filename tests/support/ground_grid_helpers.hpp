@@ -46,12 +46,12 @@ inline HeightModel<> random_model(std::mt19937_64& rng, HeightModelParams mp = {
   const double noise = uniform(rng, 0.005, 0.05);
   const double canopy = uniform(rng, 0.02, 0.3);
   const double share = uniform(rng, 0.1, 0.9);
-  for (int i = 0; i < 20000; ++i) {
-    const double dz = uniform(rng, 0.0, 1.0) < share
-                          ? noise * normal(rng)
-                          : -canopy * std::log(1.0 - uniform(rng, 0.0, 1.0));
-    m.add(dz);
+  std::vector<double> dz(20000);
+  for (double& d : dz) {
+    d = uniform(rng, 0.0, 1.0) < share ? noise * normal(rng)
+                                       : -canopy * std::log(1.0 - uniform(rng, 0.0, 1.0));
   }
+  m.add_samples(dz, std::vector<double>(dz.size(), 1.0));
   return m;
 }
 
@@ -61,7 +61,9 @@ inline HeightModel<> ground_model(double sigma, std::uint64_t seed) {
   mp.prior_strength = 0.0;
   HeightModel<> model(mp);
   std::mt19937_64 rng(seed);
-  for (int i = 0; i < 50000; ++i) model.add(sigma * normal(rng));
+  std::vector<double> dz(50000);
+  for (double& d : dz) d = sigma * normal(rng);
+  model.add_samples(dz, std::vector<double>(dz.size(), 1.0));
   return model;
 }
 

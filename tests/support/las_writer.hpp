@@ -23,7 +23,7 @@
 
 #include "undergrowth/io/point_file.hpp"
 
-namespace undergrowth::test {
+namespace undergrowth::testing {
 
 /// Byte offsets of the public header block's fields (ASPRS LAS 1.4).
 namespace las_field {
@@ -162,4 +162,4 @@ inline void convert_clouds_to_las(const std::filesystem::path& dir, double scale
   }
 }
 
-}  // namespace undergrowth::test
+}  // namespace undergrowth::testing

@@ -42,6 +42,16 @@ struct SyntheticTerrainParams {
   double outlier_high = 0.6;
 };
 
+/// A level ground at z = 0 (no slope, no wave), with the default canopy noise.
+inline SyntheticTerrainParams flat_ground() {
+  SyntheticTerrainParams p;
+  p.z0 = 0.0;
+  p.slope_x = 0.0;
+  p.slope_y = 0.0;
+  p.wave_amplitude = 0.0;
+  return p;
+}
+
 class SyntheticTerrain {
  public:
   explicit SyntheticTerrain(const SyntheticTerrainParams& p = {}) : p_(p) {}
@@ -54,6 +64,15 @@ class SyntheticTerrain {
     return p_.z0 + p_.slope_x * x + p_.slope_y * y +
            p_.wave_amplitude * std::sin(kTwoPi * x / p_.wave_length) *
                std::cos(kTwoPi * y / p_.wave_length);
+  }
+
+  /// Gradient (dz/dx, dz/dy) of ground() at world (x, y).
+  [[nodiscard]] Eigen::Vector2d gradient(double x, double y) const {
+    constexpr double kTwoPi = 6.283185307179586;
+    const double k = kTwoPi / p_.wave_length;
+    const double a = p_.wave_amplitude * k;
+    return {p_.slope_x + a * std::cos(k * x) * std::cos(k * y),
+            p_.slope_y - a * std::sin(k * x) * std::sin(k * y)};
   }
 
   /// Ground truth at the cell centres of `g`.
@@ -84,7 +103,9 @@ class SyntheticTerrain {
                                           HeightModelParams mp = {}) const {
     mp.prior_strength = 0.0;
     HeightModel<double> m(mp);
-    for (std::size_t i = 0; i < samples; ++i) m.add(draw_offset(rng));
+    std::vector<double> dz(samples);
+    for (double& d : dz) d = draw_offset(rng);
+    m.add_samples(dz, std::vector<double>(samples, 1.0));
     return m;
   }
 

@@ -11,7 +11,7 @@
 #include <string>
 #include <system_error>
 
-namespace undergrowth::test {
+namespace undergrowth::testing {
 
 class TempDir {
  public:
@@ -42,4 +42,4 @@ class TempDir {
   std::filesystem::path path_;
 };
 
-}  // namespace undergrowth::test
+}  // namespace undergrowth::testing

@@ -21,7 +21,7 @@
 #include "dataset/raster.hpp"
 #include "undergrowth/grid/grid.hpp"
 
-namespace undergrowth::test {
+namespace undergrowth::testing {
 
 struct WorldSurvey {
   Eigen::Vector2d origin{1200.0, 3400.0};  ///< World x, y of the survey's (and truth's) corner.
@@ -102,4 +102,4 @@ struct WorldSurvey {
   }
 };
 
-}  // namespace undergrowth::test
+}  // namespace undergrowth::testing

@@ -24,9 +24,9 @@ namespace uio = undergrowth::io;
 
 namespace {
 
-class TempDir : public undergrowth::test::TempDir {
+class TempDir : public undergrowth::testing::TempDir {
  public:
-  TempDir() : undergrowth::test::TempDir("undergrowth_atomic_file_test_") {}
+  TempDir() : undergrowth::testing::TempDir("undergrowth_atomic_file_test_") {}
 };
 
 std::string read_text(const fs::path& file) {

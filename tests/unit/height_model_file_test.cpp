@@ -21,8 +21,8 @@ using undergrowth::HeightModelParams;
 namespace {
 
 // One scratch folder per process (ctest runs each test case in its own process).
-const undergrowth::test::TempDir& scratch() {
-  static const undergrowth::test::TempDir dir("undergrowth_height_model_file_test_");
+const undergrowth::testing::TempDir& scratch() {
+  static const undergrowth::testing::TempDir dir("undergrowth_height_model_file_test_");
   return dir;
 }
 
@@ -184,7 +184,7 @@ TEST_CASE("Saving a height model never follows a planted symlink", "[height_mode
 
 TEST_CASE("A failing height-model save leaves the old file and no temporary file",
           "[height_model_file]") {
-  const undergrowth::test::TempDir dir("undergrowth_height_model_save_");
+  const undergrowth::testing::TempDir dir("undergrowth_height_model_save_");
   const std::filesystem::path file = dir / "height_model.txt";
   write_text(file, "old");
   HeightModelParams p;

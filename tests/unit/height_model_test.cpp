@@ -12,6 +12,8 @@
 
 #include <catch2/catch.hpp>
 
+#include "undergrowth/traits/height_model.hpp"
+
 // Compile every member of the templates we ship (Sophus' trick).
 template class undergrowth::HeightModel<double>;
 template class undergrowth::HeightModel<float>;
@@ -370,4 +372,77 @@ TEMPLATE_TEST_CASE("HeightModel cap_sample_weight scales a heavy model down, sha
   CHECK_THROWS_AS(m.cap_sample_weight(-1.0), std::invalid_argument);
   CHECK_THROWS_AS(m.cap_sample_weight(std::numeric_limits<double>::quiet_NaN()),
                   std::invalid_argument);
+}
+
+TEMPLATE_TEST_CASE(
+    "HeightModel keeps its log table current: every writer rebuilds it, queries only "
+    "read",
+    "[height_model]",
+    float,
+    double) {
+  HeightModel<TestType> m(no_prior_params());
+  const std::vector<double>& table = m.log_table();  // a reference held across the writes
+  const auto matches_counts = [&]() {
+    // The table of a model restored from the same counts (built from scratch).
+    const HeightModel<TestType> fresh(m.params(), m.counts(), m.sample_weight());
+    return table == fresh.log_table() && m.log_floor() == fresh.log_floor() &&
+           m.total_weight() == fresh.total_weight();
+  };
+  const std::vector<double> empty = table;
+  REQUIRE(m.add(0.3, 100.0));
+  CHECK(table != empty);  // the write itself updated the table the reference sees
+  CHECK(matches_counts());
+  const std::vector<double> one = table;
+  CHECK(m.add_samples({0.05, -0.1, 7.0}, {2.0, 1.0, 1.0}) == 2);  // 7.0 is out of range
+  CHECK(table != one);
+  CHECK(matches_counts());
+  m.decay(0.5);
+  CHECK(matches_counts());
+  m.cap_sample_weight(1.0);
+  CHECK(matches_counts());
+  // Queries are const and do not throw: nothing is left to rebuild.
+  static_assert(noexcept(m.log_table())&& noexcept(m.log_floor())&& noexcept(m.log_density(0.0)));
+}
+
+TEMPLATE_TEST_CASE("HeightModel add_samples equals add one by one, bit for bit",
+                   "[height_model]",
+                   float,
+                   double) {
+  std::mt19937 rng(11);
+  std::normal_distribution<double> dz(0.05, 0.2);
+  std::uniform_real_distribution<double> weight(0.0, 2.0);
+  std::vector<double> z;
+  std::vector<double> w;
+  for (int i = 0; i < 3000; ++i) {
+    z.push_back(dz(rng));
+    w.push_back(weight(rng));
+  }
+  z.push_back(std::numeric_limits<double>::quiet_NaN());
+  w.push_back(1.0);
+  HeightModel<TestType> one_by_one;
+  std::size_t used = 0;
+  for (std::size_t i = 0; i < z.size(); ++i) used += one_by_one.add(z[i], w[i]) ? 1 : 0;
+  HeightModel<TestType> batch;
+  CHECK(batch.add_samples(z, w) == used);
+  CHECK(batch.counts() == one_by_one.counts());
+  CHECK(batch.sample_weight() == one_by_one.sample_weight());
+  CHECK(batch.log_table() == one_by_one.log_table());
+  CHECK(batch.add_samples({}, {}) == 0);
+  CHECK_THROWS_AS(batch.add_samples({0.1}, {}), std::invalid_argument);
+}
+
+TEST_CASE("The Model traits accept HeightModel and say why another type is rejected",
+          "[height_model]") {
+  using undergrowth::traits::is_ground_model_v;
+  using undergrowth::traits::is_learnable_model_v;
+  static_assert(is_ground_model_v<HeightModel<double>> && is_ground_model_v<HeightModel<float>>);
+  static_assert(is_learnable_model_v<HeightModel<double>> &&
+                is_learnable_model_v<HeightModel<float>>);
+  struct OnlyAdd {  // the builder's old one-sample interface is not enough
+    bool add(double, double) { return true; }
+    void decay(double) {}
+  };
+  static_assert(!is_learnable_model_v<OnlyAdd> && !is_ground_model_v<OnlyAdd>);
+  static_assert(!is_learnable_model_v<int> && !is_ground_model_v<int>);
+  SUCCEED("checked at compile time");
 }

@@ -24,14 +24,14 @@
 
 namespace fs = std::filesystem;
 using undergrowth::io::PointCloudData;
-using undergrowth::test::LasFile;
-using namespace undergrowth::test::las_field;  // header field offsets, kRecordBytes
+using undergrowth::testing::LasFile;
+using namespace undergrowth::testing::las_field;  // header field offsets, kRecordBytes
 
 namespace {
 
-class TempDir : public undergrowth::test::TempDir {
+class TempDir : public undergrowth::testing::TempDir {
  public:
-  TempDir() : undergrowth::test::TempDir("undergrowth_las_test_") {}
+  TempDir() : undergrowth::testing::TempDir("undergrowth_las_test_") {}
 };
 
 bool host_is_little_endian() {

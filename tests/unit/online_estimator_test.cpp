@@ -16,7 +16,7 @@
 #include <Eigen/Geometry>
 #include <catch2/catch.hpp>
 
-#include "synthetic_drive.hpp"
+#include "support/synthetic_drive.hpp"
 #include "undergrowth/baselines.hpp"
 #include "undergrowth/ground_state.hpp"
 #include "undergrowth/height_model.hpp"
@@ -37,7 +37,7 @@ using undergrowth::OnlineGroundEstimator;
 using undergrowth::Pose3;
 using undergrowth::UpdateResult;
 using undergrowth::UpdateTiming;
-namespace test = undergrowth::test;
+namespace testing = undergrowth::testing;
 
 static_assert(undergrowth::traits::is_point_source_v<
               undergrowth::TransformedPointView<std::vector<Eigen::Vector3f>>>);
@@ -57,18 +57,20 @@ Pose3 camera_on_base() {
 }
 
 struct Field {
-  test::Terrain terrain;
-  test::Vegetation vegetation;
+  testing::SyntheticTerrain terrain;
+  testing::Vegetation vegetation;
 };
 
 Field stubble_field() {
   Field f;
-  f.terrain.slope_x = 0.04;
-  f.terrain.slope_y = -0.03;
-  f.terrain.offset = 1.5;
-  f.terrain.amplitude = 0.15;
-  f.terrain.wavelength = 12.0;
-  f.vegetation = test::Vegetation{0.3, 0.015, 0.12};  // mostly stubble tops, some ground
+  testing::SyntheticTerrainParams surface;
+  surface.slope_x = 0.04;
+  surface.slope_y = -0.03;
+  surface.z0 = 1.5;
+  surface.wave_amplitude = 0.15;
+  surface.wave_length = 12.0;
+  f.terrain = testing::SyntheticTerrain(surface);
+  f.vegetation = testing::Vegetation{0.3, 0.015, 0.12};  // mostly stubble tops, some ground
   return f;
 }
 
@@ -81,18 +83,6 @@ EstimatorParams test_params() {
   p.grid.rows = 60;
   p.window_ahead = 3.5;
   return p;
-}
-
-// Heights of the true ground at the cell centres of `g`.
-Grid<float> truth_on(const GridGeometry& g, const test::Terrain& terrain) {
-  Grid<float> t(g, 0.0F);
-  for (int r = 0; r < g.rows; ++r) {
-    for (int c = 0; c < g.cols; ++c) {
-      const undergrowth::Position2 xy = g.cell_center({c, r});
-      t(r, c) = static_cast<float>(terrain.height(xy.x(), xy.y()));
-    }
-  }
-  return t;
 }
 
 struct DriveResult {
@@ -116,8 +106,8 @@ DriveResult drive_and_compare(OnlineGroundEstimator<Model>& estimator,
   std::vector<std::vector<Eigen::Vector3d>> seen;
   for (int k = 0; k < frames; ++k) {
     const double x = 0.15 * k;
-    const Pose3 T_world_base = test::pose_on(field.terrain, x, 0.0, 0.0, 0.95);
-    std::vector<Eigen::Vector3d> world = test::observe(
+    const Pose3 T_world_base = testing::pose_on(field.terrain, x, 0.0, 0.0, 0.95);
+    std::vector<Eigen::Vector3d> world = testing::observe(
         field.terrain, field.vegetation, T_world_base, per_frame, 2.0, 10.0, -5.0, 5.0, rng);
     if (sensor_frame) {
       const Pose3 T_world_sensor = T_world_base * T_base_sensor;
@@ -140,7 +130,7 @@ DriveResult drive_and_compare(OnlineGroundEstimator<Model>& estimator,
   for (const auto& frame : seen) baseline.insert(frame);
   const undergrowth::BaselineMaps maps = baseline.maps();
   const Grid<float> est = estimator.height();
-  const Grid<float> truth = truth_on(g, field.terrain);
+  const Grid<float> truth = field.terrain.truth(g);
   std::vector<bool> mask(g.size(), false);
   for (std::size_t i = 0; i < mask.size(); ++i) {
     mask[i] = maps.count.data[i] > 0.0F && std::isfinite(est.data[i]) &&
@@ -461,9 +451,9 @@ TEST_CASE("The estimator without learning keeps its warm-start model", "[estimat
   const Field field = stubble_field();
   std::mt19937 rng(2);
   for (int k = 0; k < 10; ++k) {
-    const Pose3 T = test::pose_on(field.terrain, 0.15 * k, 0.0, 0.0, 0.95);
+    const Pose3 T = testing::pose_on(field.terrain, 0.15 * k, 0.0, 0.0, 0.95);
     estimator.update_world(
-        test::observe(field.terrain, field.vegetation, T, 2000, 2.0, 10.0, -5.0, 5.0, rng), T,
+        testing::observe(field.terrain, field.vegetation, T, 2000, 2.0, 10.0, -5.0, 5.0, rng), T,
         0.1 * k);
   }
   CHECK(estimator.builder().tracked() == 0);
@@ -491,9 +481,9 @@ TEST_CASE("The estimator's memory stays bounded over a long drive", "[estimator]
   double y = 0.0;
   double yaw = 0.0;
   for (int k = 0; k < 300; ++k) {
-    const Pose3 T = test::pose_on(field.terrain, x, y, yaw, 0.95);
+    const Pose3 T = testing::pose_on(field.terrain, x, y, yaw, 0.95);
     estimator.update_world(
-        test::observe(field.terrain, field.vegetation, T, 800, 1.0, 6.0, -3.0, 3.0, rng), T,
+        testing::observe(field.terrain, field.vegetation, T, 800, 1.0, 6.0, -3.0, 3.0, rng), T,
         0.1 * k);
     REQUIRE(estimator.builder().tracked() <= 5000);
     peak_bytes = std::max(peak_bytes, estimator.memory_bytes());
@@ -524,9 +514,9 @@ TEST_CASE("Estimator memory and timing over 10,000 frames", "[.benchmark][estima
   std::printf("%8s %12s %12s %12s %10s %10s\n", "frames", "memory_B", "grid_B", "builder_B",
               "tracked", "mean_ms");
   for (int k = 1; k <= 10000; ++k) {
-    const Pose3 T = test::pose_on(field.terrain, x, y, yaw, 0.95);
+    const Pose3 T = testing::pose_on(field.terrain, x, y, yaw, 0.95);
     const std::vector<Eigen::Vector3d> world =
-        test::observe(field.terrain, field.vegetation, T, 10000, 2.0, 10.0, -5.0, 5.0, rng);
+        testing::observe(field.terrain, field.vegetation, T, 10000, 2.0, 10.0, -5.0, 5.0, rng);
     const Pose3 T_world_sensor = T * T_base_sensor;
     const Pose3 T_sensor_world = T_world_sensor.inverse();
     std::vector<Eigen::Vector3f> sensor;
@@ -614,9 +604,9 @@ void drive_with_raised_base(OnlineGroundEstimator<>& estimator,
                             double base_above) {
   std::mt19937 rng(5);
   for (int k = 0; k < frames; ++k) {
-    const Pose3 T_ground = test::pose_on(field.terrain, 0.15 * k, 0.0, 0.0, 0.95);
-    const std::vector<Eigen::Vector3d> world =
-        test::observe(field.terrain, field.vegetation, T_ground, 1500, 2.0, 10.0, -5.0, 5.0, rng);
+    const Pose3 T_ground = testing::pose_on(field.terrain, 0.15 * k, 0.0, 0.0, 0.95);
+    const std::vector<Eigen::Vector3d> world = testing::observe(
+        field.terrain, field.vegetation, T_ground, 1500, 2.0, 10.0, -5.0, 5.0, rng);
     const Pose3 T_world_base = T_ground * Eigen::Translation3d(0.0, 0.0, base_above);
     estimator.update_world(world, T_world_base, 0.1 * k);
   }

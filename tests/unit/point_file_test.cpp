@@ -30,9 +30,9 @@ constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 constexpr float kInf = std::numeric_limits<float>::infinity();
 
 // A fresh temporary directory per test, removed with its contents.
-class TempDir : public undergrowth::test::TempDir {
+class TempDir : public undergrowth::testing::TempDir {
  public:
-  TempDir() : undergrowth::test::TempDir("undergrowth_io_test_") {}
+  TempDir() : undergrowth::testing::TempDir("undergrowth_io_test_") {}
 };
 
 fs::path fixture(const std::string& name) {

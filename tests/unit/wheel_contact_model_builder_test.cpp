@@ -13,7 +13,7 @@
 #include <Eigen/Geometry>
 #include <catch2/catch.hpp>
 
-#include "synthetic_drive.hpp"
+#include "support/synthetic_drive.hpp"
 #include "undergrowth/height_model.hpp"
 #include "undergrowth/traits/eigen.hpp"
 #include "undergrowth/vehicle.hpp"
@@ -25,10 +25,12 @@ struct RecordingModel {
   std::vector<double> dz;
   std::vector<double> w;
   double decay_product = 1.0;
-  bool add(double d, double weight) {
-    dz.push_back(d);
-    w.push_back(weight);
-    return true;
+  std::size_t batches = 0;  // add_samples() calls
+  std::size_t add_samples(const std::vector<double>& d, const std::vector<double>& weight) {
+    ++batches;
+    dz.insert(dz.end(), d.begin(), d.end());
+    w.insert(w.end(), weight.begin(), weight.end());
+    return d.size();
   }
   void decay(double factor) { decay_product *= factor; }
 };
@@ -46,7 +48,7 @@ using undergrowth::ModelBuilderParams;
 using undergrowth::Pose3;
 using undergrowth::VehicleGeometry;
 using undergrowth::WheelContactModelBuilder;
-namespace test = undergrowth::test;
+namespace testing = undergrowth::testing;
 
 namespace {
 
@@ -57,7 +59,7 @@ HeightModel<double> empty_model() {
 }
 
 Pose3 planar_pose(double x, double y, double yaw) {
-  return test::pose_on(test::Terrain{}, x, y, yaw);
+  return testing::pose_on(testing::SyntheticTerrain(testing::flat_ground()), x, y, yaw);
 }
 
 // Drives straight along world +x over `terrain` from x = x_begin to x_end at `speed` [m/s],
@@ -67,9 +69,9 @@ Pose3 planar_pose(double x, double y, double yaw) {
 template <typename Model>
 int drive_straight(WheelContactModelBuilder<Model>& builder,
                    Model& model,
-                   const test::Terrain& terrain,
-                   const test::Vegetation& before,
-                   const test::Vegetation& after,
+                   const testing::SyntheticTerrain& terrain,
+                   const testing::Vegetation& before,
+                   const testing::Vegetation& after,
                    double boundary,
                    double x_begin,
                    double x_end,
@@ -80,16 +82,16 @@ int drive_straight(WheelContactModelBuilder<Model>& builder,
   const int frames = static_cast<int>(std::floor((x_end - x_begin) / (speed * dt) + 1e-9)) + 1;
   for (int k = 0; k < frames; ++k) {
     const double x = x_begin + speed * dt * k;
-    const Pose3 T = test::pose_on(terrain, x, 0.0, 0.0, 0.95);
+    const Pose3 T = testing::pose_on(terrain, x, 0.0, 0.0, 0.95);
     // Only the strips around the wheel tracks (|y| in [0.32, 0.92]): points elsewhere are never
     // tracked, and generating them would only slow the test down.
-    const auto vegetation_at = [&](double wx) -> const test::Vegetation& {
+    const auto vegetation_at = [&](double wx) -> const testing::Vegetation& {
       return wx < boundary ? before : after;
     };
     std::vector<Eigen::Vector3d> points =
-        test::observe_field(terrain, vegetation_at, T, per_frame / 2, 2.5, 8.0, 0.32, 0.92, rng);
-    const std::vector<Eigen::Vector3d> right =
-        test::observe_field(terrain, vegetation_at, T, per_frame / 2, 2.5, 8.0, -0.92, -0.32, rng);
+        testing::observe_field(terrain, vegetation_at, T, per_frame / 2, 2.5, 8.0, 0.32, 0.92, rng);
+    const std::vector<Eigen::Vector3d> right = testing::observe_field(
+        terrain, vegetation_at, T, per_frame / 2, 2.5, 8.0, -0.92, -0.32, rng);
     points.insert(points.end(), right.begin(), right.end());
     builder.track(points, T);
     builder.update(T, k * dt, model);
@@ -183,7 +185,7 @@ TEST_CASE("VehicleGeometry and ModelBuilderParams reject invalid values", "[mode
 
 TEST_CASE("The model builder recovers the vegetation distribution on flat and sloped ground",
           "[model_builder]") {
-  test::Terrain terrain;
+  testing::SyntheticTerrainParams surface = testing::flat_ground();
   struct Case {
     int ground;
     std::size_t cap;
@@ -192,47 +194,49 @@ TEST_CASE("The model builder recovers the vegetation distribution on flat and sl
   const Case c = GENERATE(Case{0, 16}, Case{1, 16}, Case{2, 2}, Case{0, 2});
   const int ground = c.ground;
   if (ground == 1) {
-    terrain.slope_x = 0.15;  // climbing and rolling: the contact plane is tilted both ways
-    terrain.slope_y = -0.08;
-    terrain.offset = 3.0;
+    surface.slope_x = 0.15;  // climbing and rolling: the contact plane is tilted both ways
+    surface.slope_y = -0.08;
+    surface.z0 = 3.0;
   } else if (ground == 2) {
-    terrain.slope_x = -0.1;
-    terrain.slope_y = 0.2;
+    surface.slope_x = -0.1;
+    surface.slope_y = 0.2;
   }
+  const testing::SyntheticTerrain terrain(surface);
   ModelBuilderParams params;
   params.forgetting_half_life = std::numeric_limits<double>::infinity();
   params.max_points_per_cell = c.cap;
   INFO("ground " << ground << " cap " << params.max_points_per_cell);
   WheelContactModelBuilder<HeightModel<double>> builder(undergrowth::example_vehicle(), params);
   HeightModel<double> model = empty_model();
-  const test::Vegetation veg;
+  const testing::Vegetation veg;
   std::mt19937 rng(42);
   drive_straight(builder, model, terrain, veg, veg, 1e9, 0.0, 20.0, 500, rng);
 
   INFO("samples " << model.sample_weight());
   REQUIRE(model.sample_weight() > 4000.0);
   CHECK(builder.samples_added() == static_cast<std::size_t>(model.sample_weight()));
-  const double ks = test::ks_distance(model.counts(), model.min_offset(), model.bin_size(), veg);
-  const double tv = test::tv_distance(model.counts(), model.min_offset(), model.bin_size(), veg);
+  const double ks = testing::ks_distance(model.counts(), model.min_offset(), model.bin_size(), veg);
+  const double tv = testing::tv_distance(model.counts(), model.min_offset(), model.bin_size(), veg);
   INFO("KS " << ks << " TV " << tv);
   CHECK(ks < 0.025);  // measured 0.004-0.012 (cap 16: ~35k samples, cap 2: ~8k)
   CHECK(tv < 0.07);   // measured 0.011-0.034
   // The test can tell distributions apart: a taller canopy is far away by the same measure.
-  test::Vegetation taller = veg;
+  testing::Vegetation taller = veg;
   taller.canopy_mean = 0.2;
-  CHECK(test::ks_distance(model.counts(), model.min_offset(), model.bin_size(), taller) > 0.08);
+  CHECK(testing::ks_distance(model.counts(), model.min_offset(), model.bin_size(), taller) > 0.08);
 }
 
 TEST_CASE("The model builder measures dz along world z above the tilted contact plane",
           "[model_builder]") {
-  test::Terrain terrain;
-  terrain.slope_x = 0.2;
-  terrain.slope_y = 0.1;
-  terrain.offset = -1.0;
+  testing::SyntheticTerrainParams plane = testing::flat_ground();
+  plane.slope_x = 0.2;
+  plane.slope_y = 0.1;
+  plane.z0 = -1.0;
+  const testing::SyntheticTerrain terrain(plane);
   const VehicleGeometry vehicle = undergrowth::example_vehicle();
   WheelContactModelBuilder<RecordingModel> builder(vehicle, ModelBuilderParams{});
   RecordingModel model;
-  const Pose3 start = test::pose_on(terrain, 0.0, 0.0, 0.3);
+  const Pose3 start = testing::pose_on(terrain, 0.0, 0.0, 0.3);
   // Points along the left front wheel's line, 3-4 m ahead of the base, at known heights above
   // the terrain (which is the contact plane here).
   std::vector<Eigen::Vector3d> points;
@@ -241,7 +245,7 @@ TEST_CASE("The model builder measures dz along world z above the tilted contact 
     const Eigen::Vector3d b(3.0 + 0.02 * i, 0.62 + 0.002 * (i % 10 - 5), 0.0);
     const Eigen::Vector3d w = start * b;
     const double h = 0.01 * (i % 7) - 0.02;
-    points.emplace_back(w.x(), w.y(), terrain.height(w.x(), w.y()) + h);
+    points.emplace_back(w.x(), w.y(), terrain.ground(w.x(), w.y()) + h);
     heights.push_back(h);
   }
   CHECK(builder.track(points, start) == points.size());
@@ -250,7 +254,7 @@ TEST_CASE("The model builder measures dz along world z above the tilted contact 
   const Eigen::Vector2d dir = start.linear().col(0).head<2>().normalized();
   for (int k = 0; k <= 60; ++k) {
     const Eigen::Vector2d xy = 0.05 * k * dir;
-    builder.update(test::pose_on(terrain, xy.x(), xy.y(), 0.3), 0.1 * k, model);
+    builder.update(testing::pose_on(terrain, xy.x(), xy.y(), 0.3), 0.1 * k, model);
   }
   REQUIRE(model.dz.size() == points.size());
   std::multiset<long> expected;
@@ -437,6 +441,44 @@ TEST_CASE("The swept patches match a brute-force sweep while turning", "[model_b
   CHECK(must_not > 750);  // ... and misses many
 }
 
+TEST_CASE("The model builder hands the model one batch per update, the samples add() would get",
+          "[model_builder]") {
+  const VehicleGeometry vehicle = undergrowth::example_vehicle();
+  ModelBuilderParams params;
+  params.forgetting_half_life = std::numeric_limits<double>::infinity();  // compare the adds only
+  WheelContactModelBuilder<RecordingModel> recording(vehicle, params);
+  WheelContactModelBuilder<HeightModel<double>> learning(vehicle, params);
+  // Points on both left wheel lines 1-4 m ahead, heights above the (flat) ground cycling.
+  std::vector<Eigen::Vector3d> points;
+  for (int i = 0; i < 300; ++i) {
+    points.emplace_back(1.0 + 0.01 * i, 0.62 + 0.001 * (i % 9 - 4), 0.01 * (i % 13) - 0.03);
+  }
+  const Pose3 start = planar_pose(0.0, 0.0, 0.0);
+  recording.track(points, start);
+  learning.track(points, start);
+  const std::size_t tracked = recording.tracked();
+  REQUIRE(tracked > 200);
+  REQUIRE(learning.tracked() == tracked);
+  RecordingModel record;
+  HeightModel<double> learned = empty_model();
+  for (int k = 0; k <= 40; ++k) {
+    const std::size_t batches = record.batches;
+    const std::size_t samples = record.dz.size();
+    const Pose3 T = planar_pose(0.1 * k, 0.0, 0.0);
+    const std::size_t added = recording.update(T, 0.1 * k, record);
+    CHECK(learning.update(T, 0.1 * k, learned) == added);
+    CHECK(record.batches - batches == (added > 0 ? 1U : 0U));  // one call, none when empty
+    CHECK(record.dz.size() - samples == added);
+  }
+  REQUIRE(record.dz.size() == tracked);  // every tracked point was driven over
+  CHECK(recording.tracked() == 0);
+  // The same samples, one add() at a time, give the learned model bit for bit.
+  HeightModel<double> one_by_one = empty_model();
+  for (std::size_t i = 0; i < record.dz.size(); ++i) one_by_one.add(record.dz[i], record.w[i]);
+  CHECK(learned.counts() == one_by_one.counts());
+  CHECK(learned.log_table() == one_by_one.log_table());
+}
+
 TEST_CASE("The model builder forgets with the configured half-life while moving",
           "[model_builder]") {
   ModelBuilderParams params;
@@ -482,8 +524,8 @@ TEST_CASE("The model builder forgets with the configured half-life while moving"
 }
 
 TEST_CASE("Forgetting lets the model follow a change of vegetation", "[model_builder]") {
-  const test::Vegetation short_grass{0.6, 0.015, 0.05};
-  const test::Vegetation stubble{0.3, 0.015, 0.2};
+  const testing::Vegetation short_grass{0.6, 0.015, 0.05};
+  const testing::Vegetation stubble{0.3, 0.015, 0.2};
   const auto run = [&](double half_life) {
     ModelBuilderParams params;
     params.forgetting_half_life = half_life;
@@ -492,14 +534,14 @@ TEST_CASE("Forgetting lets the model follow a change of vegetation", "[model_bui
     std::mt19937 rng(5);
     // 20 m of short grass, then 20 m of stubble (the boundary at x = 21 m is reached by the
     // sensor's near edge at base x = 18.5 m and by the front wheels at 19.1 m).
-    drive_straight(builder, model, test::Terrain{}, short_grass, stubble, 21.0, 0.0, 40.0, 400,
-                   rng);
+    drive_straight(builder, model, testing::SyntheticTerrain(testing::flat_ground()), short_grass,
+                   stubble, 21.0, 0.0, 40.0, 400, rng);
     return model;
   };
   const HeightModel<double> forgetting = run(4.0);
   const HeightModel<double> remembering = run(std::numeric_limits<double>::infinity());
-  const auto ks = [](const HeightModel<double>& m, const test::Vegetation& v) {
-    return test::ks_distance(m.counts(), m.min_offset(), m.bin_size(), v);
+  const auto ks = [](const HeightModel<double>& m, const testing::Vegetation& v) {
+    return testing::ks_distance(m.counts(), m.min_offset(), m.bin_size(), v);
   };
   INFO("forgetting: KS to stubble " << ks(forgetting, stubble) << ", to grass "
                                     << ks(forgetting, short_grass));
@@ -515,8 +557,8 @@ TEST_CASE("The model builder's memory stays bounded over a long drive", "[model_
   WheelContactModelBuilder<HeightModel<double>> builder(undergrowth::example_vehicle(), params);
   HeightModel<double> model = empty_model();
   std::mt19937 rng(3);
-  const test::Vegetation veg;
-  const test::Terrain terrain;
+  const testing::Vegetation veg;
+  const testing::SyntheticTerrain terrain(testing::flat_ground());
   // Circles and figure-eights, 1500 frames at 10 Hz, 2 m/s, observing a wide area ahead.
   double x = 0.0;
   double y = 0.0;
@@ -526,9 +568,9 @@ TEST_CASE("The model builder's memory stays bounded over a long drive", "[model_
   std::size_t samples_last_quarter = 0;
   const int frames = 800;
   for (int k = 0; k < frames; ++k) {
-    const Pose3 T = test::pose_on(terrain, x, y, yaw);
+    const Pose3 T = testing::pose_on(terrain, x, y, yaw);
     const std::vector<Eigen::Vector3d> pts =
-        test::observe(terrain, veg, T, 400, 0.0, 10.0, -4.0, 4.0, rng);
+        testing::observe(terrain, veg, T, 400, 0.0, 10.0, -4.0, 4.0, rng);
     builder.track(pts, T);
     const std::size_t added = builder.update(T, 0.1 * k, model);
     if (k >= 3 * frames / 4) samples_last_quarter += added;
@@ -551,9 +593,10 @@ TEST_CASE("The model builder's memory stays bounded over a long drive", "[model_
 
 TEST_CASE("The model builder measures dz above the contact plane of a raised base frame",
           "[model_builder][contact_height]") {
-  test::Terrain terrain;
-  terrain.slope_x = 0.2;
-  terrain.slope_y = 0.1;
+  testing::SyntheticTerrainParams plane = testing::flat_ground();
+  plane.slope_x = 0.2;
+  plane.slope_y = 0.1;
+  const testing::SyntheticTerrain terrain(plane);
   const double above = 0.3;  // the base origin 0.3 m up its z axis from the ground
   VehicleGeometry vehicle = undergrowth::example_vehicle();
   vehicle.contact_height = -above;
@@ -563,20 +606,20 @@ TEST_CASE("The model builder measures dz above the contact plane of a raised bas
   CHECK(vehicle.contact_pose(raised(Pose3::Identity())).isApprox(Pose3::Identity(), 1e-15));
   WheelContactModelBuilder<RecordingModel> builder(vehicle, ModelBuilderParams{});
   RecordingModel model;
-  const Pose3 start = test::pose_on(terrain, 0.0, 0.0, 0.3);
+  const Pose3 start = testing::pose_on(terrain, 0.0, 0.0, 0.3);
   std::vector<Eigen::Vector3d> points;
   std::vector<double> heights;
   for (int i = 0; i < 40; ++i) {
     const Eigen::Vector3d w = start * Eigen::Vector3d(3.0 + 0.02 * i, -0.62, 0.0);
     const double h = 0.01 * (i % 5);
-    points.emplace_back(w.x(), w.y(), terrain.height(w.x(), w.y()) + h);
+    points.emplace_back(w.x(), w.y(), terrain.ground(w.x(), w.y()) + h);
     heights.push_back(h);
   }
   CHECK(builder.track(points, raised(start)) == points.size());
   const Eigen::Vector2d dir = start.linear().col(0).head<2>().normalized();
   for (int k = 0; k <= 60; ++k) {
     const Eigen::Vector2d xy = 0.05 * k * dir;
-    builder.update(raised(test::pose_on(terrain, xy.x(), xy.y(), 0.3)), 0.1 * k, model);
+    builder.update(raised(testing::pose_on(terrain, xy.x(), xy.y(), 0.3)), 0.1 * k, model);
   }
   REQUIRE(model.dz.size() == points.size());
   std::multiset<long> expected;

@@ -2,7 +2,9 @@
 #pragma once
 
 /// @file
-/// Counter-based random streams and portable distributions for the sampler.
+/// The one counter-based random layer of the project: the SplitMix64 mixer, key derivation,
+/// counter streams and portable distributions. The sampler and the simulator (apps/sim/random.hpp
+/// builds its distributions on CounterRng) both draw through it.
 ///
 /// Every draw is a pure function of (seed, global cell column, row, sweep index, draw index), so
 /// results do not depend on the thread count or on the order in which cells are visited. The
@@ -17,9 +19,13 @@
 
 namespace undergrowth::detail {
 
-/// SplitMix64 finaliser (Steele, Lea, Flood 2014): a bijective 64-bit mixer.
+/// The golden-ratio increment of SplitMix64: 2^64 / phi, odd.
+inline constexpr std::uint64_t kGoldenGamma = 0x9E3779B97F4A7C15ULL;
+
+/// SplitMix64 (Steele, Lea, Flood 2014): the output for state z - kGoldenGamma, i.e. z advanced
+/// by the golden gamma, then the bijective finaliser.
 inline constexpr std::uint64_t mix64(std::uint64_t z) noexcept {
-  z += 0x9E3779B97F4A7C15ULL;
+  z += kGoldenGamma;
   z = (z ^ (z >> 30U)) * 0xBF58476D1CE4E5B9ULL;
   z = (z ^ (z >> 27U)) * 0x94D049BB133111EBULL;
   return z ^ (z >> 31U);
@@ -30,6 +36,23 @@ inline constexpr std::uint64_t mix64(std::uint64_t z) noexcept {
 inline std::int64_t floor_to_int(double x) noexcept {
   auto i = static_cast<std::int64_t>(x);
   return static_cast<double>(i) > x ? i - 1 : i;
+}
+
+/// Hash of a key and up to three signed integer coordinates (two mix64 rounds; the coordinates
+/// enter through odd multipliers, so distinct small tuples do not collide). The simulator keys
+/// everything it draws by it: a stalk of tile (i, j), the noise of pixel k of frame n.
+inline constexpr std::uint64_t hash_key(std::uint64_t seed,
+                                        std::int64_t a,
+                                        std::int64_t b = 0,
+                                        std::int64_t c = 0) noexcept {
+  const std::uint64_t h = mix64(seed + static_cast<std::uint64_t>(a) * 0xD1B54A32D192ED03ULL);
+  return mix64(h ^ (static_cast<std::uint64_t>(b) * kGoldenGamma +
+                    static_cast<std::uint64_t>(c) * 0xC2B2AE3D27D4EB4FULL));
+}
+
+/// Uniform double in [0, 1) from the top 53 bits of `bits`.
+inline constexpr double unit_interval(std::uint64_t bits) noexcept {
+  return static_cast<double>(bits >> 11U) * 0x1.0p-53;
 }
 
 /// Key of a seed (precomputed once; row_key() and cell_key() derive the per-cell streams).
@@ -127,18 +150,17 @@ inline double portable_exp(double x) noexcept {
   return std::ldexp(p, k);
 }
 
-/// One counter-based stream: draw i is mix64(key + i * golden) (SplitMix64 from `key`).
+/// One counter-based stream (SplitMix64 from `key`): draw i = 0, 1, ... is
+/// mix64(key + i * kGoldenGamma).
 class CounterRng {
  public:
   explicit constexpr CounterRng(std::uint64_t key) noexcept : state_(key) {}
 
   /// Next 64 random bits.
   constexpr std::uint64_t next() noexcept {
-    state_ += 0x9E3779B97F4A7C15ULL;
-    std::uint64_t z = state_;
-    z = (z ^ (z >> 30U)) * 0xBF58476D1CE4E5B9ULL;
-    z = (z ^ (z >> 27U)) * 0x94D049BB133111EBULL;
-    return z ^ (z >> 31U);
+    const std::uint64_t z = state_;
+    state_ += kGoldenGamma;
+    return mix64(z);
   }
   /// Uniform in the open interval (0, 1), 53-bit resolution.
   double uniform_open() noexcept { return (static_cast<double>(next() >> 11U) + 0.5) * 0x1.0p-53; }

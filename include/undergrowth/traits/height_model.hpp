@@ -40,9 +40,9 @@ struct is_learnable_model : std::false_type {};
 template <typename M>
 struct is_learnable_model<
     M,
-    std::void_t<decltype(static_cast<std::size_t>(std::declval<M&>().add_samples(
-                    std::declval<const std::vector<double>&>(),
-                    std::declval<const std::vector<double>&>()))),
+    std::void_t<decltype(static_cast<std::size_t>(
+                    std::declval<M&>().add_samples(std::declval<const std::vector<double>&>(),
+                                                   std::declval<const std::vector<double>&>()))),
                 decltype(std::declval<M&>().decay(1.0))>> : std::true_type {};
 
 template <typename M>

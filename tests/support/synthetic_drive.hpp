@@ -2,9 +2,10 @@
 #pragma once
 
 /// @file
-/// Test-only helpers for the model-builder and estimator tests: a synthetic terrain, vegetation
-/// heights drawn from a known distribution (with its exact CDF), vehicle poses that sit on the
-/// terrain, and distances between a learned histogram and the known distribution.
+/// Test-only helpers for the model-builder and estimator tests, on the synthetic terrain of
+/// synthetic_terrain.hpp: vegetation heights drawn from a known distribution (with its exact
+/// CDF), vehicle poses that sit on the terrain, and distances between a learned histogram and the
+/// known distribution.
 
 #include <algorithm>
 #include <cmath>
@@ -15,37 +16,16 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include "support/synthetic_terrain.hpp"
 #include "undergrowth/types.hpp"
 
-namespace undergrowth::test {
-
-/// Ground z = slope_x * x + slope_y * y + offset + amplitude * sin(2 pi x / wavelength) *
-/// cos(2 pi y / wavelength) [m].
-struct Terrain {
-  double slope_x = 0.0;
-  double slope_y = 0.0;
-  double offset = 0.0;
-  double amplitude = 0.0;
-  double wavelength = 20.0;
-
-  [[nodiscard]] double height(double x, double y) const {
-    constexpr double kTwoPi = 6.28318530717958647692;
-    const double k = kTwoPi / wavelength;
-    return slope_x * x + slope_y * y + offset + amplitude * std::sin(k * x) * std::cos(k * y);
-  }
-  /// Gradient (dz/dx, dz/dy) at x, y.
-  [[nodiscard]] Eigen::Vector2d gradient(double x, double y) const {
-    constexpr double kTwoPi = 6.28318530717958647692;
-    const double k = kTwoPi / wavelength;
-    return {slope_x + amplitude * k * std::cos(k * x) * std::cos(k * y),
-            slope_y - amplitude * k * std::sin(k * x) * std::sin(k * y)};
-  }
-};
+namespace undergrowth::testing {
 
 /// Base pose at world x, y with heading yaw: origin on the ground, base z along the terrain
 /// normal at `pivot` metres ahead of the origin (the middle of the wheelbase), base x along the
 /// heading projected onto the tangent plane.
-inline Pose3 pose_on(const Terrain& terrain, double x, double y, double yaw, double pivot = 0.0) {
+inline Pose3 pose_on(
+    const SyntheticTerrain& terrain, double x, double y, double yaw, double pivot = 0.0) {
   const Eigen::Vector2d h(std::cos(yaw), std::sin(yaw));
   const Eigen::Vector2d g = terrain.gradient(x + pivot * h.x(), y + pivot * h.y());
   const Eigen::Vector3d n = Eigen::Vector3d(-g.x(), -g.y(), 1.0).normalized();
@@ -56,7 +36,7 @@ inline Pose3 pose_on(const Terrain& terrain, double x, double y, double yaw, dou
   T.linear().col(0) = ex;
   T.linear().col(1) = ey;
   T.linear().col(2) = n;
-  T.translation() = Eigen::Vector3d(x, y, terrain.height(x, y));
+  T.translation() = Eigen::Vector3d(x, y, terrain.ground(x, y));
   return T;
 }
 
@@ -122,7 +102,7 @@ double tv_distance(const Counts& counts, double min_offset, double bin_size, con
 /// rectangle [x0, x1] x [y0, y1] (projected vertically onto the terrain), each at a height above
 /// the true ground drawn from `vegetation_at(world_x)` (a const Vegetation&). World frame.
 template <typename VegetationAt, typename Rng>
-std::vector<Eigen::Vector3d> observe_field(const Terrain& terrain,
+std::vector<Eigen::Vector3d> observe_field(const SyntheticTerrain& terrain,
                                            const VegetationAt& vegetation_at,
                                            const Pose3& T_world_base,
                                            std::size_t count,
@@ -139,14 +119,14 @@ std::vector<Eigen::Vector3d> observe_field(const Terrain& terrain,
     const Eigen::Vector3d b(ux(rng), uy(rng), 0.0);
     const Eigen::Vector3d w = T_world_base * b;
     const Vegetation& v = vegetation_at(w.x());
-    points.emplace_back(w.x(), w.y(), terrain.height(w.x(), w.y()) + v.sample(rng));
+    points.emplace_back(w.x(), w.y(), terrain.ground(w.x(), w.y()) + v.sample(rng));
   }
   return points;
 }
 
 /// observe_field() with the same vegetation everywhere.
 template <typename Rng>
-std::vector<Eigen::Vector3d> observe(const Terrain& terrain,
+std::vector<Eigen::Vector3d> observe(const SyntheticTerrain& terrain,
                                      const Vegetation& vegetation,
                                      const Pose3& T_world_base,
                                      std::size_t count,
@@ -160,4 +140,4 @@ std::vector<Eigen::Vector3d> observe(const Terrain& terrain,
       y0, y1, rng);
 }
 
-}  // namespace undergrowth::test
+}  // namespace undergrowth::testing
