@@ -63,7 +63,7 @@ std::size_t listed_fields() {
   return n;
 }
 
-std::string write_file(const ug::test::TempDir& dir,
+std::string write_file(const ug::testing::TempDir& dir,
                        const std::string& name,
                        const std::string& text) {
   const auto path = dir / name;
@@ -73,7 +73,7 @@ std::string write_file(const ug::test::TempDir& dir,
 
 // The message read_run_config() throws for `text`, or "" when it accepts it.
 std::string config_error(const std::string& text) {
-  ug::test::TempDir dir;
+  ug::testing::TempDir dir;
   const std::string file = write_file(dir, "c.yaml", text);
   try {
     read_run_config(file);
@@ -86,7 +86,7 @@ std::string config_error(const std::string& text) {
 }
 
 RunConfig config_of(const std::string& text) {
-  ug::test::TempDir dir;
+  ug::testing::TempDir dir;
   return read_run_config(write_file(dir, "c.yaml", text));
 }
 
