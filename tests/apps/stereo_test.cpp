@@ -23,6 +23,7 @@
 #include "adapters/stereo_points.hpp"
 #include "apps/stereo_scene.hpp"
 #include "dataset/dataset.hpp"
+#include "support/temp_dir.hpp"
 #include "undergrowth/metrics.hpp"
 #include "undergrowth/traits/eigen.hpp"
 
@@ -93,9 +94,9 @@ PlanePair plane_pair(const RectifiedStereo& rig, double d, std::uint64_t seed) {
 
 using undergrowth::median;
 
+// A file name in this test run's temporary directory (removed at exit).
 std::string temp_path(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / "undergrowth_stereo_test";
-  fs::create_directories(dir);
+  static const undergrowth::testing::TempDir dir("undergrowth_stereo_test_");
   return (dir / name).string();
 }
 
