@@ -23,6 +23,7 @@
 #include "adapters/stereo_points.hpp"
 #include "apps/stereo_scene.hpp"
 #include "dataset/dataset.hpp"
+#include "support/temp_dir.hpp"
 #include "undergrowth/metrics.hpp"
 #include "undergrowth/traits/eigen.hpp"
 
@@ -93,9 +94,9 @@ PlanePair plane_pair(const RectifiedStereo& rig, double d, std::uint64_t seed) {
 
 using undergrowth::median;
 
+// A file name in this test run's temporary directory (removed at exit).
 std::string temp_path(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / "undergrowth_stereo_test";
-  fs::create_directories(dir);
+  static const undergrowth::testing::TempDir dir("undergrowth_stereo_test_");
   return (dir / name).string();
 }
 
@@ -642,15 +643,15 @@ TEST_CASE("SGBM on a rendered field scene agrees with the true disparity", "[ste
   rig.cx = 239.5;
   rig.cy = 149.5;
   rig.baseline = 0.75;
-  undergrowth::test::Scene scene;
+  undergrowth::testing::Scene scene;
   scene.boxes.push_back({Eigen::Vector3d(5.0, -1.5, 0.0), Eigen::Vector3d(6.0, -0.5, 1.2), 0.8f});
   scene.boxes.push_back({Eigen::Vector3d(8.0, 1.0, 0.0), Eigen::Vector3d(9.0, 2.5, 1.8), 0.8f});
-  const undergrowth::test::MipTexture texture(2048, 0.02, 17);
+  const undergrowth::testing::MipTexture texture(2048, 0.02, 17);
   std::mt19937_64 rng(3);
   const Eigen::Isometry3d T_world_cam =
-      undergrowth::test::camera_mount(12.0 * 3.14159265358979 / 180.0, {0.0, 0.0, 1.5});
-  const undergrowth::test::StereoFrame frame =
-      undergrowth::test::render_stereo(scene, texture, rig, T_world_cam, rng);
+      undergrowth::testing::camera_mount(12.0 * 3.14159265358979 / 180.0, {0.0, 0.0, 1.5});
+  const undergrowth::testing::StereoFrame frame =
+      undergrowth::testing::render_stereo(scene, texture, rig, T_world_cam, rng);
 
   StereoParams params;
   params.sgbm.min_disparity = 8;
