@@ -93,6 +93,7 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
   PipelineResult result(HeightModel<double>(params.model));
   result.dataset = dataset.root();
   result.world_frame = world_frame;
+  result.crs_epsg = options.crs_epsg ? options.crs_epsg : dataset.description().crs_epsg;
   result.started = started;
   result.warm_start_loaded_weight = warm ? warm->sample_weight() : 0.0;
   if (warm) warm->cap_sample_weight(params.warm_start_weight);  // as the estimator will

@@ -58,6 +58,8 @@ struct PipelineOptions {
   EstimatorParams params;
   StereoRunSettings stereo;      ///< Front-end settings for `sensor: stereo` datasets.
   bool skip_bad_frames = false;  ///< Skip unreadable frames instead of failing.
+  /// EPSG code of the world frame's projected CRS (--crs); unset: dataset.yaml's crs, if any.
+  std::optional<int> crs_epsg;
   std::optional<std::filesystem::path> warm_start;  ///< Height model file to start from.
   /// Stereo datasets: estimate the base poses by visual odometry instead of reading poses.txt.
   bool visual_odometry = false;

@@ -15,6 +15,7 @@
 #include "commands.hpp"
 #include "config.hpp"
 #include "dataset/dataset.hpp"
+#include "dataset/geotiff.hpp"
 #include "output_folder.hpp"
 #include "pipeline.hpp"
 #include "progress.hpp"
@@ -36,9 +37,12 @@ struct RunOptions {
   bool skip_bad_frames = false;
   bool visual_odometry = false;
   bool quiet = false;
+  std::string crs;
 };
 
 void run(const RunOptions& o) {
+  const std::optional<int> crs =
+      o.crs.empty() ? std::nullopt : std::optional<int>(apps::parse_epsg(o.crs, "--crs"));
   const RunConfig config = o.config.empty() ? RunConfig{} : read_run_config(o.config);
   EstimatorParams params = config.estimator;
   apply_overrides(params, o.seed, o.threads, o.budget_ms, o.sweeps);
@@ -54,6 +58,7 @@ void run(const RunOptions& o) {
   options.stereo = config.stereo;
   options.skip_bad_frames = o.skip_bad_frames;
   options.visual_odometry = o.visual_odometry;
+  options.crs_epsg = crs;
   if (!o.warm_start.empty()) options.warm_start = o.warm_start;
   ProgressReporter progress("run", o.quiet);
   options.progress = [&progress](std::size_t done, std::size_t total) {
@@ -126,6 +131,9 @@ void add_run_command(CLI::App& app) {
   cmd->add_flag("--vo", o->visual_odometry,
                 "Stereo datasets: estimate the poses by visual odometry instead of reading "
                 "poses.txt (written to OUT/poses_vo.txt)");
+  cmd->add_option("--crs", o->crs,
+                  "Projected CRS of the world frame, EPSG:<code> (overrides dataset.yaml's crs): "
+                  "written into the GeoTIFF rasters");
   cmd->add_flag("--quiet,-q", o->quiet, "No progress and no summary");
   cmd->callback([o]() { run(*o); });
 }

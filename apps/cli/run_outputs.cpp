@@ -4,6 +4,7 @@
 #include <algorithm>
 
 #include "dataset/atomic_file.hpp"
+#include "dataset/geotiff.hpp"
 #include "dataset/image_file.hpp"
 #include "dataset/raster.hpp"
 #include "render/render.hpp"
@@ -20,17 +21,20 @@ std::vector<std::string> write_run_outputs(const std::filesystem::path& out,
   const auto wrote = [&](const char* name) {
     written.emplace_back(name);
   };
-  apps::write_raster_tif(out / "ground.tif", result.ground);
+  // GeoTIFF: the rasters' geometry is already in the world frame (full precision origin).
+  apps::GeoReference geo;
+  geo.epsg = result.crs_epsg;
+  apps::write_geotiff(out / "ground.tif", result.ground, geo);
   wrote("ground.tif");
-  apps::write_raster_tif(out / "ground_std.tif", result.ground_std);
+  apps::write_geotiff(out / "ground_std.tif", result.ground_std, geo);
   wrote("ground_std.tif");
-  apps::write_raster_tif(out / "ground_state.tif", result.ground_state);
+  apps::write_geotiff(out / "ground_state.tif", result.ground_state, geo);
   wrote("ground_state.tif");
-  apps::write_raster_tif(out / "baseline_mean.tif", result.baselines.mean);
+  apps::write_geotiff(out / "baseline_mean.tif", result.baselines.mean, geo);
   wrote("baseline_mean.tif");
-  apps::write_raster_tif(out / "baseline_median.tif", result.baselines.median);
+  apps::write_geotiff(out / "baseline_median.tif", result.baselines.median, geo);
   wrote("baseline_median.tif");
-  apps::write_raster_tif(out / "baseline_min.tif", result.baselines.minimum);
+  apps::write_geotiff(out / "baseline_min.tif", result.baselines.minimum, geo);
   wrote("baseline_min.tif");
   apps::write_grid_yaml(out / "ground.yaml", result.ground.geometry);
   wrote("ground.yaml");

@@ -43,6 +43,7 @@ struct PipelineResult {
   bool world_frame = false;       ///< The dataset's clouds were in the world frame (no trajectory).
   std::chrono::steady_clock::time_point started;     ///< When run_pipeline() began.
   Eigen::Vector3d origin = Eigen::Vector3d::Zero();  ///< World position of the local frame [m].
+  std::optional<int> crs_epsg;  ///< The world frame's projected CRS (EPSG code), if known.
   std::size_t frames = 0;
   std::size_t frames_skipped = 0;
   std::size_t frames_total = 0;

@@ -14,6 +14,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "dataset/geotiff.hpp"
 #include "dataset/yaml_support.hpp"
 #include "undergrowth/vehicle.hpp"
 
@@ -275,6 +276,20 @@ DatasetDescription read_dataset_yaml(const fs::path& file) {
                                         "ground_truth.resolution");
     description.ground_truth = gt;
   }
+
+  const YAML::Node crs = root["crs"];
+  if (crs.IsDefined() && !crs.IsNull()) {
+    const std::string text = doc.string(crs, "crs");
+    try {
+      description.crs_epsg = parse_epsg(text, "crs");
+    } catch (const std::invalid_argument&) {
+      doc.fail("crs",
+               "expected a projected CRS as EPSG:<code> with a code in 1024..32766 (e.g. "
+               "EPSG:32632), got '" +
+                   text + "'",
+               &crs);
+    }
+  }
   return description;
 }
 
@@ -385,6 +400,9 @@ void write_dataset_yaml(const fs::path& file, const DatasetDescription& d) {
     y += "  origin: [" + yaml_number(gt.origin.x()) + ", " + yaml_number(gt.origin.y()) +
          "]  # world x, y of the outer corner of cell (row 0, col 0) [m]\n";
     y += "  resolution: " + yaml_number(gt.resolution) + "  # [m]\n";
+  }
+  if (d.crs_epsg) {
+    y += "crs: EPSG:" + std::to_string(*d.crs_epsg) + "  # the poses' projected CRS\n";
   }
   write_text_atomically(file, y);
 }

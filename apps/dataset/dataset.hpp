@@ -80,6 +80,9 @@ struct DatasetDescription {
   VehicleGeometry vehicle;
   SensorDescription sensor;
   std::optional<GroundTruthDescription> ground_truth;
+  /// dataset.yaml's `crs: EPSG:<code>` (optional): the projected CRS of the poses and clouds'
+  /// world frame, written into run's GeoTIFF rasters.
+  std::optional<int> crs_epsg;
 };
 
 /// One pose line: the vehicle base frame in the world frame at `timestamp` [s].

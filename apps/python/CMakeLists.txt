@@ -6,7 +6,8 @@ pybind11_add_module(undergrowth_python MODULE
   module.cpp
   params_bindings.cpp
   estimator_bindings.cpp
-  dataset_bindings.cpp)
+  dataset_bindings.cpp
+  speed_limiter_bindings.cpp)
 set_target_properties(undergrowth_python PROPERTIES OUTPUT_NAME undergrowth)
 target_link_libraries(undergrowth_python PRIVATE
   undergrowth::undergrowth undergrowth::io undergrowth_dataset undergrowth_cli_config)

@@ -18,16 +18,6 @@
 namespace undergrowth::python {
 namespace {
 
-VehicleGeometry vehicle_of(const apps::Dataset& d) {
-  const apps::VehicleDescription& v = d.description().vehicle;
-  VehicleGeometry g;
-  g.wheels = v.wheels;
-  g.wheel_width = v.wheel_width;
-  g.contact_length = v.contact_length;
-  g.contact_height = v.contact_height;
-  return g;
-}
-
 py::dict frame_dict(const apps::Dataset& d, std::size_t k) {
   if (k >= d.num_frames())
     throw py::index_error("Dataset: frame " + std::to_string(k) + " of " +
@@ -85,7 +75,9 @@ time [s], T_world_base and T_world_sensor (4x4; absent for a world-frame survey)
            py::arg("path"))
       .def("__len__", &apps::Dataset::num_frames)
       .def("__getitem__", &frame_dict, py::arg("k"))
-      .def_property_readonly("vehicle", &vehicle_of, "The VehicleGeometry of dataset.yaml.")
+      .def_property_readonly(
+          "vehicle", [](const apps::Dataset& d) { return d.description().vehicle; },
+          "The VehicleGeometry of dataset.yaml.")
       .def_property_readonly(
           "T_base_sensor",
           [](const apps::Dataset& d) {

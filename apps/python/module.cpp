@@ -127,4 +127,5 @@ PYBIND11_MODULE(undergrowth, m) {
   undergrowth::python::register_params(m);
   undergrowth::python::register_estimator(m);
   undergrowth::python::register_dataset(m);
+  undergrowth::python::register_speed_limiter(m);
 }

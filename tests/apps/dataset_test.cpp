@@ -22,6 +22,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "dataset/atomic_file.hpp"
+#include "dataset/geotiff.hpp"
 #include "dataset/image_file.hpp"
 #include "dataset/json_writer.hpp"
 #include "dataset/raster.hpp"
@@ -494,6 +495,45 @@ TEST_CASE("Rasters round-trip through float32 TIFF with NaN, row r = grid row r"
     } else {
       CHECK(back.data[i] == grid.data[i]);
     }
+  }
+}
+
+// GeoTIFF output keeps the raster contract: the same values, NaN included, row r = grid row r,
+// readable by read_raster_tif / read_raster_u8_tif and OpenCV; only tags are added.
+TEST_CASE("GeoTIFF rasters read back bit for bit through the raster readers", "[dataset]") {
+  TempDir tmp;
+  const undergrowth::Grid<float> grid = ramp_grid(truth_geometry());
+  ua::GeoReference geo;
+  geo.epsg = 32632;
+  const fs::path file = tmp / "ground.tif";
+  ua::write_geotiff(file, grid, geo);
+  CHECK(count_entries(tmp.path()) == 1);
+  const undergrowth::Grid<float> back = ua::read_raster_tif(file, {1.0, 2.0}, 0.25);
+  REQUIRE(back.data.size() == grid.data.size());
+  CHECK(std::memcmp(back.data.data(), grid.data.data(), grid.data.size() * sizeof(float)) == 0);
+  const cv::Mat image = cv::imread(file.string(), cv::IMREAD_UNCHANGED);
+  REQUIRE(image.type() == CV_32FC1);
+  CHECK(image.at<float>(3, 5) == grid(3, 5));
+
+  undergrowth::Grid<std::uint8_t> states(truth_geometry());
+  for (std::size_t i = 0; i < states.data.size(); ++i)
+    states.data[i] = static_cast<std::uint8_t>(i % 4);
+  ua::write_geotiff(tmp / "state.tif", states, ua::GeoReference{});
+  const undergrowth::Grid<std::uint8_t> states_back =
+      ua::read_raster_u8_tif(tmp / "state.tif", {0.0, 0.0}, 0.1);
+  CHECK(states_back.data == states.data);
+  CHECK_THROWS_AS(ua::write_geotiff(tmp / "empty.tif", undergrowth::Grid<float>(), geo),
+                  std::invalid_argument);
+}
+
+TEST_CASE("parse_epsg takes EPSG:<code> and names what it rejects", "[dataset]") {
+  CHECK(ua::parse_epsg("EPSG:32632", "crs") == 32632);
+  CHECK(ua::parse_epsg("epsg:2193", "crs") == 2193);
+  for (const char* bad : {"32632", "EPSG:", "EPSG:abc", "EPSG:40000", "EPSG:100", "UTM32N",
+                          "EPSG:32632x", "EPSG:-1"}) {
+    INFO(bad);
+    CHECK_THROWS_WITH(ua::parse_epsg(bad, "--crs"),
+                      Catch::Matchers::StartsWith("--crs: expected a CRS as EPSG:<code>"));
   }
 }
 

@@ -398,3 +398,41 @@ undergrowth_cli_test(run_rejects_a_laz_frame 1
   ABSENT "${las_dir}/laz_out/summary.json")
 set_tests_properties(cli.run_reads_las_frames cli.run_stops_on_a_truncated_las_frame
                      cli.run_rejects_a_laz_frame PROPERTIES FIXTURES_REQUIRED las_datasets)
+
+# GeoTIFF output, read back by GDAL's tools (gdal-bin) as a GIS would: the EPSG code of --crs or
+# of dataset.yaml's crs, a positive y pixel size, ground.yaml's extent, and a value sampled at a
+# world position equal to the pixel ground.yaml puts there (tests/apps/geotiff_check.py).
+find_program(UNDERGROWTH_GDALINFO gdalinfo)
+find_package(Python 3 QUIET COMPONENTS Interpreter)
+if(NOT UNDERGROWTH_GDALINFO OR NOT Python_Interpreter_FOUND)
+  message(FATAL_ERROR "The GeoTIFF tests need gdalinfo and python3 (Debian: apt-get install "
+                      "gdal-bin python3)")
+endif()
+undergrowth_cli_test(run_writes_geotiff_with_the_crs_flag 0
+  ARGS run "${tiny}" --out "${cli_dir}/geo_flag" --crs EPSG:32632 --quiet
+  FILES "${cli_dir}/geo_flag/ground.tif")
+set_tests_properties(cli.run_writes_geotiff_with_the_crs_flag PROPERTIES FIXTURES_SETUP geo_flag)
+add_test(NAME cli.geotiff_read_by_gdal_with_the_crs_flag
+         COMMAND "${Python_EXECUTABLE}" "${CMAKE_CURRENT_SOURCE_DIR}/apps/geotiff_check.py"
+                 "${cli_dir}/geo_flag" 32632)
+set_tests_properties(cli.geotiff_read_by_gdal_with_the_crs_flag PROPERTIES
+  FIXTURES_REQUIRED geo_flag)
+broken_copy(crs_key)  # not broken: the tiny dataset with a crs key
+file(APPEND "${broken}/dataset.yaml" "crs: EPSG:2193\n")
+undergrowth_cli_test(run_writes_geotiff_with_the_dataset_crs 0
+  ARGS run "${broken}" --out "${broken}_out" --quiet FILES "${broken}_out/ground.tif")
+set_tests_properties(cli.run_writes_geotiff_with_the_dataset_crs PROPERTIES
+  FIXTURES_SETUP geo_key)
+add_test(NAME cli.geotiff_read_by_gdal_with_the_dataset_crs
+         COMMAND "${Python_EXECUTABLE}" "${CMAKE_CURRENT_SOURCE_DIR}/apps/geotiff_check.py"
+                 "${broken}_out" 2193)
+set_tests_properties(cli.geotiff_read_by_gdal_with_the_dataset_crs PROPERTIES
+  FIXTURES_REQUIRED geo_key)
+undergrowth_cli_test(run_rejects_a_bad_crs_flag 1
+  ARGS run "${tiny}" --out "${cli_dir}/geo_bad" --crs UTM32N
+  STDERR "--crs: expected a CRS as EPSG:<code>.*got 'UTM32N'" ABSENT "${cli_dir}/geo_bad")
+broken_copy(crs)
+file(APPEND "${broken}/dataset.yaml" "crs: UTM 32N\n")
+undergrowth_cli_test(run_rejects_a_bad_crs_key 1
+  ARGS run "${broken}" --out "${broken}_out"
+  STDERR "dataset\\.yaml.*crs.*expected a projected CRS as EPSG:<code>")

@@ -28,13 +28,7 @@ int main(int argc, char** argv) {
     using undergrowth::apps::Dataset;
     const Dataset ds = Dataset::open(argv[1]);
     const undergrowth::EstimatorParams params = undergrowth::cli::read_estimator_config(argv[2]);
-    const auto& v = ds.description().vehicle;
-    undergrowth::VehicleGeometry vehicle;
-    vehicle.wheels = v.wheels;
-    vehicle.wheel_width = v.wheel_width;
-    vehicle.contact_length = v.contact_length;
-    vehicle.contact_height = v.contact_height;
-    undergrowth::OnlineGroundEstimator<> estimator(vehicle, params);
+    undergrowth::OnlineGroundEstimator<> estimator(ds.description().vehicle, params);
     std::vector<undergrowth::io::PointCloudData> clouds;
     for (std::size_t k = 0; k < ds.num_frames(); ++k) clouds.push_back(ds.load_cloud(k));
     const auto start = std::chrono::steady_clock::now();
