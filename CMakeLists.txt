@@ -37,15 +37,29 @@ find_package(Threads REQUIRED)
 
 configure_file(cmake/version.hpp.in "${PROJECT_BINARY_DIR}/include/undergrowth/version.hpp" @ONLY)
 
-# ---- undergrowth::undergrowth: the header-only core (Eigen + the C++ thread library) ------
-add_library(undergrowth INTERFACE)
+# ---- undergrowth::undergrowth: the core (Eigen + the C++ thread library) ---------------------
+# Header-mostly: the templates live in include/undergrowth; the default types (HeightModel<double>,
+# its WheelContactModelBuilder, GroundGrid<>, OnlineGroundEstimator<> and its update() for the
+# shipped point sources) are compiled here once and declared extern in the headers (unless a user
+# defines UNDERGROWTH_HEADER_ONLY); other Model or Source types are instantiated from the headers.
+add_library(undergrowth
+  src/core/ground_grid.cpp
+  src/core/height_model.cpp
+  src/core/online_estimator.cpp
+  src/core/online_estimator_update.cpp)
 add_library(undergrowth::undergrowth ALIAS undergrowth)
-target_compile_features(undergrowth INTERFACE cxx_std_17)
-target_include_directories(undergrowth INTERFACE
+set_target_properties(undergrowth PROPERTIES
+  EXPORT_NAME undergrowth
+  VERSION ${PROJECT_VERSION}
+  SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR}
+  POSITION_INDEPENDENT_CODE ON)
+target_compile_features(undergrowth PUBLIC cxx_std_17)
+target_include_directories(undergrowth PUBLIC
   "$<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>"
   "$<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>"
   "$<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>")
-target_link_libraries(undergrowth INTERFACE Eigen3::Eigen Threads::Threads)
+target_link_libraries(undergrowth PUBLIC Eigen3::Eigen Threads::Threads)
+undergrowth_target_defaults(undergrowth)
 
 # ---- undergrowth::io: the few non-template parts (point files, height-model files, atomic output)
 add_library(undergrowth_io

@@ -281,3 +281,12 @@ class GroundGrid {
 };
 
 }  // namespace undergrowth
+
+// The default type is compiled into the undergrowth library (src/core): link
+// undergrowth::undergrowth, or define UNDERGROWTH_HEADER_ONLY to instantiate it from this header
+// instead.
+#ifndef UNDERGROWTH_HEADER_ONLY
+namespace undergrowth {
+extern template class GroundGrid<HeightModel<double>>;
+}  // namespace undergrowth
+#endif

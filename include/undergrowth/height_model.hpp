@@ -280,3 +280,12 @@ class HeightModel {
 };
 
 }  // namespace undergrowth
+
+// The default type is compiled into the undergrowth library (src/core): link
+// undergrowth::undergrowth, or define UNDERGROWTH_HEADER_ONLY to instantiate it from this header
+// instead.
+#ifndef UNDERGROWTH_HEADER_ONLY
+namespace undergrowth {
+extern template class HeightModel<double>;
+}  // namespace undergrowth
+#endif

@@ -22,6 +22,7 @@
 #include <stdexcept>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -241,12 +242,7 @@ class OnlineGroundEstimator {
   UpdateResult update(const Source& points_sensor,
                       const Pose3& T_world_sensor,
                       const Pose3& T_world_base,
-                      double time) {
-    traits::require_point_source<Source>();
-    detail::check_point_source(points_sensor, "points_sensor");
-    detail::check_rigid_pose(T_world_sensor, "T_world_sensor");
-    return update_world(transformed(points_sensor, T_world_sensor), T_world_base, time);
-  }
+                      double time);
 
   /// One frame of points already in the WORLD frame.
   /// @throws std::invalid_argument naming the argument (nothing changes then):
@@ -260,58 +256,7 @@ class OnlineGroundEstimator {
   ///   - time not finite, or earlier than the previous update's (equal is fine);
   ///   - a malformed point source (see update()).
   template <typename Source>
-  UpdateResult update_world(const Source& points_world, const Pose3& T_world_base, double time) {
-    traits::require_point_source<Source>();
-    using Clock = std::chrono::steady_clock;
-    const auto ms = [](Clock::time_point a, Clock::time_point b) {
-      return std::chrono::duration<double, std::milli>(b - a).count();
-    };
-    const Clock::time_point t0 = Clock::now();
-    detail::check_point_source(points_world, "points_world");
-    check_base_pose(T_world_base);
-    check_window_centre(T_world_base);
-    if (!std::isfinite(time)) {
-      throw std::invalid_argument("OnlineGroundEstimator::update: time is not finite");
-    }
-    if (frames_ > 0 && time < last_time_) {
-      throw std::invalid_argument("OnlineGroundEstimator::update: time went backwards (" +
-                                  std::to_string(time) + " s after " + std::to_string(last_time_) +
-                                  " s)");
-    }
-    UpdateResult result;
-    UpdateStats& stats = result.stats;
-    stats.points = traits::size(points_world);
-    for (std::size_t i = 0; i < stats.points; ++i) {
-      if (!traits::point(points_world, i).allFinite() ||
-          !std::isfinite(traits::weight(points_world, i))) {
-        ++stats.non_finite;
-      }
-    }
-    const Clock::time_point t1 = Clock::now();
-    if (params_.learn_model) {
-      builder_.track(points_world, T_world_base);
-      stats.contact_samples = builder_.update(T_world_base, time, model_);
-    }
-    const Clock::time_point t2 = Clock::now();
-    recenter(T_world_base);
-    const Clock::time_point t3 = Clock::now();
-    stats.used = grid_.add_frame(points_world);
-    stats.outside_window = stats.points - stats.used - stats.non_finite;
-    const Clock::time_point t4 = Clock::now();
-    grid_.initialise_new_cells(model_);
-    const Clock::time_point t5 = Clock::now();
-    grid_.resample(model_);
-    const Clock::time_point t6 = Clock::now();
-    result.model_construction_ms = ms(t1, t2);
-    result.histogram_ms = ms(t3, t4);
-    result.initialisation_ms = ms(t4, t5);
-    result.resampling_ms = ms(t5, t6);
-    result.total_ms = ms(t0, t6);
-    result.other_ms = ms(t0, t1) + ms(t2, t3);
-    ++frames_;
-    last_time_ = time;
-    return result;
-  }
+  UpdateResult update_world(const Source& points_world, const Pose3& T_world_base, double time);
 
   /// The largest angle [rad] between T_world_base's z axis and world up that update() accepts.
   static constexpr double kMaxBaseTilt = 60.0 * 3.14159265358979323846 / 180.0;
@@ -400,4 +345,107 @@ class OnlineGroundEstimator {
   double last_time_ = -std::numeric_limits<double>::infinity();  ///< Of the last update [s].
 };
 
+// Defined outside the class (so not inline): the explicit instantiation declarations at the end
+// of this header then keep them out of a user's translation unit.
+template <typename Model>
+template <typename Source>
+UpdateResult OnlineGroundEstimator<Model>::update(const Source& points_sensor,
+                                                  const Pose3& T_world_sensor,
+                                                  const Pose3& T_world_base,
+                                                  double time) {
+  traits::require_point_source<Source>();
+  detail::check_point_source(points_sensor, "points_sensor");
+  detail::check_rigid_pose(T_world_sensor, "T_world_sensor");
+  return update_world(transformed(points_sensor, T_world_sensor), T_world_base, time);
+}
+
+template <typename Model>
+template <typename Source>
+UpdateResult OnlineGroundEstimator<Model>::update_world(const Source& points_world,
+                                                        const Pose3& T_world_base,
+                                                        double time) {
+  traits::require_point_source<Source>();
+  using Clock = std::chrono::steady_clock;
+  const auto ms = [](Clock::time_point a, Clock::time_point b) {
+    return std::chrono::duration<double, std::milli>(b - a).count();
+  };
+  const Clock::time_point t0 = Clock::now();
+  detail::check_point_source(points_world, "points_world");
+  check_base_pose(T_world_base);
+  check_window_centre(T_world_base);
+  if (!std::isfinite(time)) {
+    throw std::invalid_argument("OnlineGroundEstimator::update: time is not finite");
+  }
+  if (frames_ > 0 && time < last_time_) {
+    throw std::invalid_argument("OnlineGroundEstimator::update: time went backwards (" +
+                                std::to_string(time) + " s after " + std::to_string(last_time_) +
+                                " s)");
+  }
+  UpdateResult result;
+  UpdateStats& stats = result.stats;
+  stats.points = traits::size(points_world);
+  for (std::size_t i = 0; i < stats.points; ++i) {
+    if (!traits::point(points_world, i).allFinite() ||
+        !std::isfinite(traits::weight(points_world, i))) {
+      ++stats.non_finite;
+    }
+  }
+  const Clock::time_point t1 = Clock::now();
+  if (params_.learn_model) {
+    builder_.track(points_world, T_world_base);
+    stats.contact_samples = builder_.update(T_world_base, time, model_);
+  }
+  const Clock::time_point t2 = Clock::now();
+  recenter(T_world_base);
+  const Clock::time_point t3 = Clock::now();
+  stats.used = grid_.add_frame(points_world);
+  stats.outside_window = stats.points - stats.used - stats.non_finite;
+  const Clock::time_point t4 = Clock::now();
+  grid_.initialise_new_cells(model_);
+  const Clock::time_point t5 = Clock::now();
+  grid_.resample(model_);
+  const Clock::time_point t6 = Clock::now();
+  result.model_construction_ms = ms(t1, t2);
+  result.histogram_ms = ms(t3, t4);
+  result.initialisation_ms = ms(t4, t5);
+  result.resampling_ms = ms(t5, t6);
+  result.total_ms = ms(t0, t6);
+  result.other_ms = ms(t0, t1) + ms(t2, t3);
+  ++frames_;
+  last_time_ = time;
+  return result;
+}
+
 }  // namespace undergrowth
+
+// The default estimator, update() for the shipped point sources (StridedPointView, std::vector of
+// Eigen 3-vectors, Eigen::Matrix3Xd) and update_world() for std::vector of Eigen 3-vectors are
+// compiled into the undergrowth library (src/core): link undergrowth::undergrowth, or define
+// UNDERGROWTH_HEADER_ONLY to instantiate them from this header instead. Any other Model or Source
+// is always instantiated from this header.
+#ifndef UNDERGROWTH_HEADER_ONLY
+#include "undergrowth/traits/eigen.hpp"
+namespace undergrowth {
+extern template class OnlineGroundEstimator<HeightModel<double>>;
+extern template UpdateResult OnlineGroundEstimator<>::update(const StridedPointView&,
+                                                             const Pose3&,
+                                                             const Pose3&,
+                                                             double);
+extern template UpdateResult OnlineGroundEstimator<>::update(const std::vector<Eigen::Vector3d>&,
+                                                             const Pose3&,
+                                                             const Pose3&,
+                                                             double);
+extern template UpdateResult OnlineGroundEstimator<>::update(const std::vector<Eigen::Vector3f>&,
+                                                             const Pose3&,
+                                                             const Pose3&,
+                                                             double);
+extern template UpdateResult OnlineGroundEstimator<>::update(const Eigen::Matrix3Xd&,
+                                                             const Pose3&,
+                                                             const Pose3&,
+                                                             double);
+extern template UpdateResult OnlineGroundEstimator<>::update_world(
+    const std::vector<Eigen::Vector3d>&, const Pose3&, double);
+extern template UpdateResult OnlineGroundEstimator<>::update_world(
+    const std::vector<Eigen::Vector3f>&, const Pose3&, double);
+}  // namespace undergrowth
+#endif

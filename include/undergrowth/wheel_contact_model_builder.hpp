@@ -475,3 +475,13 @@ class WheelContactModelBuilder {
 };
 
 }  // namespace undergrowth
+
+// The default type is compiled into the undergrowth library (src/core): link
+// undergrowth::undergrowth, or define UNDERGROWTH_HEADER_ONLY to instantiate it from this header
+// instead.
+#ifndef UNDERGROWTH_HEADER_ONLY
+#include "undergrowth/height_model.hpp"
+namespace undergrowth {
+extern template class WheelContactModelBuilder<HeightModel<double>>;
+}  // namespace undergrowth
+#endif
