@@ -79,6 +79,10 @@ set_target_properties(undergrowth_io PROPERTIES
 target_link_libraries(undergrowth_io PUBLIC undergrowth::undergrowth)
 undergrowth_target_defaults(undergrowth_io)
 
+# The synthetic scenes and reference sampler (tests, micro-benchmarks) and the bench's measurements.
+if(UNDERGROWTH_BUILD_APPS OR UNDERGROWTH_BUILD_TESTS OR UNDERGROWTH_BUILD_BENCHMARKS)
+  add_subdirectory(apps/bench_support)
+endif()
 if(UNDERGROWTH_BUILD_APPS)
   add_subdirectory(apps)
 endif()

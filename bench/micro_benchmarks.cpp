@@ -2,8 +2,8 @@
 // Micro-benchmarks of the sampler's kernels: the cross-entropy term of Eq. (3) (fast shift
 // tables against HeightModel::cross_entropy), histogram insertion (GroundGrid::add_frame), grid
 // scrolling (GroundGrid::center_on), one Metropolis-within-Gibbs sweep of the fast path and of
-// the straightforward reference (tests/support/reference_sampler.hpp), and the grid's memory per
-// cell (a counter) at several sizes.
+// the straightforward reference (apps/bench_support/reference_sampler.hpp), and the grid's memory
+// per cell (a counter) at several sizes.
 
 #include <cstddef>
 #include <cstdint>
@@ -13,8 +13,8 @@
 #include <Eigen/Core>
 #include <benchmark/benchmark.h>
 
-#include "support/reference_sampler.hpp"
-#include "support/synthetic_terrain.hpp"
+#include "bench_support/reference_sampler.hpp"
+#include "bench_support/synthetic_terrain.hpp"
 #include "undergrowth/detail/histogram_shift.hpp"
 #include "undergrowth/ground_grid.hpp"
 #include "undergrowth/height_model.hpp"
@@ -26,7 +26,7 @@ using undergrowth::GroundGrid;
 using undergrowth::GroundGridParams;
 using undergrowth::HeightModel;
 using undergrowth::Position2;
-using undergrowth::testing::SyntheticTerrain;
+using undergrowth::bench::SyntheticTerrain;
 using Points = std::vector<Eigen::Vector3d>;
 
 HeightModel<> bench_model() {
@@ -137,7 +137,7 @@ void BM_ReferenceSweep(benchmark::State& state) {
   const HeightModel<> model = bench_model();
   GroundGridParams p;
   GroundGrid<> shape(p);
-  undergrowth::testing::ReferenceSampler<HeightModel<>> ref(p, shape.geometry());
+  undergrowth::bench::ReferenceSampler<HeightModel<>> ref(p, shape.geometry());
   std::mt19937_64 rng(3);
   for (int i = 0; i < 10; ++i) ref.add(terrain.frame(shape.geometry(), 30000, rng));
   ref.initialise_midpoints();

@@ -18,6 +18,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <ctime>
 #include <limits>
 #include <stdexcept>
 #include <string>
@@ -136,7 +137,9 @@ inline Position2 window_centre(const Pose3& T_world_base, double ahead) {
 }
 
 /// Wall-clock time of one update's stages [ms] (paper Table 2). other_ms is the rest (pose checks,
-/// recentring); total_ms is the whole update.
+/// the non-finite count, recentring); total_ms is the whole update. histogram_ms is
+/// GroundGrid::add_frame: binning, counting sort, expiry of the oldest frame, the histogram
+/// update and the refresh of bounds and cell states (robust low bins included).
 struct UpdateTiming {
   double model_construction_ms = 0.0;  ///< Tracking points + learning from wheel contacts.
   double histogram_ms = 0.0;           ///< Adding the frame to the cell histograms.
@@ -144,6 +147,13 @@ struct UpdateTiming {
   double resampling_ms = 0.0;          ///< Metropolis-within-Gibbs sweeps.
   double other_ms = 0.0;
   double total_ms = 0.0;
+  /// Process CPU time (std::clock: all threads) of the same stages [ms]; with threads == 1 it is
+  /// the stage's work, less disturbed than wall time by other processes on the cores.
+  double model_construction_cpu_ms = 0.0;
+  double histogram_cpu_ms = 0.0;
+  double initialisation_cpu_ms = 0.0;
+  double resampling_cpu_ms = 0.0;
+  double total_cpu_ms = 0.0;
 };
 
 /// What one update did with its points. points == used + non_finite + outside_window.
@@ -370,6 +380,7 @@ UpdateResult OnlineGroundEstimator<Model>::update_world(const Source& points_wor
     return std::chrono::duration<double, std::milli>(b - a).count();
   };
   const Clock::time_point t0 = Clock::now();
+  const std::clock_t c0 = std::clock();
   detail::check_point_source(points_world, "points_world");
   check_base_pose(T_world_base);
   check_window_centre(T_world_base);
@@ -391,26 +402,40 @@ UpdateResult OnlineGroundEstimator<Model>::update_world(const Source& points_wor
     }
   }
   const Clock::time_point t1 = Clock::now();
+  const std::clock_t c1 = std::clock();
   if (params_.learn_model) {
     builder_.track(points_world, T_world_base);
     stats.contact_samples = builder_.update(T_world_base, time, model_);
   }
   const Clock::time_point t2 = Clock::now();
+  const std::clock_t c2 = std::clock();
   recenter(T_world_base);
   const Clock::time_point t3 = Clock::now();
+  const std::clock_t c3 = std::clock();
   stats.used = grid_.add_frame(points_world);
   stats.outside_window = stats.points - stats.used - stats.non_finite;
   const Clock::time_point t4 = Clock::now();
+  const std::clock_t c4 = std::clock();
   grid_.initialise_new_cells(model_);
   const Clock::time_point t5 = Clock::now();
+  const std::clock_t c5 = std::clock();
   grid_.resample(model_);
   const Clock::time_point t6 = Clock::now();
+  const std::clock_t c6 = std::clock();
   result.model_construction_ms = ms(t1, t2);
   result.histogram_ms = ms(t3, t4);
   result.initialisation_ms = ms(t4, t5);
   result.resampling_ms = ms(t5, t6);
   result.total_ms = ms(t0, t6);
   result.other_ms = ms(t0, t1) + ms(t2, t3);
+  const auto cpu_ms = [](std::clock_t a, std::clock_t b) {
+    return 1000.0 * static_cast<double>(b - a) / CLOCKS_PER_SEC;
+  };
+  result.model_construction_cpu_ms = cpu_ms(c1, c2);
+  result.histogram_cpu_ms = cpu_ms(c3, c4);
+  result.initialisation_cpu_ms = cpu_ms(c4, c5);
+  result.resampling_cpu_ms = cpu_ms(c5, c6);
+  result.total_cpu_ms = cpu_ms(c0, c6);
   ++frames_;
   last_time_ = time;
   return result;

@@ -14,3 +14,5 @@ undergrowth_add_test(ground_grid_test
   unit/cell_states_test.cpp
   unit/ground_sampler_test.cpp
   unit/detail_test.cpp)
+# The synthetic field and the reference sampler (tests/support forwards to them).
+target_link_libraries(ground_grid_test PRIVATE undergrowth_bench_scenes)
