@@ -26,3 +26,14 @@ file(WRITE "${CMAKE_CURRENT_BINARY_DIR}/readme_snippet_body.inc" "${snippet_body
 add_executable(consumer consumer.cpp)
 target_include_directories(consumer PRIVATE "${CMAKE_CURRENT_BINARY_DIR}")
 target_link_libraries(consumer PRIVATE undergrowth::undergrowth undergrowth::io)
+
+# The headers alone (UNDERGROWTH_HEADER_ONLY, no library linked): builds only if the headers
+# still instantiate the default types themselves (linking is the check).
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(Threads REQUIRED)
+add_executable(header_only header_only.cpp)
+target_compile_definitions(header_only PRIVATE UNDERGROWTH_HEADER_ONLY)
+target_compile_features(header_only PRIVATE cxx_std_17)
+target_include_directories(header_only PRIVATE
+  "$<TARGET_PROPERTY:undergrowth::undergrowth,INTERFACE_INCLUDE_DIRECTORIES>")
+target_link_libraries(header_only PRIVATE Eigen3::Eigen Threads::Threads)

@@ -1,7 +1,10 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // An outside project: its own point type, adapted through the traits, passed to the baselines;
 // the README's estimator snippet, compiled as written and run on a frame of flat ground; the
-// speed limiter on a flat map. Exits 0 only when every result is the expected one.
+// estimator fed an interleaved (PointCloud2-like) buffer through StridedPointView; the speed
+// limiter on a flat map. Exits 0 only when every result is the expected one. The estimator's
+// update() for std::vector<Eigen::Vector3d> and StridedPointView is declared extern in the
+// headers: this links only if the installed library carries those instantiations.
 
 #include <cmath>
 #include <cstdio>
@@ -9,6 +12,8 @@
 
 #include <undergrowth/baselines.hpp>
 #include <undergrowth/curvature_speed_limiter.hpp>
+#include <undergrowth/online_estimator.hpp>
+#include <undergrowth/traits/strided.hpp>
 #include <undergrowth/version.hpp>
 #include <undergrowth/wheel_paths.hpp>
 
@@ -77,6 +82,41 @@ bool estimator_ok() {
   return cells > 1000 && std::abs(mean) < 0.05;
 }
 
+/// Flat ground at z = 0.2 m from a sensor 1 m above the base: records of x, y, z, intensity
+/// (float32, 16 bytes), as a ROS PointCloud2 carries them.
+bool strided_ok() {
+  std::vector<float> records;
+  for (int i = 0; i < 80; ++i) {
+    for (int j = 0; j < 80; ++j) {
+      const float xyzi[4] = {1.0F + 0.05F * static_cast<float>(i),
+                             -2.0F + 0.05F * static_cast<float>(j), -0.8F, 7.0F};
+      records.insert(records.end(), xyzi, xyzi + 4);
+    }
+  }
+  const undergrowth::StridedPointView view =
+      undergrowth::make_strided_view(records.data(), records.size() / 4, 16, 0, 4, 8);
+  undergrowth::Pose3 T_world_sensor = undergrowth::Pose3::Identity();
+  T_world_sensor.translation() = Eigen::Vector3d(0.0, 0.0, 1.0);
+  undergrowth::OnlineGroundEstimator<> estimator(undergrowth::example_vehicle(), {});
+  undergrowth::UpdateResult r;
+  for (int k = 0; k < 3; ++k) {
+    r = estimator.update(view, T_world_sensor, undergrowth::Pose3::Identity(), 0.1 * k);
+  }
+  const undergrowth::Grid<float> ground = estimator.height();
+  int n = 0;
+  double sum = 0.0;
+  for (const float v : ground.data) {
+    if (std::isfinite(v)) {
+      ++n;
+      sum += v;
+    }
+  }
+  const double mean = n > 0 ? sum / n : std::nan("");
+  std::printf("strided: %zu of %zu points used, %d cells, mean height %.3f m\n", r.stats.used,
+              r.stats.points, n, mean);
+  return r.stats.used == records.size() / 4 && n > 1000 && std::abs(mean - 0.2) < 0.05;
+}
+
 bool limiter_ok() {
   undergrowth::GridGeometry g;
   g.origin = undergrowth::Position2(-5.0, -5.0);
@@ -96,7 +136,7 @@ bool limiter_ok() {
 }  // namespace
 
 int main() {
-  const bool ok = baselines_ok() && estimator_ok() && limiter_ok();
+  const bool ok = baselines_ok() && estimator_ok() && strided_ok() && limiter_ok();
   std::printf("undergrowth %s consumer: %s\n", UNDERGROWTH_VERSION_STRING, ok ? "ok" : "WRONG");
   return ok ? 0 : 1;
 }
