@@ -244,3 +244,69 @@ TEST_CASE("CellHistograms equal a linear-search oracle bit for bit", "[ground_gr
     }
   }
 }
+
+TEST_CASE("Summaries and low bins are current right after add_frame", "[ground_grid]") {
+  // add_frame() computes each changed cell's summaries while it updates the cell (not in a
+  // second pass in update_dirty()): weight, bin range and the robust low bin must equal those
+  // of the entries before update_dirty() runs, which then lists the changed slots.
+  using undergrowth::CellHistograms;
+  using undergrowth::RollingWindow;
+  for (const int threads : {1, 2}) {
+    GroundGridParams p = small_params(10, 7);
+    p.threads = threads;
+    p.horizon_frames = 3;
+    p.bound_quantile = 0.1;
+    RollingWindow window(p.resolution, p.cols, p.rows, Position2::Zero());
+    window.move_to({0, 0});
+    CellHistograms hist(p, window.size());
+    undergrowth::detail::Workers workers(threads);
+    std::mt19937_64 rng(static_cast<std::uint64_t>(41 + threads));
+    std::vector<std::vector<undergrowth::detail::HistogramEntry>> before(window.size());
+    for (int f = 0; f < 12; ++f) {
+      INFO("threads " << threads << " frame " << f);
+      Points pts;
+      const int n = f % 4 == 3 ? 0 : 400;  // an empty frame: only expiry changes cells
+      for (int i = 0; i < n; ++i) {
+        const double x = uniform(rng, 0.0, 0.7);  // the cells of columns 0-6
+        const double y = uniform(rng, 0.0, 0.7);
+        const double z = uniform(rng, 0.0, 0.3) - (uniform(rng, 0.0, 1.0) < 0.05 ? 2.0 : 0.0);
+        pts.emplace_back(x, y, z);
+      }
+      REQUIRE(hist.add_frame(pts, window, workers) == static_cast<std::size_t>(n));
+      std::vector<std::uint32_t> changed_want;
+      for (std::size_t s = 0; s < window.size(); ++s) {
+        const auto& e = hist.entries(s);
+        const bool changed =
+            e.size() != before[s].size() ||
+            !std::equal(e.begin(), e.end(), before[s].begin(), [](const auto& a, const auto& b) {
+              return a.bin == b.bin && a.count == b.count;
+            });
+        if (changed) changed_want.push_back(static_cast<std::uint32_t>(s));
+        before[s] = e;
+        double sum = 0.0;
+        std::vector<undergrowth::detail::BinCount> bins;
+        for (const auto& entry : e) {
+          sum += entry.weight;
+          bins.push_back({entry.bin, entry.count});
+        }
+        const undergrowth::CellData d = hist.data(s);  // before update_dirty()
+        REQUIRE(same_double(d.weight, sum));
+        REQUIRE(hist.low_bins()[s] == undergrowth::detail::cell_low_bin(bins.data(),
+                                                                        bins.data() + bins.size(),
+                                                                        p.bound_quantile));
+        if (!e.empty()) {
+          REQUIRE(d.min_bin == std::min_element(bins.begin(), bins.end(), [](auto a, auto b) {
+                                 return a.bin < b.bin;
+                               })->bin);
+        }
+      }
+      undergrowth::GlobalRect box;
+      std::vector<std::uint32_t> listed = hist.update_dirty(window, workers, box);
+      std::sort(listed.begin(), listed.end());
+      // Every slot whose entries changed is listed (a listed slot may have had points added
+      // and expired that cancel out).
+      CHECK(std::includes(listed.begin(), listed.end(), changed_want.begin(), changed_want.end()));
+      CHECK(listed.size() <= 49U);  // only the 7 x 7 cells that get points
+    }
+  }
+}

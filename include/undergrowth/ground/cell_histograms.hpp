@@ -9,9 +9,10 @@
 /// add_frame() bins a frame of world points into window cells (RollingWindow's slot convention),
 /// sorts them by slot (a stable counting sort, each participant owning a contiguous slot range,
 /// so every cell sees the same operations in the same order for any thread count), removes the
-/// points of the frame that leaves the horizon and adds the new ones. Cells whose histogram
-/// changed are listed until update_dirty() recomputes their summaries (total weight n, c(n),
-/// lowest and highest bin, and with robust bounds the low bin of detail::cell_low_bin()).
+/// points of the frame that leaves the horizon and adds the new ones. A cell whose histogram
+/// changed gets its summaries (total weight n, c(n), lowest and highest bin, and with robust
+/// bounds the low bin of detail::cell_low_bin()) recomputed right after its update, while its
+/// blocks are in cache, and is listed until update_dirty() hands the list out.
 ///
 /// Entries of a cell are kept in insertion order (a removed entry takes the last one's place):
 /// the data term sums them in that order, so maps do not depend on how the storage is laid out.
@@ -66,7 +67,8 @@ class CellHistograms {
   [[nodiscard]] std::size_t size() const noexcept { return hist_.size(); }
 
   /// Empties slot s (a cell entered the window); points of it still in the frame ring are
-  /// ignored when they expire. A pending update_dirty() of s still runs (and finds it empty).
+  /// ignored when they expire. Its summaries are those of an empty cell; if listed as changed it
+  /// stays listed.
   void reset(std::size_t s) {
     hist_[s].clear();  // keeps its capacity: no reallocation when the slot fills again
     weight_[s] = 0.0;
@@ -92,16 +94,16 @@ class CellHistograms {
                         const RollingWindow& window,
                         detail::Workers& workers);
 
-  /// Recomputes n, c(n) and the bin range of every cell changed since the last call. Returns
-  /// the changed slots (valid until the next add_frame() / update_dirty()); `changed_box` gets
-  /// their global bounding rectangle (empty when none).
+  /// The slots changed since the last call (add_frame() has already brought their n, c(n), bin
+  /// range and low bin up to date), valid until the next add_frame() / update_dirty();
+  /// `changed_box` gets their global bounding rectangle (empty when none).
   const std::vector<std::uint32_t>& update_dirty(const RollingWindow& window,
                                                  detail::Workers& workers,
                                                  GlobalRect& changed_box);
 
   // ---- per slot ----------------------------------------------------------------------------
   [[nodiscard]] bool empty(std::size_t s) const noexcept { return hist_[s].empty(); }
-  /// The cell's data for the conditional (summaries as of the last update_dirty()).
+  /// The cell's data for the conditional (summaries as of the last add_frame() or reset()).
   [[nodiscard]] CellData data(std::size_t s) const noexcept {
     const std::vector<detail::HistogramEntry>& e = hist_[s];
     return {e.data(), e.size(), weight_[s], factor_[s], min_bin_[s], max_bin_[s]};
@@ -109,7 +111,7 @@ class CellHistograms {
   [[nodiscard]] const std::vector<detail::HistogramEntry>& entries(std::size_t s) const noexcept {
     return hist_[s];
   }
-  /// Sum of the point weights of slot s (as of the last update_dirty()).
+  /// Sum of the point weights of slot s (as of the last add_frame() or reset()).
   [[nodiscard]] double weight(std::size_t s) const noexcept { return weight_[s]; }
   /// Lowest / highest non-empty bin of each slot; INT32_MAX / INT32_MIN for an empty one.
   [[nodiscard]] const std::vector<std::int32_t>& min_bins() const noexcept { return min_bin_; }
@@ -164,7 +166,7 @@ class CellHistograms {
                : nullptr;
   }
 
-  /// update_dirty() for one slot; `bins` is the participant's scratch.
+  /// Recomputes the summaries of slot s (n, c(n), bin range, low bin); `bins` is scratch.
   void update_summaries(std::uint32_t s, std::vector<detail::BinCount>& bins);
   /// detail::cell_low_bin() of slot s's entries: one pass over them, then a walk up the bin
   /// index from its base, which is a few bins below the cell's lowest (only entries outside the
@@ -199,10 +201,10 @@ class CellHistograms {
   std::vector<std::int32_t> min_bin_, max_bin_;
   std::vector<std::uint32_t> generation_;  ///< Bumped on reset (invalidates frame records).
   std::vector<std::uint8_t> dirty_flag_;   ///< Listed in dirty_ (or a participant's list).
-  // Running summaries kept by update_cell(), published by update_dirty(). While every weight a
+  // Running summaries kept by update_cell(), published by update_summaries(). While every weight a
   // cell received is an integer <= 2^24 (kExact unset below), every entry weight and every sum
-  // of them is an exact integer, so the running total equals the sum in any order: update_dirty()
-  // then takes it in O(1) instead of summing the entries (same bits).
+  // of them is an exact integer, so the running total equals the sum in any order:
+  // update_summaries() then takes it in O(1) instead of summing the entries (same bits).
   std::vector<double> total_;
   std::vector<std::int32_t> run_min_, run_max_;
   std::vector<std::uint8_t> exactness_;             ///< kInexact | kRescanRange bits.
@@ -311,7 +313,10 @@ inline void CellHistograms::update_cell(std::size_t s,
       set_index(bins[k], entries.size() - 1);
     }
   }
-  if (changed) mark_dirty(s, sc.dirty);
+  if (changed) {
+    mark_dirty(s, sc.dirty);
+    update_summaries(static_cast<std::uint32_t>(s), sc.bins);  // its blocks are in cache now
+  }
 }
 
 template <typename Source>
@@ -478,7 +483,6 @@ inline void CellHistograms::update_summaries(std::uint32_t s, std::vector<detail
     bins.clear();
     low_bin_[s] = low_bin_of(s, bins);
   }
-  dirty_flag_[s] = 0U;
 }
 
 inline std::int32_t CellHistograms::low_bin_of(std::size_t s,
@@ -527,11 +531,8 @@ inline std::int32_t CellHistograms::low_bin_of(std::size_t s,
 inline const std::vector<std::uint32_t>& CellHistograms::update_dirty(const RollingWindow& window,
                                                                       detail::Workers& workers,
                                                                       GlobalRect& changed_box) {
-  workers.for_ranges(dirty_.size(), [&](std::size_t begin, std::size_t end, int t) {
-    for (std::size_t k = begin; k < end; ++k) {
-      update_summaries(dirty_[k], scratch_[static_cast<std::size_t>(t)].bins);
-    }
-  });
+  (void)workers;  // add_frame() computed the summaries, cell by cell
+  for (const std::uint32_t s : dirty_) dirty_flag_[s] = 0U;
   changed_box = GlobalRect{};
   if (!dirty_.empty()) {
     changed_box = {
