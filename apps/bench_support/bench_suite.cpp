@@ -255,10 +255,12 @@ BenchReport run_bench(const BenchOptions& opt,
     row.cells = scene.cells;
     row.points = points;
     row.horizon = p.horizon_frames;
-    const int n = opt.quick ? 3 : (points >= 300000 ? 6 : 15);
+    // Steady state: medians over the updates after the horizon has filled, where every frame
+    // also expires the oldest one (2 of them with --quick).
+    const auto from = static_cast<std::size_t>(p.horizon_frames);
+    const int n = p.horizon_frames + (opt.quick ? 2 : (points >= 300000 ? 4 : 10));
     thread_pair(
-        runner, scene, p, n, [](const RunResult&) { return std::size_t{1}; }, row, report,
-        report.points);
+        runner, scene, p, n, [from](const RunResult&) { return from; }, row, report, report.points);
   }
   done(BenchSection::kPoints);
 

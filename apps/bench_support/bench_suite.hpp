@@ -78,7 +78,9 @@ struct BenchReport {
   std::vector<SweepRow> sweeps;
   std::vector<ScalingRow> cells;      ///< Static window, every cell observed, horizon 10.
   std::vector<ScalingRow> large_map;  ///< 1000^2 cells driving, horizon 10 and 0 (keep all).
-  std::vector<ScalingRow> points;     ///< 100^2 cells, 10k-1M points per frame, horizon 10.
+  /// 100^2 cells, 10k-1M points per frame, horizon 10; medians over the updates after the
+  /// horizon filled (each adds a frame and expires one).
+  std::vector<ScalingRow> points;
   std::vector<AnytimeRow> anytime;
   double seconds = 0.0;
   std::size_t mismatches = 0;  ///< Maps that differ between 1 and 2 threads (must be 0).
