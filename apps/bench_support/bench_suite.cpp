@@ -235,7 +235,7 @@ BenchReport run_bench(const BenchOptions& opt,
     // distance, so the last quarter of the updates is reported (the largest area).
     thread_pair(
         runner, scene, p, warmup + n,
-        [horizon, warmup](const RunResult& rr) {
+        [&](const RunResult& rr) {
           return horizon == 0 ? rr.total.size() - rr.total.size() / 4
                               : static_cast<std::size_t>(warmup);
         },
