@@ -570,3 +570,15 @@ inline std::size_t CellHistograms::memory_bytes() const noexcept {
 }
 
 }  // namespace undergrowth
+
+// add_frame() for std::vector<Eigen::Vector3d> (the grid's and the tests' common cloud) is
+// compiled into the undergrowth library (src/core): link undergrowth::undergrowth, or define
+// UNDERGROWTH_HEADER_ONLY to instantiate it from this header instead.
+#ifndef UNDERGROWTH_HEADER_ONLY
+#include "undergrowth/traits/eigen.hpp"
+namespace undergrowth {
+extern template std::size_t CellHistograms::add_frame(const std::vector<Eigen::Vector3d>&,
+                                                      const RollingWindow&,
+                                                      detail::Workers&);
+}  // namespace undergrowth
+#endif
