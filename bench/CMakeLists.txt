@@ -6,9 +6,5 @@ if(NOT benchmark_FOUND)
   return()
 endif()
 add_executable(undergrowth_micro_bench micro_benchmarks.cpp)
-if(NOT TARGET undergrowth_test_support)  # the tests may be off
-  add_subdirectory("${PROJECT_SOURCE_DIR}/tests/support" "${PROJECT_BINARY_DIR}/tests/support")
-endif()
-target_link_libraries(undergrowth_micro_bench PRIVATE undergrowth::undergrowth undergrowth_test_support
-                      benchmark::benchmark)
+target_link_libraries(undergrowth_micro_bench PRIVATE undergrowth_bench_scenes benchmark::benchmark)
 undergrowth_target_defaults(undergrowth_micro_bench)

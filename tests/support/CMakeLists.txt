@@ -4,4 +4,7 @@
 # world-survey writers. Helpers that write datasets also need undergrowth_dataset (apps/).
 add_library(undergrowth_test_support INTERFACE)
 target_include_directories(undergrowth_test_support INTERFACE "${PROJECT_SOURCE_DIR}/tests")
-target_link_libraries(undergrowth_test_support INTERFACE undergrowth::undergrowth)
+# The synthetic terrain and the reference sampler live in apps/bench_support (one copy, shared
+# with `undergrowth bench`); tests/support forwards to them.
+target_link_libraries(undergrowth_test_support INTERFACE undergrowth::undergrowth
+                      undergrowth_bench_scenes)
