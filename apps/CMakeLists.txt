@@ -33,5 +33,11 @@ if(UNDERGROWTH_BUILD_PYTHON)
                         "pybind11-dev python3-dev python3-numpy), or set it OFF")
   endif()
   add_subdirectory(python)  # undergrowth_python: `import undergrowth`
+  # For the python3-undergrowth package's Depends (cmake/UndergrowthPackaging.cmake).
+  math(EXPR next_minor "${Python_VERSION_MINOR} + 1")
+  set(UNDERGROWTH_PYTHON_VERSION "${Python_VERSION_MAJOR}.${Python_VERSION_MINOR}" CACHE INTERNAL
+      "Python version the module is built for")
+  set(UNDERGROWTH_PYTHON_NEXT_VERSION "${Python_VERSION_MAJOR}.${next_minor}" CACHE INTERNAL
+      "The next Python minor version (the module does not load there)")
 endif()
 message(STATUS "Undergrowth: Python module ${UNDERGROWTH_BUILD_PYTHON}")

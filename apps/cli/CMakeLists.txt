@@ -43,5 +43,5 @@ target_link_libraries(undergrowth_cli PRIVATE
   fmt::fmt CLI11::CLI11 yaml-cpp opencv_core opencv_imgproc opencv_imgcodecs)
 undergrowth_target_defaults(undergrowth_cli)
 if(UNDERGROWTH_INSTALL)
-  install(TARGETS undergrowth_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  install(TARGETS undergrowth_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT cli)
 endif()
