@@ -12,9 +12,9 @@
 
 #include <undergrowth/baselines.hpp>
 #include <undergrowth/curvature_speed_limiter.hpp>
-#include <undergrowth/vehicle.hpp>
 #include <undergrowth/online_estimator.hpp>
 #include <undergrowth/traits/strided.hpp>
+#include <undergrowth/vehicle.hpp>
 #include <undergrowth/version.hpp>
 #include <undergrowth/wheel_paths.hpp>
 

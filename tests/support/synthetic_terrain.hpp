@@ -8,7 +8,7 @@
 #include "bench_support/synthetic_terrain.hpp"
 
 namespace undergrowth::testing {
+using bench::flat_ground;
 using bench::SyntheticTerrain;
 using bench::SyntheticTerrainParams;
-using bench::flat_ground;
 }  // namespace undergrowth::testing
