@@ -39,6 +39,12 @@ if(UNDERGROWTH_BUILD_APPS)
   if(UNDERGROWTH_BUILD_PYTHON)
     include(cmake/python.cmake)
   endif()
+  if(UNDERGROWTH_BUILD_ROS)
+    include(cmake/ros.cmake)
+    if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/cmake/ros_node.cmake")
+      include(cmake/ros_node.cmake)
+    endif()
+  endif()
 endif()
 
 # Every public header must compile on its own, and twice in one binary (a header function

@@ -42,6 +42,10 @@ target_link_libraries(undergrowth_cli PRIVATE
   undergrowth_adapters undergrowth_render
   fmt::fmt CLI11::CLI11 yaml-cpp opencv_core opencv_imgproc opencv_imgcodecs)
 undergrowth_target_defaults(undergrowth_cli)
+if(UNDERGROWTH_BUILD_ROS)  # run on a bag, simulate --bag
+  target_link_libraries(undergrowth_cli PRIVATE undergrowth_ros)
+  target_compile_definitions(undergrowth_cli PRIVATE UNDERGROWTH_HAVE_ROS)
+endif()
 if(UNDERGROWTH_INSTALL)
   install(TARGETS undergrowth_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT cli)
 endif()

@@ -20,6 +20,9 @@
 #include "pipeline.hpp"
 #include "progress.hpp"
 #include "seed_flag.hpp"
+#ifdef UNDERGROWTH_HAVE_ROS
+#include "ros/bag_dataset.hpp"
+#endif
 
 namespace undergrowth::cli {
 namespace {
@@ -38,18 +41,73 @@ struct RunOptions {
   bool visual_odometry = false;
   bool quiet = false;
   std::string crs;
+  // ROS 1 bag input (docs/ros.md).
+  std::string cloud_topic;
+  std::string world_frame = "odom";
+  std::string base_frame = "base_link";
+  std::string odom_topic;
+  std::string vehicle;
 };
 
-void run(const RunOptions& o) {
+// The bag-only flags given with a dataset folder are mistakes: say so.
+void check_no_bag_flags(const RunOptions& o, const CLI::App& cmd) {
+  for (const char* flag :
+       {"--cloud-topic", "--world-frame", "--base-frame", "--odom-topic", "--vehicle"}) {
+    if (cmd.count(flag) > 0) {
+      throw std::runtime_error(std::string(flag) +
+                               ": only for ROS bag input (a .bag file), not "
+                               "for the dataset folder " +
+                               o.dataset);
+    }
+  }
+}
+
+void run(const RunOptions& o, const CLI::App& cmd) {
   const std::optional<int> crs =
       o.crs.empty() ? std::nullopt : std::optional<int>(apps::parse_epsg(o.crs, "--crs"));
   const RunConfig config = o.config.empty() ? RunConfig{} : read_run_config(o.config);
   EstimatorParams params = config.estimator;
   apply_overrides(params, o.seed, o.threads, o.budget_ms, o.sweeps);
   if (o.warm_start_weight) params.warm_start_weight = *o.warm_start_weight;
-  apps::DatasetOpenOptions open_options;
-  open_options.require_poses = !o.visual_odometry;
-  const apps::Dataset dataset = apps::Dataset::open(o.dataset, open_options);
+  // A dataset folder, or a ROS bag whose clouds the pipeline reads through `bag`.
+  std::optional<apps::Dataset> folder;
+#ifdef UNDERGROWTH_HAVE_ROS
+  std::optional<ros1::BagDataset> bag;
+#endif
+  if (std::filesystem::is_directory(o.dataset)) {
+    check_no_bag_flags(o, cmd);
+    apps::DatasetOpenOptions open_options;
+    open_options.require_poses = !o.visual_odometry;
+    folder = apps::Dataset::open(o.dataset, open_options);
+  } else {
+#ifdef UNDERGROWTH_HAVE_ROS
+    if (!ros1::is_bag_file(o.dataset)) {
+      throw std::runtime_error(o.dataset + ": not a dataset folder, nor a ROS bag (.bag)");
+    }
+    if (o.cloud_topic.empty()) {
+      throw std::runtime_error(o.dataset +
+                               ": a ROS bag needs --cloud-topic (its PointCloud2 "
+                               "topic)");
+    }
+    if (o.visual_odometry) throw std::runtime_error("--vo: not for ROS bags (point clouds)");
+    ros1::BagInputOptions bag_options;
+    bag_options.cloud_topic = o.cloud_topic;
+    bag_options.world_frame = o.world_frame;
+    bag_options.base_frame = o.base_frame;
+    bag_options.odom_topic = o.odom_topic;
+    if (!o.vehicle.empty()) bag_options.vehicle_file = o.vehicle;
+    bag = ros1::BagDataset::open(o.dataset, bag_options);
+#else
+    throw std::runtime_error(o.dataset +
+                             ": not a dataset folder (this build of undergrowth reads no ROS "
+                             "bags: it was built without ROS 1, see docs/ros.md)");
+#endif
+  }
+#ifdef UNDERGROWTH_HAVE_ROS
+  const apps::Dataset& dataset = folder ? *folder : bag->dataset();
+#else
+  const apps::Dataset& dataset = *folder;
+#endif
   // Before any work: --out must be usable, and it must not keep a previous run's files.
   const std::vector<std::string> removed = prepare_output_folder(o.out);
 
@@ -60,6 +118,13 @@ void run(const RunOptions& o) {
   options.visual_odometry = o.visual_odometry;
   options.crs_epsg = crs;
   if (!o.warm_start.empty()) options.warm_start = o.warm_start;
+#ifdef UNDERGROWTH_HAVE_ROS
+  if (bag) {
+    options.read_cloud = [&bag](const apps::Dataset&, std::size_t k) {
+      return bag->load_cloud(k);
+    };
+  }
+#endif
   ProgressReporter progress("run", o.quiet);
   options.progress = [&progress](std::size_t done, std::size_t total) {
     progress.update(done, total);
@@ -97,10 +162,13 @@ void run(const RunOptions& o) {
 void add_run_command(CLI::App& app) {
   auto o = std::make_shared<RunOptions>();
   CLI::App* cmd = app.add_subcommand(
-      "run", "Run the online ground estimator and the baselines over a dataset folder");
-  cmd->add_option("dataset", o->dataset, "Dataset folder (format undergrowth-dataset/1)")
+      "run",
+      "Run the online ground estimator and the baselines over a dataset folder or a ROS bag");
+  cmd->add_option("dataset", o->dataset,
+                  "Dataset folder (format undergrowth-dataset/1), or a ROS 1 bag file (.bag, with "
+                  "--cloud-topic; docs/ros.md)")
       ->required()
-      ->check(CLI::ExistingDirectory);
+      ->check(CLI::ExistingPath);
   cmd->add_option("--out,-o", o->out,
                   "Output folder (created if absent; a previous run's outputs in it are removed "
                   "first)")
@@ -134,8 +202,19 @@ void add_run_command(CLI::App& app) {
   cmd->add_option("--crs", o->crs,
                   "Projected CRS of the world frame, EPSG:<code> (overrides dataset.yaml's crs): "
                   "written into the GeoTIFF rasters");
+  cmd->add_option("--cloud-topic", o->cloud_topic,
+                  "ROS bag: the sensor_msgs/PointCloud2 topic whose clouds are the frames");
+  cmd->add_option("--world-frame", o->world_frame, "ROS bag: the map's tf frame (default odom)");
+  cmd->add_option("--base-frame", o->base_frame,
+                  "ROS bag: the vehicle's base tf frame (default base_link)");
+  cmd->add_option("--odom-topic", o->odom_topic,
+                  "ROS bag: take world <- base from this nav_msgs/Odometry topic as well as /tf");
+  cmd->add_option("--vehicle", o->vehicle,
+                  "ROS bag: YAML file with a vehicle: block as in dataset.yaml (default: the "
+                  "bag's /undergrowth/vehicle message)")
+      ->check(CLI::ExistingFile);
   cmd->add_flag("--quiet,-q", o->quiet, "No progress and no summary");
-  cmd->callback([o]() { run(*o); });
+  cmd->callback([o, cmd]() { run(*o, *cmd); });
 }
 
 }  // namespace undergrowth::cli

@@ -15,6 +15,11 @@
 #include "progress.hpp"
 #include "seed_flag.hpp"
 #include "sim/field_simulator.hpp"
+#ifdef UNDERGROWTH_HAVE_ROS
+#include "dataset/atomic_file.hpp"
+#include "dataset/dataset.hpp"
+#include "ros/bag_writer.hpp"
+#endif
 
 namespace undergrowth::cli {
 namespace {
@@ -35,6 +40,16 @@ struct SimulateOptions {
   int image_downscale = 1;
   int supersample = 2;
   bool quiet = false;
+  bool bag = false;
+};
+
+// Removes a folder when it goes out of scope (the dataset a bag is converted from).
+struct RemoveOnExit {
+  std::filesystem::path dir;
+  ~RemoveOnExit() {
+    std::error_code ec;
+    if (!dir.empty()) std::filesystem::remove_all(dir, ec);
+  }
 };
 
 void simulate(const SimulateOptions& o) {
@@ -70,12 +85,28 @@ void simulate(const SimulateOptions& o) {
   options.progress = [&progress](std::size_t done, std::size_t total) {
     progress.update(done, total);
   };
+  // --bag: simulate a dataset folder beside OUT, write it as the bag, remove the folder.
+  RemoveOnExit scratch;
+  std::filesystem::path folder = o.out;
+  if (o.bag) {
+#ifdef UNDERGROWTH_HAVE_ROS
+    if (o.images) throw std::runtime_error("--bag: writes point clouds; not with --images");
+    scratch.dir = folder = apps::temporary_path_for(o.out);
+#else
+    throw std::runtime_error(
+        "--bag: this build of undergrowth writes no ROS bags (built without "
+        "ROS 1, see docs/ros.md)");
+#endif
+  }
   sim::SimulationSummary summary;
   try {
-    summary = sim::simulate_dataset(o.out, params, o.seed, options);
+    summary = sim::simulate_dataset(folder, params, o.seed, options);
   } catch (const std::invalid_argument& e) {
     throw std::runtime_error(e.what());
   }
+#ifdef UNDERGROWTH_HAVE_ROS
+  if (o.bag) ros1::write_bag(apps::Dataset::open(folder), o.out);
+#endif
   progress.finish();
   if (o.quiet) return;
   if (o.images) {
@@ -107,7 +138,8 @@ void add_simulate_command(CLI::App& app) {
       "simulate",
       "Simulate a field (terrain, vegetation, Gator-like vehicle, stereo rig) and write a "
       "dataset folder with exact ground truth");
-  cmd->add_option("out", o->out, "Output folder (absent or empty)")->required();
+  cmd->add_option("out", o->out, "Output folder (absent or empty); with --bag, the bag file")
+      ->required();
   cmd->add_option("--scenario", o->scenario, "stubble (default), bare, grass or tussock");
   cmd->add_option("--seed", o->seed, "Random seed: the same seed writes identical files")
       ->transform(seed_flag());
@@ -137,6 +169,9 @@ void add_simulate_command(CLI::App& app) {
       ->needs(images);
   cmd->add_option("--threads", o->threads, "Worker threads (output does not depend on it)")
       ->check(CLI::Range(1, 64));
+  cmd->add_flag("--bag", o->bag,
+                "Write a ROS 1 bag (OUT.bag: /points, /tf, /tf_static, /undergrowth/vehicle; no "
+                "ground truth) instead of a dataset folder (docs/ros.md)");
   cmd->add_flag("--quiet,-q", o->quiet, "No progress or summary output");
   cmd->callback([o] { simulate(*o); });
 }

@@ -407,14 +407,62 @@ void write_dataset_yaml(const fs::path& file, const DatasetDescription& d) {
   write_text_atomically(file, y);
 }
 
+// ---- vehicle blocks ------------------------------------------------------------------------
+
+namespace {
+
+VehicleGeometry vehicle_of(const YamlDocument& doc) {
+  VehicleGeometry vehicle;
+  read_vehicle(doc, doc.require(doc.root(), "vehicle", ""), vehicle);
+  DatasetDescription check;
+  check.vehicle = vehicle;
+  try {
+    validate(check);
+  } catch (const std::invalid_argument& e) {
+    throw std::runtime_error(doc.file().string() + ": " + e.what());
+  }
+  return vehicle;
+}
+
+}  // namespace
+
+VehicleGeometry parse_vehicle_yaml(const std::string& text, const std::string& name) {
+  return vehicle_of(YamlDocument::from_text(text, name));
+}
+
+VehicleGeometry read_vehicle_yaml(const fs::path& file) {
+  return vehicle_of(YamlDocument(file));
+}
+
+std::string vehicle_yaml(const VehicleGeometry& vehicle) {
+  std::string y;
+  write_vehicle(vehicle, y);
+  return y;
+}
+
 // ---- poses.txt (TUM) -----------------------------------------------------------------------
 
+TimedPose TumRecord::pose() const {
+  TimedPose pose;
+  pose.timestamp = timestamp;
+  pose.T_world_base = Eigen::Isometry3d::Identity();
+  pose.T_world_base.linear() = rotation.normalized().toRotationMatrix();
+  pose.T_world_base.translation() = translation;
+  return pose;
+}
+
 std::vector<TimedPose> read_tum_poses(const fs::path& file) {
+  std::vector<TimedPose> poses;
+  for (const TumRecord& record : read_tum_records(file)) poses.push_back(record.pose());
+  return poses;
+}
+
+std::vector<TumRecord> read_tum_records(const fs::path& file) {
   std::error_code ec;
   if (!fs::is_regular_file(file, ec)) fail_at(file, "cannot open: no such file");
   std::ifstream in(file, std::ios::binary);
   if (!in) fail_at(file, "cannot open for reading");
-  std::vector<TimedPose> poses;
+  std::vector<TumRecord> poses;
   std::string line;
   std::size_t number = 0;
   while (std::getline(in, line)) {
@@ -441,12 +489,11 @@ std::vector<TimedPose> read_tum_poses(const fs::path& file) {
       throw std::runtime_error(at + "quaternion (qx qy qz qw) has near-zero norm " +
                                shortest(norm));
     }
-    TimedPose pose;
-    pose.timestamp = v[0];
-    pose.T_world_base = Eigen::Isometry3d::Identity();
-    pose.T_world_base.linear() = q.normalized().toRotationMatrix();
-    pose.T_world_base.translation() = Eigen::Vector3d(v[1], v[2], v[3]);
-    poses.push_back(pose);
+    TumRecord record;
+    record.timestamp = v[0];
+    record.translation = Eigen::Vector3d(v[1], v[2], v[3]);
+    record.rotation = q;
+    poses.push_back(record);
   }
   if (in.bad()) fail_at(file, "read error");
   return poses;
@@ -590,6 +637,10 @@ void Dataset::check_frame(std::size_t k, bool stereo) const {
 
 fs::path Dataset::cloud_path(std::size_t k) const {
   check_frame(k, false);
+  if (in_memory_) {
+    throw std::logic_error(root_.string() + ": frame " + std::to_string(k) +
+                           " is not a file (the dataset's maker reads its clouds)");
+  }
   return root_ / "clouds" / frames_[k];
 }
 
@@ -605,6 +656,31 @@ fs::path Dataset::right_path(std::size_t k) const {
 
 io::PointCloudData Dataset::load_cloud(std::size_t k) const {
   return io::read_points(cloud_path(k));
+}
+
+Dataset Dataset::from_frames(const fs::path& source,
+                             const DatasetDescription& description,
+                             std::vector<std::string> frame_names,
+                             std::vector<TimedPose> poses) {
+  validate(description);
+  if (description.sensor.type != "points" || description.sensor.frame != kSensorFrame ||
+      description.ground_truth) {
+    throw std::invalid_argument(source.string() +
+                                ": a dataset of frames takes points in the sensor frame, without "
+                                "ground truth");
+  }
+  if (frame_names.empty() || frame_names.size() != poses.size()) {
+    throw std::invalid_argument(source.string() + ": " + std::to_string(frame_names.size()) +
+                                " frame names for " + std::to_string(poses.size()) +
+                                " poses (at least one frame, one name per pose)");
+  }
+  Dataset dataset;
+  dataset.root_ = source;
+  dataset.description_ = description;
+  dataset.frames_ = std::move(frame_names);
+  dataset.poses_ = std::move(poses);
+  dataset.in_memory_ = true;
+  return dataset;
 }
 
 std::optional<Grid<float>> Dataset::load_ground_truth() const {

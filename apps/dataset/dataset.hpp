@@ -109,10 +109,35 @@ void write_dataset_yaml(const std::filesystem::path& file, const DatasetDescript
 /// Throws std::invalid_argument naming the first field that read_dataset_yaml() would reject.
 void validate(const DatasetDescription& description);
 
+/// One line of a TUM trajectory as written: its numbers, the quaternion not yet normalised.
+struct TumRecord {
+  double timestamp = 0.0;
+  Eigen::Vector3d translation = Eigen::Vector3d::Zero();
+  Eigen::Quaterniond rotation = Eigen::Quaterniond::Identity();  ///< Norm > 1e-6.
+  /// The pose read_tum_poses() returns for this line (the quaternion normalised).
+  [[nodiscard]] TimedPose pose() const;
+};
+
 /// Reads a TUM trajectory: "timestamp tx ty tz qx qy qz qw" per line, '#' comment lines and blank
 /// lines skipped. Quaternions are normalised (a norm below 1e-6 is an error).
 /// @throws std::runtime_error "<file>:<line>: <problem>" or "<file>: cannot open ...".
 std::vector<TimedPose> read_tum_poses(const std::filesystem::path& file);
+
+/// The same file's lines as written (read_tum_poses() is these records' pose()): for converters
+/// that pass the quaternions on unchanged.
+std::vector<TumRecord> read_tum_records(const std::filesystem::path& file);
+
+/// A `vehicle:` block as in dataset.yaml (wheels, wheel_width, contact_length, optional
+/// contact_height) read from YAML text whose root is a mapping holding it (other top-level keys
+/// are ignored). `name` stands for the file in messages.
+/// @throws std::runtime_error "<name>: vehicle...: <problem>", also when there is no vehicle key.
+VehicleGeometry parse_vehicle_yaml(const std::string& text, const std::string& name);
+
+/// The same from a file (`--vehicle FILE`). @throws std::runtime_error naming the file.
+VehicleGeometry read_vehicle_yaml(const std::filesystem::path& file);
+
+/// "vehicle:\n  wheels: ..." as dataset.yaml writes it; parse_vehicle_yaml() reads it back exactly.
+std::string vehicle_yaml(const VehicleGeometry& vehicle);
 
 /// Writes a TUM trajectory atomically, every number at full (round-trip) double precision.
 void write_tum_poses(const std::filesystem::path& file, const std::vector<TimedPose>& poses);
@@ -134,6 +159,16 @@ class Dataset {
   /// `..` escape). Other files in the frame folders are ignored.
   /// @throws std::runtime_error naming the file and the problem.
   static Dataset open(const std::filesystem::path& dir, const DatasetOpenOptions& options = {});
+
+  /// A dataset whose frames are not files (a ROS bag's clouds): `source` names it in messages
+  /// (root()), `frame_names` one per pose. Its clouds are read by whoever made it (load_cloud()
+  /// throws std::logic_error). Sensor type points, frame sensor, no ground truth.
+  /// @throws std::invalid_argument for an invalid description, a name count that is not the pose
+  /// count, or no frames.
+  static Dataset from_frames(const std::filesystem::path& source,
+                             const DatasetDescription& description,
+                             std::vector<std::string> frame_names,
+                             std::vector<TimedPose> poses);
 
   [[nodiscard]] const DatasetDescription& description() const noexcept { return description_; }
   [[nodiscard]] const std::filesystem::path& root() const noexcept { return root_; }
@@ -172,6 +207,7 @@ class Dataset {
   DatasetDescription description_;
   std::vector<std::string> frames_;
   std::vector<TimedPose> poses_;
+  bool in_memory_ = false;  ///< from_frames(): no files behind the frames.
 };
 
 /// Writes a dataset folder frame by frame (the simulator's output path). Each file is written

@@ -36,8 +36,20 @@ YamlDocument::YamlDocument(const std::filesystem::path& file) : file_(file) {
   if (!in) throw std::runtime_error(file.string() + ": cannot open for reading");
   std::stringstream text;
   text << in.rdbuf();
+  parse(text.str());
+}
+
+YamlDocument YamlDocument::from_text(const std::string& text, const std::string& name) {
+  YamlDocument doc;
+  doc.file_ = name;
+  doc.parse(text);
+  return doc;
+}
+
+void YamlDocument::parse(const std::string& text) {
+  const std::filesystem::path& file = file_;
   try {
-    root_ = YAML::Load(text.str());
+    root_ = YAML::Load(text);
   } catch (const YAML::Exception& e) {
     throw std::runtime_error(file.string() + ": YAML syntax error at line " +
                              std::to_string(e.mark.line + 1) + ", column " +

@@ -25,6 +25,8 @@ class YamlDocument {
   /// @throws std::runtime_error naming `file`: cannot open, syntax error (with line and column),
   /// a root that is not a mapping, or a key that appears twice in one mapping (named in full).
   explicit YamlDocument(const std::filesystem::path& file);
+  /// The same checks on `text`; `name` stands for the file in messages.
+  static YamlDocument from_text(const std::string& text, const std::string& name);
 
   [[nodiscard]] const YAML::Node& root() const noexcept { return root_; }
   [[nodiscard]] const std::filesystem::path& file() const noexcept { return file_; }
@@ -61,6 +63,8 @@ class YamlDocument {
   [[nodiscard]] static std::string describe(const YAML::Node& node);
 
  private:
+  YamlDocument() = default;
+  void parse(const std::string& text);  // root_ from text, with the checks above
   void check_unique_keys(const YAML::Node& node, const std::string& key) const;
 
   std::filesystem::path file_;
