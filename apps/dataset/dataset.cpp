@@ -90,8 +90,8 @@ std::vector<std::string> list_frames(const fs::path& dir, Accept accept) {
 
 Eigen::Matrix4d matrix_from_row_major(const std::vector<double>& v) {
   Eigen::Matrix4d m;
-  for (int r = 0; r < 4; ++r) {
-    for (int c = 0; c < 4; ++c) m(r, c) = v[static_cast<std::size_t>(4 * r + c)];
+  for (std::size_t i = 0; i < 16; ++i) {
+    m(static_cast<Eigen::Index>(i / 4), static_cast<Eigen::Index>(i % 4)) = v[i];
   }
   return m;
 }
