@@ -8,6 +8,7 @@
 // ("update_loop_ms <ms>"), which scripts/python_speed.py compares with the Python loop.
 
 #include <chrono>
+#include <ctime>
 #include <cstdint>
 #include <cstdio>
 #include <exception>
@@ -32,12 +33,17 @@ int main(int argc, char** argv) {
     std::vector<undergrowth::io::PointCloudData> clouds;
     for (std::size_t k = 0; k < ds.num_frames(); ++k) clouds.push_back(ds.load_cloud(k));
     const auto start = std::chrono::steady_clock::now();
+    const std::clock_t cpu_start = std::clock();
     for (std::size_t k = 0; k < ds.num_frames(); ++k) {
       const undergrowth::apps::TimedPose& pose = ds.poses()[k];
       estimator.update(clouds[k].points, pose.T_world_base * ds.description().sensor.T_base_sensor,
                        pose.T_world_base, pose.timestamp);
     }
     const std::chrono::duration<double, std::milli> loop = std::chrono::steady_clock::now() - start;
+    const double cpu_ms =
+        1000.0 * static_cast<double>(std::clock() - cpu_start) / static_cast<double>(CLOCKS_PER_SEC);
+    // Process CPU time (all threads): with threads 1, the loop's work, little disturbed by load.
+    std::printf("update_loop_cpu_ms %.3f\n", cpu_ms);
     std::printf("update_loop_ms %.3f\n", loop.count());
     const undergrowth::Grid<float> h = estimator.height(), s = estimator.height_std();
     std::ofstream out(argv[3], std::ios::binary);
