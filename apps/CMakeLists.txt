@@ -32,11 +32,13 @@ find_path(UNDERGROWTH_AMENT_INDEX_INCLUDE_DIR ament_index_cpp/get_package_prefix
 find_path(UNDERGROWTH_MSGS_INCLUDE_DIR sensor_msgs/PointCloud2.h)
 find_path(UNDERGROWTH_NAV_MSGS_INCLUDE_DIR nav_msgs/Odometry.h)
 find_path(UNDERGROWTH_TF2_ROS_INCLUDE_DIR tf2_ros/transform_listener.h)
+find_path(UNDERGROWTH_DIAGNOSTIC_MSGS_INCLUDE_DIR diagnostic_msgs/DiagnosticArray.h)
 set(undergrowth_ros_parts UNDERGROWTH_ROSCPP_FOUND UNDERGROWTH_ROSBAG_STORAGE_LIBRARY
     UNDERGROWTH_ROSLZ4_LIBRARY UNDERGROWTH_ROSBAG_INCLUDE_DIR UNDERGROWTH_PLUGINLIB_INCLUDE_DIR
     UNDERGROWTH_CLASS_LOADER_INCLUDE_DIR UNDERGROWTH_RCPPUTILS_INCLUDE_DIR
     UNDERGROWTH_RCUTILS_INCLUDE_DIR UNDERGROWTH_AMENT_INDEX_INCLUDE_DIR UNDERGROWTH_MSGS_INCLUDE_DIR
-    UNDERGROWTH_NAV_MSGS_INCLUDE_DIR UNDERGROWTH_TF2_ROS_INCLUDE_DIR)
+    UNDERGROWTH_NAV_MSGS_INCLUDE_DIR UNDERGROWTH_TF2_ROS_INCLUDE_DIR
+    UNDERGROWTH_DIAGNOSTIC_MSGS_INCLUDE_DIR)
 set(undergrowth_ros_found ON)
 set(undergrowth_ros_missing "")
 foreach(part IN LISTS undergrowth_ros_parts)
@@ -56,7 +58,8 @@ if(UNDERGROWTH_BUILD_ROS)
   if(NOT undergrowth_ros_found)
     message(FATAL_ERROR "UNDERGROWTH_BUILD_ROS needs Debian's ROS 1 packages (missing: "
                         "${undergrowth_ros_missing}; apt-get install ros-base-dev librosbag-dev "
-                        "libtf2-ros-dev libsensor-msgs-dev libnav-msgs-dev), or set it OFF")
+                        "libtf2-ros-dev libsensor-msgs-dev libnav-msgs-dev libstd-msgs-dev "
+                        "libtf2-msgs-dev libdiagnostic-msgs-dev python3-rosmaster), or set it OFF")
   endif()
   add_library(undergrowth_ros1_deps INTERFACE)
   add_library(undergrowth::ros1_deps ALIAS undergrowth_ros1_deps)

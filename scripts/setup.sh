@@ -11,7 +11,7 @@ packages=(cmake ninja-build g++ pkg-config libeigen3-dev catch2 libfmt-dev libcl
           pybind11-dev python3-dev python3-numpy python3-pytest python3-matplotlib
           libtiff-dev libgeotiff-dev gdal-bin dpkg-dev
           ros-base-dev librosbag-dev libtf2-ros-dev libsensor-msgs-dev libnav-msgs-dev
-          libstd-msgs-dev libtf2-msgs-dev)
+          libstd-msgs-dev libtf2-msgs-dev libdiagnostic-msgs-dev python3-rosmaster)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
