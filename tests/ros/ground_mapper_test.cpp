@@ -22,7 +22,6 @@
 namespace {
 
 using undergrowth::EstimatorParams;
-using undergrowth::Grid;
 using undergrowth::StridedPointView;
 using undergrowth::ros_node::GroundMapper;
 using undergrowth::ros_node::MapLayers;
