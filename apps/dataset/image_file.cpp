@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include "dataset/image_file.hpp"
 
+#include <algorithm>
+#include <cctype>
 #include <csetjmp>
 #include <cstdint>
 #include <cstdio>
@@ -11,6 +13,7 @@
 #include <memory>
 #include <mutex>
 #include <stdexcept>
+#include <string>
 #include <system_error>
 #include <vector>
 
@@ -168,6 +171,122 @@ std::string other_format(const std::vector<char>& bytes) {
   return "unrecognised content, first bytes " + hex_start(bytes);
 }
 
+// ---- declared sizes, checked before a decoder allocates them -------------------------------
+
+// Decoders allocate the whole image from its header before reading the pixels: a 150-byte TIFF
+// claiming 11009 x 65535 float pixels made OpenCV allocate 2.9 GB. Headers are checked first.
+constexpr std::uint64_t kMaxImageBytes = std::uint64_t{1} << 30;  // decoded, all channels
+
+// The unsigned integer of `n` bytes at `offset` (little- or big-endian); false past the end.
+bool read_uint(const std::vector<char>& b, std::size_t offset, int n, bool big, std::uint64_t& v) {
+  if (offset > b.size() || b.size() - offset < static_cast<std::size_t>(n)) return false;
+  v = 0;
+  for (int i = 0; i < n; ++i) {
+    const auto byte = static_cast<std::uint64_t>(
+        static_cast<unsigned char>(b[offset + static_cast<std::size_t>(big ? i : n - 1 - i)]));
+    v = (v << 8U) | byte;
+  }
+  return true;
+}
+
+// TIFF: the first image's width x height x samples x bytes per sample, from its IFD (tags 256,
+// 257, 277, 258); "" when the header cannot be read that far (the decoder then reports it).
+std::string tiff_size_problem(const std::vector<char>& b) {
+  const bool big = b[0] == 'M';
+  std::uint64_t ifd = 0;
+  std::uint64_t count = 0;
+  if (!read_uint(b, 4, 4, big, ifd) ||
+      !read_uint(b, static_cast<std::size_t>(ifd), 2, big, count)) {
+    return {};
+  }
+  std::uint64_t width = 0;
+  std::uint64_t height = 0;
+  std::uint64_t samples = 1;
+  std::uint64_t bits = 1;
+  for (std::uint64_t i = 0; i < count; ++i) {
+    const std::size_t at = static_cast<std::size_t>(ifd) + 2 + 12 * static_cast<std::size_t>(i);
+    std::uint64_t tag = 0;
+    std::uint64_t type = 0;
+    std::uint64_t n = 0;
+    if (!read_uint(b, at, 2, big, tag) || !read_uint(b, at + 2, 2, big, type) ||
+        !read_uint(b, at + 4, 4, big, n)) {
+      break;
+    }
+    if (n == 0 || (type != 3 && type != 4)) continue;  // SHORT or LONG values only
+    const int width_of = type == 3 ? 2 : 4;
+    std::uint64_t value = 0;
+    std::size_t value_at = at + 8;  // the first value: inline when the values fit in 4 bytes
+    if (n * static_cast<std::uint64_t>(width_of) > 4) {
+      std::uint64_t offset = 0;
+      if (!read_uint(b, at + 8, 4, big, offset)) continue;
+      value_at = static_cast<std::size_t>(offset);
+    }
+    if (!read_uint(b, value_at, width_of, big, value)) continue;
+    if (tag == 256) width = value;
+    if (tag == 257) height = value;
+    if (tag == 277) samples = value;
+    if (tag == 258) bits = value;
+  }
+  const std::uint64_t bytes_per_sample = std::max<std::uint64_t>((bits + 7) / 8, 1);
+  // Each factor is below 2^32: the products cannot overflow before the comparisons.
+  const std::uint64_t pixels = width * height;
+  if (pixels == 0) return {};
+  if (pixels > kMaxImageBytes || samples * bytes_per_sample > 64 ||
+      pixels * samples * bytes_per_sample > kMaxImageBytes) {
+    return "its header declares " + std::to_string(width) + " x " + std::to_string(height) +
+           " pixels of " + std::to_string(samples) + " x " + std::to_string(bits) +
+           " bits, more than the " + std::to_string(kMaxImageBytes >> 20U) +
+           " MiB an image may decode to";
+  }
+  return {};
+}
+
+// PNM: width x height x channels from the text header; every sample needs at least one byte of
+// the file (P4: one bit), so a header promising more than the file holds is rejected.
+std::string pnm_size_problem(const std::vector<char>& b) {
+  const char kind = b[1];
+  std::size_t i = 2;
+  std::uint64_t values[3] = {0, 0, 1};
+  const int wanted = (kind == '1' || kind == '4') ? 2 : 3;
+  for (int k = 0; k < wanted; ++k) {
+    while (i < b.size()) {  // whitespace and '#' comments
+      if (b[i] == '#') {
+        while (i < b.size() && b[i] != '\n' && b[i] != '\r') ++i;
+      } else if (std::isspace(static_cast<unsigned char>(b[i])) != 0) {
+        ++i;
+      } else {
+        break;
+      }
+    }
+    std::uint64_t v = 0;
+    std::size_t digits = 0;
+    for (; i < b.size() && b[i] >= '0' && b[i] <= '9'; ++i, ++digits) {
+      if (digits == 9) return "its header holds a number of 10 or more digits";
+      v = 10 * v + static_cast<std::uint64_t>(b[i] - '0');  // < 1e9: products stay below 2^63
+    }
+    if (digits == 0) return {};  // not a header the decoder reads either
+    values[k] = v;
+  }
+  const std::uint64_t width = values[0];
+  const std::uint64_t height = values[1];
+  const std::uint64_t channels = (kind == '3' || kind == '6') ? 3 : 1;
+  const std::uint64_t sample_bytes = values[2] > 255 ? 2 : 1;
+  std::uint64_t needed = 0;
+  if (kind == '4') {
+    needed = (width + 7) / 8 * height;
+  } else if (kind == '5' || kind == '6') {
+    needed = width * height * channels * sample_bytes;
+  } else {
+    needed = width * height * channels;  // ASCII: at least one character per sample
+  }
+  if (needed > b.size()) {
+    return "its header declares " + std::to_string(width) + " x " + std::to_string(height) +
+           " pixels, which need at least " + std::to_string(needed) + " bytes; the file has " +
+           std::to_string(b.size());
+  }
+  return {};
+}
+
 }  // namespace
 
 unsigned image_format_of(const void* data, std::size_t size) noexcept {
@@ -216,6 +335,13 @@ cv::Mat read_image(const std::filesystem::path& file, int flags, unsigned allowe
     if (!problem.empty()) {
       throw std::runtime_error(file.string() + ": cannot read PNG image (" + problem + ")");
     }
+  }
+  const std::string size_problem = format == kTiffImage  ? tiff_size_problem(bytes)
+                                   : format == kPnmImage ? pnm_size_problem(bytes)
+                                                         : std::string();
+  if (!size_problem.empty()) {
+    throw std::runtime_error(file.string() + ": cannot read " + format_names(format) + " image (" +
+                             size_problem + ")");
   }
   cv::Mat image;
   try {

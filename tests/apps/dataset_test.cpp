@@ -639,6 +639,55 @@ TEST_CASE("A crafted DICOM file is rejected by its magic bytes, never decoded",
               {left.string() + ": not a PNG, PNM or TIFF image (it is DICOM"});
 }
 
+// A 150-byte TIFF whose IFD declares 11009 x 65535 float pixels (found by fuzz_raster): OpenCV
+// allocated 2.9 GB for it before reading a strip. The header is checked before decoding.
+std::string huge_tiff_bytes() {
+  static const char kBytes[] =
+      "\x49\x49\x2a\x00\x08\x00\x00\x00\x0a\x00\x00\x01\x03\x00\x01\x00"
+      "\x00\x00\x01\x2b\x00\x00\x01\x01\x03\x00\x01\x00\x00\x00\xff\xff"
+      "\xff\x1a\x02\x01\x03\x00\x01\x00\x00\x00\x20\x00\x00\x00\x03\x01"
+      "\x03\x00\x01\x00\x00\x00\x01\x00\x00\x00\x06\x01\x03\x00\x01\x00"
+      "\x00\x00\x01\x00\x00\x00\x11\x01\x04\x00\x01\x00\x00\x00\x86\x00"
+      "\x00\x00\x15\x01\x03\x00\x01\x00\x00\x00\x01\x00\x00\x00\x16\x01"
+      "\x03\x00\x01\x00\x00\x00\x02\x00\x00\x00\x17\x01\x04\x00\x01\x00"
+      "\x00\x00\x18\x00\x00\x00\x53\x01\x03\x00\x01\x00\x00\x00\x03\x00"
+      "\x00\x00\x00\x00\x80\x3f\x00\x00\xc0\x7f\x00\x00\x00\x40\x00\x00"
+      "\x80\xbf\x00\x00\x50\x40";
+  return std::string(kBytes, sizeof kBytes - 1);
+}
+
+TEST_CASE("Images whose header declares more than they can hold are rejected before decoding",
+          "[dataset][image]") {
+  TempDir tmp;
+  const fs::path truth = tmp / "ground_truth.tif";
+  REQUIRE(huge_tiff_bytes().size() == 150);
+  write_text(truth, huge_tiff_bytes());
+  check_error(
+      [&] {
+        (void)ua::read_raster_tif(truth, {0.0, 0.0}, 0.1);
+      },
+      {truth.string() + ": cannot read TIFF image (its header declares 11009 x 65535 "
+                        "pixels of 1 x 32 bits, more than the 1024 MiB"});
+  const fs::path pgm = tmp / "left" / "000000.pgm";
+  write_text(pgm, "P5\n# a comment\n60000 60000\n255\n" + std::string(64, 'x'));
+  check_error([&] { (void)ua::read_image(pgm, cv::IMREAD_GRAYSCALE); },
+              {pgm.string() + ": cannot read PNM image (its header declares 60000 x 60000 "
+                              "pixels, which need at least 3600000000 bytes; the file has"});
+  write_text(pgm, "P2 4000000000 1 255\n1 2 3\n");
+  check_error([&] { (void)ua::read_image(pgm, cv::IMREAD_GRAYSCALE); },
+              {pgm.string() + ": cannot read PNM image (its header holds a number of 10"});
+  // Images that hold what they declare still read, in every format.
+  const cv::Mat grey(300, 200, CV_16UC1, cv::Scalar(1234));
+  for (const char* ext : {".png", ".pgm", ".tif"}) {
+    INFO(ext);
+    const fs::path file = tmp / (std::string("ok") + ext);
+    ua::write_image_atomically(file, grey, ext);
+    const cv::Mat back = ua::read_image(file, cv::IMREAD_UNCHANGED);
+    REQUIRE(back.type() == CV_16UC1);
+    CHECK(cv::countNonZero(back != grey) == 0);
+  }
+}
+
 TEST_CASE("read_image decodes PNG, PNM and TIFF by content and rejects the rest",
           "[dataset][image]") {
   TempDir tmp;
