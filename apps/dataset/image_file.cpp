@@ -2,7 +2,6 @@
 #include "dataset/image_file.hpp"
 
 #include <algorithm>
-#include <cctype>
 #include <csetjmp>
 #include <cstdint>
 #include <cstdio>
@@ -191,6 +190,7 @@ bool read_uint(const std::vector<char>& b, std::size_t offset, int n, bool big, 
 
 // TIFF: the first image's width x height x samples x bytes per sample, from its IFD (tags 256,
 // 257, 277, 258); "" when the header cannot be read that far (the decoder then reports it).
+// Entries are read in file order without sorting, and a repeated tag counts at its largest.
 std::string tiff_size_problem(const std::vector<char>& b) {
   const bool big = b[0] == 'M';
   std::uint64_t ifd = 0;
@@ -222,10 +222,11 @@ std::string tiff_size_problem(const std::vector<char>& b) {
       value_at = static_cast<std::size_t>(offset);
     }
     if (!read_uint(b, value_at, width_of, big, value)) continue;
-    if (tag == 256) width = value;
-    if (tag == 257) height = value;
-    if (tag == 277) samples = value;
-    if (tag == 258) bits = value;
+    // A tag given twice: the larger value (decoders differ in which one they take).
+    if (tag == 256) width = std::max(width, value);
+    if (tag == 257) height = std::max(height, value);
+    if (tag == 277) samples = std::max(samples, value);
+    if (tag == 258) bits = std::max(bits, value);
   }
   const std::uint64_t bytes_per_sample = std::max<std::uint64_t>((bits + 7) / 8, 1);
   // Each factor is below 2^32: the products cannot overflow before the comparisons.
@@ -249,13 +250,13 @@ std::string pnm_size_problem(const std::vector<char>& b) {
   std::uint64_t values[3] = {0, 0, 1};
   const int wanted = (kind == '1' || kind == '4') ? 2 : 3;
   for (int k = 0; k < wanted; ++k) {
-    while (i < b.size()) {  // whitespace and '#' comments
+    // Up to the next digit: '#' comments, whitespace, and any other byte (OpenCV's reader takes
+    // the byte after a number as its end, whatever it is): the largest reading is checked.
+    while (i < b.size() && (b[i] < '0' || b[i] > '9')) {
       if (b[i] == '#') {
         while (i < b.size() && b[i] != '\n' && b[i] != '\r') ++i;
-      } else if (std::isspace(static_cast<unsigned char>(b[i])) != 0) {
-        ++i;
       } else {
-        break;
+        ++i;
       }
     }
     std::uint64_t v = 0;

@@ -669,6 +669,21 @@ TEST_CASE("Images whose header declares more than they can hold are rejected bef
       {truth.string() + ": cannot read TIFF image (its header declares 11009 x 65535 "
                         "pixels of 1 x 32 bits, more than the 1024 MiB"});
   const fs::path pgm = tmp / "left" / "000000.pgm";
+  // The same with a second ImageLength entry (1) in place of Compression: libtiff takes the
+  // first, so the check takes the larger.
+  std::string twice = huge_tiff_bytes();
+  twice[0x2e] = '\x01';
+  write_text(truth, twice);
+  check_error(
+      [&] {
+        (void)ua::read_raster_tif(truth, {0.0, 0.0}, 0.1);
+      },
+      {truth.string() + ": cannot read TIFF image (its header declares 11009 x 65535"});
+  const fs::path ppm = tmp / "left" / "000001.ppm";
+  // OpenCV ends a number at any byte (here 0xb7), found by fuzz_image as 20 bytes.
+  write_text(ppm, std::string("P3\n2255\xb7\n444444 2P"));
+  check_error([&] { (void)ua::read_image(ppm, cv::IMREAD_GRAYSCALE); },
+              {ppm.string() + ": cannot read PNM image (its header declares 2255 x 444444 pixels"});
   write_text(pgm, "P5\n# a comment\n60000 60000\n255\n" + std::string(64, 'x'));
   check_error([&] { (void)ua::read_image(pgm, cv::IMREAD_GRAYSCALE); },
               {pgm.string() + ": cannot read PNM image (its header declares 60000 x 60000 "
