@@ -88,4 +88,5 @@ add_test(NAME package.find_package
 
 if(UNDERGROWTH_BUILD_APPS)
   include(cmake/drive.cmake)
+  include(cmake/evaluate.cmake)
 endif()

@@ -33,11 +33,12 @@ add_executable(undergrowth_cli
   demo_command.cpp
   drive_command.cpp
   bench_command.cpp
-  score_stereo_command.cpp)
+  score_stereo_command.cpp
+  evaluate_command.cpp)
 set_target_properties(undergrowth_cli PROPERTIES OUTPUT_NAME undergrowth)
 target_include_directories(undergrowth_cli PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
 target_link_libraries(undergrowth_cli PRIVATE
-  undergrowth_cli_run undergrowth_cli_config undergrowth::undergrowth undergrowth::io undergrowth_dataset undergrowth_sim undergrowth_experiments
+  undergrowth_cli_run undergrowth_cli_config undergrowth::undergrowth undergrowth::io undergrowth_dataset undergrowth_sim undergrowth_experiments undergrowth_evaluate
   undergrowth_bench_support
   undergrowth_adapters undergrowth_render
   fmt::fmt CLI11::CLI11 yaml-cpp opencv_core opencv_imgproc opencv_imgcodecs)

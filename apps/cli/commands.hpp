@@ -17,5 +17,6 @@ void add_drive_command(CLI::App& app);         // drive_command.cpp
 void add_bench_command(CLI::App& app);         // bench_command.cpp
 void add_config_command(CLI::App& app);        // config_command.cpp
 void add_score_stereo_command(CLI::App& app);  // score_stereo_command.cpp
+void add_evaluate_command(CLI::App& app);      // evaluate_command.cpp
 
 }  // namespace undergrowth::cli

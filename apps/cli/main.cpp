@@ -28,6 +28,7 @@ int main(int argc, char** argv) {
   undergrowth::cli::add_bench_command(app);
   undergrowth::cli::add_config_command(app);
   undergrowth::cli::add_score_stereo_command(app);
+  undergrowth::cli::add_evaluate_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

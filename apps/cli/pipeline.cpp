@@ -289,6 +289,8 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
   result.baselines.mean = frame.to_world(std::move(result.baselines.mean), true);
   result.baselines.median = frame.to_world(std::move(result.baselines.median), true);
   result.baselines.minimum = frame.to_world(std::move(result.baselines.minimum), true);
+  result.baselines.q10 = frame.to_world(std::move(result.baselines.q10), true);
+  result.baselines.q25 = frame.to_world(std::move(result.baselines.q25), true);
   result.baselines.count = frame.to_world(std::move(result.baselines.count), false);
   result.model = estimator.model();
   result.model_mode = model_mode(result.model);

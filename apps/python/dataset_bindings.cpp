@@ -99,7 +99,7 @@ time [s], T_world_base and T_world_sensor (4x4; absent for a world-frame survey)
 The per-cell baselines of the paper's Table 1 (mean, median, minimum of the observed heights) on
 a fixed world-frame grid. insert() takes WORLD-frame points (an (N, 3) array or a structured
 array with x, y, z); maps() returns a dict of (rows, cols) float32 arrays: mean, median,
-minimum (NaN = no observation) and count.)doc")
+minimum, the low quantiles q10 and q25 (NaN = no observation) and count.)doc")
       .def(py::init<const GridGeometry&>(), py::arg("geometry"))
       .def(
           "insert",
@@ -113,6 +113,8 @@ minimum (NaN = no observation) and count.)doc")
         d["mean"] = grid_to_array(maps.mean);
         d["median"] = grid_to_array(maps.median);
         d["minimum"] = grid_to_array(maps.minimum);
+        d["q10"] = grid_to_array(maps.q10);
+        d["q25"] = grid_to_array(maps.q25);
         d["count"] = grid_to_array(maps.count);
         return d;
       });

@@ -152,6 +152,12 @@ void StereoNoiseParams::validate() const {
           "min range >= 0");
 }
 
+void LidarNoiseParams::validate() const {
+  require(range_sigma >= 0.0 && std::isfinite(range_sigma) && dropout >= 0.0 && dropout < 1.0 &&
+              canopy_penetration >= 0.0 && canopy_penetration < 1.0,
+          "LidarNoiseParams: range_sigma >= 0, dropout and canopy_penetration in [0, 1)");
+}
+
 void PoseNoiseParams::validate() const {
   require(
       translation_drift >= 0.0 && height_drift >= 0.0 && yaw_drift >= 0.0 && attitude_jitter >= 0.0,
@@ -165,6 +171,7 @@ void ScenarioParams::validate() const {
   validate_simulated_vehicle(vehicle);
   camera.validate();
   stereo.validate();
+  lidar.validate();
   pose_noise.validate();
   require(survey.region_size > 0.0 && survey.resolution > 0.0 &&
               survey.region_size / survey.resolution <= 10000.0,
@@ -184,7 +191,7 @@ void ScenarioParams::validate() const {
 // ---- scenarios --------------------------------------------------------------------------
 
 std::vector<std::string> scenario_names() {
-  return {"stubble", "bare", "grass", "tussock"};
+  return {"stubble", "bare", "grass", "tussock", "pasture", "mixed", "slope", "rough"};
 }
 
 ScenarioParams scenario(const std::string& name) {
@@ -251,6 +258,103 @@ ScenarioParams scenario(const std::string& name) {
     sparse.diameter_max = 0.004;
     sparse.lean_sd = 0.2;
     p.vegetation.layers = {sparse};
+  } else if (name == "pasture") {
+    // A dense improved pasture (ryegrass / clover sward) before grazing, 0.3 m tall: thousands of
+    // tillers per m^2 whose leaf blades (each seen as a ~1 cm wide stem) close the canopy, so a
+    // camera 1.55 m up sees the soil almost nowhere beyond the first metres. A sward has no
+    // harvest ruts and no sown rows left: only shallow stock and vehicle tracks, and a litter of
+    // dead leaves (thatch) at the base.
+    StalkLayer sward;
+    sward.density = 900.0;
+    sward.stalks_per_plant = 5.0;
+    sward.cluster_spread = 0.02;
+    sward.height = 0.30;
+    sward.height_sd = 0.05;
+    sward.height_field_sd = 0.04;  // uneven growth with soil moisture and dung patches
+    sward.height_field_length = 3.0;
+    sward.height_min = 0.10;
+    sward.height_max = 0.45;
+    sward.diameter_min = 0.006;
+    sward.diameter_max = 0.012;
+    sward.lean_sd = 0.25;  // leaves arch over
+    sward.density_variation = 0.3;
+    sward.density_length = 2.0;
+    sward.track_flatten = 0.3;  // the farm bike's tracks lay some of it down
+    StalkLayer clover;          // the low layer: clover and young tillers
+    clover.density = 250.0;
+    clover.stalks_per_plant = 2.0;
+    clover.cluster_spread = 0.01;
+    clover.height = 0.08;
+    clover.height_sd = 0.03;
+    clover.height_field_sd = 0.02;
+    clover.height_min = 0.02;
+    clover.height_max = 0.16;
+    clover.diameter_min = 0.004;
+    clover.diameter_max = 0.008;
+    clover.lean_sd = 0.3;
+    p.vegetation.layers = {sward, clover};
+    p.vegetation.straw.pieces_per_m2 = 40.0;
+    p.vegetation.straw.along_rows = 0.0;
+    p.terrain.furrow_depth = 0.0;
+    p.terrain.tracks.depth_min = 0.03;
+    p.terrain.tracks.depth_max = 0.06;
+    p.terrain.cross_tracks_enabled = false;
+  } else if (name == "mixed") {
+    // One survey over a field edge where the crop failed in places: patches of wheat stubble
+    // (about 40 % of the area, on the rows), patches of tall dense weedy grass (about 25 %,
+    // drawn independently, so some overlap the stubble), a few tussocks, and bare soil between
+    // (about 45 %). One global height model cannot fit all of these at once.
+    StalkLayer stubble = stubble_layer();
+    stubble.patch_fraction = 0.4;
+    stubble.patch_length = 3.0;
+    StalkLayer grass;
+    grass.density = 600.0;
+    grass.stalks_per_plant = 4.0;
+    grass.cluster_spread = 0.02;
+    grass.height = 0.35;
+    grass.height_sd = 0.06;
+    grass.height_field_sd = 0.06;
+    grass.height_field_length = 3.0;
+    grass.height_min = 0.10;
+    grass.height_max = 0.55;
+    grass.diameter_min = 0.006;
+    grass.diameter_max = 0.014;
+    grass.lean_sd = 0.25;
+    grass.patch_fraction = 0.25;
+    grass.patch_length = 2.0;
+    grass.track_flatten = 0.3;
+    p.vegetation.layers = {stubble, grass};
+    p.vegetation.tussocks.per_m2 = 0.08;
+    p.vegetation.straw.pieces_per_m2 = 25.0;  // straw blown off the stubble patches
+  } else if (name == "slope") {
+    // The paper-like stubble on a hillside paddock: a 11.7 % grade (4 % along the rows, which
+    // run roughly on the contour, 11 % across them), within the 8-15 % that is still cropped
+    // with contour banks. The stalks stand vertical (they grow against gravity), so on the slope
+    // the canopy's height above the ground is unchanged but a camera pitched to the ground
+    // sees it at a different angle going up and down the slope, and the vehicle rolls and
+    // pitches by up to 6.7 degrees.
+    p.vegetation.layers = {stubble_layer(), understorey_layer()};
+    p.vegetation.straw.pieces_per_m2 = 60.0;
+    p.terrain.slope_x = 0.04;
+    p.terrain.slope_y = 0.11;
+  } else if (name == "rough") {
+    // Stubble on ground damaged by harvest in the wet: deeper ruts (0.15-0.25 m on a soft
+    // vertosol), deeper cross tracks, cloddier soil, a pothole 0.9 m across and 0.15 m deep where
+    // water ponded in a rut, and a 0.1 m step (the lip of a contour bank) across the region. The
+    // smoothing prior must not round these off, nor the canopy model fill them.
+    p.vegetation.layers = {stubble_layer(), understorey_layer()};
+    p.vegetation.straw.pieces_per_m2 = 60.0;
+    p.terrain.tracks.depth_min = 0.15;
+    p.terrain.tracks.depth_max = 0.25;
+    p.terrain.cross_tracks.depth_min = 0.06;
+    p.terrain.cross_tracks.depth_max = 0.10;
+    p.terrain.roughness = 0.025;
+    p.terrain.potholes = {Pothole{Eigen::Vector2d(6.2, 5.6), 0.45, 0.15}};
+    p.terrain.step_enabled = true;
+    p.terrain.step.point = Eigen::Vector2d(7.2, 5.0);
+    p.terrain.step.direction = 1.745;  // 100 degrees: across the along-row passes
+    p.terrain.step.height = 0.10;
+    p.terrain.step.width = 0.15;
   } else {
     std::string names;
     for (const std::string& n : scenario_names()) names += (names.empty() ? "" : ", ") + n;
@@ -499,6 +603,7 @@ std::optional<RayHit> Field::cast_ray(const Eigen::Vector3d& origin,
 
 std::vector<SensedPoint> Field::sense_detailed(const Eigen::Isometry3d& T_world_sensor,
                                                std::uint64_t frame_seed) const {
+  if (params_.sensor == SensorModel::kLidar) return sense_lidar(T_world_sensor, frame_seed);
   const CameraParams& cam = params_.camera;
   const StereoNoiseParams& noise = params_.stereo;
   const bool noisy = noise.enabled;
@@ -601,6 +706,49 @@ std::vector<SensedPoint> Field::sense_detailed(const Eigen::Isometry3d& T_world_
       if (!(measured >= noise.min_disparity)) continue;
       sp.sensor = sp.truth * (disparity / measured);
       if (sp.sensor.norm() > cam.max_range) continue;
+      out.push_back(sp);
+    }
+  }
+  return out;
+}
+
+std::vector<SensedPoint> Field::sense_lidar(const Eigen::Isometry3d& T_world_sensor,
+                                            std::uint64_t frame_seed) const {
+  const CameraParams& cam = params_.camera;
+  const LidarNoiseParams& lidar = params_.lidar;
+  const int step = cam.ray_step;
+  const int off = step / 2;
+  const Eigen::Matrix3d r_ws = T_world_sensor.linear();
+  const Eigen::Vector3d o = T_world_sensor.translation();
+  const double cast_range = cam.max_range + 1.0;
+  constexpr double kPastStalk = 0.002;  // restart this far past a stalk's surface [m]
+  std::vector<SensedPoint> out;
+  for (int v = off; v < cam.height; v += step) {
+    for (int u = off; u < cam.width; u += step) {
+      const Eigen::Vector3d ray_w =
+          (r_ws * Eigen::Vector3d((u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy, 1.0)).normalized();
+      Stream rng(hash_key(frame_seed, 7, static_cast<std::int64_t>(v) * cam.width + u));
+      if (rng.bernoulli(lidar.dropout)) continue;
+      double travelled = 0.0;
+      std::optional<RayHit> hit = cast_ray(o, ray_w, cast_range);
+      for (int pass = 0; hit && hit->kind == SurfaceKind::kStalk && pass < 3; ++pass) {
+        if (!rng.bernoulli(lidar.canopy_penetration)) break;
+        travelled = hit->range + kPastStalk;  // hit->range is from the sensor
+        std::optional<RayHit> behind =
+            cast_ray(o + travelled * ray_w, ray_w, cast_range - travelled);
+        if (!behind) break;  // nothing behind in range: the stalk's return stands
+        behind->range += travelled;
+        hit = behind;
+      }
+      if (!hit) continue;
+      SensedPoint sp;
+      sp.truth = r_ws.transpose() * (hit->point - o);
+      sp.kind = hit->kind;
+      sp.u = u;
+      sp.v = v;
+      const double range = hit->range + lidar.range_sigma * rng.normal();
+      if (!(range > 0.0) || range > cam.max_range) continue;
+      sp.sensor = sp.truth * (range / sp.truth.norm());
       out.push_back(sp);
     }
   }

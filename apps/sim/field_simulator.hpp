@@ -99,6 +99,29 @@ struct StereoNoiseParams {
   void validate() const;
 };
 
+/// Which sensor model turns the ray-cast hits into points (ScenarioParams::sensor).
+enum class SensorModel {
+  kStereo,  ///< The paper's stereo rig with StereoNoiseParams (default).
+  kLidar,   ///< A lidar-like sensor with LidarNoiseParams.
+};
+
+/// A lidar-like sensor on the same mount, one beam per ray of the camera's ray grid (a
+/// solid-state lidar with the camera's field of view). Returns are independent per beam: range
+/// noise along the beam, random dropouts, no window fattening, no mismatch streaks. A beam's
+/// footprint (about 3 mrad: 1.5 cm at 5 m) is wider than a stalk (3-14 mm), so at a stalk part
+/// of the pulse goes on and the return may come from a stalk behind it or from the ground:
+/// returns from inside the canopy. Lying straw and tussocks are opaque.
+struct LidarNoiseParams {
+  double range_sigma = 0.015;  ///< Range noise, standard deviation [m] (1-3 cm class sensors).
+  double dropout = 0.03;       ///< Probability that a beam returns nothing [-].
+  /// Probability that a beam goes on past a stalk it hit (tested again at each stalk, at most 3
+  /// times) [-].
+  double canopy_penetration = 0.35;
+
+  /// @throws std::invalid_argument naming the offending field.
+  void validate() const;
+};
+
 /// Visual-odometry error on the WRITTEN poses (the sensor always sees from the true pose).
 /// Random walks in the distance travelled, plus per-frame attitude jitter. All zero here; the
 /// named scenarios set attitude_jitter to 0.1 deg (rig vibration and VO attitude error).
@@ -162,6 +185,8 @@ struct ScenarioParams {
   VehicleGeometry vehicle = example_vehicle();
   CameraParams camera;
   StereoNoiseParams stereo;
+  SensorModel sensor = SensorModel::kStereo;  ///< kLidar: `lidar` instead of `stereo`.
+  LidarNoiseParams lidar;
   PoseNoiseParams pose_noise;
   SurveyParams survey;
   TraverseParams traverse;
@@ -174,7 +199,10 @@ struct ScenarioParams {
 };
 
 /// The named scenarios: "stubble" (default, paper-like wheat stubble), "bare", "grass",
-/// "tussock". @throws std::invalid_argument for an unknown name, listing the known ones.
+/// "tussock", and for `undergrowth evaluate` "pasture" (dense 0.3 m sward), "mixed" (patches of
+/// stubble, grass and bare soil), "slope" (stubble on an 11.7 % grade) and "rough" (stubble on
+/// deep ruts, a pothole and a step); the reasoning of each is commented where it is built.
+/// @throws std::invalid_argument for an unknown name, listing the known ones.
 [[nodiscard]] ScenarioParams scenario(const std::string& name);
 /// Names accepted by scenario().
 [[nodiscard]] std::vector<std::string> scenario_names();
@@ -279,6 +307,9 @@ class Field {
 
  private:
   static Eigen::AlignedBox2d resolve_extent(const ScenarioParams& params);
+  // sense_detailed() for SensorModel::kLidar.
+  [[nodiscard]] std::vector<SensedPoint> sense_lidar(const Eigen::Isometry3d& T_world_sensor,
+                                                     std::uint64_t frame_seed) const;
   void update_clearance();
 
   ScenarioParams params_;

@@ -127,7 +127,9 @@ void write_rendered_frames(apps::DatasetWriter& writer,
     const Eigen::Isometry3d t_world_base = field.settle_vehicle(p.x(), p.y(), p.z());
     const Eigen::Isometry3d t_world_sensor = t_world_base * field.T_base_sensor();
     const RenderedStereo pair = renderer.render(t_world_sensor, hash_key(seed, 9, k));
-    const int n = cv::countNonZero(pair.disparity == pair.disparity);  // not NaN
+    cv::Mat not_nan;
+    cv::compare(pair.disparity, pair.disparity, not_nan, cv::CMP_EQ);  // NaN != NaN
+    const int n = cv::countNonZero(not_nan);
     with_truth += static_cast<std::size_t>(n);
     pixels += pair.disparity.total();
     if (options.images.disparity_truth) {
@@ -205,7 +207,7 @@ SimulationSummary simulate_dataset(const std::filesystem::path& out,
   }
   const std::size_t count = options.images.enabled ? 0 : static_cast<std::size_t>(last - first);
   const int threads = options.threads;
-  const std::size_t chunk = static_cast<std::size_t>(4 * threads);
+  const std::size_t chunk = 4 * static_cast<std::size_t>(threads);
   std::vector<std::vector<Eigen::Vector3f>> clouds(chunk);
   for (std::size_t c0 = 0; c0 < count; c0 += chunk) {
     const std::size_t c1 = std::min(count, c0 + chunk);

@@ -64,6 +64,16 @@ void TerrainParams::validate() const {
   require(ditch_meander >= 0.0 && ditch_meander_length > 0.0, "ditch meander >= 0, length > 0");
   require(roughness >= 0.0 && roughness_length > 0.0, "roughness >= 0, length > 0");
   require(fine_roughness >= 0.0 && fine_roughness_length > 0.0, "fine_roughness >= 0, length > 0");
+  for (const Pothole& hole : potholes) {
+    require(hole.centre.allFinite() && hole.radius > 0.0 && hole.depth >= 0.0 &&
+                std::isfinite(hole.radius) && std::isfinite(hole.depth),
+            "potholes: finite centre, radius > 0 and depth >= 0");
+  }
+  if (step_enabled) {
+    require(step.point.allFinite() && std::isfinite(step.direction) && std::isfinite(step.height) &&
+                step.width > 0.0 && std::isfinite(step.width),
+            "step: finite point, direction and height, width > 0");
+  }
 }
 
 Terrain::Terrain(const TerrainParams& params,
@@ -211,6 +221,27 @@ double Terrain::analytic_height(double x, double y) const {
   // Compacted rut bottoms are smoother than the surrounding soil.
   const double rough_scale = 1.0 - 0.5 * e.fraction;
   h += rough_scale * noise_norm_ * (p.roughness * rough_(x, y) + p.fine_roughness * fine_(x, y));
+  if (!p.potholes.empty() || p.step_enabled) h += discrete_features(x, y);
+  return h;
+}
+
+double Terrain::discrete_features(double x, double y) const {
+  const TerrainParams& p = params_;
+  double h = 0.0;
+  for (const Pothole& hole : p.potholes) {
+    const double r = std::hypot(x - hole.centre.x(), y - hole.centre.y());
+    if (r < hole.radius) h -= hole.depth * 0.5 * (1.0 + std::cos(kPi * r / hole.radius));
+  }
+  if (p.step_enabled) {
+    const TerrainStep& st = p.step;
+    const double left =
+        -(x - st.point.x()) * std::sin(st.direction) + (y - st.point.y()) * std::cos(st.direction);
+    if (left >= 0.5 * st.width) {
+      h += st.height;
+    } else if (left > -0.5 * st.width) {
+      h += st.height * 0.5 * (1.0 - std::cos(kPi * (left + 0.5 * st.width) / st.width));
+    }
+  }
   return h;
 }
 

@@ -55,6 +55,24 @@ struct TrackFamily {
   double half_length = 0.0;    ///< > 0: tracks exist only within this distance of `point` [m].
 };
 
+/// A pothole: a round bowl below the surface (raised-cosine profile), e.g. where water ponded and
+/// traffic pumped the soil out of a soft spot.
+struct Pothole {
+  Eigen::Vector2d centre{0.0, 0.0};  ///< World x, y [m].
+  double radius = 0.4;               ///< Rim radius [m]. > 0.
+  double depth = 0.15;               ///< Depth at the centre [m]. >= 0.
+};
+
+/// A step: the ground on the left of a straight line (seen along `direction`) lies `height`
+/// higher, with a raised-cosine ramp `width` wide centred on the line (a contour bank's lip, a
+/// terrace or headland edge, a slab of soil sheared by a tillage pass).
+struct TerrainStep {
+  Eigen::Vector2d point{0.0, 0.0};  ///< A world point on the line [m].
+  double direction = 0.0;           ///< World heading of the line [rad].
+  double height = 0.0;              ///< Rise of the left side [m] (negative: a drop).
+  double width = 0.15;              ///< Ramp width [m]. > 0.
+};
+
 /// The ground's construction. Defaults: a paper-like stubble paddock at Emerald, Qld (Ross et
 /// al. 2015, 4.1): gentle slope, deep harvest-traffic ruts along the rows, lighter cross tracks,
 /// a washout on the traverse.
@@ -96,6 +114,12 @@ struct TerrainParams {
   double roughness_length = 0.35;
   double fine_roughness = 0.004;
   double fine_roughness_length = 0.10;
+
+  /// Discrete features of rough ground (the `rough` scenario); none and off by default, and then
+  /// the surface is exactly the one above.
+  std::vector<Pothole> potholes;
+  bool step_enabled = false;
+  TerrainStep step;
 
   /// @throws std::invalid_argument naming the offending field.
   void validate() const;
@@ -191,6 +215,7 @@ class Terrain {
   };
   void eval_family(int family, double x, double y, TrackEval& e) const;
   [[nodiscard]] double ditch_depression(double x, double y) const;
+  [[nodiscard]] double discrete_features(double x, double y) const;  // potholes and the step
   [[nodiscard]] double node(std::int64_t i, std::int64_t j) const;
   [[nodiscard]] bool intersect_cell(int ci,
                                     int cj,
