@@ -50,6 +50,7 @@ printf '%s\n' "${files[@]}" | sort -u > "$build/tidy_files.txt"
 echo "tidy: $(wc -l < "$build/tidy_files.txt") translation units"
 status=0
 while IFS= read -r f; do
-  "$tidy" -p "$build" --quiet "$f" 2> >(grep -v "warnings generated" >&2) || { status=1; echo "tidy: findings in $f" >&2; }
+  # pybind11 compiles the module with gcc's -fno-fat-lto-objects, which clang does not know.
+  "$tidy" -p "$build" --quiet --extra-arg=-Wno-ignored-optimization-argument "$f" 2> >(grep -v "warnings generated" >&2) || { status=1; echo "tidy: findings in $f" >&2; }
 done < "$build/tidy_files.txt"
 exit $status

@@ -125,10 +125,12 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
     params.window_ahead = 0.0;
     // The centre of cell (cols / 2, rows / 2): RollingWindow::center_on() then puts the window's
     // first cell on the anchor, so the window is exactly the raster's cells.
+    const auto centre_col = cols / 2;  // the centre cell's index (rounded down)
+    const auto centre_row = rows / 2;
     T_world_survey.translation() =
         frame.origin +
-        Eigen::Vector3d(out_local.origin.x() + res * (static_cast<double>(cols / 2) + 0.5),
-                        out_local.origin.y() + res * (static_cast<double>(rows / 2) + 0.5),
+        Eigen::Vector3d(out_local.origin.x() + res * (static_cast<double>(centre_col) + 0.5),
+                        out_local.origin.y() + res * (static_cast<double>(centre_row) + 0.5),
                         survey.median_z - frame.origin.z());
   }
 
