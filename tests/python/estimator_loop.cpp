@@ -8,9 +8,9 @@
 // ("update_loop_ms <ms>"), which scripts/python_speed.py compares with the Python loop.
 
 #include <chrono>
-#include <ctime>
 #include <cstdint>
 #include <cstdio>
+#include <ctime>
 #include <exception>
 #include <fstream>
 #include <vector>
@@ -40,8 +40,8 @@ int main(int argc, char** argv) {
                        pose.T_world_base, pose.timestamp);
     }
     const std::chrono::duration<double, std::milli> loop = std::chrono::steady_clock::now() - start;
-    const double cpu_ms =
-        1000.0 * static_cast<double>(std::clock() - cpu_start) / static_cast<double>(CLOCKS_PER_SEC);
+    const double cpu_ms = 1000.0 * static_cast<double>(std::clock() - cpu_start) /
+                          static_cast<double>(CLOCKS_PER_SEC);
     // Process CPU time (all threads): with threads 1, the loop's work, little disturbed by load.
     std::printf("update_loop_cpu_ms %.3f\n", cpu_ms);
     std::printf("update_loop_ms %.3f\n", loop.count());
