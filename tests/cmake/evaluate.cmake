@@ -12,10 +12,12 @@ file(MAKE_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}/evaluate")
 add_test(NAME evaluate.cli_quick
          COMMAND undergrowth_cli evaluate --quick --json "${evaluate_json}"
          WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}")
-set_tests_properties(evaluate.cli_quick PROPERTIES FIXTURES_SETUP evaluate_quick TIMEOUT 120)
-add_test(NAME evaluate.cli_rejects_unknown_scenario
-         COMMAND undergrowth_cli evaluate --scenarios stubble,meadow --seeds 1)
-set_tests_properties(evaluate.cli_rejects_unknown_scenario PROPERTIES WILL_FAIL TRUE)
+# Label slow: the sanitizer build (-O0) runs it in more than 2 minutes; the Release build runs it.
+set_tests_properties(evaluate.cli_quick PROPERTIES FIXTURES_SETUP evaluate_quick TIMEOUT 120
+                     LABELS slow)
+undergrowth_cli_test(evaluate_rejects_an_unknown_scenario 1
+  ARGS evaluate --scenarios stubble,meadow --seeds 1
+  STDERR "evaluate: unknown scenario 'meadow' \\(known: stubble, bare")
 
 catch_discover_tests(evaluate_test
   TEST_SPEC "~[quick_json]"
@@ -26,4 +28,4 @@ catch_discover_tests(evaluate_test
   TEST_PREFIX "evaluate_test."
   WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}"
   PROPERTIES ENVIRONMENT "UNDERGROWTH_EVALUATE_JSON=${evaluate_json}"
-             FIXTURES_REQUIRED evaluate_quick)
+             FIXTURES_REQUIRED evaluate_quick LABELS slow)
