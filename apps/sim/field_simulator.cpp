@@ -77,6 +77,35 @@ StalkLayer understorey_layer() {
   return l;
 }
 
+// Tall dense grass of a pasture margin (0.2-0.5 m) in patches over ~45 % of the area, hiding the
+// ground entirely there: clumps of leaves, each seen as a ~1 cm wide stem.
+StalkLayer tall_grass_layer() {
+  StalkLayer l;
+  l.density = 700.0;
+  l.stalks_per_plant = 4.0;
+  l.cluster_spread = 0.02;
+  l.height = 0.35;
+  l.height_sd = 0.06;
+  l.height_field_sd = 0.07;
+  l.height_field_length = 3.0;
+  l.height_min = 0.10;
+  l.height_max = 0.55;
+  l.diameter_min = 0.006;
+  l.diameter_max = 0.014;
+  l.lean_sd = 0.25;
+  l.patch_fraction = 0.45;
+  l.patch_length = 2.5;
+  l.track_flatten = 0.3;
+  return l;
+}
+
+// The paper's crop (stubble, slope and rough): cut stubble over its understorey, with chopped
+// straw and chaff spread by the header, ~60 visible pieces/m^2 of 5-30 cm.
+void set_stubble_crop(VegetationParams& v) {
+  v.layers = {stubble_layer(), understorey_layer()};
+  v.straw.pieces_per_m2 = 60.0;
+}
+
 }  // namespace
 
 // ---- validation -------------------------------------------------------------------------
@@ -201,30 +230,13 @@ ScenarioParams scenario(const std::string& name) {
   // points at 10 m by ~1.7 cm in height (the width of the paper's Figure 3 ground peak).
   p.pose_noise.attitude_jitter = 0.0017;
   if (name == "stubble") {
-    p.vegetation.layers = {stubble_layer(), understorey_layer()};
-    // Chopped straw and chaff spread by the header: ~60 visible pieces/m^2 of 5-30 cm.
-    p.vegetation.straw.pieces_per_m2 = 60.0;
+    set_stubble_crop(p.vegetation);
   } else if (name == "bare") {
     // The same paddock after the stubble was removed (the paper's ground-truth survey).
   } else if (name == "grass") {
     // A pasture margin: tall dense grass (0.2-0.5 m) in patches over ~45 % of the area, hiding
     // the ground entirely there, and short sparse grass between.
-    StalkLayer dense;
-    dense.density = 700.0;  // clumps of leaves, each seen as a ~1 cm wide stem
-    dense.stalks_per_plant = 4.0;
-    dense.cluster_spread = 0.02;
-    dense.height = 0.35;
-    dense.height_sd = 0.06;
-    dense.height_field_sd = 0.07;
-    dense.height_field_length = 3.0;
-    dense.height_min = 0.10;
-    dense.height_max = 0.55;
-    dense.diameter_min = 0.006;
-    dense.diameter_max = 0.014;
-    dense.lean_sd = 0.25;
-    dense.patch_fraction = 0.45;
-    dense.patch_length = 2.5;
-    dense.track_flatten = 0.3;
+    const StalkLayer dense = tall_grass_layer();
     StalkLayer sparse;
     sparse.density = 150.0;
     sparse.stalks_per_plant = 2.0;
@@ -307,22 +319,11 @@ ScenarioParams scenario(const std::string& name) {
     StalkLayer stubble = stubble_layer();
     stubble.patch_fraction = 0.4;
     stubble.patch_length = 3.0;
-    StalkLayer grass;
+    StalkLayer grass = tall_grass_layer();  // weedier and thinner than a pasture margin's
     grass.density = 600.0;
-    grass.stalks_per_plant = 4.0;
-    grass.cluster_spread = 0.02;
-    grass.height = 0.35;
-    grass.height_sd = 0.06;
     grass.height_field_sd = 0.06;
-    grass.height_field_length = 3.0;
-    grass.height_min = 0.10;
-    grass.height_max = 0.55;
-    grass.diameter_min = 0.006;
-    grass.diameter_max = 0.014;
-    grass.lean_sd = 0.25;
     grass.patch_fraction = 0.25;
     grass.patch_length = 2.0;
-    grass.track_flatten = 0.3;
     p.vegetation.layers = {stubble, grass};
     p.vegetation.tussocks.per_m2 = 0.08;
     p.vegetation.straw.pieces_per_m2 = 25.0;  // straw blown off the stubble patches
@@ -333,8 +334,7 @@ ScenarioParams scenario(const std::string& name) {
     // the canopy's height above the ground is unchanged but a camera pitched to the ground
     // sees it at a different angle going up and down the slope, and the vehicle rolls and
     // pitches by up to 6.7 degrees.
-    p.vegetation.layers = {stubble_layer(), understorey_layer()};
-    p.vegetation.straw.pieces_per_m2 = 60.0;
+    set_stubble_crop(p.vegetation);
     p.terrain.slope_x = 0.04;
     p.terrain.slope_y = 0.11;
   } else if (name == "rough") {
@@ -342,8 +342,7 @@ ScenarioParams scenario(const std::string& name) {
     // vertosol), deeper cross tracks, cloddier soil, a pothole 0.9 m across and 0.15 m deep where
     // water ponded in a rut, and a 0.1 m step (the lip of a contour bank) across the region. The
     // smoothing prior must not round these off, nor the canopy model fill them.
-    p.vegetation.layers = {stubble_layer(), understorey_layer()};
-    p.vegetation.straw.pieces_per_m2 = 60.0;
+    set_stubble_crop(p.vegetation);
     p.terrain.tracks.depth_min = 0.15;
     p.terrain.tracks.depth_max = 0.25;
     p.terrain.cross_tracks.depth_min = 0.06;
