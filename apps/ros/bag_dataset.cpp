@@ -5,6 +5,7 @@
 #include <cctype>
 #include <cmath>
 #include <map>
+#include <optional>
 #include <stdexcept>
 #include <utility>
 
@@ -20,6 +21,7 @@
 
 #include "ros/point_cloud2.hpp"
 #include "ros/ros_pose.hpp"
+#include "ros/written_transforms.hpp"
 
 namespace undergrowth::ros1 {
 namespace fs = std::filesystem;
@@ -107,11 +109,7 @@ BagDataset BagDataset::open(const fs::path& path, const BagInputOptions& options
   rosbag::View everything(impl->bag);
   const double length = (everything.getEndTime() - everything.getBeginTime()).toSec();
   tf2::BufferCore buffer(ros::Duration(std::max(10.0, 2.0 * length + 10.0)));
-  // The transforms as written, by (parent, child): a lookup that one of them answers exactly (at
-  // its stamp, or static) uses it as written; tf2 rounds quaternions by an ulp or so on the way.
-  using Edge = std::pair<std::string, std::string>;
-  std::map<Edge, std::map<ros::Time, geometry_msgs::Transform>> written;
-  std::map<Edge, geometry_msgs::Transform> written_static;
+  WrittenTransforms written;  // answers exact lookups as written (written_transforms.hpp)
   std::string vehicle_text;
   for (const rosbag::MessageInstance& m : everything) {
     try {
@@ -120,11 +118,7 @@ BagDataset BagDataset::open(const fs::path& path, const BagInputOptions& options
         if (!tf) continue;
         for (const geometry_msgs::TransformStamped& t : tf->transforms) {
           const bool is_static = m.getTopic() == "/tf_static";
-          if (is_static) {
-            written_static[{t.header.frame_id, t.child_frame_id}] = t.transform;
-          } else {
-            written[{t.header.frame_id, t.child_frame_id}][t.header.stamp] = t.transform;
-          }
+          written.add(t, is_static);
           if (!buffer.setTransform(t, "bag", is_static)) {
             fail(fmt::format(
                 "invalid transform '{}' <- '{}' on {} at {:.9f} s (a NaN, a "
@@ -141,7 +135,7 @@ BagDataset BagDataset::open(const fs::path& path, const BagInputOptions& options
         t.transform.translation.y = odom->pose.pose.position.y;
         t.transform.translation.z = odom->pose.pose.position.z;
         t.transform.rotation = odom->pose.pose.orientation;
-        written[{t.header.frame_id, t.child_frame_id}][t.header.stamp] = t.transform;
+        written.add(t, false);
         if (!buffer.setTransform(t, "odometry", false)) {
           fail(fmt::format("invalid odometry pose on '{}' at {:.9f} s", options.odom_topic,
                            t.header.stamp.toSec()));
@@ -180,15 +174,7 @@ BagDataset BagDataset::open(const fs::path& path, const BagInputOptions& options
   std::vector<std::string> names;
   const auto lookup = [&](const std::string& target, const std::string& source,
                           const CloudRecord& c, std::size_t k) {
-    const Edge edge{target, source};
-    if (const auto s = written_static.find(edge); s != written_static.end()) {
-      return to_isometry(s->second);
-    }
-    if (const auto d = written.find(edge); d != written.end()) {
-      if (const auto at = d->second.find(c.stamp); at != d->second.end()) {
-        return to_isometry(at->second);
-      }
-    }
+    if (const std::optional<Eigen::Isometry3d> T = written.find(target, source, c.stamp)) return *T;
     try {
       return to_isometry(buffer.lookupTransform(target, source, c.stamp).transform);
     } catch (const tf2::TransformException& e) {

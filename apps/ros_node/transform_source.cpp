@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include "ros_node/transform_source.hpp"
 
+#include <optional>
+
 #include <tf2/exceptions.h>
 
 #include "ros/ros_pose.hpp"
@@ -32,17 +34,7 @@ void TransformSource::on_tf(const tf2_msgs::TFMessage::ConstPtr& msg, bool is_st
     {
       // First the copy, then tf2: whatever tf2 can answer, the copy already holds.
       const std::lock_guard<std::mutex> lock(mutex_);
-      const Edge edge{t.header.frame_id, t.child_frame_id};
-      if (is_static) {
-        static_[edge] = t.transform;
-      } else {
-        auto& history = dynamic_[edge];
-        history[t.header.stamp] = t.transform;
-        const ros::Time newest = history.rbegin()->first;
-        while (!history.empty() && history.begin()->first + cache_time_ < newest) {
-          history.erase(history.begin());
-        }
-      }
+      written_.add(t, is_static, cache_time_);
     }
     try {
       buffer_.setTransform(t, "undergrowth_node", is_static);
@@ -60,15 +52,7 @@ Eigen::Isometry3d TransformSource::lookup(const std::string& target,
   // tf2 first: it waits for the data, and once it has them the copy has them too.
   const geometry_msgs::TransformStamped t = buffer_.lookupTransform(target, source, stamp, timeout);
   const std::lock_guard<std::mutex> lock(mutex_);
-  const Edge edge{target, source};
-  if (const auto s = static_.find(edge); s != static_.end()) return ros1::to_isometry(s->second);
-  if (!stamp.isZero()) {
-    if (const auto d = dynamic_.find(edge); d != dynamic_.end()) {
-      if (const auto at = d->second.find(stamp); at != d->second.end()) {
-        return ros1::to_isometry(at->second);
-      }
-    }
-  }
+  if (const std::optional<Eigen::Isometry3d> T = written_.find(target, source, stamp)) return *T;
   return ros1::to_isometry(t.transform);
 }
 

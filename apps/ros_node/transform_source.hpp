@@ -9,18 +9,17 @@
 /// Other lookups go through tf2 (interpolation, chains). The subscriptions have their own
 /// callback queue and thread, so transforms arrive however busy the node's queue is.
 
-#include <map>
 #include <memory>
 #include <mutex>
 #include <string>
-#include <utility>
 
 #include <Eigen/Geometry>
-#include <geometry_msgs/Transform.h>
 #include <ros/callback_queue.h>
 #include <ros/ros.h>
 #include <tf2_msgs/TFMessage.h>
 #include <tf2_ros/buffer.h>
+
+#include "ros/written_transforms.hpp"
 
 namespace undergrowth::ros_node {
 
@@ -40,14 +39,12 @@ class TransformSource {
                            const ros::Duration& timeout) const;
 
  private:
-  using Edge = std::pair<std::string, std::string>;  // (parent, child)
   void on_tf(const tf2_msgs::TFMessage::ConstPtr& msg, bool is_static);
 
   ros::Duration cache_time_;
   tf2_ros::Buffer buffer_;
   mutable std::mutex mutex_;
-  std::map<Edge, std::map<ros::Time, geometry_msgs::Transform>> dynamic_;
-  std::map<Edge, geometry_msgs::Transform> static_;
+  ros1::WrittenTransforms written_;  ///< Guarded by mutex_.
   ros::NodeHandle nh_;
   ros::CallbackQueue queue_;
   ros::Subscriber tf_sub_, static_sub_;
