@@ -45,9 +45,8 @@ RunFrame plan_run_frame(const apps::Dataset& dataset,
     frame.origin.head<2>() = dataset.poses().front().T_world_base.translation().head<2>();
   }
   if (!world_frame && !dataset.poses().empty()) {
-    const double z = vehicle.contact_pose(dataset.poses().front().T_world_base).translation().z();
-    const double bin = params.model.bin_size;
-    frame.origin.z() = bin * std::round(z / bin);
+    frame.origin.z() =
+        LocalFrame::contact_z(vehicle, dataset.poses().front().T_world_base, params.model.bin_size);
   }
   if (!frame.origin.allFinite()) frame.origin.setZero();  // the estimator names the bad pose
   if (truth) {

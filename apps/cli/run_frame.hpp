@@ -14,6 +14,7 @@
 #include <Eigen/Geometry>
 
 #include "dataset/dataset.hpp"
+#include "local_frame.hpp"
 #include "survey.hpp"
 #include "undergrowth/grid/grid.hpp"
 #include "undergrowth/io/point_file.hpp"
@@ -21,29 +22,6 @@
 #include "undergrowth/vehicle.hpp"
 
 namespace undergrowth::cli {
-
-/// The run's local frame: local = world - origin, a translation applied in double to every pose
-/// before anything is cast to float (see pipeline.hpp).
-struct LocalFrame {
-  Eigen::Vector3d origin = Eigen::Vector3d::Zero();
-
-  [[nodiscard]] Eigen::Isometry3d to_local(const Eigen::Isometry3d& T_world_x) const {
-    Eigen::Isometry3d T = T_world_x;
-    T.translation() -= origin;
-    return T;
-  }
-  /// A local-frame grid in the world: origin shifted back; with `heights`, values too (in
-  /// double, then float, which holds a world height to ~1e-4 m below 1000 m).
-  [[nodiscard]] Grid<float> to_world(Grid<float> grid, bool heights) const {
-    grid.geometry.origin += origin.head<2>();
-    if (heights) {
-      for (float& v : grid.data) {
-        if (std::isfinite(v)) v = static_cast<float>(static_cast<double>(v) + origin.z());
-      }
-    }
-    return grid;
-  }
-};
 
 /// Where a run works and what it outputs.
 struct RunFrame {

@@ -6,6 +6,7 @@
 #include <stdexcept>
 #include <utility>
 
+#include "cli/local_frame.hpp"
 #include "undergrowth/traits/eigen.hpp"
 
 namespace undergrowth::ros_node {
@@ -23,18 +24,6 @@ EstimatorParams prepared(EstimatorParams params) {
   return params;
 }
 
-// A local-frame grid in the world: origin shifted; with `heights`, finite values too (double,
-// then float), exactly as cli::LocalFrame::to_world.
-Grid<float> to_world(Grid<float> grid, const Eigen::Vector3d& origin, bool heights) {
-  grid.geometry.origin += origin.head<2>();
-  if (heights) {
-    for (float& v : grid.data) {
-      if (std::isfinite(v)) v = static_cast<float>(static_cast<double>(v) + origin.z());
-    }
-  }
-  return grid;
-}
-
 }  // namespace
 
 double yaw_of(const Eigen::Quaterniond& q) {
@@ -44,9 +33,10 @@ double yaw_of(const Eigen::Quaterniond& q) {
 
 MapLayers MapSnapshot::world() const {
   MapLayers out;
-  out.height = to_world(local.height, origin, true);
-  out.height_std = to_world(local.height_std, origin, false);
-  out.observation_count = to_world(local.observation_count, origin, false);
+  const cli::LocalFrame frame{origin};
+  out.height = frame.to_world(local.height, true);
+  out.height_std = frame.to_world(local.height_std, false);
+  out.observation_count = frame.to_world(local.observation_count, false);
   out.state = local.state;
   out.state.geometry = out.height.geometry;
   return out;
@@ -91,9 +81,7 @@ FrameResult GroundMapper::add_frame(const StridedPointView& points_sensor,
     // The local frame, as plan_run_frame() chooses it for a dataset with poses and no truth.
     Eigen::Vector3d origin = Eigen::Vector3d::Zero();
     origin.head<2>() = T_world_base.translation().head<2>();
-    const double z = vehicle_.contact_pose(T_world_base).translation().z();
-    const double bin = params_.model.bin_size;
-    origin.z() = bin * std::round(z / bin);
+    origin.z() = cli::LocalFrame::contact_z(vehicle_, T_world_base, params_.model.bin_size);
     if (!origin.allFinite()) origin.setZero();  // the estimator names the bad pose
     EstimatorParams local = params_;
     local.grid_anchor = params_.grid_anchor - origin.head<2>();
@@ -103,8 +91,7 @@ FrameResult GroundMapper::add_frame(const StridedPointView& points_sensor,
     origin_ = origin;
     estimator_.emplace(vehicle_, local);
   }
-  Eigen::Isometry3d T_local_base = T_world_base;
-  T_local_base.translation() -= origin_;
+  const Eigen::Isometry3d T_local_base = cli::LocalFrame{origin_}.to_local(T_world_base);
   const Eigen::Isometry3d T_local_sensor = T_local_base * T_base_sensor;
 
   FrameResult result;
