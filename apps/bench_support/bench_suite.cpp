@@ -131,13 +131,18 @@ BenchReport run_bench(const BenchOptions& opt,
   done(BenchSection::kPaper);
 
   // ---- Data-term weightings ------------------------------------------------------------------
-  for (const DataWeighting w :
-       {DataWeighting::kNormalised, DataWeighting::kCountWeighted, DataWeighting::kTempered}) {
-    GroundGridParams p = gp;
-    p.weighting = w;
-    const RunResult rw =
-        w == DataWeighting::kNormalised ? r : runner.run(paper, p, updates, opt.seed);
-    report.weighting.push_back({w, tail_mean(rw.me, t.steady_updates),
+  // The default (the Table 2 run above), the paper's data term and the full likelihood, in the
+  // same build: the default's update time over the paper form's is issue 11's cost limit.
+  GroundGridParams paper_form = gp;
+  paper_form.use_paper_data_term();
+  GroundGridParams count_weighted = gp;
+  count_weighted.weighting = DataWeighting::kCountWeighted;
+  count_weighted.canopy_rise = 0.0;
+  const std::pair<const char*, const GroundGridParams*> rows[] = {
+      {"paper form", &paper_form}, {"default", &gp}, {"count weighted", &count_weighted}};
+  for (const auto& [name, p] : rows) {
+    const RunResult rw = p == &gp ? r : runner.run(paper, *p, updates, opt.seed);
+    report.weighting.push_back({name, p->weighting, tail_mean(rw.me, t.steady_updates),
                                 tail_mean(rw.rmse, t.steady_updates), median(rw.total)});
   }
   done(BenchSection::kWeighting);

@@ -11,6 +11,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <string>
 #include <vector>
 
 #include "undergrowth/ground_grid_params.hpp"
@@ -40,6 +41,7 @@ struct PaperTable {
 };
 
 struct WeightingRow {
+  std::string name;  ///< "paper form", "default", "count weighted".
   DataWeighting weighting = DataWeighting::kNormalised;
   double me = 0.0, rmse = 0.0;  ///< Steady state [m].
   double update_ms = 0.0;

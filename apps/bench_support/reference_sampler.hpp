@@ -47,6 +47,7 @@ class ReferenceSampler {
     double lo = std::numeric_limits<double>::quiet_NaN();
     double hi = std::numeric_limits<double>::quiet_NaN();
     bool observed = false;
+    bool canopy = false;  ///< GroundGridParams::canopy_rise: the data term's weight is 1 / n.
   };
 
   [[nodiscard]] const GridGeometry& geometry() const { return geometry_; }
@@ -95,6 +96,7 @@ class ReferenceSampler {
     for (int r = 0; r < geometry_.rows; ++r) {
       for (int c = 0; c < geometry_.cols; ++c) {
         Cell& cell = this->cell(r, c);
+        if (!cell.observed && params_.bridge_between_data && !between_data(r, c)) continue;
         const int radius = cell.observed ? params_.bound_radius : params_.bridge_radius;
         std::int64_t lo = std::numeric_limits<std::int64_t>::max();
         std::int64_t hi = std::numeric_limits<std::int64_t>::min();
@@ -112,6 +114,50 @@ class ReferenceSampler {
         cell.hi = static_cast<double>(hi + 1) * params_.bin_size + params_.bound_above;
       }
     }
+    // The canopy rule with the paper's bounds: a cell's own low is its lowest bin; canopy when it
+    // lies more than canopy_rise above the median (element m / 2 of m sorted) own low of the
+    // cells with data at row and column offsets -b, -b + 2, ..., b (b = bridge_radius), or of
+    // the cell itself when there are none.
+    for (int r = 0; r < geometry_.rows; ++r) {
+      for (int c = 0; c < geometry_.cols; ++c) {
+        Cell& cell = this->cell(r, c);
+        cell.canopy = false;
+        if (!cell.observed || !(params_.canopy_rise > 0.0)) continue;
+        std::vector<std::int64_t> lows;
+        const int b = params_.bridge_radius;
+        for (int rr = r - b; rr <= r + b; rr += 2) {
+          for (int cc = c - b; cc <= c + b; cc += 2) {
+            if (geometry_.contains({cc, rr}) && this->cell(rr, cc).observed) {
+              lows.push_back(this->cell(rr, cc).first_bin);
+            }
+          }
+        }
+        if (lows.empty()) lows.push_back(cell.first_bin);
+        std::sort(lows.begin(), lows.end());
+        const double rise =
+            static_cast<double>(cell.first_bin - lows[lows.size() / 2]) * params_.bin_size;
+        cell.canopy = rise > params_.canopy_rise;
+      }
+    }
+  }
+
+  /// bridge_between_data: along the row, the column or a diagonal of (r, c), the nearest
+  /// observed cells on the two sides are at most 2 bridge_radius steps apart.
+  [[nodiscard]] bool between_data(int r, int c) const {
+    const int span = 2 * params_.bridge_radius;
+    const auto steps = [&](int dr, int dc) {
+      for (int k = 1; k <= span; ++k) {
+        const CellIndex n{c + k * dc, r + k * dr};
+        if (!geometry_.contains(n)) break;
+        if (this->cell(n.row, n.col).observed) return k;
+      }
+      return span + 100;
+    };
+    const int directions[4][2] = {{0, 1}, {1, 0}, {1, 1}, {1, -1}};
+    for (const auto& d : directions) {
+      if (steps(d[0], d[1]) + steps(-d[0], -d[1]) <= span) return true;
+    }
+    return false;
   }
 
   /// Eq. (3) as the paper writes it, -KL(O || M_h), recomputed in full from the dense histogram
@@ -139,8 +185,9 @@ class ReferenceSampler {
     return weighting_scale(cl) * sum;
   }
 
-  /// n c(n): 1 for the normalised form, n count-weighted, min(n, n0) tempered.
+  /// n c(n): 1 for the normalised form (and canopy cells), n count-weighted, min(n, n0) tempered.
   [[nodiscard]] double weighting_scale(const Cell& cell) const {
+    if (cell.canopy) return 1.0;
     switch (params_.weighting) {
       case DataWeighting::kNormalised:
         return 1.0;

@@ -17,6 +17,7 @@
 #include "bench_support/bench_suite.hpp"
 #include "commands.hpp"
 #include "seed_flag.hpp"
+#include "undergrowth/params_fields.hpp"
 
 namespace undergrowth::cli {
 namespace {
@@ -50,8 +51,15 @@ void print_paper(const BenchReport& r) {
   const bench::PaperTable& t = r.paper;
   const bench::StageMedians& s = t.stages;
   print_header("Table 2 analogue: 100 x 100 cells at 0.1 m, 30k points/frame, driving at 1.5 m/s");
-  fmt::print("params: sweeps_per_update {}, horizon_frames {}, threads {}, weighting normalised\n",
-             t.params.sweeps_per_update, t.params.horizon_frames, t.params.threads);
+  std::string weighting = "?";
+  for (const auto& [name, value] : kDataWeightingNames) {
+    if (value == t.params.weighting) weighting = name;
+  }
+  fmt::print(
+      "params: sweeps_per_update {}, horizon_frames {}, threads {}, weighting {} (n0 {:g}), "
+      "canopy_rise {:g} m\n",
+      t.params.sweeps_per_update, t.params.horizon_frames, t.params.threads, weighting,
+      t.params.tempering_count, t.params.canopy_rise);
   fmt::print("{:<28}{:>12}{:>12}{:>12}\n", "stage", "wall [ms]", "cpu [ms]", "paper [ms]");
   fmt::print("{:<28}{:>12.2f}{:>12.2f}{:>12}\n", "model construction", s.model, s.cpu_model,
              "37.4");
@@ -79,13 +87,19 @@ void print_paper(const BenchReport& r) {
 void print_weighting(const BenchReport& r) {
   print_header("Data-term weighting (paper config, default sweeps; steady state)");
   fmt::print("{:<34}{:>10}{:>11}{:>12}\n", "weighting", "ME [mm]", "RMSE [mm]", "update [ms]");
+  double paper_ms = 0.0;
   for (const bench::WeightingRow& w : r.weighting) {
-    const char* name = w.weighting == DataWeighting::kNormalised ? "normalised (paper, default)"
-                       : w.weighting == DataWeighting::kCountWeighted
-                           ? "count-weighted (likelihood)"
-                           : "tempered (n0 = 10)";
+    const std::string name = w.name == "paper form"  ? "paper form (normalised)"
+                             : w.name == "default"   ? "default (tempered, canopy rule)"
+                                                     : w.name;
+    if (w.name == "paper form") paper_ms = w.update_ms;
     fmt::print("{:<34}{:>10.1f}{:>11.1f}{:>12.2f}\n", name, 1000 * w.me, 1000 * w.rmse,
                w.update_ms);
+  }
+  for (const bench::WeightingRow& w : r.weighting) {
+    if (w.name == "default" && paper_ms > 0.0) {
+      fmt::print("default / paper form update time: {:.2f}\n", w.update_ms / paper_ms);
+    }
   }
 }
 

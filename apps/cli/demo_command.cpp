@@ -60,25 +60,45 @@ class TemporaryDirectory {
   std::filesystem::path dir_;
 };
 
-void print_tables(const PipelineResult& r, double simulate_s, double run_s) {
-  const std::size_t cells = r.metrics.at("proposed").cells;
-  fmt::print("\nTable 1 analogue: errors in ground height [mm] over {} cells (paper in brackets)\n",
-             cells);
-  fmt::print("{:<10} {:>18} {:>18} {:>18}\n", "method", "ME", "RMSE", "P95");
-  for (const PaperRow& p : kPaperTable1) {
-    const ErrorMetrics& m = r.metrics.at(p.method);
-    fmt::print("{:<10} {:>8.1f} ({:>7.1f}) {:>8.1f} ({:>7.1f}) {:>8.1f} ({:>7.1f})\n", p.label,
+/// Table 1: the baselines, the paper's method (its data term) and the default, all scored over
+/// one common cell set (metrics.hpp's protocol). `r` is the default's run, `paper` the paper
+/// form's on the same dataset (the baselines are the same observations in both).
+void print_table1(const PipelineResult& r, const PipelineResult& paper) {
+  const Grid<float>& truth = *r.truth;
+  const Evaluation e = evaluate(truth, {&r.baselines.mean, &r.baselines.median,
+                                        &r.baselines.minimum, &paper.ground, &r.ground});
+  fmt::print(
+      "\nTable 1 analogue: errors in ground height [mm] over {} cells (paper in brackets)\n",
+      e.methods.front().cells);
+  fmt::print("{:<28} {:>18} {:>18} {:>18}\n", "method", "ME", "RMSE", "P95");
+  for (std::size_t k = 0; k < 4; ++k) {
+    const PaperRow& p = kPaperTable1[k];
+    const ErrorMetrics& m = e.methods[k];
+    const char* label = k == 3 ? "Proposed, the paper's form" : p.label;
+    fmt::print("{:<28} {:>8.1f} ({:>7.1f}) {:>8.1f} ({:>7.1f}) {:>8.1f} ({:>7.1f})\n", label,
                1000.0 * m.mean_error, p.me, 1000.0 * m.rmse, p.rmse, 1000.0 * m.p95_abs_error,
                p.p95);
   }
-  const ErrorMetrics& median = r.metrics.at("median");
-  const ErrorMetrics& proposed = r.metrics.at("proposed");
-  fmt::print(
-      "proposed vs median: RMSE {:+.0f} %, P95 {:+.0f} %, |ME| {:+.0f} % (paper: -60 %, "
-      "-37 %, -84 %)\n",
-      100.0 * (proposed.rmse / median.rmse - 1.0),
-      100.0 * (proposed.p95_abs_error / median.p95_abs_error - 1.0),
-      100.0 * (std::abs(proposed.mean_error) / std::abs(median.mean_error) - 1.0));
+  const ErrorMetrics& d = e.methods[4];
+  fmt::print("{:<28} {:>8.1f} {:>9} {:>8.1f} {:>9} {:>8.1f} {:>9}\n", "Proposed, default",
+             1000.0 * d.mean_error, "", 1000.0 * d.rmse, "", 1000.0 * d.p95_abs_error, "");
+  const ErrorMetrics& median = e.methods[1];
+  for (const std::size_t k : {std::size_t{3}, std::size_t{4}}) {
+    const ErrorMetrics& m = e.methods[k];
+    fmt::print(
+        "{} vs median: RMSE {:+.0f} %, P95 {:+.0f} %, |ME| {:+.0f} % (paper: -60 %, -37 %, "
+        "-84 %)\n",
+        k == 3 ? "paper's form" : "default", 100.0 * (m.rmse / median.rmse - 1.0),
+        100.0 * (m.p95_abs_error / median.p95_abs_error - 1.0),
+        100.0 * (std::abs(m.mean_error) / std::abs(median.mean_error) - 1.0));
+  }
+}
+
+void print_tables(const PipelineResult& r,
+                  const PipelineResult& paper,
+                  double simulate_s,
+                  double run_s) {
+  print_table1(r, paper);
 
   struct Stage {
     const char* name;
@@ -92,16 +112,16 @@ void print_tables(const PipelineResult& r, double simulate_s, double run_s) {
                           {"Other", &UpdateTiming::other_ms, 76.8},
                           {"Total", &UpdateTiming::total_ms, 226.9}};
   fmt::print(
-      "\nTable 2 analogue: time per update [ms] over {} updates, one core (paper: i7-2640M, "
-      "one core, incl. ROS overheads)\n",
+      "\nTable 2 analogue: time per update [ms] over {} updates of the default, one core (paper: "
+      "i7-2640M, one core, incl. ROS overheads)\n",
       r.timings.size());
   fmt::print("{:<27} {:>9} {:>9} {:>9}\n", "step", "median", "mean", "paper");
   for (const Stage& s : stages) {
     const StageStats st = stage_stats(r.timings, s.field);
     fmt::print("{:<27} {:>9.2f} {:>9.2f} {:>9.1f}\n", s.name, st.median, st.mean, s.paper);
   }
-  fmt::print("\nsimulation {:.1f} s, estimation {:.1f} s; {} frames, {} points\n", simulate_s,
-             run_s, r.frames, r.points);
+  fmt::print("\nsimulation {:.1f} s, estimation {:.1f} s (both forms); {} frames, {} points\n",
+             simulate_s, run_s, r.frames, r.points);
 }
 
 /// Figure 5 analogue: truth, each method's map, and its error over the cells the metrics score.
@@ -157,11 +177,18 @@ void demo(const DemoOptions& o) {
     run_progress.update(done, total);
   };
   const PipelineResult result = run_pipeline(dataset, options);
+  PipelineOptions paper_options = options;
+  paper_options.params.grid.use_paper_data_term();
+  ProgressReporter paper_progress("demo: estimating (the paper's form)");
+  paper_options.progress = [&](std::size_t done, std::size_t total) {
+    paper_progress.update(done, total);
+  };
+  const PipelineResult paper = run_pipeline(dataset, paper_options);
   const double run_s = std::chrono::duration<double>(Clock::now() - t1).count();
 
   write_run_outputs(out / "run", result);
   apps::write_png_atomically(out / "figure5.png", figure5(result, o.detrend));
-  print_tables(result, simulate_s, run_s);
+  print_tables(result, paper, simulate_s, run_s);
   fmt::print("wrote {} (Figure 5 analogue) and the run's rasters in {}\n",
              (out / "figure5.png").string(), (out / "run").string());
 }

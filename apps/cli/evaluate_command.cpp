@@ -17,6 +17,7 @@
 #include <fmt/core.h>
 
 #include "commands.hpp"
+#include "config.hpp"
 #include "dataset/atomic_file.hpp"
 #include "experiments/evaluate.hpp"
 
@@ -33,6 +34,7 @@ struct EvaluateFlags {
   std::string pose_error = "scenario";
   std::string sensor = "stereo";
   std::string out;
+  std::string config;
 };
 
 /// Removes a folder on scope exit (the default work folder).
@@ -64,8 +66,8 @@ void print_scenario(const experiments::ScenarioSummary& s,
     const experiments::MethodSummary& ms = s.methods.at(m);
     std::string label = m;
     if (m == "proposed") {
-      label = default_is_normalised ? "proposed (default: normalised)"
-                                    : "proposed (default: " + default_weighting + ")";
+      label = default_is_normalised ? "proposed (paper's form)"
+                                    : "proposed (" + default_weighting + ")";
     } else if (m == "normalised") {
       label = "normalised (paper's form)";
     }
@@ -79,6 +81,12 @@ void print_scenario(const experiments::ScenarioSummary& s,
       s.best_baseline, s.best_reference, s.proposed_ratio_to_best_reference);
   fmt::print("observed truth cells with an estimate: proposed {:.1f} %, normalised {:.1f} %\n",
              100.0 * s.coverage.at("proposed"), 100.0 * s.coverage.at("normalised"));
+  for (const auto& [state, c] : s.calibration) {
+    if (c.cells == 0) continue;
+    fmt::print("proposed std, {} cells ({}): {:.1f} % of errors within +-2 std, median "
+               "|error|/std {:.2f}\n",
+               state, c.cells, 100.0 * c.within_two_std, c.median_abs_z);
+  }
 }
 
 void evaluate_command(const EvaluateFlags& f) {
@@ -93,6 +101,7 @@ void evaluate_command(const EvaluateFlags& f) {
   o.threads = f.threads;
   o.pose_error = experiments::parse_pose_error(f.pose_error);
   o.sensor = f.sensor;
+  if (!f.config.empty()) o.proposed = read_estimator_config(f.config);
 
   std::filesystem::path work;
   std::optional<ScratchFolder> scratch;
@@ -119,7 +128,10 @@ void evaluate_command(const EvaluateFlags& f) {
       report.scenarios.size(), report.scenarios.size() == 1 ? "" : "s", report.seeds.size(),
       report.seeds.size() == 1 ? "" : "s", report.sensor,
       experiments::pose_error_name(report.pose_error), report.default_weighting,
-      report.default_is_normalised ? " (the paper's form: its own row is the same run)" : "");
+      report.default_is_normalised && !report.custom_config
+          ? " (the paper's form: its own row is the same run)"
+          : "");
+  if (report.custom_config) fmt::print("proposed: the configuration of {}\n", f.config);
   for (const experiments::ScenarioSummary& s : report.scenarios) {
     print_scenario(s, report.default_is_normalised, report.default_weighting);
   }
@@ -163,6 +175,10 @@ void add_evaluate_command(CLI::App& app) {
                   "range noise, some from inside the canopy)")
       ->check(CLI::IsMember({"stereo", "lidar"}))
       ->capture_default_str();
+  cmd->add_option("--config", f->config,
+                  "The proposed row's configuration (YAML, as `run --config`; default: the "
+                  "defaults)")
+      ->check(CLI::ExistingFile);
   cmd->add_option("--out", f->out,
                   "Keep the simulated datasets and run outputs in DIR (default: a temporary "
                   "folder, removed at the end)");

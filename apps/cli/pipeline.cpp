@@ -315,6 +315,18 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
       result.metrics[names[m]] = evaluation.methods[m];
     }
     result.evaluated_cells = std::move(evaluation.cells);
+    // The std's calibration over the truth cells of each state (all of them, not only the
+    // common set: bridged cells have no observation, hence no baseline).
+    const std::pair<GroundState, const char*> states[] = {{GroundState::kMeasured, "measured"},
+                                                          {GroundState::kBridged, "bridged"}};
+    for (const auto& [state, name] : states) {
+      std::vector<bool> mask(truth.data.size(), false);
+      for (std::size_t i = 0; i < mask.size(); ++i) {
+        mask[i] = result.ground_state.data[i] == static_cast<std::uint8_t>(state);
+      }
+      result.calibration[name] =
+          calibration(result.ground.data, result.ground_std.data, truth.data, mask);
+    }
   }
   for (std::string& w : run_warnings(result, params, vehicle.contact_height)) {
     result.warnings.push_back(std::move(w));

@@ -67,6 +67,16 @@ std::string metrics_json(const PipelineResult& result) {
     w.key("p95").value(1000.0 * m.p95_abs_error);
     w.end_object();
   }
+  w.end_object();
+  // How well ground_std.tif describes the errors, per cell state (docs/outputs.md).
+  w.key("calibration").begin_object();
+  for (const auto& [state, c] : result.calibration) {
+    w.key(state).begin_object();
+    w.key("cells").value(c.cells);
+    w.key("within_2std").value(c.within_two_std);
+    w.key("median_abs_error_over_std").value(c.median_abs_z);
+    w.end_object();
+  }
   w.end_object().end_object();
   return w.str();
 }

@@ -78,6 +78,9 @@ struct PipelineResult {
   /// That common cell set, per cell of `truth` (empty without ground truth): figures that show
   /// errors show these cells.
   std::vector<bool> evaluated_cells;
+  /// With ground truth: the calibration of ground_std over the truth cells whose ground_state is
+  /// "measured" (key "measured") and those "bridged" ("bridged").
+  std::map<std::string, Calibration> calibration;
   std::size_t cells_observed_without_estimate = 0;  ///< Observed truth cells the sampler left NaN.
   std::vector<apps::TimedPose> vo_poses;  ///< The poses visual odometry estimated (--vo runs).
   std::size_t vo_fallback_frames = 0;     ///< Frames VO could not track (constant velocity).

@@ -27,13 +27,8 @@ std::vector<SpeedControl> all_speed_controls() {
 }
 
 SpeedLimiterParams default_drive_limiter() {
-  SpeedLimiterParams p;
-  p.a_max = 6.0;
+  SpeedLimiterParams p;  // the library's defaults (a_max 6, W 0.5, decel 2, accel 1)
   p.v_cap = 3.0;
-  p.accel = 1.0;
-  p.decel = 2.0;
-  p.ds = 0.05;
-  p.smoothing_length = 0.5;
   p.unknown_speed = 3.0;
   return p;
 }

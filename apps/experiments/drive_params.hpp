@@ -29,8 +29,10 @@ enum class SpeedControl {
 /// The four runs in the order the experiment reports them.
 [[nodiscard]] std::vector<SpeedControl> all_speed_controls();
 
-/// Limiter parameters for the drive (see DriveParams::limiter), chosen on the stubble traverse's
-/// true ground at the 3 m/s planner speed:
+/// Limiter parameters for the drive (see DriveParams::limiter): the library's SpeedLimiterParams
+/// defaults, which were chosen here, on the stubble traverse's true ground at the 3 m/s planner
+/// speed, and checked on estimated maps (tests/apps/speed_limits_on_estimates_test.cpp); only the
+/// unknown-ground speed differs (the planner's, see DriveParams::limiter):
 ///  - smoothing_length 0.5 m: wider than the 0.2 m default floor, which turns the 0.1 m map's
 ///    cell-to-cell noise, the 0.27 m seed furrows and the 0.35 m clods into curvature (a 0.6 m
 ///    wheel rolls over them); narrower than the features that shake the vehicle (ruts 0.44 m

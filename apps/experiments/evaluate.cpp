@@ -13,6 +13,7 @@
 
 #include <fmt/core.h>
 
+#include "cli/config.hpp"
 #include "cli/pipeline.hpp"
 #include "dataset/dataset.hpp"
 #include "dataset/json_writer.hpp"
@@ -64,6 +65,7 @@ RunScore score(const cli::PipelineResult& proposed, const cli::PipelineResult& n
   s.cells = e.methods.front().cells;
   s.coverage["proposed"] = coverage(proposed.ground, b.count, truth, s.observed_truth_cells);
   s.coverage["normalised"] = coverage(normalised.ground, b.count, truth, s.observed_truth_cells);
+  s.calibration = proposed.calibration;
   s.frames = proposed.frames;
   s.points = proposed.points;
   return s;
@@ -160,6 +162,23 @@ ScenarioSummary summarise_scenario(const std::string& scenario, std::vector<RunS
     for (const RunScore& r : s.runs) v.push_back(r.coverage.count(e) ? r.coverage.at(e) : 0.0);
     s.coverage[e] = median(std::move(v));
   }
+  for (const char* state : {"measured", "bridged"}) {
+    std::vector<double> cells, within, z;
+    for (const RunScore& r : s.runs) {
+      const auto it = r.calibration.find(state);
+      if (it == r.calibration.end() || it->second.cells == 0) continue;
+      cells.push_back(static_cast<double>(it->second.cells));
+      within.push_back(it->second.within_two_std);
+      z.push_back(it->second.median_abs_z);
+    }
+    Calibration c;
+    if (!cells.empty()) {
+      c.cells = static_cast<std::size_t>(median(std::move(cells)));
+      c.within_two_std = median(std::move(within));
+      c.median_abs_z = median(std::move(z));
+    }
+    s.calibration[state] = c;
+  }
   return s;
 }
 
@@ -198,14 +217,20 @@ EvaluationReport run_evaluation(const EvaluationOptions& options) {
     }
   }
 
-  const EstimatorParams defaults;
+  const EstimatorParams& defaults = options.proposed;
   EvaluationReport report;
   report.seeds = seeds;
   report.max_frames = options.max_frames;
   report.pose_error = options.pose_error;
   report.sensor = options.sensor;
   report.default_weighting = weighting_name(defaults.grid.weighting);
-  report.default_is_normalised = defaults.grid.weighting == DataWeighting::kNormalised;
+  EstimatorParams paper_form;
+  paper_form.grid.use_paper_data_term();
+  // The proposed configuration is the paper's form (then its two rows are the same runs).
+  report.default_is_normalised =
+      cli::estimator_config_yaml(defaults) == cli::estimator_config_yaml(paper_form);
+  report.custom_config =
+      cli::estimator_config_yaml(defaults) != cli::estimator_config_yaml(EstimatorParams{});
 
   const auto say = [&](const std::string& line) {
     if (options.progress) options.progress(line);
@@ -233,12 +258,15 @@ EvaluationReport run_evaluation(const EvaluationOptions& options) {
         const Clock::time_point tr = Clock::now();
         const apps::Dataset dataset = apps::Dataset::open(dataset_dir);
         cli::PipelineOptions run_options;
+        run_options.params = defaults;
         run_options.params.grid.seed = seed;
         run_options.params.grid.threads = options.threads;
         say(label + ": estimating (default configuration)");
         const cli::PipelineResult proposed = cli::run_pipeline(dataset, run_options);
-        run_options.params.grid.weighting = DataWeighting::kNormalised;
-        say(label + ": estimating (grid.weighting: normalised)");
+        run_options.params = paper_form;
+        run_options.params.grid.seed = seed;
+        run_options.params.grid.threads = options.threads;
+        say(label + ": estimating (the paper's data term: grid.weighting normalised)");
         const cli::PipelineResult normalised = cli::run_pipeline(dataset, run_options);
         const double run_s = seconds_since(tr);
 
@@ -276,6 +304,7 @@ std::string evaluation_json(const EvaluationReport& report) {
   json.key("sensor").value(report.sensor);
   json.key("default_weighting").value(report.default_weighting);
   json.key("default_is_normalised").value(report.default_is_normalised);
+  json.key("custom_config").value(report.custom_config);
   json.key("seconds").value(report.seconds);
   json.key("methods").begin_array();
   for (const std::string& m : evaluation_methods()) json.value(m);
@@ -292,6 +321,15 @@ std::string evaluation_json(const EvaluationReport& report) {
     json.key("proposed_ratio_to_best_reference").value(s.proposed_ratio_to_best_reference);
     json.key("coverage").begin_object();
     for (const auto& [name, c] : s.coverage) json.key(name).value(c);
+    json.end_object();
+    json.key("calibration").begin_object();
+    for (const auto& [state, c] : s.calibration) {
+      json.key(state).begin_object();
+      json.key("cells").value(c.cells);
+      json.key("within_2std").value(c.within_two_std);
+      json.key("median_abs_error_over_std").value(c.median_abs_z);
+      json.end_object();
+    }
     json.end_object();
     json.key("methods").begin_object();
     for (const std::string& m : evaluation_methods()) {

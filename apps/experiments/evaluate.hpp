@@ -5,8 +5,8 @@
 /// The accuracy benchmark behind `undergrowth evaluate` (docs/evaluate.md): a matrix of simulated
 /// scenarios x seeds. For each cell of the matrix: simulate the survey (sim::simulate_dataset, as
 /// `simulate`), run the online pipeline (cli::run_pipeline, as `run`) with the default
-/// EstimatorParams and the seed, run it again with `grid.weighting: normalised` (the paper's
-/// form), and score every method on one common cell set (metrics.hpp's protocol: cells with
+/// EstimatorParams and the seed, run it again with the paper's data term
+/// (GroundGridParams::use_paper_data_term(): `grid.weighting: normalised`, `canopy_rise: 0`), and score every method on one common cell set (metrics.hpp's protocol: cells with
 /// ground truth, observed at least once, every method finite there). Methods: "proposed" (the
 /// default configuration), "normalised" (the paper's form), and the per-cell baselines of the same
 /// observations, "mean", "median", "minimum", "q10", "q25" (baselines.hpp).
@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "undergrowth/metrics.hpp"
+#include "undergrowth/online_estimator.hpp"
 
 namespace undergrowth::experiments {
 
@@ -69,6 +70,8 @@ struct EvaluationOptions {
   /// "stereo" (the paper's rig and its error model) or "lidar" (sim::LidarNoiseParams: a
   /// lidar-like sensor on the same mount).
   std::string sensor = "stereo";
+  /// The proposed configuration (`--config`); grid.seed and grid.threads are set per run.
+  EstimatorParams proposed;
   std::filesystem::path work_dir;  ///< Existing folder; each run writes under it.
   /// true: keep each run's dataset (work_dir/<scenario>-seed<k>/dataset) and write the two runs'
   /// outputs beside it (run/, run_normalised/, as `run --out`); false: each dataset is removed
@@ -95,6 +98,9 @@ struct RunScore {
   std::size_t observed_truth_cells = 0;         ///< Cells with truth and >= 1 observation.
   /// Per estimator: observed truth cells with an estimate / observed_truth_cells.
   std::map<std::string, double> coverage;
+  /// The proposed run's std calibration over the truth cells of each state ("measured",
+  /// "bridged"; cli::PipelineResult::calibration).
+  std::map<std::string, Calibration> calibration;
   double simulate_s = 0.0;  ///< Wall time [s].
   double run_s = 0.0;       ///< Both pipeline runs, wall time [s].
 };
@@ -117,6 +123,8 @@ struct ScenarioSummary {
   std::string best_reference;
   double proposed_ratio_to_best_reference = 0.0;
   std::map<std::string, double> coverage;  ///< Per estimator, median over seeds.
+  /// Per state of the proposed run, medians over seeds (cells: the median cell count).
+  std::map<std::string, Calibration> calibration;
 };
 
 struct EvaluationReport {
@@ -125,8 +133,10 @@ struct EvaluationReport {
   long max_frames = -1;
   PoseError pose_error = PoseError::kScenario;
   std::string sensor = "stereo";
-  std::string default_weighting;  ///< Config spelling of the default grid.weighting.
+  std::string default_weighting;  ///< Config spelling of the proposed grid.weighting.
+  /// The proposed configuration is the paper's form (the two rows are then the same runs).
   bool default_is_normalised = false;
+  bool custom_config = false;          ///< The proposed configuration is not the default.
   double seconds = 0.0;  ///< Wall time of the whole matrix [s].
 };
 

@@ -521,16 +521,21 @@ double Field::contact_height(
   const VehicleGeometry& v = params_.vehicle;
   const double c = std::cos(yaw);
   const double s = std::sin(yaw);
-  double h = -std::numeric_limits<double>::infinity();
+  // A pneumatic tyre at field pressure deflects by centimetres and envelops the clods under it:
+  // the load spreads over the whole patch, the high points are pressed into the carcass and the
+  // loose soil, and the low ones are not bridged as under a rigid plate. The patch's plane
+  // therefore rests at the mean height of the surface under it, which on a plane ground is the
+  // ground itself (a rigid plate would rest on the highest clod, about two roughness stds up).
+  double sum = 0.0;
   for (int i = -1; i <= 1; ++i) {
     const double along = 0.5 * v.contact_length * i;
     for (int j = -2; j <= 2; ++j) {
       const double across = 0.25 * v.wheel_width * j;
       const double ground = ground_height(x + c * along - s * across, y + s * along + c * across);
-      h = std::max(h, ground - slope_along * along - slope_across * across);
+      sum += ground - slope_along * along - slope_across * across;
     }
   }
-  return h;
+  return sum / 15.0;
 }
 
 Eigen::Isometry3d Field::settle_vehicle(double x, double y, double yaw) const {

@@ -258,9 +258,10 @@ class Field {
 
   /// Height [m] at which a wheel's contact patch rests: the patch (wheel_width x contact_length,
   /// centred at world (x, y), long axis along `yaw`) lies in a plane of the given slopes (dz per
-  /// metre along and across the heading) and is lowered onto the ground until it touches its
-  /// highest point under the patch (sampled 5 across x 3 along). On a plane ground with the
-  /// plane's slopes this is the ground height at (x, y); over a rut edge the tyre bridges.
+  /// metre along and across the heading) at the mean height of the ground under the patch
+  /// (sampled 5 across x 3 along): a compliant tyre that envelops clods rather than a rigid plate
+  /// on the highest one. On a plane ground with the plane's slopes this is the ground height at
+  /// (x, y); over a rut edge the tyre sinks part way.
   [[nodiscard]] double contact_height(
       double x, double y, double yaw, double slope_along = 0.0, double slope_across = 0.0) const;
 

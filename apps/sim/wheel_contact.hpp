@@ -15,7 +15,7 @@ class Field;
 /// the heading, h the highest of 5 points across the patch width (Field::vehicle()). On
 /// flat ground it is the ground; a wheel spanning a rut narrower than its diameter does not drop
 /// to the rut's bottom. Sampled every r / 12 along the heading (25 x 5 Field::ground_height
-/// calls). r <= 0: Field::contact_height (the contact patch's highest point).
+/// calls). r <= 0: Field::contact_height (the contact patch's mean height).
 [[nodiscard]] double wheel_road_height(
     const Field& field, double x, double y, double yaw, double radius);
 

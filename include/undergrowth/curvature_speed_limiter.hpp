@@ -74,15 +74,23 @@
 
 namespace undergrowth {
 
-/// Parameters of CurvatureSpeedLimiter. Plain aggregate; SI units.
+/// Parameters of CurvatureSpeedLimiter. Plain aggregate; SI units. The defaults are for maps that
+/// come from the estimator (0.1 m cells, a few mm to a cm of cell-to-cell noise) and a field
+/// vehicle of the paper's size; `undergrowth drive` uses them too.
 struct SpeedLimiterParams {
-  double a_max = 2.0;  ///< Allowed vertical acceleration of a wheel contact [m/s^2] (Eq. 6). > 0.
+  /// Allowed vertical acceleration of a wheel contact [m/s^2] (Eq. 6). > 0. Default 6 (0.6 g at
+  /// the contact; the sprung mass sees far less): ruts and washouts bind at 1.0-1.3 m/s while
+  /// smooth ground allows 2.5-3 m/s. 2 slows an estimated flat field to about 0.6x of what its
+  /// true ground allows, since the map's cell-to-cell noise becomes curvature.
+  double a_max = 6.0;
   double v_cap = 3.0;  ///< Speed where nothing limits (flat ground) [m/s]. > 0.
   double accel = 1.0;  ///< Longitudinal acceleration limit, forward pass [m/s^2]. > 0.
   double decel = 2.0;  ///< Braking limit, backward pass [m/s^2]. > 0.
   double ds = 0.05;    ///< Arc-length step of the base and wheel paths [m]. > 0, <= window / 2.
-  /// Smoothing window width W [m]; 0 means the wheels' contact length. >= 0.
-  double smoothing_length = 0.0;
+  /// Smoothing window width W [m]; 0 means the wheels' contact length. >= 0. Default 0.5: a
+  /// 0.6 m wheel rolls over the 0.1 m map's cell-to-cell noise, seed furrows and clods (which a
+  /// 0.2 m window turns into curvature) but not over ruts (0.4 m wide) or washouts (0.7 m).
+  double smoothing_length = 0.5;
   /// Lower bound on W [m]; at least 2 cells of the height map (0.2 m for the 0.1 m grid). >= 0.
   double min_smoothing_length = 0.2;
   /// Wheel-contact speed where the ground under the contact patch is unknown [m/s]. 0..v_cap.

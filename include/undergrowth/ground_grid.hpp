@@ -200,6 +200,8 @@ class GroundGrid {
 
   // ---- inspection (tests, diagnostics) ---------------------------------------------------
   [[nodiscard]] CellState cell_state(std::size_t slot) const { return parts_->states.state(slot); }
+  /// The cell shows a canopy top (GroundGridParams::canopy_rise): its data term has weight 1 / n.
+  [[nodiscard]] bool canopy_cell(std::size_t slot) const { return parts_->states.canopy(slot); }
   /// Current MH state of the cell [m] (NaN without a state).
   [[nodiscard]] double sample(std::size_t slot) const { return parts_->chains.h[slot]; }
   [[nodiscard]] HeightBounds bounds(std::size_t slot) const {

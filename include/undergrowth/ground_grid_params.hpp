@@ -45,8 +45,27 @@ struct GroundGridParams {
   double lambda_g = 3.0;
   /// Smoothing std, Eq. (4) [m]. > 0. Default 3 cm: ground roughness between 0.1 m cells.
   double sigma_g = 0.03;
-  DataWeighting weighting = DataWeighting::kNormalised;  ///< Data term weighting (Eq. 3).
-  double tempering_count = 10.0;                         ///< n0 of DataWeighting::kTempered. > 0.
+  /// Data term weighting (Eq. 3). Default tempered with n0 = 3 and canopy_rise 0.06 m, chosen on
+  /// the whole `undergrowth evaluate` matrix (docs/evaluate.md): the paper's normalised form
+  /// weighs 3 points like 3000, so on bare ground and thin canopies the prior and the smoothing
+  /// outweigh the data (2.5x the per-cell median's error on bare ground); the full likelihood
+  /// (count weighted) trusts stereo points as if independent, while the points of one 0.1 m cell
+  /// share most of their error (the matching window, the frame's pose) and its canopy is one
+  /// draw of the vegetation, so clumps and tall patches rise into plateaus. Three effective
+  /// points per cell is the middle of what won over the matrix (2-6); canopy cells (below) keep
+  /// the paper's weight. use_paper_data_term() restores the paper's form.
+  DataWeighting weighting = DataWeighting::kTempered;
+  double tempering_count = 3.0;  ///< n0 of DataWeighting::kTempered. > 0.
+  /// [m] >= 0; 0: off. A cell whose own low (its robust low, or its lowest bin when
+  /// bound_quantile is 0) lies more than
+  /// canopy_rise above the median own low of the cells with data around it (every other row and
+  /// column within bridge_radius; CellStates::canopy()) shows a canopy top, not ground (a clump, a tall patch): its data term gets the normalised weight
+  /// 1 / n whatever `weighting` says, so its height comes from the smoothing prior and the
+  /// ground around it rather than from its canopy.
+  /// Default 0.06 m: above what soil roughness, stereo noise and the pose error put between
+  /// the lows of neighbouring ground cells (2-3 cm; a median over the neighbourhood, so a plane of
+  /// any slope cancels), below the shortest vegetation that hides the ground (0.1 m).
+  double canopy_rise = 0.06;
 
   /// Std of the Gaussian MH proposal [m]. > 0. Default 0.1: under the normalised data term the
   /// conditional is a few cm wide with heavy tails; on the bench, RMSE after 4-8 sweeps per update
@@ -73,6 +92,12 @@ struct GroundGridParams {
   /// heights of the data within that radius (with the margins above). Farther from any data it
   /// is unknown (NaN).
   int bridge_radius = 5;  ///< [cells] >= 0 (0: none); <= 16 when bound_quantile > 0. ~1 m.
+  /// true (default): a cell without observations is bridged only when it lies between data: along
+  /// its row, its column or a diagonal, the nearest observed cells on the two sides are at most
+  /// 2 bridge_radius steps apart. Gaps up to 2 bridge_radius - 1 cells wide are filled; the map
+  /// is never extrapolated past the edge of the data. false: any observation within bridge_radius (the map reaches up to
+  /// bridge_radius cells beyond the data's edge, where the prior alone decides the height).
+  bool bridge_between_data = true;
 
   /// Brute-force initialisation grid: heights h with (h + model min_offset) / bin_size a multiple
   /// of 1 / init_subdivisions (the lattice on which the data term has its kinks), within bounds.
@@ -103,6 +128,13 @@ struct GroundGridParams {
   int threads = 1;         ///< Worker threads (>= 1); results do not depend on it.
   std::uint64_t seed = 1;  ///< Seed of the counter-based per-cell random streams.
 
+  /// The paper's data term (section 3.2, Eq. 3): normalised weighting for every cell (no canopy
+  /// rule). The rest of the configuration is kept.
+  void use_paper_data_term() noexcept {
+    weighting = DataWeighting::kNormalised;
+    canopy_rise = 0.0;
+  }
+
   /// @throws std::invalid_argument naming the offending field.
   void validate() const {
     const auto fail = [](const std::string& what) {
@@ -126,6 +158,7 @@ struct GroundGridParams {
     if (!(proposal_sigma > 0.0) || !std::isfinite(proposal_sigma)) {
       fail("proposal_sigma must be finite, > 0");
     }
+    if (!in(canopy_rise, 0.0, 100.0)) fail("canopy_rise must be in [0, 100]");
     if (!in(bound_below, 0.0, 100.0)) fail("bound_below must be in [0, 100]");
     if (!in(bound_above, 0.0, 100.0)) fail("bound_above must be in [0, 100]");
     if (bound_radius < 0 || bound_radius > 1000) fail("bound_radius must be in [0, 1000]");

@@ -35,6 +35,7 @@ inline double percentile(std::vector<double> values, double q) {
   const auto lo = static_cast<std::size_t>(std::floor(rank));
   const std::size_t hi = std::min(lo + 1, values.size() - 1);
   const double f = rank - static_cast<double>(lo);
+  if (values[hi] == values[lo]) return values[lo];  // also for infinities
   return values[lo] + f * (values[hi] - values[lo]);
 }
 
@@ -77,6 +78,47 @@ ErrorMetrics error_metrics(const std::vector<A>& estimate,
   m.rmse = std::sqrt(sum_sq / n);
   m.p95_abs_error = percentile(std::move(abs_errors), 95.0);
   return m;
+}
+
+/// How well a map's std describes its errors (issue 11's calibration check): over the masked
+/// cells, the share of errors within +-2 std and the median of |error| / std. For a Gaussian
+/// error with a correct std they are 0.954 and 0.674. A cell with std 0 and a non-zero error
+/// counts as outside (|error| / std = infinity).
+struct Calibration {
+  std::size_t cells = 0;                                          ///< Masked cells scored.
+  double within_two_std = std::numeric_limits<double>::quiet_NaN();  ///< Share in [0, 1].
+  double median_abs_z = std::numeric_limits<double>::quiet_NaN();    ///< median |error| / std.
+};
+
+/// Calibration of (estimate, std) against truth over `mask`; cells where any of the three is not
+/// finite are skipped (the mask chooses the set; a std may be unknown where an estimate is not).
+/// @throws std::invalid_argument on size mismatch.
+template <typename A, typename S, typename B>
+Calibration calibration(const std::vector<A>& estimate,
+                        const std::vector<S>& std_dev,
+                        const std::vector<B>& truth,
+                        const std::vector<bool>& mask) {
+  if (estimate.size() != truth.size() || std_dev.size() != truth.size() ||
+      mask.size() != truth.size()) {
+    throw std::invalid_argument("calibration: estimate, std, truth and mask differ in size");
+  }
+  std::vector<double> z;
+  std::size_t inside = 0;
+  for (std::size_t i = 0; i < truth.size(); ++i) {
+    if (!mask[i]) continue;
+    const double e = std::abs(static_cast<double>(estimate[i]) - static_cast<double>(truth[i]));
+    const double s = static_cast<double>(std_dev[i]);
+    if (!std::isfinite(e) || !std::isfinite(s) || s < 0.0) continue;
+    const double zi = s > 0.0 ? e / s : (e > 0.0 ? std::numeric_limits<double>::infinity() : 0.0);
+    if (zi <= 2.0) ++inside;
+    z.push_back(zi);
+  }
+  Calibration c;
+  c.cells = z.size();
+  if (c.cells == 0) return c;
+  c.within_two_std = static_cast<double>(inside) / static_cast<double>(c.cells);
+  c.median_abs_z = median(std::move(z));
+  return c;
 }
 
 /// The common cell set: cells where truth and every given map are finite.

@@ -157,6 +157,10 @@ detail::if_params_t<P, GroundGridParams> visit_fields(P& p, V&& v) {
     p.lambda_g);
   v(ParamField{"sigma_g", "m", "smoothing std, Eq. (4)", excl(0.0), excl(kFieldInf)}, p.sigma_g);
   v(ParamField{"weighting", "", "data term weighting by the cell's count n, Eq. (3)"}, p.weighting);
+  v(ParamField{"canopy_rise", "m",
+               "cells whose low is this far above their neighbourhood's get weight 1/n (0: off)",
+               incl(0.0), incl(100.0)},
+    p.canopy_rise);
   v(ParamField{"tempering_count", "", "n0 of the tempered weighting", excl(0.0), excl(kFieldInf)},
     p.tempering_count);
   v(ParamField{"proposal_sigma", "m", "std of the Gaussian MH proposal", excl(0.0),
@@ -178,6 +182,9 @@ detail::if_params_t<P, GroundGridParams> visit_fields(P& p, V&& v) {
   v(ParamField{"bridge_radius", "cells", "cells without data this close to data are bridged",
                incl(0.0), incl(1000.0)},
     p.bridge_radius);
+  v(ParamField{"bridge_between_data", "",
+               "bridge only cells with data on two opposite sides (no extrapolation)"},
+    p.bridge_between_data);
   v(ParamField{"init_subdivisions", "", "brute-force initialisation steps per histogram bin",
                incl(1.0), incl(1000.0)},
     p.init_subdivisions);

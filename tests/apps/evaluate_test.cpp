@@ -160,6 +160,13 @@ TEST_CASE("evaluate --quick writes every scenario and method, finite", "[quick_j
       CHECK(c >= 0.0);
       CHECK(c <= 1.0);
     }
+    // The std's calibration on the measured cells (every scenario has them).
+    const YAML::Node cal = s["calibration"]["measured"];
+    REQUIRE(cal);
+    CHECK(cal["cells"].as<std::size_t>() > 1000);
+    CHECK(cal["within_2std"].as<double>() >= 0.0);
+    CHECK(cal["within_2std"].as<double>() <= 1.0);
+    CHECK(cal["median_abs_error_over_std"].as<double>() > 0.0);
     REQUIRE(s["runs"].size() == quick.seeds.size());
     for (const YAML::Node& r : s["runs"]) {
       INFO("seed " << r["seed"].as<std::uint64_t>());

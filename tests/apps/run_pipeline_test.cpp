@@ -500,7 +500,7 @@ TEST_CASE("summary.json is the manifest: every output with its size and SHA-256"
   CHECK_THAT(summary, Catch::Contains("\"processed\": 20"));
   CHECK_THAT(summary, Catch::Contains("\"contact_samples\": " + std::to_string(r.contact_samples)));
   CHECK_THAT(summary, Catch::Contains("\"wall_time_s\": "));
-  CHECK_THAT(summary, Catch::Contains("\"warnings\": [\"only 48.3 % of the ground truth's"));
+  CHECK_THAT(summary, Catch::Contains("\"warnings\": [\"only 41.9 % of the ground truth's"));
 }
 
 TEST_CASE(
@@ -779,7 +779,7 @@ double ks_distance(const undergrowth::HeightModel<double>& a,
 
 // tests/data/models/stubble_150_frames.txt: the model of a long run on another field, made with
 //   undergrowth simulate DIR --frames 150 --seed 7
-//   undergrowth run DIR --out OUT --seed 3        (OUT/height_model.txt; sample weight 53,705)
+//   undergrowth run DIR --out OUT --seed 3        (OUT/height_model.txt; sample weight 54,383)
 TEST_CASE("A warm start from a long run no longer dominates tiny_stubble",
           "[pipeline][warm_start]") {
   const fs::path long_run = "tests/data/models/stubble_150_frames.txt";
@@ -794,13 +794,13 @@ TEST_CASE("A warm start from a long run no longer dominates tiny_stubble",
   const cli::PipelineResult fresh = run_on(kTiny);
   const cli::PipelineResult capped = run_warm(std::nullopt);  // the default cap, 2000
   const cli::PipelineResult uncapped = run_warm(std::numeric_limits<double>::infinity());
-  CHECK(uncapped.warm_start_weight == Approx(53704.67));
-  CHECK(capped.warm_start_loaded_weight == Approx(53704.67));
+  CHECK(uncapped.warm_start_weight == Approx(54382.86));
+  CHECK(capped.warm_start_loaded_weight == Approx(54382.86));
   CHECK(capped.warm_start_weight == Approx(2000.0));
 
-  // Uncapped, the run ends with the long run's model (the 2,674 own samples vanish beside its
-  // 53,705); capped, its own samples have the larger say. Measured KS distances: uncapped 0.007
-  // to the warm model and 0.147 to the fresh run's; capped 0.083 and 0.072.
+  // Uncapped, the run ends with the long run's model (its own ~2,700 samples vanish beside its
+  // 54,383); capped, its own samples have the larger say. Measured KS distances: uncapped 0.008
+  // to the warm model and 0.145 to the fresh run's; capped 0.097 and 0.057.
   const double uncapped_to_fresh = ks_distance(uncapped.model, fresh.model);
   const double capped_to_fresh = ks_distance(capped.model, fresh.model);
   INFO("KS to the fresh run's model: uncapped " << uncapped_to_fresh << ", capped "
@@ -813,10 +813,9 @@ TEST_CASE("A warm start from a long run no longer dominates tiny_stubble",
   CHECK(capped_to_fresh < ks_distance(capped.model, warm));
 
   // The map's mean error moves back towards the fresh run's. Measured (gcc 12 Release): fresh
-  // 2.1 mm, capped 13.1 mm, uncapped 14.7 mm. Most of what remains is not weight: tiny_stubble's
-  // 4.75 m are mapped largely before its own samples arrive, so its mean error follows the
-  // shape of whatever model it starts from (the prior at weight 1 / 200 / 2000: 8.6 / 2.1 /
-  // -7.1 mm), and the long run's model sits 1 cm lower than the prior.
+  // -12.2 mm, capped -7.0 mm, uncapped -4.5 mm. Most of what remains is not weight:
+  // tiny_stubble's 4.75 m are mapped largely before its own samples arrive, so its mean error
+  // follows the shape of whatever model it starts from.
   const double me_fresh = fresh.metrics.at("proposed").mean_error;
   const double me_capped = capped.metrics.at("proposed").mean_error;
   const double me_uncapped = uncapped.metrics.at("proposed").mean_error;

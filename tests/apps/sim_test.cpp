@@ -526,6 +526,49 @@ TEST_CASE("The vehicle settles with its wheel contacts on the ground", "[sim][ve
   }
 }
 
+TEST_CASE("A tyre rests at the mean height of the ground under its patch, not on its highest clod",
+          "[sim][vehicle]") {
+  // On the rough (wet-harvest, cloddy) field: over many patches, the contact height's mean
+  // offset from the ground at the patch centre is ~0 (what the estimator learns relative to the
+  // wheels is then the soil surface), and every contact is the mean of its 15 samples, so it
+  // lies between their lowest and highest, below the highest by about two roughness stds.
+  sim::ScenarioParams p = sim::scenario("rough");
+  p.extent = box(-3, -2, 14, 12);
+  const sim::Field f(p, 5);
+  const undergrowth::VehicleGeometry& v = f.vehicle();
+  sim::Stream rng(11);
+  double sum_offset = 0.0;
+  double sum_below_top = 0.0;
+  const int n = 400;
+  for (int k = 0; k < n; ++k) {
+    const double x = rng.uniform(0.0, 9.0);
+    const double y = rng.uniform(1.0, 9.0);
+    const double yaw = rng.uniform(-3.1, 3.1);
+    double lo = 1e9;
+    double hi = -1e9;
+    double mean = 0.0;
+    for (int i = -1; i <= 1; ++i) {
+      for (int j = -2; j <= 2; ++j) {
+        const double along = 0.5 * v.contact_length * i;
+        const double across = 0.25 * v.wheel_width * j;
+        const double g = f.ground_height(x + std::cos(yaw) * along - std::sin(yaw) * across,
+                                         y + std::sin(yaw) * along + std::cos(yaw) * across);
+        lo = std::min(lo, g);
+        hi = std::max(hi, g);
+        mean += g / 15.0;
+      }
+    }
+    const double h = f.contact_height(x, y, yaw);
+    REQUIRE(h == Approx(mean).margin(1e-9));
+    CHECK(h >= lo);
+    CHECK(h <= hi);
+    sum_offset += h - f.ground_height(x, y);
+    sum_below_top += hi - h;
+  }
+  CHECK(std::abs(sum_offset / n) < 0.003);
+  CHECK(sum_below_top / n > 0.01);  // a rigid plate on the highest clod would sit this much higher
+}
+
 TEST_CASE("Survey and traverse routes", "[sim][routes]") {
   const sim::ScenarioParams p = sim::scenario("stubble");
   const std::vector<sim::SurveyPass> passes = p.survey.default_passes();

@@ -263,10 +263,10 @@ undergrowth_cli_test(run_rejects_time_going_backwards 1
   ARGS run "${broken}" --out "${broken}_out"
   STDERR "poses\\.txt: frame 1 \\(000001\\.ply\\): .*time went backwards"
   ABSENT "${broken}_out/summary.json")
-# Warnings go to stderr (and summary.json): tiny_stubble's one pass covers 48 % of its truth.
+# Warnings go to stderr (and summary.json): tiny_stubble's one pass covers 42 % of its truth.
 undergrowth_cli_test(run_warns_about_low_truth_coverage 0
   ARGS run "${tiny}" --out "${cli_dir}/run_tiny_warn" --quiet
-  STDERR "warning: only 48\\.3 % of the ground truth's 10000 cells got an estimate"
+  STDERR "warning: only 41\\.9 % of the ground truth's 10000 cells got an estimate"
   FILES "${cli_dir}/run_tiny_warn/summary.json")
 # A base frame 0.3 m above the ground the sensor sees (T_base_sensor's z 1.55 -> 1.25 m: the
 # points, and the ground, 0.3 m lower under the same poses) is warned about; with
@@ -280,7 +280,7 @@ endif()
 file(WRITE "${broken}/dataset.yaml" "${raised}")
 undergrowth_cli_test(run_warns_when_the_base_frame_is_above_the_ground 0
   ARGS run "${broken}" --out "${broken}_out" --quiet
-  STDERR "warning: the learned height model's mode sits -3[0-9][0-9] mm from the wheels' contact plane.*origin above the ground.*vehicle\.contact_height"
+  STDERR "warning: the learned height model's mode sits -(29[0-9]|3[0-9][0-9]) mm from the wheels' contact plane.*origin above the ground.*vehicle\.contact_height"
   FILES "${broken}_out/summary.json")
 broken_copy(base_link_height)
 string(REPLACE "  contact_length: 0.15\n" "  contact_length: 0.15\n  contact_height: -0.3\n" keyed "${raised}")
@@ -353,7 +353,8 @@ undergrowth_cli_test(run_rejects_poses_for_world_frame_clouds 1
 find_package(fmt 9 REQUIRED)
 find_package(yaml-cpp REQUIRED)
 set(cli_src "${PROJECT_SOURCE_DIR}/apps/cli")
-undergrowth_add_test(run_pipeline_test apps/run_pipeline_test.cpp apps/outlier_robustness_test.cpp)
+undergrowth_add_test(run_pipeline_test apps/run_pipeline_test.cpp apps/outlier_robustness_test.cpp
+  apps/speed_limits_on_estimates_test.cpp)
 target_include_directories(run_pipeline_test PRIVATE "${cli_src}")
 target_link_libraries(run_pipeline_test PRIVATE undergrowth_cli_run undergrowth_dataset undergrowth_adapters
   undergrowth_render undergrowth_sim fmt::fmt yaml-cpp)

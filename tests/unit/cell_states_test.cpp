@@ -18,7 +18,7 @@ TEST_CASE("A fully obscured patch is bridged from the surrounding ground; no dat
   Points pts;
   for (int r = 0; r < 5; ++r) {
     for (int c = 0; c < 30; ++c) {
-      if ((c >= 5 && c < 15) || c >= 20) continue;  // obscured patch 5..14; nothing beyond 19
+      if ((c >= 5 && c < 14) || c >= 20) continue;  // obscured patch 5..13; nothing beyond 19
       add_cell_points(pts, c, r, p.resolution, 0.2, 10, [&] { return 0.01 * normal(rng); });
     }
   }
@@ -28,15 +28,16 @@ TEST_CASE("A fully obscured patch is bridged from the surrounding ground; no dat
   const undergrowth::Grid<float> h = grid.height();
   const undergrowth::Grid<float> sd = grid.height_std();
   for (int r = 0; r < 5; ++r) {
-    for (int c = 5; c < 15; ++c) {
+    for (int c = 5; c < 14; ++c) {  // data within 5 cells on both sides (columns 4 and 14)
       const std::size_t s = slot(grid, c, r);
       CHECK(grid.cell_state(s) == CellState::kBridged);
       CHECK(h(r, c) == Approx(0.2).margin(0.05));  // bridged (the prior sags it a little) ...
       CHECK(grid.bounds(s).lo < 0.2 - 0.25);       // ... not dropped to its bound
       CHECK(std::isfinite(sd(r, c)));
     }
-    for (int c = 20; c < 25; ++c) CHECK(grid.cell_state(slot(grid, c, r)) == CellState::kBridged);
-    for (int c = 25; c < 30; ++c) {
+    // Beyond the data's edge (column 19) there is data on one side only: not bridged (no
+    // extrapolation), although it is within bridge_radius.
+    for (int c = 20; c < 30; ++c) {
       CHECK(grid.cell_state(slot(grid, c, r)) == CellState::kUnknown);
       CHECK(std::isnan(h(r, c)));
       CHECK(std::isnan(sd(r, c)));
@@ -49,8 +50,8 @@ TEST_CASE("Bounds and states equal brute force while scrolling, adding and expir
   // The grid recomputes bounds and states only around the cells whose data changed (and the
   // window's entering and leaving edges). After every update, every cell is checked against a
   // brute-force scan of the histograms around it: own data <=> observed with bounds from the
-  // bound_radius neighbourhood; otherwise data within bridge_radius => bridged (those bounds) or
-  // frozen; none => unknown or frozen. The low bound is the minimum (bound_quantile 0) or the
+  // bound_radius neighbourhood; otherwise data within bridge_radius (on two opposite sides with
+  // bridge_between_data) => bridged (those bounds) or frozen; none => unknown or frozen. The low bound is the minimum (bound_quantile 0) or the
   // robust low, recomputed here from its definition (quadratic scans).
   undergrowth::testing::SyntheticTerrain terrain;
   std::mt19937_64 rng(23);
@@ -58,8 +59,12 @@ TEST_CASE("Bounds and states equal brute force while scrolling, adding and expir
   struct Case {
     int threads;
     double quantile;
+    bool between;
+    double canopy_rise;
   };
-  for (const Case k : {Case{1, 0.0}, Case{2, 0.0}, Case{1, 0.05}, Case{2, 0.3}}) {
+  for (const Case k : {Case{1, 0.0, true, 0.0}, Case{2, 0.0, false, 0.04},
+                       Case{1, 0.05, true, 0.06}, Case{2, 0.3, true, 0.02},
+                       Case{1, 0.05, false, 0.0}}) {
     const int threads = k.threads;
     GroundGridParams p = small_params(40, 31);
     p.horizon_frames = 3;
@@ -67,6 +72,9 @@ TEST_CASE("Bounds and states equal brute force while scrolling, adding and expir
     p.bound_radius = 1;
     p.threads = threads;
     p.bound_quantile = k.quantile;
+    p.bridge_between_data = k.between;
+    p.canopy_rise = k.canopy_rise;
+    int canopy_cells = 0;
     GroundGrid<> grid(p, Position2(0.13, -0.21));
     Position2 centre(2.0, 1.5);
     int checked_cells = 0;
@@ -136,6 +144,30 @@ TEST_CASE("Bounds and states equal brute force while scrolling, adding and expir
         const std::size_t m = lows.size();
         return lows.at(m == 1 ? 0 : (m + 3) / 4);
       };
+      // Cells with data in local columns [c0, c1] x rows [r0, r1] (inclusive, clipped).
+      const auto any_data = [&](int c0, int c1, int r0, int r1) {
+        for (int rr = std::max(r0, 0); rr <= std::min(r1, p.rows - 1); ++rr) {
+          for (int cc = std::max(c0, 0); cc <= std::min(c1, p.cols - 1); ++cc) {
+            if (!grid.histogram(slot(grid, cc, rr)).empty()) return true;
+          }
+        }
+        return false;
+      };
+      // bridge_between_data: along the cell's row, column or a diagonal, the nearest cells with
+      // data on the two sides are at most 2 bridge_radius steps apart.
+      const auto two_sided = [&](int c, int r) {
+        const int span = 2 * p.bridge_radius;
+        const auto steps = [&](int dc, int dr) {  // to the nearest data along (dc, dr)
+          for (int step = 1; step <= span; ++step) {
+            if (any_data(c + step * dc, c + step * dc, r + step * dr, r + step * dr)) return step;
+          }
+          return span + 100;
+        };
+        for (const auto& d : {std::pair{1, 0}, std::pair{0, 1}, std::pair{1, 1}, std::pair{1, -1}}) {
+          if (steps(d.first, d.second) + steps(-d.first, -d.second) <= span) return true;
+        }
+        return false;
+      };
       for (int r = 0; r < p.rows; ++r) {
         for (int c = 0; c < p.cols; ++c) {
           const std::size_t sl = slot(grid, c, r);
@@ -147,8 +179,35 @@ TEST_CASE("Bounds and states equal brute force while scrolling, adding and expir
           if (!grid.histogram(sl).empty()) {
             REQUIRE(st == CellState::kObserved);
             REQUIRE(range_of(c, r, p.bound_radius, lo, hi));
+            if (p.canopy_rise > 0.0) {
+              // Canopy: own low more than canopy_rise above the median (element m / 2 of the m
+              // sorted) own low of the cells with data at offsets -b, -b + 2, ..., b in rows and
+              // columns (b = bridge_radius); none: the cell's own. A cell's own low is its robust
+              // low, or its lowest bin with bound_quantile 0.
+              const auto low_of = [&](const std::vector<undergrowth::ObservationBin>& own) {
+                return p.bound_quantile > 0.0 ? own_low(own) : own.front().bin;
+              };
+              std::vector<std::int64_t> lows;
+              const int b = p.bridge_radius;
+              for (int rr = r - b; rr <= r + b; rr += 2) {
+                for (int cc = c - b; cc <= c + b; cc += 2) {
+                  if (rr < 0 || rr >= p.rows || cc < 0 || cc >= p.cols) continue;
+                  const auto own = grid.histogram(slot(grid, cc, rr));
+                  if (!own.empty()) lows.push_back(low_of(own));
+                }
+              }
+              const std::int64_t self = low_of(grid.histogram(sl));
+              if (lows.empty()) lows.push_back(self);
+              std::sort(lows.begin(), lows.end());
+              const double rise = static_cast<double>(self - lows[lows.size() / 2]) * p.bin_size;
+              REQUIRE(grid.canopy_cell(sl) == (rise > p.canopy_rise));
+              canopy_cells += grid.canopy_cell(sl) ? 1 : 0;
+            } else {
+              REQUIRE_FALSE(grid.canopy_cell(sl));
+            }
             if (p.bound_quantile > 0.0) lo = robust_low(c, r, p.bound_radius);
-          } else if (range_of(c, r, p.bridge_radius, lo, hi)) {
+          } else if (range_of(c, r, p.bridge_radius, lo, hi) &&
+                     (!p.bridge_between_data || two_sided(c, r))) {
             REQUIRE((st == CellState::kBridged || st == CellState::kFrozen));
             if (st == CellState::kFrozen) continue;
             if (p.bound_quantile > 0.0) lo = robust_low(c, r, p.bridge_radius);
@@ -166,6 +225,7 @@ TEST_CASE("Bounds and states equal brute force while scrolling, adding and expir
       }
     }
     CHECK(checked_cells > 5000);
+    if (p.canopy_rise > 0.0) CHECK(canopy_cells > 0);
   }
 }
 

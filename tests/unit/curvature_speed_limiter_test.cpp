@@ -166,6 +166,14 @@ double min_over(const std::vector<double>& v, std::size_t a, std::size_t b) {
 
 // ---- parameters -------------------------------------------------------------------------------
 
+/// The defaults with the smoothing window W = the wheels' contact length (smoothing_length 0;
+/// 0.2 m for single_wheel(), the floor): the analytic checks below are made at that window.
+SpeedLimiterParams contact_window() {
+  SpeedLimiterParams p;
+  p.smoothing_length = 0.0;
+  return p;
+}
+
 TEST_CASE("SpeedLimiterParams defaults are valid and each bad field is named", "[limiter]") {
   CHECK_NOTHROW(SpeedLimiterParams{}.validate());
   auto expect_named = [](SpeedLimiterParams p, const char* field) {
@@ -209,7 +217,7 @@ TEST_CASE("SpeedLimiterParams defaults are valid and each bad field is named", "
 }
 
 TEST_CASE("CurvatureSpeedLimiter rejects bad wheels, a too coarse ds and bad speeds", "[limiter]") {
-  SpeedLimiterParams p;
+  SpeedLimiterParams p = contact_window();
   VehicleGeometry none;
   none.wheels.clear();
   CHECK_THROWS_WITH(CurvatureSpeedLimiter(p, none), Catch::Contains("wheels"));
@@ -219,8 +227,9 @@ TEST_CASE("CurvatureSpeedLimiter rejects bad wheels, a too coarse ds and bad spe
   p.ds = 0.15;  // window is max(0.15, 0.2) = 0.2: ds must be <= 0.1
   CHECK_THROWS_WITH(CurvatureSpeedLimiter(p, single_wheel()), Catch::Contains("ds"));
 
-  const CurvatureSpeedLimiter limiter(SpeedLimiterParams{}, single_wheel());
+  const CurvatureSpeedLimiter limiter(contact_window(), single_wheel());
   CHECK(limiter.window() == Approx(0.2));
+  CHECK(CurvatureSpeedLimiter(SpeedLimiterParams{}, single_wheel()).window() == Approx(0.5));
   const SineGround g;
   const std::vector<PathPose> path = straight({0, 0}, {1, 0});
   CHECK_THROWS_AS(limiter.limit(path, g, -1.0), std::invalid_argument);
@@ -233,7 +242,7 @@ TEST_CASE("The smoothing window follows the contact length and never drops below
           "[limiter]") {
   VehicleGeometry w = single_wheel();
   w.contact_length = 0.4;
-  CHECK(CurvatureSpeedLimiter(SpeedLimiterParams{}, w).window() == Approx(0.4));
+  CHECK(CurvatureSpeedLimiter(contact_window(), w).window() == Approx(0.4));
   SpeedLimiterParams p;
   p.smoothing_length = 0.3;
   CHECK(CurvatureSpeedLimiter(p, w).window() == Approx(0.3));
@@ -246,7 +255,7 @@ TEST_CASE("The smoothing window follows the contact length and never drops below
 TEST_CASE("On y = A sin(kx) the crest speed is sqrt(a_max / (A k^2))", "[limiter]") {
   const double amplitude = GENERATE(0.02, 0.05, 0.1);
   const double wavelength = GENERATE(3.0, 4.0);
-  SpeedLimiterParams p;
+  SpeedLimiterParams p = contact_window();
   p.v_cap = 50.0;
   p.unknown_speed = 1.0;
   const CurvatureSpeedLimiter limiter(p, single_wheel());
@@ -270,7 +279,7 @@ TEST_CASE("On y = A sin(kx) the crest speed is sqrt(a_max / (A k^2))", "[limiter
 TEST_CASE("A cylinder or sphere of radius R has curvature 1/R and speed sqrt(a_max R)",
           "[limiter]") {
   const double radius = GENERATE(2.0, 5.0, 20.0);
-  SpeedLimiterParams p;
+  SpeedLimiterParams p = contact_window();
   p.v_cap = 100.0;
   INFO("R = " << radius);
   const double expected_v = std::sqrt(p.a_max * radius);
@@ -600,7 +609,7 @@ TEST_CASE("On a turn each wheel's limit is converted to base speed", "[limiter]"
 
 TEST_CASE("Unknown ground gets the unknown speed and the vehicle slows down before it",
           "[limiter]") {
-  SpeedLimiterParams p;
+  SpeedLimiterParams p = contact_window();
   p.v_cap = 4.0;
   p.unknown_speed = GENERATE(0.0, 1.0);
   p.decel = 1.0;
@@ -667,8 +676,9 @@ TEST_CASE("The command is never above the planner's speed", "[limiter]") {
 TEST_CASE("Uncertain ground lowers the speed only when asked to", "[limiter]") {
   const Grid<float> flat = make_grid<float>(100, 100, 0.1, [](const Position2&) { return 0.0; });
   const std::vector<PathPose> path = straight({3, 5}, {6, 5});
-  SpeedLimiterParams p;
+  SpeedLimiterParams p = contact_window();
   p.v_cap = 5.0;
+  p.a_max = 2.0;  // so that a 1 mm std already binds below the cap
   const CurvatureSpeedLimiter off(p, undergrowth::example_vehicle());
   CHECK(off.limit(path, flat, ConstantStd{0.05}, 5.0).command == 5.0);
   p.use_uncertainty = true;

@@ -102,9 +102,11 @@ TEST_CASE("The fast sampler and the reference give statistically indistinguishab
   INFO("cells compared " << n << ", mean z^2 " << z2);
   CHECK(n > 100);
   CHECK(z2 < 2.0);
-  // Control: the reference with a smoothing std 20 % wider is told apart.
+  // Control: the reference with a smoothing std 50 % wider is told apart (20 % was enough under
+  // the paper's normalised data term; the default's stronger data term leaves the smoothing less
+  // say).
   GroundGridParams wider = p;
-  wider.sigma_g = 1.2 * p.sigma_g;
+  wider.sigma_g = 1.5 * p.sigma_g;
   const auto [z2_wrong, n_wrong] = compare(fast, reference_means(wider, start));
   INFO("control: mean z^2 " << z2_wrong << " over " << n_wrong << " cells");
   CHECK(z2_wrong > 4.0);

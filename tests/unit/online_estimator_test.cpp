@@ -759,11 +759,76 @@ TEST_CASE("The public state encoding maps the sampler's states", "[estimator][st
 }
 
 TEST_CASE(
-    "cell_states(): measured on data, bridged up to bridge_radius and never farther, "
-    "frozen once the data expire",
+    "bridge_between_data (default): a gap between two patches is filled, the data's edge is not "
+    "extended",
     "[estimator][state]") {
   EstimatorParams p = test_params();
   p.learn_model = false;
+  REQUIRE(p.grid.bridge_between_data);
+  const int radius = p.grid.bridge_radius;
+  REQUIRE(radius == 5);
+  OnlineGroundEstimator<> estimator(undergrowth::example_vehicle(), p);
+  const std::vector<Eigen::Vector3d> none;
+  estimator.update_world(none, Pose3::Identity(), 0.0);
+  const GridGeometry g = estimator.grid().geometry();
+  std::mt19937 rng(7);
+  // Patch A: cols [10, 15), patch B: cols [24, 29), both rows [10, 15): a 9-cell gap (cols
+  // 15-23, the widest that 2 * radius - 1 allows). Patch C: cols [40, 45) x rows [40, 45), alone.
+  // Patches D, cols [10, 15), and E, cols [25, 30), both rows [30, 35): a 10-cell gap (cols
+  // 15-24), too wide. A-D and B-E are 15 rows apart, too far as well.
+  std::vector<Eigen::Vector3d> pts;
+  add_patch(g, 10, 15, 10, 15, rng, pts);
+  add_patch(g, 24, 29, 10, 15, rng, pts);
+  add_patch(g, 40, 45, 40, 45, rng, pts);
+  add_patch(g, 10, 15, 30, 35, rng, pts);
+  add_patch(g, 25, 30, 30, 35, rng, pts);
+  estimator.update_world(pts, Pose3::Identity(), 0.1);
+  CHECK(contract_violations(estimator) == 0);
+  const Grid<std::uint8_t> s = estimator.cell_states();
+  const auto state = [&](int r, int c) { return static_cast<GroundState>(s(r, c)); };
+  std::size_t measured = 0;
+  std::size_t bridged = 0;
+  for (int r = 0; r < s.rows(); ++r) {
+    for (int c = 0; c < s.cols(); ++c) {
+      measured += static_cast<std::size_t>(state(r, c) == GroundState::kMeasured);
+      const bool in_gap = r >= 10 && r < 15 && c >= 15 && c < 24;
+      if (state(r, c) == GroundState::kBridged) {
+        ++bridged;
+        INFO("bridged cell " << r << "," << c);
+        CHECK(in_gap);
+      }
+      if (in_gap) CHECK(state(r, c) == GroundState::kBridged);
+    }
+  }
+  CHECK(measured == 5 * 25);
+  CHECK(bridged == 9 * 5);
+  // Beside a patch, within bridge_radius of it, but with nothing on the other side: unknown.
+  CHECK(state(12, 9) == GroundState::kUnknown);
+  CHECK(state(7, 12) == GroundState::kUnknown);
+  CHECK(state(42, 46) == GroundState::kUnknown);
+  CHECK(state(32, 20) == GroundState::kUnknown);  // the 10-cell gap
+  const Grid<float> h = estimator.height();
+  CHECK(std::isnan(h(12, 9)));
+  CHECK(std::isfinite(h(12, 19)));
+
+  // bridge_between_data: false, the same frame: everything within bridge_radius is bridged,
+  // including cells past the data's edge.
+  p.grid.bridge_between_data = false;
+  OnlineGroundEstimator<> one_sided(undergrowth::example_vehicle(), p);
+  one_sided.update_world(none, Pose3::Identity(), 0.0);
+  one_sided.update_world(pts, Pose3::Identity(), 0.1);
+  const Grid<std::uint8_t> s1 = one_sided.cell_states();
+  CHECK(static_cast<GroundState>(s1(12, 9)) == GroundState::kBridged);
+  CHECK(static_cast<GroundState>(s1(42, 46)) == GroundState::kBridged);
+}
+
+TEST_CASE(
+    "cell_states() with bridge_between_data false: measured on data, bridged up to "
+    "bridge_radius and never farther, frozen once the data expire",
+    "[estimator][state]") {
+  EstimatorParams p = test_params();
+  p.learn_model = false;
+  p.grid.bridge_between_data = false;
   p.grid.horizon_frames = 3;
   const int radius = p.grid.bridge_radius;
   REQUIRE(radius == 5);  // the patches below are laid out for it

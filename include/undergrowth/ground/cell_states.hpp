@@ -7,11 +7,16 @@
 ///
 /// Bounds of a cell with observations: [low bin - bound_below, highest bin + 1 + bound_above]
 /// (bin edges, world z [m]) over the cells within bound_radius (Chebyshev, inside the window);
-/// of a cell without: the same over bridge_radius. The low bin is the lowest bin when
+/// of a cell without: the same over bridge_radius. A cell without data of its own is bridged only
+/// when it has data within bridge_radius, and, with GroundGridParams::bridge_between_data, when it
+/// lies in a gap at most 2 bridge_radius - 1 cells wide between data on two opposite sides, along
+/// its row, column or a diagonal (see between_data()): filled in between data, never extrapolated
+/// past the edge of the data. The low bin is the lowest bin when
 /// bound_quantile is 0 (the paper's bounds); otherwise the robust low of
 /// GroundGridParams::bound_quantile: detail::neighbourhood_low_bin() of the cells' own low bins
 /// (CellHistograms::low_bins()). A cell's bounds and state depend only on the own data of the
-/// cells within R = max(bound_radius, bridge_radius), so refresh() recomputes only the changed
+/// cells within R = max(bound_radius, bridge_radius, or 2 bridge_radius with bridge_between_data),
+/// so refresh() recomputes only the changed
 /// cells' rectangles dilated by R (the same result as recomputing all).
 ///
 /// State transitions (refresh() applies them to the chains: a frozen cell keeps its estimate,
@@ -44,7 +49,7 @@ namespace undergrowth {
 /// - observed: the cell has observations; sampled, bounds from the observations within
 ///   bound_radius.
 /// - bridged: no observations of its own (never, since it entered the window) but observations
-///   within bridge_radius: sampled from prior + smoothing only, so fully obscured patches are
+///   within bridge_radius (on two opposite sides with bridge_between_data): sampled from prior + smoothing only, so fully obscured patches are
 ///   bridged from the surrounding ground.
 /// - frozen: all of its data (own, or within the radius for a bridged cell) expired or left the
 ///   window: keeps its last estimate and stays a neighbour, but is not resampled.
@@ -64,6 +69,7 @@ class CellStates {
         hi_(cells, kNaN),
         state_(cells, CellState::kUnknown),
         ever_observed_(cells, 0U),
+        canopy_(cells, 0U),
         scratch_(static_cast<std::size_t>(params.threads)) {}
 
   [[nodiscard]] CellState state(std::size_t s) const noexcept { return state_[s]; }
@@ -78,6 +84,10 @@ class CellStates {
     return st == CellState::kObserved || st == CellState::kBridged;
   }
   [[nodiscard]] double lo(std::size_t s) const noexcept { return lo_[s]; }
+  /// With GroundGridParams::canopy_rise > 0: the cell's own low lies more than canopy_rise above
+  /// the median own low of the cells with data around it (reference_lows(); a clump or a patch of
+  /// tall canopy whose ground is not seen): its data term gets the normalised weight (1 / n).
+  [[nodiscard]] bool canopy(std::size_t s) const noexcept { return canopy_[s] != 0U; }
   [[nodiscard]] double hi(std::size_t s) const noexcept { return hi_[s]; }
 
   /// Pending slots after the last refresh(), in slot order.
@@ -95,6 +105,7 @@ class CellStates {
     hi_[s] = kNaN;
     state_[s] = CellState::kUnknown;
     ever_observed_[s] = 0U;
+    canopy_[s] = 0U;
   }
 
   /// Records that the own data of the cells in `g` changed (or that they entered / left).
@@ -144,8 +155,21 @@ class CellStates {
 
   /// R of the file comment: how far a cell's own data reaches other cells' bounds and states.
   [[nodiscard]] std::int64_t influence_radius() const noexcept {
-    return std::max<std::int64_t>(params_.bound_radius, params_.bridge_radius);
+    const std::int64_t bridge = (params_.bridge_between_data ? 2 : 1) * params_.bridge_radius;
+    return std::max<std::int64_t>(params_.bound_radius, bridge);
   }
+  /// bridge_between_data: local (r, c) lies between data, along its row, its column or one of its
+  /// diagonals: the nearest cells with data on the two sides are at most 2 bridge_radius steps
+  /// apart (a gap of at most 2 bridge_radius - 1 cells). Reads local_min_, valid within
+  /// 2 bridge_radius of the refreshed region.
+  [[nodiscard]] bool between_data(std::size_t r, std::size_t c) const noexcept;
+  /// canopy_rise > 0: for every cell of q with data of its own, into reference_low_ (local
+  /// order), the median (element m / 2 of the m sorted) own low of the cells with data at row and
+  /// column offsets -b, -b + 2, ..., b (b = bridge_radius; every other cell of the neighbourhood).
+  void reference_lows(const LocalRect& q,
+                      const CellHistograms& hist,
+                      const RollingWindow& window,
+                      detail::Workers& workers);
   /// Robust bounds: the low bin of every cell of q into robust_low_ (local order), from the
   /// cells with data within bound_radius for a cell with data, within bridge_radius for one
   /// without (INT32_MAX when there are none). Needs min_b_ over q.
@@ -160,6 +184,8 @@ class CellStates {
   std::vector<double> hi_;
   std::vector<CellState> state_;
   std::vector<std::uint8_t> ever_observed_;  ///< Had own data since it entered the window.
+  std::vector<std::uint8_t> canopy_;         ///< See canopy().
+  std::vector<std::int32_t> reference_low_;  ///< Median own low within bridge_radius (local).
   std::vector<std::uint32_t> pending_;       ///< Pending slots, slot order.
 
   bool dirty_ = true;  ///< Something changed since the last refresh().
@@ -228,6 +254,7 @@ inline void CellStates::refresh(const CellHistograms& hist,
     v->resize(n);
   }
   if (robust_) robust_low_.resize(n);
+  if (params_.canopy_rise > 0.0) reference_low_.resize(n);
   const std::int64_t radius = influence_radius();
   std::vector<LocalRect>& regions = regions_;
   regions.clear();
@@ -323,6 +350,7 @@ inline void CellStates::refresh_region(const LocalRect& q,
   filter(local_min_, rb, kMax, min_op, min_b_);  // also tells which cells have data nearby
   filter(local_max_, ra, kMin, max_op, max_a_);
   filter(local_max_, rb, kMin, max_op, max_b_);
+  if (params_.canopy_rise > 0.0) reference_lows(q, hist, window, workers);
   if (robust_) {
     robust_lows(q, hist, window, workers);
   } else {
@@ -354,7 +382,10 @@ inline void CellStates::classify_row(std::size_t r,
     const std::size_t li = r * cols + c;
     const std::size_t s = base + window.col_slot_offset(c);
     const bool own = !hist.empty(s);
-    const bool support = min_b_[li] != kMax;
+    // Data within bridge_radius (two-sided with bridge_between_data) for a cell without its own.
+    const bool support =
+        min_b_[li] != kMax &&
+        (own || !params_.bridge_between_data || between_data(r, c));
     const CellState st = state_[s];
     const bool ever = ever_observed_[s] != 0U;
     double lo = lo_[s];
@@ -369,6 +400,17 @@ inline void CellStates::classify_row(std::size_t r,
       hi = static_cast<double>(max_b_[li] + 1) * bin + params_.bound_above;
     }
     CellState next = CellState::kUnknown;
+    if (own && params_.canopy_rise > 0.0) {
+      const std::int32_t own_low = robust_ ? hist.low_bins()[s] : hist.min_bins()[s];
+      const std::uint8_t canopy =
+          static_cast<double>(own_low - reference_low_[li]) * bin > params_.canopy_rise
+              ? 1U
+              : 0U;
+      if (canopy != canopy_[s]) {
+        canopy_[s] = canopy;
+        chains.data_valid[s] = 0U;
+      }
+    }
     if (own) {
       next = (st == CellState::kObserved || (st == CellState::kFrozen && ever))
                  ? CellState::kObserved
@@ -417,6 +459,73 @@ inline void CellStates::classify_row(std::size_t r,
   }
 }
 
+inline bool CellStates::between_data(std::size_t r, std::size_t c) const noexcept {
+  constexpr std::int32_t kMax = std::numeric_limits<std::int32_t>::max();
+  const auto rows = static_cast<std::ptrdiff_t>(params_.rows);
+  const auto cols = static_cast<std::ptrdiff_t>(params_.cols);
+  const std::ptrdiff_t span = 2 * static_cast<std::ptrdiff_t>(params_.bridge_radius);
+  const auto rr = static_cast<std::ptrdiff_t>(r);
+  const auto cc = static_cast<std::ptrdiff_t>(c);
+  // Steps to the nearest cell with data along (dr, dc), at most `span`; span + 1: none.
+  const auto nearest = [&](std::ptrdiff_t dr, std::ptrdiff_t dc, std::ptrdiff_t limit) {
+    for (std::ptrdiff_t k = 1; k <= limit; ++k) {
+      const std::ptrdiff_t y = rr + k * dr;
+      const std::ptrdiff_t x = cc + k * dc;
+      if (y < 0 || y >= rows || x < 0 || x >= cols) break;
+      if (local_min_[static_cast<std::size_t>(y * cols + x)] != kMax) return k;
+    }
+    return limit + 1;
+  };
+  constexpr std::ptrdiff_t kDirections[4][2] = {{0, 1}, {1, 0}, {1, 1}, {1, -1}};
+  for (const auto& d : kDirections) {
+    const std::ptrdiff_t ahead = nearest(d[0], d[1], span - 1);
+    if (ahead >= span) continue;
+    if (ahead + nearest(-d[0], -d[1], span - ahead) <= span) return true;
+  }
+  return false;
+}
+
+inline void CellStates::reference_lows(const LocalRect& q,
+                                       const CellHistograms& hist,
+                                       const RollingWindow& window,
+                                       detail::Workers& workers) {
+  constexpr std::int32_t kMax = std::numeric_limits<std::int32_t>::max();
+  const auto cols = static_cast<std::size_t>(params_.cols);
+  const auto rows = static_cast<std::size_t>(params_.rows);
+  // A cell's own low: its robust low (bound_quantile > 0) or its lowest bin.
+  const std::vector<std::int32_t>& low = robust_ ? hist.low_bins() : hist.min_bins();
+  const auto radius = static_cast<std::ptrdiff_t>(params_.bridge_radius);
+  workers.for_ranges(q.r1 - q.r0, [&](std::size_t b, std::size_t e, int t) {
+    std::vector<std::int32_t>& lows = scratch_[static_cast<std::size_t>(t)].lows;
+    for (std::size_t r = q.r0 + b; r < q.r0 + e; ++r) {
+      for (std::size_t c = q.c0; c < q.c1; ++c) {
+        if (hist.empty(window.row_slot_base(r) + window.col_slot_offset(c))) continue;
+        lows.clear();
+        // Every other row and column of the neighbourhood (offsets -r, -r + 2, ..., within
+        // the window): a quarter of the cells, the same spread.
+        for (std::ptrdiff_t dr = -radius; dr <= radius; dr += 2) {
+          const std::ptrdiff_t rr = static_cast<std::ptrdiff_t>(r) + dr;
+          if (rr < 0 || rr >= static_cast<std::ptrdiff_t>(rows)) continue;
+          const std::size_t base = window.row_slot_base(static_cast<std::size_t>(rr));
+          for (std::ptrdiff_t dc = -radius; dc <= radius; dc += 2) {
+            const std::ptrdiff_t cc = static_cast<std::ptrdiff_t>(c) + dc;
+            if (cc < 0 || cc >= static_cast<std::ptrdiff_t>(cols)) continue;
+            const std::int32_t v = low[base + window.col_slot_offset(static_cast<std::size_t>(cc))];
+            if (v != kMax) lows.push_back(v);
+          }
+        }
+        if (lows.empty()) {  // no data at those offsets: the cell is its own reference
+          reference_low_[r * cols + c] = low[window.row_slot_base(r) + window.col_slot_offset(c)];
+          continue;
+        }
+        auto mid = lows.begin() + static_cast<std::ptrdiff_t>(lows.size() / 2);
+        std::nth_element(lows.begin(), mid, lows.end());
+        reference_low_[r * cols + c] = *mid;
+      }
+    }
+  });
+}
+
 inline void CellStates::robust_lows(const LocalRect& q,
                                     const CellHistograms& hist,
                                     const RollingWindow& window,
@@ -461,7 +570,7 @@ inline std::size_t CellStates::memory_bytes() const noexcept {
                       bytes(pending_) + bytes(changed_) + bytes(regions_) + bytes(pending_next_) +
                       bytes(local_min_) + bytes(local_max_) + bytes(min_a_) + bytes(max_a_) +
                       bytes(min_b_) + bytes(max_b_) + bytes(tmp_) + bytes(scratch_) +
-                      bytes(robust_low_);
+                      bytes(robust_low_) + bytes(canopy_) + bytes(reference_low_);
   for (const Scratch& sc : scratch_) {
     total += bytes(sc.list) + bytes(sc.g) + bytes(sc.h) + bytes(sc.lows);
   }
