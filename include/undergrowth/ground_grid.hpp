@@ -147,12 +147,15 @@ class GroundGrid {
     });
     return out;
   }
-  /// Std of the averaged samples [m]; NaN where unknown or with fewer than 2 samples.
+  /// Std of the estimate [m]: of the averaged samples, and for a bridged cell also the gap's
+  /// random-walk variance (CellStates::bridge_variance()); NaN where unknown or with fewer than
+  /// 2 samples.
   [[nodiscard]] Grid<float> height_std() const {
     Grid<float> out = make_unknown_grid<float>(geometry());
     for_each_local([&](int r, int c, std::size_t s) {
       if (parts_->states.has_state(s) && parts_->chains.samples[s] >= 2U) {
-        out(r, c) = static_cast<float>(std::sqrt(parts_->chains.var[s]));
+        out(r, c) = static_cast<float>(
+            std::sqrt(parts_->chains.var[s] + parts_->states.bridge_variance(s)));
       }
     });
     return out;

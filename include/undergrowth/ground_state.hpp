@@ -23,8 +23,9 @@ enum class GroundState : std::uint8_t {
   kUnknown = 0,
   /// The cell has observations of its own (within the horizon) and an estimate.
   kMeasured = 1,
-  /// No observations of its own, but some within bridge_radius: its estimate is filled in from
-  /// the neighbours by the smoothing prior, never farther than bridge_radius from data.
+  /// No observations of its own, but data around it (between data on two sides with
+  /// GroundGridParams::bridge_between_data, within bridge_radius): its estimate is filled in from
+  /// the neighbours by the smoothing prior, never past the edge of the data.
   kBridged = 2,
   /// Its data (its own, or for a bridged cell its neighbours') expired or left the window: the
   /// last estimate is kept, no longer resampled.

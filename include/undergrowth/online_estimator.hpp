@@ -292,7 +292,8 @@ class OnlineGroundEstimator {
   /// Per-cell GroundState (ground_state.hpp) on the current window, the geometry of height():
   /// 0 (unknown) exactly where height() is NaN; 1 (measured) where the cell has observations
   /// of its own (after an update: exactly where observation_count() > 0); 2 (bridged) where it
-  /// has none but some cell within bridge_radius (Chebyshev, cells) has; 3 (frozen) where its
+  /// has none but lies between data (GroundGridParams::bridge_between_data) within
+  /// bridge_radius (Chebyshev, cells); 3 (frozen) where its
   /// data (a bridged cell's: its neighbours') expired (horizon_frames) or scrolled out of
   /// the window, its last estimate kept.
   [[nodiscard]] Grid<std::uint8_t> cell_states() const { return grid_.cell_states(); }

@@ -810,6 +810,13 @@ TEST_CASE(
   const Grid<float> h = estimator.height();
   CHECK(std::isnan(h(12, 9)));
   CHECK(std::isfinite(h(12, 19)));
+  // A bridged cell's std includes the gap's random-walk variance sigma_g^2 d1 d2 / (d1 + d2):
+  // the middle of the gap (5 steps to either side: 2.5) more than next to A (1 and 9: 0.9).
+  const Grid<float> sd = estimator.height_std();
+  const double sg = p.grid.sigma_g;
+  CHECK(sd(12, 19) >= sg * std::sqrt(2.5) - 1e-6);
+  CHECK(sd(12, 15) >= sg * std::sqrt(0.9) - 1e-6);
+  CHECK(sd(12, 12) < sd(12, 19));  // measured: the samples' spread alone
 
   // bridge_between_data: false, the same frame: everything within bridge_radius is bridged,
   // including cells past the data's edge.

@@ -10,7 +10,7 @@
 /// of a cell without: the same over bridge_radius. A cell without data of its own is bridged only
 /// when it has data within bridge_radius, and, with GroundGridParams::bridge_between_data, when it
 /// lies in a gap at most 2 bridge_radius - 1 cells wide between data on two opposite sides, along
-/// its row, column or a diagonal (see between_data()): filled in between data, never extrapolated
+/// its row, column or a diagonal (see bridge_steps()): filled in between data, never extrapolated
 /// past the edge of the data. The low bin is the lowest bin when
 /// bound_quantile is 0 (the paper's bounds); otherwise the robust low of
 /// GroundGridParams::bound_quantile: detail::neighbourhood_low_bin() of the cells' own low bins
@@ -70,6 +70,7 @@ class CellStates {
         state_(cells, CellState::kUnknown),
         ever_observed_(cells, 0U),
         canopy_(cells, 0U),
+        bridge_var_(cells, 0.0F),
         scratch_(static_cast<std::size_t>(params.threads)) {}
 
   [[nodiscard]] CellState state(std::size_t s) const noexcept { return state_[s]; }
@@ -88,6 +89,10 @@ class CellStates {
   /// the median own low of the cells with data around it (reference_lows(); a clump or a patch of
   /// tall canopy whose ground is not seen): its data term gets the normalised weight (1 / n).
   [[nodiscard]] bool canopy(std::size_t s) const noexcept { return canopy_[s] != 0U; }
+  /// A bridged cell's variance from the gap [m^2]: Eq. (4)'s random walk across it, sigma_g^2
+  /// times bridge_steps() (the Gibbs chain, tied to its neighbours, explores little of it); 0 for
+  /// a measured cell. A frozen cell keeps the value it had.
+  [[nodiscard]] double bridge_variance(std::size_t s) const noexcept { return bridge_var_[s]; }
   [[nodiscard]] double hi(std::size_t s) const noexcept { return hi_[s]; }
 
   /// Pending slots after the last refresh(), in slot order.
@@ -106,6 +111,7 @@ class CellStates {
     state_[s] = CellState::kUnknown;
     ever_observed_[s] = 0U;
     canopy_[s] = 0U;
+    bridge_var_[s] = 0.0F;
   }
 
   /// Records that the own data of the cells in `g` changed (or that they entered / left).
@@ -158,11 +164,14 @@ class CellStates {
     const std::int64_t bridge = (params_.bridge_between_data ? 2 : 1) * params_.bridge_radius;
     return std::max<std::int64_t>(params_.bound_radius, bridge);
   }
-  /// bridge_between_data: local (r, c) lies between data, along its row, its column or one of its
-  /// diagonals: the nearest cells with data on the two sides are at most 2 bridge_radius steps
-  /// apart (a gap of at most 2 bridge_radius - 1 cells). Reads local_min_, valid within
+  /// How far local (r, c), without data of its own, is from the data that bridge it, in cells,
+  /// as the variance factor of Eq. (4)'s random walk: with bridge_between_data, the smallest
+  /// d1 d2 / (d1 + d2) over its row, column and diagonals of the steps d1, d2 to the nearest cells
+  /// with data on the two sides, counting only lines with d1 + d2 <= 2 bridge_radius (a
+  /// Brownian bridge; infinity: the cell is not between data); without, the fewest steps to data
+  /// along those lines (bridge_radius when none is on them). Reads local_min_, valid within
   /// 2 bridge_radius of the refreshed region.
-  [[nodiscard]] bool between_data(std::size_t r, std::size_t c) const noexcept;
+  [[nodiscard]] double bridge_steps(std::size_t r, std::size_t c) const noexcept;
   /// canopy_rise > 0: for every cell of q with data of its own, into reference_low_ (local
   /// order), the median (element m / 2 of the m sorted) own low of the cells with data at row and
   /// column offsets -b, -b + 2, ..., b (b = bridge_radius; every other cell of the neighbourhood).
@@ -185,6 +194,7 @@ class CellStates {
   std::vector<CellState> state_;
   std::vector<std::uint8_t> ever_observed_;  ///< Had own data since it entered the window.
   std::vector<std::uint8_t> canopy_;         ///< See canopy().
+  std::vector<float> bridge_var_;            ///< See bridge_variance().
   std::vector<std::int32_t> reference_low_;  ///< Median own low within bridge_radius (local).
   std::vector<std::uint32_t> pending_;       ///< Pending slots, slot order.
 
@@ -383,9 +393,8 @@ inline void CellStates::classify_row(std::size_t r,
     const std::size_t s = base + window.col_slot_offset(c);
     const bool own = !hist.empty(s);
     // Data within bridge_radius (two-sided with bridge_between_data) for a cell without its own.
-    const bool support =
-        min_b_[li] != kMax &&
-        (own || !params_.bridge_between_data || between_data(r, c));
+    const double steps = own || min_b_[li] == kMax ? 0.0 : bridge_steps(r, c);
+    const bool support = min_b_[li] != kMax && steps < std::numeric_limits<double>::infinity();
     const CellState st = state_[s];
     const bool ever = ever_observed_[s] != 0U;
     double lo = lo_[s];
@@ -430,6 +439,10 @@ inline void CellStates::classify_row(std::size_t r,
       next = has_state(s) ? CellState::kFrozen : CellState::kUnknown;
     }
 
+    if (next == CellState::kObserved || next == CellState::kBridged ||
+        next == CellState::kPending) {  // a frozen cell keeps its value
+      bridge_var_[s] = own ? 0.0F : static_cast<float>(params_.sigma_g * params_.sigma_g * steps);
+    }
     if (next == CellState::kFrozen) {
       if (st != CellState::kFrozen && chains.samples[s] > 0U) chains.h[s] = chains.mean[s];
     } else if (next == CellState::kObserved || next == CellState::kBridged) {
@@ -459,14 +472,15 @@ inline void CellStates::classify_row(std::size_t r,
   }
 }
 
-inline bool CellStates::between_data(std::size_t r, std::size_t c) const noexcept {
+inline double CellStates::bridge_steps(std::size_t r, std::size_t c) const noexcept {
   constexpr std::int32_t kMax = std::numeric_limits<std::int32_t>::max();
   const auto rows = static_cast<std::ptrdiff_t>(params_.rows);
   const auto cols = static_cast<std::ptrdiff_t>(params_.cols);
-  const std::ptrdiff_t span = 2 * static_cast<std::ptrdiff_t>(params_.bridge_radius);
+  const bool between = params_.bridge_between_data;
+  const std::ptrdiff_t reach = (between ? 2 : 1) * static_cast<std::ptrdiff_t>(params_.bridge_radius);
   const auto rr = static_cast<std::ptrdiff_t>(r);
   const auto cc = static_cast<std::ptrdiff_t>(c);
-  // Steps to the nearest cell with data along (dr, dc), at most `span`; span + 1: none.
+  // Steps to the nearest cell with data along (dr, dc), at most `limit`; limit + 1: none.
   const auto nearest = [&](std::ptrdiff_t dr, std::ptrdiff_t dc, std::ptrdiff_t limit) {
     for (std::ptrdiff_t k = 1; k <= limit; ++k) {
       const std::ptrdiff_t y = rr + k * dr;
@@ -477,12 +491,27 @@ inline bool CellStates::between_data(std::size_t r, std::size_t c) const noexcep
     return limit + 1;
   };
   constexpr std::ptrdiff_t kDirections[4][2] = {{0, 1}, {1, 0}, {1, 1}, {1, -1}};
+  double best = std::numeric_limits<double>::infinity();
   for (const auto& d : kDirections) {
-    const std::ptrdiff_t ahead = nearest(d[0], d[1], span - 1);
-    if (ahead >= span) continue;
-    if (ahead + nearest(-d[0], -d[1], span - ahead) <= span) return true;
+    if (between) {  // both sides, at most `reach` steps apart
+      const std::ptrdiff_t ahead = nearest(d[0], d[1], reach - 1);
+      if (ahead >= reach) continue;
+      const std::ptrdiff_t behind = nearest(-d[0], -d[1], reach - ahead);
+      if (ahead + behind > reach) continue;
+      best = std::min(best, static_cast<double>(ahead * behind) /
+                                static_cast<double>(ahead + behind));
+    } else {  // either side, within bridge_radius
+      for (const std::ptrdiff_t sign : {1, -1}) {
+        const std::ptrdiff_t k = nearest(sign * d[0], sign * d[1], reach);
+        if (k <= reach) best = std::min(best, static_cast<double>(k));
+      }
+    }
   }
-  return false;
+  // One-sided, with data within bridge_radius off every ray: the radius.
+  if (!between && !(best < std::numeric_limits<double>::infinity())) {
+    best = static_cast<double>(params_.bridge_radius);
+  }
+  return best;
 }
 
 inline void CellStates::reference_lows(const LocalRect& q,
@@ -570,7 +599,7 @@ inline std::size_t CellStates::memory_bytes() const noexcept {
                       bytes(pending_) + bytes(changed_) + bytes(regions_) + bytes(pending_next_) +
                       bytes(local_min_) + bytes(local_max_) + bytes(min_a_) + bytes(max_a_) +
                       bytes(min_b_) + bytes(max_b_) + bytes(tmp_) + bytes(scratch_) +
-                      bytes(robust_low_) + bytes(canopy_) + bytes(reference_low_);
+                      bytes(robust_low_) + bytes(canopy_) + bytes(reference_low_) + bytes(bridge_var_);
   for (const Scratch& sc : scratch_) {
     total += bytes(sc.list) + bytes(sc.g) + bytes(sc.h) + bytes(sc.lows);
   }
