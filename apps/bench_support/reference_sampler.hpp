@@ -116,8 +116,8 @@ class ReferenceSampler {
     }
     // The canopy rule with the paper's bounds: a cell's own low is its lowest bin; canopy when it
     // lies more than canopy_rise above the median (element m / 2 of m sorted) own low of the
-    // cells with data at row and column offsets -b, -b + 2, ..., b (b = bridge_radius), or of
-    // the cell itself when there are none.
+    // cells with data at row and column offsets -b, 0, b (b = bridge_radius), or of the cell
+    // itself when there are none.
     for (int r = 0; r < geometry_.rows; ++r) {
       for (int c = 0; c < geometry_.cols; ++c) {
         Cell& cell = this->cell(r, c);
@@ -125,8 +125,8 @@ class ReferenceSampler {
         if (!cell.observed || !(params_.canopy_rise > 0.0)) continue;
         std::vector<std::int64_t> lows;
         const int b = params_.bridge_radius;
-        for (int rr = r - b; rr <= r + b; rr += 2) {
-          for (int cc = c - b; cc <= c + b; cc += 2) {
+        for (int rr = r - b; rr <= r + b; rr += std::max(b, 1)) {
+          for (int cc = c - b; cc <= c + b; cc += std::max(b, 1)) {
             if (geometry_.contains({cc, rr}) && this->cell(rr, cc).observed) {
               lows.push_back(this->cell(rr, cc).first_bin);
             }

@@ -58,8 +58,8 @@ struct GroundGridParams {
   double tempering_count = 3.0;  ///< n0 of DataWeighting::kTempered. > 0.
   /// [m] >= 0; 0: off. A cell whose own low (its robust low, or its lowest bin when
   /// bound_quantile is 0) lies more than
-  /// canopy_rise above the median own low of the cells with data around it (every other row and
-  /// column within bridge_radius; CellStates::canopy()) shows a canopy top, not ground (a clump, a tall patch): its data term gets the normalised weight
+  /// canopy_rise above the median own low of the cells with data around it (the cell and the 8
+  /// cells bridge_radius rows and columns away; CellStates::canopy()) shows a canopy top, not ground (a clump, a tall patch): its data term gets the normalised weight
   /// 1 / n whatever `weighting` says, so its height comes from the smoothing prior and the
   /// ground around it rather than from its canopy.
   /// Default 0.06 m: above what soil roughness, stereo noise and the pose error put between

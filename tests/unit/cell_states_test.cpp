@@ -181,16 +181,16 @@ TEST_CASE("Bounds and states equal brute force while scrolling, adding and expir
             REQUIRE(range_of(c, r, p.bound_radius, lo, hi));
             if (p.canopy_rise > 0.0) {
               // Canopy: own low more than canopy_rise above the median (element m / 2 of the m
-              // sorted) own low of the cells with data at offsets -b, -b + 2, ..., b in rows and
-              // columns (b = bridge_radius); none: the cell's own. A cell's own low is its robust
+              // sorted) own low of the cells with data at row and column offsets -b, 0, b
+              // (b = bridge_radius); none: the cell's own. A cell's own low is its robust
               // low, or its lowest bin with bound_quantile 0.
               const auto low_of = [&](const std::vector<undergrowth::ObservationBin>& own) {
                 return p.bound_quantile > 0.0 ? own_low(own) : own.front().bin;
               };
               std::vector<std::int64_t> lows;
               const int b = p.bridge_radius;
-              for (int rr = r - b; rr <= r + b; rr += 2) {
-                for (int cc = c - b; cc <= c + b; cc += 2) {
+              for (int rr = r - b; rr <= r + b; rr += std::max(b, 1)) {
+                for (int cc = c - b; cc <= c + b; cc += std::max(b, 1)) {
                   if (rr < 0 || rr >= p.rows || cc < 0 || cc >= p.cols) continue;
                   const auto own = grid.histogram(slot(grid, cc, rr));
                   if (!own.empty()) lows.push_back(low_of(own));

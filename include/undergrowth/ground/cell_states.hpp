@@ -143,7 +143,9 @@ class CellStates {
     std::vector<std::int32_t> lows;
   };
 
+  /// `reference` (within q): where the reference lows may have changed.
   void refresh_region(const LocalRect& q,
+                      const LocalRect& reference,
                       const CellHistograms& hist,
                       const RollingWindow& window,
                       CellChains& chains,
@@ -172,9 +174,10 @@ class CellStates {
   /// along those lines (bridge_radius when none is on them). Reads local_min_, valid within
   /// 2 bridge_radius of the refreshed region.
   [[nodiscard]] double bridge_steps(std::size_t r, std::size_t c) const noexcept;
-  /// canopy_rise > 0: for every cell of q with data of its own, into reference_low_ (local
-  /// order), the median (element m / 2 of the m sorted) own low of the cells with data at row and
-  /// column offsets -b, -b + 2, ..., b (b = bridge_radius; every other cell of the neighbourhood).
+  /// canopy_rise > 0: for every cell of q with data of its own, into reference_low_ (per slot),
+  /// the median (element m / 2 of the m sorted) own low of the cells with data at row and
+  /// column offsets -b, 0, b (b = bridge_radius: the cell and 8 around it, about as far apart
+  /// as a clump is wide); the cell's own when none of the others has data.
   void reference_lows(const LocalRect& q,
                       const CellHistograms& hist,
                       const RollingWindow& window,
@@ -195,7 +198,9 @@ class CellStates {
   std::vector<std::uint8_t> ever_observed_;  ///< Had own data since it entered the window.
   std::vector<std::uint8_t> canopy_;         ///< See canopy().
   std::vector<float> bridge_var_;            ///< See bridge_variance().
-  std::vector<std::int32_t> reference_low_;  ///< Median own low within bridge_radius (local).
+  /// reference_lows(), per slot (kept between refreshes: a cell's value changes only when own
+  /// lows within bridge_radius do).
+  std::vector<std::int32_t> reference_low_;
   std::vector<std::uint32_t> pending_;       ///< Pending slots, slot order.
 
   bool dirty_ = true;  ///< Something changed since the last refresh().
@@ -205,6 +210,7 @@ class CellStates {
 
   // refresh() scratch (local order, rows x cols) and per-participant buffers.
   std::vector<LocalRect> regions_;
+  std::vector<LocalRect> reference_regions_;  ///< refresh(): see there.
   std::vector<std::uint32_t> pending_next_;
   std::vector<std::int32_t> local_min_, local_max_, min_a_, max_a_, min_b_, max_b_, tmp_;
   std::vector<std::int32_t> robust_low_;  ///< Robust bounds: each cell's low bin.
@@ -264,10 +270,17 @@ inline void CellStates::refresh(const CellHistograms& hist,
     v->resize(n);
   }
   if (robust_) robust_low_.resize(n);
-  if (params_.canopy_rise > 0.0) reference_low_.resize(n);
+  if (params_.canopy_rise > 0.0 && reference_low_.size() != state_.size()) {
+    reference_low_.assign(state_.size(), 0);
+  }
   const std::int64_t radius = influence_radius();
   std::vector<LocalRect>& regions = regions_;
   regions.clear();
+  // Per region, where the canopy rule's reference lows can have changed: the changed cells
+  // dilated by bridge_radius (they read own lows that far), a part of the region.
+  std::vector<LocalRect>& cores = reference_regions_;
+  cores.clear();
+  const std::int64_t ref_radius = params_.bridge_radius;
   std::size_t area = 0;
   if (!changed_all_) {
     const GlobalCell f = window.first_cell();
@@ -277,12 +290,20 @@ inline void CellStates::refresh(const CellHistograms& hist,
       const std::int64_t r0 = std::max<std::int64_t>(g.r0 - radius - f.row, 0);
       const std::int64_t r1 = std::min<std::int64_t>(g.r1 + radius - f.row, params_.rows);
       if (c0 >= c1 || r0 >= r1) continue;
+      cores.push_back(
+          {static_cast<std::size_t>(std::max<std::int64_t>(g.c0 - ref_radius - f.col, 0)),
+           static_cast<std::size_t>(std::min<std::int64_t>(g.c1 + ref_radius - f.col, params_.cols)),
+           static_cast<std::size_t>(std::max<std::int64_t>(g.r0 - ref_radius - f.row, 0)),
+           static_cast<std::size_t>(std::min<std::int64_t>(g.r1 + ref_radius - f.row, params_.rows))});
       regions.push_back({static_cast<std::size_t>(c0), static_cast<std::size_t>(c1),
                          static_cast<std::size_t>(r0), static_cast<std::size_t>(r1)});
       area += regions.back().size();
     }
   }
-  if (changed_all_ || area >= n / 2) regions.assign(1, LocalRect{0, cols, 0, rows});
+  if (changed_all_ || area >= n / 2) {
+    regions.assign(1, LocalRect{0, cols, 0, rows});
+    cores.assign(1, LocalRect{0, cols, 0, rows});
+  }
   std::vector<std::uint32_t>& pending = pending_next_;
   pending.clear();
   if (regions.size() == 1 && regions.front().size() == n) {
@@ -292,7 +313,9 @@ inline void CellStates::refresh(const CellHistograms& hist,
       if (state_[sl] == CellState::kPending) pending.push_back(sl);
     }
   }
-  for (const LocalRect& q : regions) refresh_region(q, hist, window, chains, workers, pending);
+  for (std::size_t k = 0; k < regions.size(); ++k) {
+    refresh_region(regions[k], cores[k], hist, window, chains, workers, pending);
+  }
   // A cell in several regions is listed once; the order does not matter (initialisation is a
   // Jacobi pass per stage), so the slot order is used.
   std::sort(pending.begin(), pending.end());
@@ -304,6 +327,7 @@ inline void CellStates::refresh(const CellHistograms& hist,
 }
 
 inline void CellStates::refresh_region(const LocalRect& q,
+                                       const LocalRect& reference,
                                        const CellHistograms& hist,
                                        const RollingWindow& window,
                                        CellChains& chains,
@@ -360,7 +384,7 @@ inline void CellStates::refresh_region(const LocalRect& q,
   filter(local_min_, rb, kMax, min_op, min_b_);  // also tells which cells have data nearby
   filter(local_max_, ra, kMin, max_op, max_a_);
   filter(local_max_, rb, kMin, max_op, max_b_);
-  if (params_.canopy_rise > 0.0) reference_lows(q, hist, window, workers);
+  if (params_.canopy_rise > 0.0) reference_lows(reference, hist, window, workers);
   if (robust_) {
     robust_lows(q, hist, window, workers);
   } else {
@@ -412,7 +436,7 @@ inline void CellStates::classify_row(std::size_t r,
     if (own && params_.canopy_rise > 0.0) {
       const std::int32_t own_low = robust_ ? hist.low_bins()[s] : hist.min_bins()[s];
       const std::uint8_t canopy =
-          static_cast<double>(own_low - reference_low_[li]) * bin > params_.canopy_rise
+          static_cast<double>(own_low - reference_low_[s]) * bin > params_.canopy_rise
               ? 1U
               : 0U;
       if (canopy != canopy_[s]) {
@@ -524,19 +548,21 @@ inline void CellStates::reference_lows(const LocalRect& q,
   // A cell's own low: its robust low (bound_quantile > 0) or its lowest bin.
   const std::vector<std::int32_t>& low = robust_ ? hist.low_bins() : hist.min_bins();
   const auto radius = static_cast<std::ptrdiff_t>(params_.bridge_radius);
+  const std::ptrdiff_t step = std::max<std::ptrdiff_t>(radius, 1);
   workers.for_ranges(q.r1 - q.r0, [&](std::size_t b, std::size_t e, int t) {
     std::vector<std::int32_t>& lows = scratch_[static_cast<std::size_t>(t)].lows;
     for (std::size_t r = q.r0 + b; r < q.r0 + e; ++r) {
       for (std::size_t c = q.c0; c < q.c1; ++c) {
-        if (hist.empty(window.row_slot_base(r) + window.col_slot_offset(c))) continue;
+        const std::size_t slot = window.row_slot_base(r) + window.col_slot_offset(c);
+        if (hist.empty(slot)) continue;
         lows.clear();
-        // Every other row and column of the neighbourhood (offsets -r, -r + 2, ..., within
-        // the window): a quarter of the cells, the same spread.
-        for (std::ptrdiff_t dr = -radius; dr <= radius; dr += 2) {
+        // The 3 x 3 cells at row and column offsets -b, 0, b (within the window): the cell
+        // and 8 around it at bridge_radius, as wide as a clump or a patch.
+        for (std::ptrdiff_t dr = -radius; dr <= radius; dr += step) {
           const std::ptrdiff_t rr = static_cast<std::ptrdiff_t>(r) + dr;
           if (rr < 0 || rr >= static_cast<std::ptrdiff_t>(rows)) continue;
           const std::size_t base = window.row_slot_base(static_cast<std::size_t>(rr));
-          for (std::ptrdiff_t dc = -radius; dc <= radius; dc += 2) {
+          for (std::ptrdiff_t dc = -radius; dc <= radius; dc += step) {
             const std::ptrdiff_t cc = static_cast<std::ptrdiff_t>(c) + dc;
             if (cc < 0 || cc >= static_cast<std::ptrdiff_t>(cols)) continue;
             const std::int32_t v = low[base + window.col_slot_offset(static_cast<std::size_t>(cc))];
@@ -544,12 +570,12 @@ inline void CellStates::reference_lows(const LocalRect& q,
           }
         }
         if (lows.empty()) {  // no data at those offsets: the cell is its own reference
-          reference_low_[r * cols + c] = low[window.row_slot_base(r) + window.col_slot_offset(c)];
+          reference_low_[slot] = low[slot];
           continue;
         }
         auto mid = lows.begin() + static_cast<std::ptrdiff_t>(lows.size() / 2);
         std::nth_element(lows.begin(), mid, lows.end());
-        reference_low_[r * cols + c] = *mid;
+        reference_low_[slot] = *mid;
       }
     }
   });
@@ -596,7 +622,7 @@ inline std::size_t CellStates::memory_bytes() const noexcept {
     return v.capacity() * sizeof(v[0]);
   };
   std::size_t total = bytes(lo_) + bytes(hi_) + bytes(state_) + bytes(ever_observed_) +
-                      bytes(pending_) + bytes(changed_) + bytes(regions_) + bytes(pending_next_) +
+                      bytes(pending_) + bytes(changed_) + bytes(regions_) + bytes(reference_regions_) + bytes(pending_next_) +
                       bytes(local_min_) + bytes(local_max_) + bytes(min_a_) + bytes(max_a_) +
                       bytes(min_b_) + bytes(max_b_) + bytes(tmp_) + bytes(scratch_) +
                       bytes(robust_low_) + bytes(canopy_) + bytes(reference_low_) + bytes(bridge_var_);
