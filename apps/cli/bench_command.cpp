@@ -89,9 +89,9 @@ void print_weighting(const BenchReport& r) {
   fmt::print("{:<34}{:>10}{:>11}{:>12}\n", "weighting", "ME [mm]", "RMSE [mm]", "update [ms]");
   double paper_ms = 0.0;
   for (const bench::WeightingRow& w : r.weighting) {
-    const std::string name = w.name == "paper form"  ? "paper form (normalised)"
-                             : w.name == "default"   ? "default (tempered, canopy rule)"
-                                                     : w.name;
+    const std::string name = w.name == "paper form" ? "paper form (normalised)"
+                             : w.name == "default"  ? "default (tempered, canopy rule)"
+                                                    : w.name;
     if (w.name == "paper form") paper_ms = w.update_ms;
     fmt::print("{:<34}{:>10.1f}{:>11.1f}{:>12.2f}\n", name, 1000 * w.me, 1000 * w.rmse,
                w.update_ms);

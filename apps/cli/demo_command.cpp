@@ -67,9 +67,8 @@ void print_table1(const PipelineResult& r, const PipelineResult& paper) {
   const Grid<float>& truth = *r.truth;
   const Evaluation e = evaluate(truth, {&r.baselines.mean, &r.baselines.median,
                                         &r.baselines.minimum, &paper.ground, &r.ground});
-  fmt::print(
-      "\nTable 1 analogue: errors in ground height [mm] over {} cells (paper in brackets)\n",
-      e.methods.front().cells);
+  fmt::print("\nTable 1 analogue: errors in ground height [mm] over {} cells (paper in brackets)\n",
+             e.methods.front().cells);
   fmt::print("{:<28} {:>18} {:>18} {:>18}\n", "method", "ME", "RMSE", "P95");
   for (std::size_t k = 0; k < 4; ++k) {
     const PaperRow& p = kPaperTable1[k];

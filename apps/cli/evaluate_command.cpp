@@ -83,9 +83,10 @@ void print_scenario(const experiments::ScenarioSummary& s,
              100.0 * s.coverage.at("proposed"), 100.0 * s.coverage.at("normalised"));
   for (const auto& [state, c] : s.calibration) {
     if (c.cells == 0) continue;
-    fmt::print("proposed std, {} cells ({}): {:.1f} % of errors within +-2 std, median "
-               "|error|/std {:.2f}\n",
-               state, c.cells, 100.0 * c.within_two_std, c.median_abs_z);
+    fmt::print(
+        "proposed std, {} cells ({}): {:.1f} % of errors within +-2 std, median "
+        "|error|/std {:.2f}\n",
+        state, c.cells, 100.0 * c.within_two_std, c.median_abs_z);
   }
 }
 

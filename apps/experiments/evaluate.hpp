@@ -6,9 +6,10 @@
 /// scenarios x seeds. For each cell of the matrix: simulate the survey (sim::simulate_dataset, as
 /// `simulate`), run the online pipeline (cli::run_pipeline, as `run`) with the default
 /// EstimatorParams and the seed, run it again with the paper's data term
-/// (GroundGridParams::use_paper_data_term(): `grid.weighting: normalised`, `canopy_rise: 0`), and score every method on one common cell set (metrics.hpp's protocol: cells with
-/// ground truth, observed at least once, every method finite there). Methods: "proposed" (the
-/// default configuration), "normalised" (the paper's form), and the per-cell baselines of the same
+/// (GroundGridParams::use_paper_data_term(): `grid.weighting: normalised`, `canopy_rise: 0`), and
+/// score every method on one common cell set (metrics.hpp's protocol: cells with ground truth,
+/// observed at least once, every method finite there). Methods: "proposed" (the default
+/// configuration), "normalised" (the paper's form), and the per-cell baselines of the same
 /// observations, "mean", "median", "minimum", "q10", "q25" (baselines.hpp).
 ///
 /// Statistics per scenario (summarise_scenario()): for each method the median over seeds of ME,
@@ -136,8 +137,8 @@ struct EvaluationReport {
   std::string default_weighting;  ///< Config spelling of the proposed grid.weighting.
   /// The proposed configuration is the paper's form (the two rows are then the same runs).
   bool default_is_normalised = false;
-  bool custom_config = false;          ///< The proposed configuration is not the default.
-  double seconds = 0.0;  ///< Wall time of the whole matrix [s].
+  bool custom_config = false;  ///< The proposed configuration is not the default.
+  double seconds = 0.0;        ///< Wall time of the whole matrix [s].
 };
 
 /// The statistics (see the file comment) of one scenario's runs, each of which must score every

@@ -59,12 +59,13 @@ struct GroundGridParams {
   /// [m] >= 0; 0: off. A cell whose own low (its robust low, or its lowest bin when
   /// bound_quantile is 0) lies more than
   /// canopy_rise above the median own low of the cells with data around it (the cell and the 8
-  /// cells bridge_radius rows and columns away; CellStates::canopy()) shows a canopy top, not ground (a clump, a tall patch): its data term gets the normalised weight
-  /// 1 / n whatever `weighting` says, so its height comes from the smoothing prior and the
-  /// ground around it rather than from its canopy.
-  /// Default 0.06 m: above what soil roughness, stereo noise and the pose error put between
-  /// the lows of neighbouring ground cells (2-3 cm; a median over the neighbourhood, so a plane of
-  /// any slope cancels), below the shortest vegetation that hides the ground (0.1 m).
+  /// cells bridge_radius rows and columns away; CellStates::canopy()) shows a canopy top, not
+  /// ground (a clump, a tall patch): its data term gets the normalised weight 1 / n whatever
+  /// `weighting` says, so its height comes from the smoothing prior and the ground around it rather
+  /// than from its canopy. Default 0.06 m: above what soil roughness, stereo noise and the pose
+  /// error put between the lows of neighbouring ground cells (2-3 cm; a median over the
+  /// neighbourhood, so a plane of any slope cancels), below the shortest vegetation that hides the
+  /// ground (0.1 m).
   double canopy_rise = 0.06;
 
   /// Std of the Gaussian MH proposal [m]. > 0. Default 0.1: under the normalised data term the
@@ -95,8 +96,9 @@ struct GroundGridParams {
   /// true (default): a cell without observations is bridged only when it lies between data: along
   /// its row, its column or a diagonal, the nearest observed cells on the two sides are at most
   /// 2 bridge_radius steps apart. Gaps up to 2 bridge_radius - 1 cells wide are filled; the map
-  /// is never extrapolated past the edge of the data. false: any observation within bridge_radius (the map reaches up to
-  /// bridge_radius cells beyond the data's edge, where the prior alone decides the height).
+  /// is never extrapolated past the edge of the data. false: any observation within bridge_radius
+  /// (the map reaches up to bridge_radius cells beyond the data's edge, where the prior alone
+  /// decides the height).
   bool bridge_between_data = true;
 
   /// Brute-force initialisation grid: heights h with (h + model min_offset) / bin_size a multiple

@@ -85,7 +85,7 @@ ErrorMetrics error_metrics(const std::vector<A>& estimate,
 /// error with a correct std they are 0.954 and 0.674. A cell with std 0 and a non-zero error
 /// counts as outside (|error| / std = infinity).
 struct Calibration {
-  std::size_t cells = 0;                                          ///< Masked cells scored.
+  std::size_t cells = 0;                                             ///< Masked cells scored.
   double within_two_std = std::numeric_limits<double>::quiet_NaN();  ///< Share in [0, 1].
   double median_abs_z = std::numeric_limits<double>::quiet_NaN();    ///< median |error| / std.
 };

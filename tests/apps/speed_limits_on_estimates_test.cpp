@@ -111,7 +111,8 @@ TEST_CASE(
   SpeedLimiterParams old;
   old.a_max = 2.0;
   old.smoothing_length = 0.0;
-  const Commands strict = commands_along_paths(CurvatureSpeedLimiter(old, vehicle), r.ground, truth);
+  const Commands strict =
+      commands_along_paths(CurvatureSpeedLimiter(old, vehicle), r.ground, truth);
   std::vector<double> old_ratio;
   for (std::size_t i = 0; i < strict.estimate.size(); ++i) {
     old_ratio.push_back(strict.estimate[i] / strict.truth[i]);

@@ -51,8 +51,9 @@ TEST_CASE("Bounds and states equal brute force while scrolling, adding and expir
   // window's entering and leaving edges). After every update, every cell is checked against a
   // brute-force scan of the histograms around it: own data <=> observed with bounds from the
   // bound_radius neighbourhood; otherwise data within bridge_radius (on two opposite sides with
-  // bridge_between_data) => bridged (those bounds) or frozen; none => unknown or frozen. The low bound is the minimum (bound_quantile 0) or the
-  // robust low, recomputed here from its definition (quadratic scans).
+  // bridge_between_data) => bridged (those bounds) or frozen; none => unknown or frozen. The low
+  // bound is the minimum (bound_quantile 0) or the robust low, recomputed here from its definition
+  // (quadratic scans).
   undergrowth::testing::SyntheticTerrain terrain;
   std::mt19937_64 rng(23);
   const HeightModel<> model = terrain.model(20000, rng);
@@ -62,9 +63,9 @@ TEST_CASE("Bounds and states equal brute force while scrolling, adding and expir
     bool between;
     double canopy_rise;
   };
-  for (const Case k : {Case{1, 0.0, true, 0.0}, Case{2, 0.0, false, 0.04},
-                       Case{1, 0.05, true, 0.06}, Case{2, 0.3, true, 0.02},
-                       Case{1, 0.05, false, 0.0}}) {
+  for (const Case k :
+       {Case{1, 0.0, true, 0.0}, Case{2, 0.0, false, 0.04}, Case{1, 0.05, true, 0.06},
+        Case{2, 0.3, true, 0.02}, Case{1, 0.05, false, 0.0}}) {
     const int threads = k.threads;
     GroundGridParams p = small_params(40, 31);
     p.horizon_frames = 3;
@@ -163,7 +164,8 @@ TEST_CASE("Bounds and states equal brute force while scrolling, adding and expir
           }
           return span + 100;
         };
-        for (const auto& d : {std::pair{1, 0}, std::pair{0, 1}, std::pair{1, 1}, std::pair{1, -1}}) {
+        for (const auto& d :
+             {std::pair{1, 0}, std::pair{0, 1}, std::pair{1, 1}, std::pair{1, -1}}) {
           if (steps(d.first, d.second) + steps(-d.first, -d.second) <= span) return true;
         }
         return false;

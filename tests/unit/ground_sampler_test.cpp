@@ -30,7 +30,7 @@ TEST_CASE("The fast sampler and the reference give statistically indistinguishab
   }
   constexpr int kChains = 10;
   constexpr int kSweeps = 300;
-  const std::size_t cells = static_cast<std::size_t>(p.cols * p.rows);
+  const std::size_t cells = static_cast<std::size_t>(p.cols) * static_cast<std::size_t>(p.rows);
   const auto fast_means = [&](const GroundGridParams& q, std::vector<double>& start) {
     std::vector<std::vector<double>> means;
     for (int k = 0; k < kChains; ++k) {

@@ -716,7 +716,8 @@ std::vector<int> distance_to_data(const Grid<float>& count) {
       for (int rr = 0; rr < count.rows(); ++rr) {
         for (int cc = 0; cc < count.cols(); ++cc) {
           if (count(rr, cc) > 0.0F) {
-            const auto i = static_cast<std::size_t>(r * count.cols() + c);
+            const auto i = static_cast<std::size_t>(r) * static_cast<std::size_t>(count.cols()) +
+                           static_cast<std::size_t>(c);
             d[i] = std::min(d[i], std::max(std::abs(rr - r), std::abs(cc - c)));
           }
         }
@@ -785,7 +786,9 @@ TEST_CASE(
   estimator.update_world(pts, Pose3::Identity(), 0.1);
   CHECK(contract_violations(estimator) == 0);
   const Grid<std::uint8_t> s = estimator.cell_states();
-  const auto state = [&](int r, int c) { return static_cast<GroundState>(s(r, c)); };
+  const auto state = [&](int r, int c) {
+    return static_cast<GroundState>(s(r, c));
+  };
   std::size_t measured = 0;
   std::size_t bridged = 0;
   for (int r = 0; r < s.rows(); ++r) {

@@ -49,8 +49,8 @@ namespace undergrowth {
 /// - observed: the cell has observations; sampled, bounds from the observations within
 ///   bound_radius.
 /// - bridged: no observations of its own (never, since it entered the window) but observations
-///   within bridge_radius (on two opposite sides with bridge_between_data): sampled from prior + smoothing only, so fully obscured patches are
-///   bridged from the surrounding ground.
+///   within bridge_radius (on two opposite sides with bridge_between_data): sampled from prior +
+///   smoothing only, so fully obscured patches are bridged from the surrounding ground.
 /// - frozen: all of its data (own, or within the radius for a bridged cell) expired or left the
 ///   window: keeps its last estimate and stays a neighbour, but is not resampled.
 /// - unknown: no data within bridge_radius and no state: NaN.
@@ -201,7 +201,7 @@ class CellStates {
   /// reference_lows(), per slot (kept between refreshes: a cell's value changes only when own
   /// lows within bridge_radius do).
   std::vector<std::int32_t> reference_low_;
-  std::vector<std::uint32_t> pending_;       ///< Pending slots, slot order.
+  std::vector<std::uint32_t> pending_;  ///< Pending slots, slot order.
 
   bool dirty_ = true;  ///< Something changed since the last refresh().
   /// Cells whose own data changed since the last refresh() (global rectangles).
@@ -292,9 +292,11 @@ inline void CellStates::refresh(const CellHistograms& hist,
       if (c0 >= c1 || r0 >= r1) continue;
       cores.push_back(
           {static_cast<std::size_t>(std::max<std::int64_t>(g.c0 - ref_radius - f.col, 0)),
-           static_cast<std::size_t>(std::min<std::int64_t>(g.c1 + ref_radius - f.col, params_.cols)),
+           static_cast<std::size_t>(
+               std::min<std::int64_t>(g.c1 + ref_radius - f.col, params_.cols)),
            static_cast<std::size_t>(std::max<std::int64_t>(g.r0 - ref_radius - f.row, 0)),
-           static_cast<std::size_t>(std::min<std::int64_t>(g.r1 + ref_radius - f.row, params_.rows))});
+           static_cast<std::size_t>(
+               std::min<std::int64_t>(g.r1 + ref_radius - f.row, params_.rows))});
       regions.push_back({static_cast<std::size_t>(c0), static_cast<std::size_t>(c1),
                          static_cast<std::size_t>(r0), static_cast<std::size_t>(r1)});
       area += regions.back().size();
@@ -436,9 +438,7 @@ inline void CellStates::classify_row(std::size_t r,
     if (own && params_.canopy_rise > 0.0) {
       const std::int32_t own_low = robust_ ? hist.low_bins()[s] : hist.min_bins()[s];
       const std::uint8_t canopy =
-          static_cast<double>(own_low - reference_low_[s]) * bin > params_.canopy_rise
-              ? 1U
-              : 0U;
+          static_cast<double>(own_low - reference_low_[s]) * bin > params_.canopy_rise ? 1U : 0U;
       if (canopy != canopy_[s]) {
         canopy_[s] = canopy;
         chains.data_valid[s] = 0U;
@@ -501,7 +501,8 @@ inline double CellStates::bridge_steps(std::size_t r, std::size_t c) const noexc
   const auto rows = static_cast<std::ptrdiff_t>(params_.rows);
   const auto cols = static_cast<std::ptrdiff_t>(params_.cols);
   const bool between = params_.bridge_between_data;
-  const std::ptrdiff_t reach = (between ? 2 : 1) * static_cast<std::ptrdiff_t>(params_.bridge_radius);
+  const std::ptrdiff_t reach =
+      (between ? 2 : 1) * static_cast<std::ptrdiff_t>(params_.bridge_radius);
   const auto rr = static_cast<std::ptrdiff_t>(r);
   const auto cc = static_cast<std::ptrdiff_t>(c);
   // Steps to the nearest cell with data along (dr, dc), at most `limit`; limit + 1: none.
@@ -522,8 +523,8 @@ inline double CellStates::bridge_steps(std::size_t r, std::size_t c) const noexc
       if (ahead >= reach) continue;
       const std::ptrdiff_t behind = nearest(-d[0], -d[1], reach - ahead);
       if (ahead + behind > reach) continue;
-      best = std::min(best, static_cast<double>(ahead * behind) /
-                                static_cast<double>(ahead + behind));
+      best =
+          std::min(best, static_cast<double>(ahead * behind) / static_cast<double>(ahead + behind));
     } else {  // either side, within bridge_radius
       for (const std::ptrdiff_t sign : {1, -1}) {
         const std::ptrdiff_t k = nearest(sign * d[0], sign * d[1], reach);
@@ -622,10 +623,11 @@ inline std::size_t CellStates::memory_bytes() const noexcept {
     return v.capacity() * sizeof(v[0]);
   };
   std::size_t total = bytes(lo_) + bytes(hi_) + bytes(state_) + bytes(ever_observed_) +
-                      bytes(pending_) + bytes(changed_) + bytes(regions_) + bytes(reference_regions_) + bytes(pending_next_) +
-                      bytes(local_min_) + bytes(local_max_) + bytes(min_a_) + bytes(max_a_) +
-                      bytes(min_b_) + bytes(max_b_) + bytes(tmp_) + bytes(scratch_) +
-                      bytes(robust_low_) + bytes(canopy_) + bytes(reference_low_) + bytes(bridge_var_);
+                      bytes(pending_) + bytes(changed_) + bytes(regions_) +
+                      bytes(reference_regions_) + bytes(pending_next_) + bytes(local_min_) +
+                      bytes(local_max_) + bytes(min_a_) + bytes(max_a_) + bytes(min_b_) +
+                      bytes(max_b_) + bytes(tmp_) + bytes(scratch_) + bytes(robust_low_) +
+                      bytes(canopy_) + bytes(reference_low_) + bytes(bridge_var_);
   for (const Scratch& sc : scratch_) {
     total += bytes(sc.list) + bytes(sc.g) + bytes(sc.h) + bytes(sc.lows);
   }
