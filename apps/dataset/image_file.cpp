@@ -232,8 +232,12 @@ std::string tiff_size_problem(const std::vector<char>& b) {
   // Each factor is below 2^32: the products cannot overflow before the comparisons.
   const std::uint64_t pixels = width * height;
   if (pixels == 0) return {};
+  // OpenCV decodes a photometric interpretation it does not read natively through libtiff's
+  // RGBA path, 4 bytes a pixel whatever the samples (an 8-bit 11009 x 65535 header made it
+  // allocate 2.2 GB): a pixel counts at least 4 bytes.
+  const std::uint64_t bytes_per_pixel = std::max<std::uint64_t>(samples * bytes_per_sample, 4);
   if (pixels > kMaxImageBytes || samples * bytes_per_sample > 64 ||
-      pixels * samples * bytes_per_sample > kMaxImageBytes) {
+      pixels * bytes_per_pixel > kMaxImageBytes) {
     return "its header declares " + std::to_string(width) + " x " + std::to_string(height) +
            " pixels of " + std::to_string(samples) + " x " + std::to_string(bits) +
            " bits, more than the " + std::to_string(kMaxImageBytes >> 20U) +

@@ -656,6 +656,22 @@ std::string huge_tiff_bytes() {
   return std::string(kBytes, sizeof kBytes - 1);
 }
 
+// 140 bytes (found by fuzz_raster): 11009 x 65535 pixels of 1 bit (no valid BitsPerSample) and
+// a photometric interpretation OpenCV decodes through libtiff's RGBA path: it allocated 2.2 GB.
+std::string huge_rgba_tiff_bytes() {
+  static const char kBytes[] =
+      "\x49\x49\x2a\x00\x08\x00\x00\x00\x0a\x00\x00\x01\x03\x00\x01\x00"
+      "\x00\x00\x01\x2b\x00\x00\x01\x01\x03\x00\x01\x00\x00\x00\xff\xff"
+      "\xff\x1a\x02\x20\x00\x00\x00\x00\x00\x60\x00\x00\x00\x00\x01\x01"
+      "\x03\x00\x01\x00\x00\x00\x01\x00\x00\x00\x06\x01\x03\x00\x01\x00"
+      "\x00\x00\x1c\x01\x00\x00\x11\x01\x04\x00\x01\x00\x00\x00\x3f\x00"
+      "\xf8\x00\xc0\x7f\x00\x00\x00\x40\x00\x00\x80\x45\x01\xbf\x00\x00"
+      "\x0a\x00\x00\x01\x03\x00\x01\x00\x00\x00\x01\x2b\x00\x00\x01\x01"
+      "\x03\x00\x01\x00\x00\x00\xff\xff\xff\x1a\x02\x20\x00\x00\x00\x00"
+      "\x00\x60\x00\x00\x00\x00\x01\x01\x00\x00\x50\x40";
+  return std::string(kBytes, sizeof kBytes - 1);
+}
+
 TEST_CASE("Images whose header declares more than they can hold are rejected before decoding",
           "[dataset][image]") {
   TempDir tmp;
@@ -679,6 +695,15 @@ TEST_CASE("Images whose header declares more than they can hold are rejected bef
         (void)ua::read_raster_tif(truth, {0.0, 0.0}, 0.1);
       },
       {truth.string() + ": cannot read TIFF image (its header declares 11009 x 65535"});
+  // 1-bit samples, but decoded at 4 bytes a pixel: 2.9 GB.
+  REQUIRE(huge_rgba_tiff_bytes().size() == 140);
+  write_text(truth, huge_rgba_tiff_bytes());
+  check_error(
+      [&] {
+        (void)ua::read_raster_tif(truth, {0.0, 0.0}, 0.1);
+      },
+      {truth.string() + ": cannot read TIFF image (its header declares 11009 x 65535 "
+                        "pixels of 1 x 1 bits, more than the 1024 MiB"});
   const fs::path ppm = tmp / "left" / "000001.ppm";
   // OpenCV ends a number at any byte (here 0xb7), found by fuzz_image as 20 bytes.
   write_text(ppm, std::string("P3\n2255\xb7\n444444 2P"));
