@@ -69,16 +69,21 @@ std::string metrics_json(const PipelineResult& result) {
   }
   w.end_object();
   // How well ground_std.tif describes the errors, per cell state (docs/outputs.md).
+  write_calibration(w, result.calibration);
+  w.end_object();
+  return w.str();
+}
+
+void write_calibration(apps::JsonWriter& w, const std::map<std::string, Calibration>& by_state) {
   w.key("calibration").begin_object();
-  for (const auto& [state, c] : result.calibration) {
+  for (const auto& [state, c] : by_state) {
     w.key(state).begin_object();
     w.key("cells").value(c.cells);
     w.key("within_2std").value(c.within_two_std);
     w.key("median_abs_error_over_std").value(c.median_abs_z);
     w.end_object();
   }
-  w.end_object().end_object();
-  return w.str();
+  w.end_object();
 }
 
 }  // namespace undergrowth::cli

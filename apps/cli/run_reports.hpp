@@ -4,9 +4,11 @@
 /// @file
 /// The run's JSON reports: timing.json and metrics.json (docs/outputs.md).
 
+#include <map>
 #include <string>
 #include <vector>
 
+#include "dataset/json_writer.hpp"
 #include "run_result.hpp"
 #include "undergrowth/online_estimator.hpp"
 
@@ -28,5 +30,8 @@ std::string timing_json(const std::vector<UpdateTiming>& timings);
 
 /// The metrics as JSON (mm).
 std::string metrics_json(const PipelineResult& result);
+/// The "calibration" object of metrics.json and evaluate's JSON: per state, cells, within_2std
+/// and median_abs_error_over_std.
+void write_calibration(apps::JsonWriter& w, const std::map<std::string, Calibration>& by_state);
 
 }  // namespace undergrowth::cli

@@ -15,6 +15,7 @@
 
 #include "cli/config.hpp"
 #include "cli/pipeline.hpp"
+#include "cli/run_reports.hpp"
 #include "dataset/dataset.hpp"
 #include "dataset/json_writer.hpp"
 #include "sim/field_simulator.hpp"
@@ -322,15 +323,7 @@ std::string evaluation_json(const EvaluationReport& report) {
     json.key("coverage").begin_object();
     for (const auto& [name, c] : s.coverage) json.key(name).value(c);
     json.end_object();
-    json.key("calibration").begin_object();
-    for (const auto& [state, c] : s.calibration) {
-      json.key(state).begin_object();
-      json.key("cells").value(c.cells);
-      json.key("within_2std").value(c.within_two_std);
-      json.key("median_abs_error_over_std").value(c.median_abs_z);
-      json.end_object();
-    }
-    json.end_object();
+    cli::write_calibration(json, s.calibration);
     json.key("methods").begin_object();
     for (const std::string& m : evaluation_methods()) {
       const MethodSummary& ms = s.methods.at(m);
