@@ -77,9 +77,9 @@ struct EstimatorParams {
   GroundGridParams grid;       ///< Grid and sampler (paper 3.2); grid.bin_size == model.bin_size.
   /// The window is centred this far ahead of the base origin (moved onto the wheels' contact
   /// plane, VehicleGeometry::contact_pose) along its heading (projected onto the horizontal),
-  /// "placed where the sensor sees well" (paper 3.2). Paper-sized default: the
-  /// 10 m window then spans from 1 m behind the base to 9 m ahead.
-  double window_ahead = 4.0;
+  /// "placed where the sensor sees well" (paper 3.2). Default: the 10 m window spans from 4 m
+  /// behind the base to 6 m ahead (4.1 m ahead of the example vehicle's front axle).
+  double window_ahead = 1.0;
   /// The window scrolls when its wanted centre is at least this far from where it was last
   /// centred; 0 scrolls on every update. Scrolling copies nothing (rolling window), so this only
   /// trades how many cells enter at once against how far the window lags.

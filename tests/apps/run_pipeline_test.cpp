@@ -500,7 +500,7 @@ TEST_CASE("summary.json is the manifest: every output with its size and SHA-256"
   CHECK_THAT(summary, Catch::Contains("\"processed\": 20"));
   CHECK_THAT(summary, Catch::Contains("\"contact_samples\": " + std::to_string(r.contact_samples)));
   CHECK_THAT(summary, Catch::Contains("\"wall_time_s\": "));
-  CHECK_THAT(summary, Catch::Contains("\"warnings\": [\"only 41.9 % of the ground truth's"));
+  CHECK_THAT(summary, Catch::Contains("\"warnings\": [\"only 37.2 % of the ground truth's"));
 }
 
 TEST_CASE(

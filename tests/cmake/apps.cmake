@@ -263,10 +263,10 @@ undergrowth_cli_test(run_rejects_time_going_backwards 1
   ARGS run "${broken}" --out "${broken}_out"
   STDERR "poses\\.txt: frame 1 \\(000001\\.ply\\): .*time went backwards"
   ABSENT "${broken}_out/summary.json")
-# Warnings go to stderr (and summary.json): tiny_stubble's one pass covers 42 % of its truth.
+# Warnings go to stderr (and summary.json): tiny_stubble's one pass covers 37 % of its truth.
 undergrowth_cli_test(run_warns_about_low_truth_coverage 0
   ARGS run "${tiny}" --out "${cli_dir}/run_tiny_warn" --quiet
-  STDERR "warning: only 41\\.9 % of the ground truth's 10000 cells got an estimate"
+  STDERR "warning: only 37\\.2 % of the ground truth's 10000 cells got an estimate"
   FILES "${cli_dir}/run_tiny_warn/summary.json")
 # A base frame 0.3 m above the ground the sensor sees (T_base_sensor's z 1.55 -> 1.25 m: the
 # points, and the ground, 0.3 m lower under the same poses) is warned about; with
