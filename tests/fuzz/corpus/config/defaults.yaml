@@ -1,5 +1,5 @@
 # undergrowth estimator parameters (read by --config)
-window_ahead: 4
+window_ahead: 1
 recenter_distance: 0.5
 learn_model: true
 grid_anchor: [0, 0]
