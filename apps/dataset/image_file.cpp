@@ -233,7 +233,7 @@ std::string tiff_size_problem(const std::vector<char>& b) {
   const std::uint64_t pixels = width * height;
   if (pixels == 0) return {};
   // OpenCV decodes a photometric interpretation it does not read natively through libtiff's
-  // RGBA path, 4 bytes a pixel whatever the samples (an 8-bit 11009 x 65535 header made it
+  // RGBA path, 4 bytes a pixel whatever the samples (a 1-bit 11009 x 65535 header made it
   // allocate 2.2 GB): a pixel counts at least 4 bytes.
   const std::uint64_t bytes_per_pixel = std::max<std::uint64_t>(samples * bytes_per_sample, 4);
   if (pixels > kMaxImageBytes || samples * bytes_per_sample > 64 ||

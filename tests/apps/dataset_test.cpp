@@ -695,7 +695,7 @@ TEST_CASE("Images whose header declares more than they can hold are rejected bef
         (void)ua::read_raster_tif(truth, {0.0, 0.0}, 0.1);
       },
       {truth.string() + ": cannot read TIFF image (its header declares 11009 x 65535"});
-  // 1-bit samples, but decoded at 4 bytes a pixel: 2.9 GB.
+  // 1-bit samples, but decoded at 4 bytes a pixel (2.9 GB; the fuzzer saw 2.2 GB allocated).
   REQUIRE(huge_rgba_tiff_bytes().size() == 140);
   write_text(truth, huge_rgba_tiff_bytes());
   check_error(
