@@ -62,15 +62,17 @@ TEST_CASE("Bounds and states equal brute force while scrolling, adding and expir
     double quantile;
     bool between;
     double canopy_rise;
+    int bound_radius;  // 1: the 3 x 3 neighbourhoods sorted side by side; else one by one
   };
   for (const Case k :
-       {Case{1, 0.0, true, 0.0}, Case{2, 0.0, false, 0.04}, Case{1, 0.05, true, 0.06},
-        Case{2, 0.3, true, 0.02}, Case{1, 0.05, false, 0.0}}) {
+       {Case{1, 0.0, true, 0.0, 1}, Case{2, 0.0, false, 0.04, 1}, Case{1, 0.05, true, 0.06, 1},
+        Case{2, 0.3, true, 0.02, 1}, Case{1, 0.05, false, 0.0, 1}, Case{2, 0.05, true, 0.06, 2},
+        Case{1, 0.05, true, 0.06, 0}}) {
     const int threads = k.threads;
     GroundGridParams p = small_params(40, 31);
     p.horizon_frames = 3;
     p.bridge_radius = 3;
-    p.bound_radius = 1;
+    p.bound_radius = k.bound_radius;
     p.threads = threads;
     p.bound_quantile = k.quantile;
     p.bridge_between_data = k.between;
@@ -177,7 +179,7 @@ TEST_CASE("Bounds and states equal brute force while scrolling, adding and expir
           std::int64_t lo = 0;
           std::int64_t hi = 0;
           INFO("update " << u << " threads " << threads << " quantile " << p.bound_quantile
-                         << " cell " << c << "," << r);
+                         << " bound_radius " << p.bound_radius << " cell " << c << "," << r);
           if (!grid.histogram(sl).empty()) {
             REQUIRE(st == CellState::kObserved);
             REQUIRE(range_of(c, r, p.bound_radius, lo, hi));

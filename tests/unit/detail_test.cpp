@@ -1,7 +1,13 @@
 // SPDX-License-Identifier: BSD-3-Clause
+#include <algorithm>
+#include <cstdint>
+#include <limits>
+#include <vector>
+
 #include <catch2/catch.hpp>
 
 #include "support/ground_grid_helpers.hpp"
+#include "undergrowth/detail/low_quantile.hpp"
 
 using namespace undergrowth::testing;  // NOLINT(google-build-using-namespace): test helpers
 
@@ -130,6 +136,34 @@ TEST_CASE("Box min/max filters equal brute force", "[ground_grid][detail]") {
         }
         CHECK(out[r * cols + c] == want);
       }
+    }
+  }
+}
+
+TEST_CASE("The element-wise sorting network sorts every neighbourhood as std::sort does",
+          "[ground_grid][detail]") {
+  // 9 values per neighbourhood, with ties and INT32_MAX (a cell without data) as they occur in
+  // the bounds; 37 neighbourhoods side by side, in planes of stride 40.
+  std::mt19937_64 rng(5);
+  constexpr std::size_t kN = 37;
+  constexpr std::size_t kStride = 40;
+  for (int trial = 0; trial < 200; ++trial) {
+    std::vector<std::int32_t> planes(9 * kStride, -7);
+    for (std::int32_t& v : planes) {
+      const double u = uniform(rng, 0.0, 1.0);
+      v = u < 0.2 ? std::numeric_limits<std::int32_t>::max()
+                  : static_cast<std::int32_t>(uniform(rng, -6.0, 6.0));
+    }
+    const std::vector<std::int32_t> before = planes;
+    undergrowth::detail::sort_planes<9>(planes.data(), kStride, kN);
+    for (std::size_t i = 0; i < kStride; ++i) {
+      std::vector<std::int32_t> want, got;
+      for (std::size_t k = 0; k < 9; ++k) {
+        want.push_back(before[k * kStride + i]);
+        got.push_back(planes[k * kStride + i]);
+      }
+      if (i < kN) std::sort(want.begin(), want.end());  // columns past n are left alone
+      REQUIRE(got == want);
     }
   }
 }

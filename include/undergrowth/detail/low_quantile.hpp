@@ -40,16 +40,47 @@ inline std::int32_t cell_low_bin(BinCount* first, BinCount* last, double fractio
   return (last - 1)->bin;
 }
 
+/// The value of rank `nth` (0-based) of [first, last) (nth < last - first), as
+/// std::nth_element would place it; reorders the range.
+inline std::int32_t order_statistic(std::int32_t* first, std::int32_t* last, std::size_t nth) {
+  std::nth_element(first, first + static_cast<std::ptrdiff_t>(nth), last);
+  return first[nth];
+}
+
+/// Sorts the N values of each of n neighbourhoods side by side (value k of neighbourhood i at
+/// planes[k * stride + i], stride >= n) without branches: odd-even transposition, N rounds of
+/// compare-exchanges applied element-wise, which the compiler vectorises across neighbourhoods
+/// (for the 3 x 3 neighbourhoods of the bounds, where a data-dependent sort mispredicts most of
+/// its branches).
+template <std::size_t N>
+void sort_planes(std::int32_t* planes, std::size_t stride, std::size_t n) noexcept {
+  for (std::size_t round = 0; round < N; ++round) {
+    for (std::size_t k = round % 2; k + 1 < N; k += 2) {
+      std::int32_t* a = planes + k * stride;
+      std::int32_t* b = a + stride;
+      for (std::size_t i = 0; i < n; ++i) {
+        const std::int32_t x = a[i];
+        const std::int32_t y = b[i];
+        a[i] = x < y ? x : y;
+        b[i] = x < y ? y : x;
+      }
+    }
+  }
+}
+
+/// Rank of the neighbourhood low among m >= 1 cell lows (see neighbourhood_low_bin()).
+constexpr std::size_t neighbourhood_low_rank(std::size_t m) noexcept {
+  return m == 1 ? 0 : (m + 3) / 4;
+}
+
 /// A neighbourhood's low from the low bins of its m >= 1 cells with data: the lowest for m = 1,
 /// else the (1 + ceil(m / 4))-th lowest, so the lowest quarter of them (cells whose low is an
 /// outlier, such as a cell holding nothing but one stray return) is ignored. Reorders
 /// [first, last). INT32_MAX for an empty range.
 inline std::int32_t neighbourhood_low_bin(std::int32_t* first, std::int32_t* last) {
   if (first == last) return std::numeric_limits<std::int32_t>::max();
-  const auto m = static_cast<std::size_t>(last - first);
-  std::int32_t* nth = first + (m == 1 ? 0 : (m + 3) / 4);
-  std::nth_element(first, nth, last);
-  return *nth;
+  return order_statistic(first, last,
+                         neighbourhood_low_rank(static_cast<std::size_t>(last - first)));
 }
 
 }  // namespace undergrowth::detail

@@ -54,6 +54,7 @@ class CellHistograms {
         generation_(cells, 0U),
         dirty_flag_(cells, 0U),
         total_(cells, 0.0),
+        points_(cells, 0U),
         run_min_(cells, kEmptyMin),
         run_max_(cells, kEmptyMax),
         exactness_(cells, 0U),
@@ -76,6 +77,7 @@ class CellHistograms {
     min_bin_[s] = kEmptyMin;
     max_bin_[s] = kEmptyMax;
     total_[s] = 0.0;
+    points_[s] = 0U;
     run_min_[s] = kEmptyMin;
     run_max_[s] = kEmptyMax;
     exactness_[s] = 0U;
@@ -168,9 +170,10 @@ class CellHistograms {
 
   /// Recomputes the summaries of slot s (n, c(n), bin range, low bin); `bins` is scratch.
   void update_summaries(std::uint32_t s, std::vector<detail::BinCount>& bins);
-  /// detail::cell_low_bin() of slot s's entries: one pass over them, then a walk up the bin
-  /// index from its base, which is a few bins below the cell's lowest (only entries outside the
-  /// index span are sorted). `bins` is scratch.
+  /// detail::cell_low_bin() of slot s's entries (needs its min / max bin current): a walk up the
+  /// bin index from the lowest bin when every entry lies in the index span (the common case);
+  /// otherwise one pass over the entries first, sorting only those outside the span. `bins` is
+  /// scratch.
   [[nodiscard]] std::int32_t low_bin_of(std::size_t s, std::vector<detail::BinCount>& bins) const;
 
   void mark_dirty(std::size_t s, std::vector<std::uint32_t>& dirty) {
@@ -206,6 +209,7 @@ class CellHistograms {
   // of them is an exact integer, so the running total equals the sum in any order:
   // update_summaries() then takes it in O(1) instead of summing the entries (same bits).
   std::vector<double> total_;
+  std::vector<std::uint64_t> points_;  ///< The sum of the entries' counts.
   std::vector<std::int32_t> run_min_, run_max_;
   std::vector<std::uint8_t> exactness_;             ///< kInexact | kRescanRange bits.
   static constexpr std::uint8_t kInexact = 1U;      ///< A non-integer (or huge) weight was added.
@@ -287,6 +291,7 @@ inline void CellHistograms::update_cell(std::size_t s,
     changed = true;
     detail::HistogramEntry& e = entries[i];
     total_[s] -= static_cast<double>(out[k].weight);
+    --points_[s];
     if (--e.count == 0U) {
       if (e.bin == run_min_[s] || e.bin == run_max_[s]) exactness_[s] |= kRescanRange;
       if (std::uint16_t* p = index_of(s, e.bin)) *p = kNoEntry;
@@ -302,6 +307,7 @@ inline void CellHistograms::update_cell(std::size_t s,
     const auto w = static_cast<double>(weights[k]);
     if (!(w <= 16777216.0 && w == std::floor(w))) exactness_[s] |= kInexact;
     total_[s] += w;
+    ++points_[s];
     run_min_[s] = std::min(run_min_[s], bins[k]);
     run_max_[s] = std::max(run_max_[s], bins[k]);
     const std::uint32_t i = find_entry(s, bins[k]);
@@ -457,6 +463,7 @@ inline void CellHistograms::update_summaries(std::uint32_t s, std::vector<detail
   const std::vector<detail::HistogramEntry>& entries = hist_[s];
   if (entries.empty()) {  // every point expired: start afresh
     total_[s] = 0.0;
+    points_[s] = 0U;
     run_min_[s] = kEmptyMin;
     run_max_[s] = kEmptyMax;
     exactness_[s] = 0U;
@@ -497,6 +504,16 @@ inline std::int32_t CellHistograms::low_bin_of(std::size_t s,
   }
   const std::int64_t span_end =
       static_cast<std::int64_t>(x.base) + static_cast<std::int64_t>(x.pos.size());
+  if (min_bin_[s] >= x.base && max_bin_[s] < span_end) {  // every entry in the span: walk it
+    const double skip = std::max(low_quantile_ * static_cast<double>(points_[s]), 1.0);
+    double below = 0.0;
+    for (auto j = static_cast<std::size_t>(min_bin_[s] - x.base); j < x.pos.size(); ++j) {
+      if (x.pos[j] == kNoEntry) continue;
+      below += entries[x.pos[j]].count;
+      if (below > skip) return static_cast<std::int32_t>(x.base + static_cast<std::int64_t>(j));
+    }
+    return max_bin_[s];
+  }
   double n = 0.0;
   for (const detail::HistogramEntry& e : entries) {
     n += e.count;
@@ -555,12 +572,13 @@ inline std::size_t CellHistograms::memory_bytes() const noexcept {
   const auto bytes = [](const auto& v) {
     return v.capacity() * sizeof(v[0]);
   };
-  std::size_t total =
-      bytes(hist_) + bytes(weight_) + bytes(factor_) + bytes(min_bin_) + bytes(max_bin_) +
-      bytes(generation_) + bytes(dirty_flag_) + bytes(dirty_) + bytes(changed_) + bytes(scratch_) +
-      bytes(ring_) + bytes(point_slot_) + bytes(point_bin_) + bytes(point_weight_) +
-      bytes(slot_start_) + bytes(range_total_) + bytes(sorted_bin_) + bytes(sorted_weight_) +
-      bytes(total_) + bytes(run_min_) + bytes(run_max_) + bytes(exactness_) + bytes(low_bin_);
+  std::size_t total = bytes(hist_) + bytes(weight_) + bytes(factor_) + bytes(min_bin_) +
+                      bytes(max_bin_) + bytes(generation_) + bytes(dirty_flag_) + bytes(dirty_) +
+                      bytes(changed_) + bytes(scratch_) + bytes(ring_) + bytes(point_slot_) +
+                      bytes(point_bin_) + bytes(point_weight_) + bytes(slot_start_) +
+                      bytes(range_total_) + bytes(sorted_bin_) + bytes(sorted_weight_) +
+                      bytes(total_) + bytes(points_) + bytes(run_min_) + bytes(run_max_) +
+                      bytes(exactness_) + bytes(low_bin_);
   for (const Scratch& sc : scratch_) total += bytes(sc.dirty) + bytes(sc.bins);
   total += bytes(index_);
   for (const BinIndex& x : index_) total += bytes(x.pos);

@@ -141,6 +141,8 @@ class CellStates {
     std::vector<std::uint32_t> list;
     std::vector<std::int32_t> g, h;
     std::vector<std::int32_t> lows;
+    std::vector<std::int32_t> planes;  ///< gather_3x3(): 9 x row width.
+    std::vector<std::uint8_t> counts;
   };
 
   /// `reference` (within q): where the reference lows may have changed.
@@ -178,17 +180,22 @@ class CellStates {
   /// the median (element m / 2 of the m sorted) own low of the cells with data at row and
   /// column offsets -b, 0, b (b = bridge_radius: the cell and 8 around it, about as far apart
   /// as a clump is wide); the cell's own when none of the others has data.
-  void reference_lows(const LocalRect& q,
-                      const CellHistograms& hist,
-                      const RollingWindow& window,
-                      detail::Workers& workers);
+  void reference_lows(const LocalRect& q, const RollingWindow& window, detail::Workers& workers);
   /// Robust bounds: the low bin of every cell of q into robust_low_ (local order), from the
   /// cells with data within bound_radius for a cell with data, within bridge_radius for one
-  /// without (INT32_MAX when there are none). Needs min_b_ over q.
-  void robust_lows(const LocalRect& q,
-                   const CellHistograms& hist,
-                   const RollingWindow& window,
-                   detail::Workers& workers);
+  /// without (INT32_MAX when there are none). Needs min_b_ over q and local_low_ over q dilated
+  /// by the radius.
+  void robust_lows(const LocalRect& q, detail::Workers& workers);
+  /// For local row r, columns [c0, c1) (w of them), into sc.planes (9 x w): value 3 j + i of
+  /// column c is `src` (local order) at row r + (j - 1) step, column c + (i - 1) step, INT32_MAX
+  /// outside the window; sc.counts gets the number of the 9 that are not INT32_MAX (cells with
+  /// data). Then sorts each column's 9 (detail::sort_planes()).
+  void gather_3x3(const std::vector<std::int32_t>& src,
+                  std::size_t r,
+                  std::size_t c0,
+                  std::size_t c1,
+                  std::size_t step,
+                  Scratch& sc) const;
 
   GroundGridParams params_;
   bool robust_ = false;     ///< bound_quantile > 0.
@@ -214,6 +221,7 @@ class CellStates {
   std::vector<std::uint32_t> pending_next_;
   std::vector<std::int32_t> local_min_, local_max_, min_a_, max_a_, min_b_, max_b_, tmp_;
   std::vector<std::int32_t> robust_low_;  ///< Robust bounds: each cell's low bin.
+  std::vector<std::int32_t> local_low_;   ///< Robust bounds: each cell's own low bin.
   std::vector<Scratch> scratch_;
 };
 
@@ -269,7 +277,10 @@ inline void CellStates::refresh(const CellHistograms& hist,
        {&local_min_, &local_max_, &min_a_, &max_a_, &min_b_, &max_b_, &tmp_}) {
     v->resize(n);
   }
-  if (robust_) robust_low_.resize(n);
+  if (robust_) {
+    robust_low_.resize(n);
+    local_low_.resize(n);
+  }
   if (params_.canopy_rise > 0.0 && reference_low_.size() != state_.size()) {
     reference_low_.assign(state_.size(), 0);
   }
@@ -347,6 +358,7 @@ inline void CellStates::refresh_region(const LocalRect& q,
   const std::size_t ir1 = std::min(q.r1 + radius, rows);
   const std::vector<std::int32_t>& own_min = hist.min_bins();
   const std::vector<std::int32_t>& own_max = hist.max_bins();
+  const std::vector<std::int32_t>& own_low = hist.low_bins();
   workers.for_each(ir1 - ir0, [&](std::size_t k) {
     const std::size_t r = ir0 + k;
     const std::size_t base = window.row_slot_base(r);
@@ -354,6 +366,7 @@ inline void CellStates::refresh_region(const LocalRect& q,
       const std::size_t s = base + window.col_slot_offset(c);
       local_min_[r * cols + c] = own_min[s];
       local_max_[r * cols + c] = own_max[s];
+      if (robust_) local_low_[r * cols + c] = own_low[s];
     }
   });
   const auto min_op = [](std::int32_t a, std::int32_t b) {
@@ -386,9 +399,9 @@ inline void CellStates::refresh_region(const LocalRect& q,
   filter(local_min_, rb, kMax, min_op, min_b_);  // also tells which cells have data nearby
   filter(local_max_, ra, kMin, max_op, max_a_);
   filter(local_max_, rb, kMin, max_op, max_b_);
-  if (params_.canopy_rise > 0.0) reference_lows(reference, hist, window, workers);
+  if (params_.canopy_rise > 0.0) reference_lows(reference, window, workers);
   if (robust_) {
-    robust_lows(q, hist, window, workers);
+    robust_lows(q, workers);
   } else {
     filter(local_min_, ra, kMax, min_op, min_a_);
   }
@@ -539,80 +552,112 @@ inline double CellStates::bridge_steps(std::size_t r, std::size_t c) const noexc
   return best;
 }
 
+inline void CellStates::gather_3x3(const std::vector<std::int32_t>& src,
+                                   std::size_t r,
+                                   std::size_t c0,
+                                   std::size_t c1,
+                                   std::size_t step,
+                                   Scratch& sc) const {
+  constexpr std::int32_t kMax = std::numeric_limits<std::int32_t>::max();
+  const auto cols = static_cast<std::ptrdiff_t>(params_.cols);
+  const auto rows = static_cast<std::ptrdiff_t>(params_.rows);
+  const std::size_t w = c1 - c0;
+  sc.planes.resize(9 * w);
+  sc.counts.assign(w, 0U);
+  const auto d = static_cast<std::ptrdiff_t>(step);
+  for (std::ptrdiff_t j = 0; j < 3; ++j) {
+    const std::ptrdiff_t y = static_cast<std::ptrdiff_t>(r) + (j - 1) * d;
+    for (std::ptrdiff_t i = 0; i < 3; ++i) {
+      std::int32_t* plane = sc.planes.data() + static_cast<std::size_t>(3 * j + i) * w;
+      // Columns c0 + k + (i - 1) d inside the window: k in [k0, k1).
+      const std::ptrdiff_t shift = static_cast<std::ptrdiff_t>(c0) + (i - 1) * d;
+      const std::ptrdiff_t k0 =
+          std::clamp<std::ptrdiff_t>(-shift, 0, static_cast<std::ptrdiff_t>(w));
+      const std::ptrdiff_t k1 =
+          std::clamp<std::ptrdiff_t>(cols - shift, k0, static_cast<std::ptrdiff_t>(w));
+      if (y < 0 || y >= rows) {
+        std::fill(plane, plane + w, kMax);
+        continue;
+      }
+      std::fill(plane, plane + k0, kMax);
+      std::copy(src.data() + y * cols + shift + k0, src.data() + y * cols + shift + k1, plane + k0);
+      std::fill(plane + k1, plane + w, kMax);
+    }
+  }
+  for (std::size_t k = 0; k < 9; ++k) {
+    const std::int32_t* plane = sc.planes.data() + k * w;
+    for (std::size_t c = 0; c < w; ++c) {
+      sc.counts[c] = static_cast<std::uint8_t>(sc.counts[c] + (plane[c] != kMax ? 1 : 0));
+    }
+  }
+  detail::sort_planes<9>(sc.planes.data(), w, w);
+}
+
 inline void CellStates::reference_lows(const LocalRect& q,
-                                       const CellHistograms& hist,
                                        const RollingWindow& window,
                                        detail::Workers& workers) {
   constexpr std::int32_t kMax = std::numeric_limits<std::int32_t>::max();
   const auto cols = static_cast<std::size_t>(params_.cols);
-  const auto rows = static_cast<std::size_t>(params_.rows);
-  // A cell's own low: its robust low (bound_quantile > 0) or its lowest bin.
-  const std::vector<std::int32_t>& low = robust_ ? hist.low_bins() : hist.min_bins();
-  const auto radius = static_cast<std::ptrdiff_t>(params_.bridge_radius);
-  const std::ptrdiff_t step = std::max<std::ptrdiff_t>(radius, 1);
+  // A cell's own low (local order): its robust low (bound_quantile > 0) or its lowest bin.
+  const std::vector<std::int32_t>& low = robust_ ? local_low_ : local_min_;
+  const auto radius = static_cast<std::size_t>(params_.bridge_radius);
   workers.for_ranges(q.r1 - q.r0, [&](std::size_t b, std::size_t e, int t) {
-    std::vector<std::int32_t>& lows = scratch_[static_cast<std::size_t>(t)].lows;
+    Scratch& sc = scratch_[static_cast<std::size_t>(t)];
+    const std::size_t w = q.c1 - q.c0;
     for (std::size_t r = q.r0 + b; r < q.r0 + e; ++r) {
-      for (std::size_t c = q.c0; c < q.c1; ++c) {
-        const std::size_t slot = window.row_slot_base(r) + window.col_slot_offset(c);
-        if (hist.empty(slot)) continue;
-        lows.clear();
-        // The 3 x 3 cells at row and column offsets -b, 0, b (within the window): the cell
-        // and 8 around it at bridge_radius, as wide as a clump or a patch.
-        for (std::ptrdiff_t dr = -radius; dr <= radius; dr += step) {
-          const std::ptrdiff_t rr = static_cast<std::ptrdiff_t>(r) + dr;
-          if (rr < 0 || rr >= static_cast<std::ptrdiff_t>(rows)) continue;
-          const std::size_t base = window.row_slot_base(static_cast<std::size_t>(rr));
-          for (std::ptrdiff_t dc = -radius; dc <= radius; dc += step) {
-            const std::ptrdiff_t cc = static_cast<std::ptrdiff_t>(c) + dc;
-            if (cc < 0 || cc >= static_cast<std::ptrdiff_t>(cols)) continue;
-            const std::int32_t v = low[base + window.col_slot_offset(static_cast<std::size_t>(cc))];
-            if (v != kMax) lows.push_back(v);
-          }
-        }
-        if (lows.empty()) {  // no data at those offsets: the cell is its own reference
-          reference_low_[slot] = low[slot];
-          continue;
-        }
-        auto mid = lows.begin() + static_cast<std::ptrdiff_t>(lows.size() / 2);
-        std::nth_element(lows.begin(), mid, lows.end());
-        reference_low_[slot] = *mid;
+      const std::size_t base = window.row_slot_base(r);
+      // The 3 x 3 cells at row and column offsets -b, 0, b (within the window): the cell and 8
+      // around it at bridge_radius, as wide as a clump or a patch; the cell alone for b = 0.
+      if (radius > 0) gather_3x3(low, r, q.c0, q.c1, radius, sc);
+      for (std::size_t k = 0; k < w; ++k) {
+        const std::int32_t own = low[r * cols + q.c0 + k];
+        if (own == kMax) continue;  // no data of its own
+        reference_low_[base + window.col_slot_offset(q.c0 + k)] =
+            radius == 0 ? own : sc.planes[static_cast<std::size_t>(sc.counts[k] / 2) * w + k];
       }
     }
   });
 }
 
-inline void CellStates::robust_lows(const LocalRect& q,
-                                    const CellHistograms& hist,
-                                    const RollingWindow& window,
-                                    detail::Workers& workers) {
+inline void CellStates::robust_lows(const LocalRect& q, detail::Workers& workers) {
   constexpr std::int32_t kMax = std::numeric_limits<std::int32_t>::max();
   const auto cols = static_cast<std::size_t>(params_.cols);
   const auto rows = static_cast<std::size_t>(params_.rows);
-  const std::vector<std::int32_t>& low = hist.low_bins();
+  const bool unit = params_.bound_radius == 1;  // the 3 x 3 of cells with data: gather_3x3()
   workers.for_ranges(q.r1 - q.r0, [&](std::size_t b, std::size_t e, int t) {
-    std::vector<std::int32_t>& lows = scratch_[static_cast<std::size_t>(t)].lows;
+    Scratch& sc = scratch_[static_cast<std::size_t>(t)];
+    std::vector<std::int32_t>& lows = sc.lows;
+    const std::size_t w = q.c1 - q.c0;
     for (std::size_t r = q.r0 + b; r < q.r0 + e; ++r) {
-      for (std::size_t c = q.c0; c < q.c1; ++c) {
-        const bool own = !hist.empty(window.row_slot_base(r) + window.col_slot_offset(c));
-        if (!own && min_b_[r * cols + c] == kMax) {  // no data within bridge_radius: unknown
-          robust_low_[r * cols + c] = kMax;
+      if (unit) gather_3x3(local_low_, r, q.c0, q.c1, 1, sc);
+      for (std::size_t k = 0; k < w; ++k) {
+        const std::size_t c = q.c0 + k;
+        const std::size_t li = r * cols + c;
+        const bool own = local_low_[li] != kMax;
+        if (!own && min_b_[li] == kMax) {  // no data within bridge_radius: unknown
+          robust_low_[li] = kMax;
+          continue;
+        }
+        if (own && unit) {
+          robust_low_[li] = sc.planes[detail::neighbourhood_low_rank(sc.counts[k]) * w + k];
           continue;
         }
         const auto radius =
             static_cast<std::size_t>(own ? params_.bound_radius : params_.bridge_radius);
-        lows.clear();
+        const std::size_t cc0 = c > radius ? c - radius : 0;
+        const std::size_t cc1 = std::min(c + radius + 1, cols);
+        lows.resize((2 * radius + 1) * (2 * radius + 1));
+        std::size_t m = 0;
         for (std::size_t rr = r > radius ? r - radius : 0; rr < std::min(r + radius + 1, rows);
              ++rr) {
-          const std::size_t base = window.row_slot_base(rr);
-          for (std::size_t cc = c > radius ? c - radius : 0; cc < std::min(c + radius + 1, cols);
-               ++cc) {
-            const std::int32_t v = low[base + window.col_slot_offset(cc)];
-            if (v != kMax) lows.push_back(v);
+          const std::int32_t* row = local_low_.data() + rr * cols;
+          for (std::size_t cc = cc0; cc < cc1; ++cc) {
+            const std::int32_t v = row[cc];
+            lows[m] = v;
+            m += v != kMax ? 1U : 0U;
           }
         }
-        robust_low_[r * cols + c] =
-            detail::neighbourhood_low_bin(lows.data(), lows.data() + lows.size());
+        robust_low_[li] = detail::neighbourhood_low_bin(lows.data(), lows.data() + m);
       }
     }
   });
@@ -622,14 +667,15 @@ inline std::size_t CellStates::memory_bytes() const noexcept {
   const auto bytes = [](const auto& v) {
     return v.capacity() * sizeof(v[0]);
   };
-  std::size_t total = bytes(lo_) + bytes(hi_) + bytes(state_) + bytes(ever_observed_) +
-                      bytes(pending_) + bytes(changed_) + bytes(regions_) +
-                      bytes(reference_regions_) + bytes(pending_next_) + bytes(local_min_) +
-                      bytes(local_max_) + bytes(min_a_) + bytes(max_a_) + bytes(min_b_) +
-                      bytes(max_b_) + bytes(tmp_) + bytes(scratch_) + bytes(robust_low_) +
-                      bytes(canopy_) + bytes(reference_low_) + bytes(bridge_var_);
+  std::size_t total =
+      bytes(lo_) + bytes(hi_) + bytes(state_) + bytes(ever_observed_) + bytes(pending_) +
+      bytes(changed_) + bytes(regions_) + bytes(reference_regions_) + bytes(pending_next_) +
+      bytes(local_min_) + bytes(local_max_) + bytes(min_a_) + bytes(max_a_) + bytes(min_b_) +
+      bytes(max_b_) + bytes(tmp_) + bytes(scratch_) + bytes(robust_low_) + bytes(local_low_) +
+      bytes(canopy_) + bytes(reference_low_) + bytes(bridge_var_);
   for (const Scratch& sc : scratch_) {
-    total += bytes(sc.list) + bytes(sc.g) + bytes(sc.h) + bytes(sc.lows);
+    total += bytes(sc.list) + bytes(sc.g) + bytes(sc.h) + bytes(sc.lows) + bytes(sc.planes) +
+             bytes(sc.counts);
   }
   return total;
 }
