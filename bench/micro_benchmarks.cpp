@@ -82,23 +82,28 @@ void BM_CrossEntropyModel(benchmark::State& state) {
 }
 BENCHMARK(BM_CrossEntropyModel)->Arg(4)->Arg(16)->Arg(64);
 
-/// add_frame of a 30k-point frame on 100 x 100 cells (horizon 10: includes the expiry of the
-/// oldest frame once the ring is full).
+/// add_frame of a frame of range(1) points (30k or 1M) on 100 x 100 cells (horizon range(0):
+/// includes the expiry of the oldest frame once the ring is full).
 void BM_HistogramInsertion(benchmark::State& state) {
   const SyntheticTerrain terrain;
   GroundGridParams p;
   p.horizon_frames = static_cast<int>(state.range(0));
+  const auto points = static_cast<std::size_t>(state.range(1));
   GroundGrid<> grid(p);
   std::mt19937_64 rng(2);
   std::vector<Points> frames;
-  for (int i = 0; i < 4; ++i) frames.push_back(terrain.frame(grid.geometry(), 30000, rng));
+  for (int i = 0; i < 4; ++i) frames.push_back(terrain.frame(grid.geometry(), points, rng));
   std::size_t f = 0;
   for (auto _ : state) {
     benchmark::DoNotOptimize(grid.add_frame(frames[f++ % frames.size()]));
   }
-  state.SetItemsProcessed(state.iterations() * 30000);
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(points));
 }
-BENCHMARK(BM_HistogramInsertion)->Arg(0)->Arg(10)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_HistogramInsertion)
+    ->Args({0, 30000})
+    ->Args({10, 30000})
+    ->Args({10, 1000000})
+    ->Unit(benchmark::kMillisecond);
 
 /// center_on moving the window by one column and back (each move resets a column of cells).
 void BM_GridScroll(benchmark::State& state) {

@@ -131,18 +131,30 @@ class CellHistograms {
   static constexpr std::uint32_t kNoSlot = 0xFFFFFFFFU;
   static constexpr std::int32_t kEmptyMin = std::numeric_limits<std::int32_t>::max();
   static constexpr std::int32_t kEmptyMax = std::numeric_limits<std::int32_t>::min();
-  /// One binned point of a frame in the ring (its slot's generation detects a reset).
-  struct FrameRecord {
-    std::uint32_t slot;
-    std::uint32_t generation;
+  /// One binned point: its bin and weight.
+  struct BinnedPoint {
     std::int32_t bin;
     float weight;
+  };
+  /// The points of one slot in a frame: points[begin, begin + count) of the frame (the slot's
+  /// generation detects a reset since).
+  struct SlotRun {
+    std::uint32_t slot;
+    std::uint32_t generation;
+    std::uint32_t begin;
+    std::uint32_t count;
+  };
+  /// A frame's binned points sorted by slot, and one run per slot with points, in slot order.
+  struct Frame {
+    std::vector<BinnedPoint> points;
+    std::vector<SlotRun> runs;
   };
 
   /// Per-participant scratch: the slots it changed, and the bins of a cell being summarised.
   struct Scratch {
     std::vector<std::uint32_t> dirty;
     std::vector<detail::BinCount> bins;
+    std::vector<SlotRun> runs;  ///< add_frame(): the runs of the participant's slot range.
   };
   static constexpr std::uint32_t kNone = 0xFFFFFFFFU;
   /// A cell's entry index: position of the entry of bin base + j at pos[j] (kNoEntry when
@@ -176,6 +188,23 @@ class CellHistograms {
   /// scratch.
   [[nodiscard]] std::int32_t low_bin_of(std::size_t s, std::vector<detail::BinCount>& bins) const;
 
+  /// Prefetches slot s's entries and bin index whole (up to kPrefetchLines cache lines each):
+  /// its update touches them in no particular order.
+  void prefetch_blocks(std::size_t s) const noexcept {
+    constexpr std::size_t kLine = 64;
+    constexpr std::size_t kPrefetchLines = 16;
+    const auto* e = reinterpret_cast<const char*>(hist_[s].data());
+    const std::size_t e_bytes = hist_[s].size() * sizeof(detail::HistogramEntry);
+    for (std::size_t b = 0; b < std::min(e_bytes, kPrefetchLines * kLine); b += kLine) {
+      detail::prefetch(e + b);
+    }
+    const auto* x = reinterpret_cast<const char*>(index_[s].pos.data());
+    const std::size_t x_bytes = index_[s].pos.size() * sizeof(std::uint16_t);
+    for (std::size_t b = 0; b < std::min(x_bytes, kPrefetchLines * kLine); b += kLine) {
+      detail::prefetch(x + b);
+    }
+  }
+
   void mark_dirty(std::size_t s, std::vector<std::uint32_t>& dirty) {
     if (dirty_flag_[s] == 0U) {
       dirty_flag_[s] = 1U;
@@ -183,14 +212,15 @@ class CellHistograms {
     }
   }
 
-  /// Applies to slot s the removal of `n_out` expired records and then the addition of `n_in`
-  /// points (bins, weights), in that order: entries found through the dense index, appended
-  /// when new, swapped with the last when emptied (the same result as a linear search).
+  /// Applies to slot s the removal of `n_out` expired points (none if the slot was reset since
+  /// they were added, at generation `out_generation`) and then the addition of `n_in` points, in
+  /// that order: entries found through the dense index, appended when new, swapped with the
+  /// last when emptied (the same result as a linear search).
   void update_cell(std::size_t s,
-                   const FrameRecord* out,
+                   const BinnedPoint* out,
                    std::size_t n_out,
-                   const std::int32_t* bins,
-                   const float* weights,
+                   std::uint32_t out_generation,
+                   const BinnedPoint* in,
                    std::size_t n_in,
                    Scratch& sc);
 
@@ -221,18 +251,17 @@ class CellHistograms {
   std::vector<Scratch> scratch_;
   std::vector<BinIndex> index_;  ///< Per slot.
 
-  std::vector<std::vector<FrameRecord>> ring_;  ///< horizon_frames frames (if > 0).
-  std::size_t ring_head_ = 0;                   ///< Oldest frame.
+  std::vector<Frame> ring_;    ///< horizon_frames frames (if > 0).
+  std::size_t ring_head_ = 0;  ///< Oldest frame.
   std::size_t ring_count_ = 0;
+  Frame expired_;  ///< add_frame(): the frame leaving the horizon (swapped out of the ring).
+  Frame unkept_;   ///< add_frame() with horizon_frames 0: the new frame (not kept).
 
-  // add_frame() scratch: per point slot / bin / weight, and the counting sort by slot.
+  // add_frame() scratch: per point slot / bin and weight, and the counting sort by slot.
   std::vector<std::uint32_t> point_slot_;
-  std::vector<std::int32_t> point_bin_;
-  std::vector<float> point_weight_;
+  std::vector<BinnedPoint> point_data_;
   std::vector<std::uint32_t> slot_start_;
   std::vector<std::uint32_t> range_total_;  ///< Points per participant's slot range (prefix).
-  std::vector<std::int32_t> sorted_bin_;    ///< The binned points' bins and weights by slot.
-  std::vector<float> sorted_weight_;
 };
 
 // ---- definitions ------------------------------------------------------------------------
@@ -268,10 +297,10 @@ inline std::uint32_t CellHistograms::find_entry(std::size_t s, std::int32_t bin)
 }
 
 inline void CellHistograms::update_cell(std::size_t s,
-                                        const FrameRecord* out,
+                                        const BinnedPoint* out,
                                         std::size_t n_out,
-                                        const std::int32_t* bins,
-                                        const float* weights,
+                                        std::uint32_t out_generation,
+                                        const BinnedPoint* in,
                                         std::size_t n_in,
                                         Scratch& sc) {
   std::vector<detail::HistogramEntry>& entries = hist_[s];
@@ -283,17 +312,23 @@ inline void CellHistograms::update_cell(std::size_t s,
       *p = static_cast<std::uint16_t>(i);
     }
   };
+  // The running summaries in locals (stored back once: the same operations in the same order).
+  double total = total_[s];
+  std::uint64_t points = points_[s];
+  std::int32_t run_min = run_min_[s];
+  std::int32_t run_max = run_max_[s];
+  std::uint8_t exactness = exactness_[s];
+  if (generation_[s] != out_generation) n_out = 0;  // the cell was reset since
   bool changed = false;
   for (std::size_t k = 0; k < n_out; ++k) {
-    if (generation_[s] != out[k].generation) continue;  // the cell was reset since
     const std::uint32_t i = find_entry(s, out[k].bin);
     if (i == kNone) continue;
     changed = true;
     detail::HistogramEntry& e = entries[i];
-    total_[s] -= static_cast<double>(out[k].weight);
-    --points_[s];
+    total -= static_cast<double>(out[k].weight);
+    --points;
     if (--e.count == 0U) {
-      if (e.bin == run_min_[s] || e.bin == run_max_[s]) exactness_[s] |= kRescanRange;
+      if (e.bin == run_min || e.bin == run_max) exactness |= kRescanRange;
       if (std::uint16_t* p = index_of(s, e.bin)) *p = kNoEntry;
       e = entries.back();  // the last entry takes its place
       entries.pop_back();
@@ -304,21 +339,27 @@ inline void CellHistograms::update_cell(std::size_t s,
   }
   for (std::size_t k = 0; k < n_in; ++k) {
     changed = true;
-    const auto w = static_cast<double>(weights[k]);
-    if (!(w <= 16777216.0 && w == std::floor(w))) exactness_[s] |= kInexact;
-    total_[s] += w;
-    ++points_[s];
-    run_min_[s] = std::min(run_min_[s], bins[k]);
-    run_max_[s] = std::max(run_max_[s], bins[k]);
-    const std::uint32_t i = find_entry(s, bins[k]);
+    const auto w = static_cast<double>(in[k].weight);
+    const std::int32_t bin = in[k].bin;
+    if (!(w <= 16777216.0 && w == std::floor(w))) exactness |= kInexact;
+    total += w;
+    ++points;
+    run_min = std::min(run_min, bin);
+    run_max = std::max(run_max, bin);
+    const std::uint32_t i = find_entry(s, bin);
     if (i != kNone) {
       ++entries[i].count;
       entries[i].weight += w;
     } else {
-      entries.push_back({bins[k], 1U, w});
-      set_index(bins[k], entries.size() - 1);
+      entries.push_back({bin, 1U, w});
+      set_index(bin, entries.size() - 1);
     }
   }
+  total_[s] = total;
+  points_[s] = points;
+  run_min_[s] = run_min;
+  run_max_[s] = run_max;
+  exactness_[s] = exactness;
   if (changed) {
     mark_dirty(s, sc.dirty);
     update_summaries(static_cast<std::uint32_t>(s), sc.bins);  // its blocks are in cache now
@@ -334,8 +375,7 @@ std::size_t CellHistograms::add_frame(const Source& world_points,
   const std::size_t n = traits::size(world_points);
   if (n >= kNoSlot) throw std::invalid_argument("GroundGrid::add_frame: too many points");
   point_slot_.resize(n);
-  point_bin_.resize(n);
-  point_weight_.resize(n);
+  point_data_.resize(n);
   const double bin = bin_size_;
   const std::int64_t cols = window.cols();
   const std::int64_t rows = window.rows();
@@ -352,11 +392,11 @@ std::size_t CellHistograms::add_frame(const Source& world_points,
     if (lc < 0 || lr < 0 || lc >= cols || lr >= rows) return;
     const double zb = p.z() / bin;
     if (!(std::abs(zb) < kMaxBin)) return;
+    const std::int64_t zbin = detail::floor_to_int(zb);
     point_slot_[i] =
         static_cast<std::uint32_t>(window.row_slot_base(static_cast<std::size_t>(lr)) +
                                    window.col_slot_offset(static_cast<std::size_t>(lc)));
-    point_bin_[i] = static_cast<std::int32_t>(detail::floor_to_int(zb));
-    point_weight_[i] = static_cast<float>(w);
+    point_data_[i] = {static_cast<std::int32_t>(zbin), static_cast<float>(w)};
   });
   // 2. Stable counting sort by slot: cells are then filled in storage order (cache friendly)
   // and each participant owns a contiguous slot range. Each participant counts and scatters
@@ -382,79 +422,72 @@ std::size_t CellHistograms::add_frame(const Source& world_points,
   });
   for (std::size_t t = 0; t < parts; ++t) range_total_[t + 1] += range_total_[t];
   const std::size_t binned = range_total_[parts];
-  sorted_bin_.resize(binned);
-  sorted_weight_.resize(binned);
+  // The frame that leaves the horizon is swapped out of the ring, and the new one takes its
+  // place (or that of the next free frame): no copies, for any horizon.
+  bool expiring = false;
+  Frame* frame = &unkept_;
+  if (!ring_.empty()) {
+    if (ring_count_ == ring_.size()) {
+      std::swap(expired_, ring_[ring_head_]);
+      expiring = true;
+      ring_head_ = (ring_head_ + 1) % ring_.size();
+      --ring_count_;
+    }
+    frame = &ring_[(ring_head_ + ring_count_) % ring_.size()];
+    ++ring_count_;
+  }
+  frame->points.resize(binned);
   workers.for_ranges(cells, [&](std::size_t s0, std::size_t s1, int t) {
     const std::uint32_t offset = range_total_[static_cast<std::size_t>(t)];
     // slot_start_[s + 1] holds the relative start of slot s: used as its cursor, it ends as the
     // relative end of s = the start of s + 1; then the range's starts are made absolute.
+    BinnedPoint* sorted = frame->points.data();
     for (std::size_t i = 0; i < n; ++i) {
       const std::uint32_t s = point_slot_[i];
-      if (s >= s0 && s < s1) {
-        const std::uint32_t k = offset + slot_start_[s + 1]++;
-        sorted_bin_[k] = point_bin_[i];
-        sorted_weight_[k] = point_weight_[i];
-      }
+      if (s >= s0 && s < s1) sorted[offset + slot_start_[s + 1]++] = point_data_[i];
     }
     for (std::size_t s = s0 + 1; s <= s1; ++s) slot_start_[s] += offset;
     if (t == 0) slot_start_[0] = 0U;
   });
-  // 3. Expire the oldest frame (its records are in slot order), then add the new points; each
-  // participant handles a contiguous range of slots, so every cell sees the same sequence of
-  // operations for any thread count.
-  const std::vector<FrameRecord>* expired = nullptr;
-  std::vector<FrameRecord>* records = nullptr;
-  if (!ring_.empty()) {
-    if (ring_count_ == ring_.size()) {
-      expired = &ring_[ring_head_];
-      ring_head_ = (ring_head_ + 1) % ring_.size();
-      --ring_count_;
-    }
-    records = &ring_[(ring_head_ + ring_count_) % ring_.size()];
-    ++ring_count_;
-  }
-  // The frame that expires and the new one may share the vector (horizon 1): copy it first.
-  std::vector<FrameRecord> expired_copy;
-  if (expired != nullptr && expired == records) {
-    expired_copy = *expired;
-    expired = &expired_copy;
-  }
-  if (records != nullptr) records->resize(binned);
+  // 3. Expire the oldest frame, then add the new points; each participant handles a contiguous
+  // range of slots, so every cell sees the same sequence of operations for any thread count.
+  // Each participant lists the runs of its slots; they are joined in slot order after.
   workers.for_ranges(cells, [&](std::size_t s0, std::size_t s1, int t) {
     Scratch& sc = scratch_[static_cast<std::size_t>(t)];
     sc.dirty.clear();
-    const FrameRecord* out = nullptr;
-    const FrameRecord* out_end = nullptr;
-    if (expired != nullptr) {
-      const auto by_slot = [](const FrameRecord& r, std::size_t s) {
+    sc.runs.clear();
+    const SlotRun* out = nullptr;
+    const SlotRun* out_end = nullptr;
+    if (expiring) {
+      const auto by_slot = [](const SlotRun& r, std::size_t s) {
         return r.slot < s;
       };
-      const auto b = std::lower_bound(expired->begin(), expired->end(), s0, by_slot);
-      const auto e = std::lower_bound(b, expired->end(), s1, by_slot);
-      out = expired->data() + (b - expired->begin());
-      out_end = expired->data() + (e - expired->begin());
+      const auto b = std::lower_bound(expired_.runs.begin(), expired_.runs.end(), s0, by_slot);
+      const auto e = std::lower_bound(b, expired_.runs.end(), s1, by_slot);
+      out = expired_.runs.data() + (b - expired_.runs.begin());
+      out_end = expired_.runs.data() + (e - expired_.runs.begin());
     }
     constexpr std::size_t kAhead = 4;  // cells whose blocks are prefetched ahead of use
     for (std::size_t s = s0; s < s1; ++s) {
-      if (s + kAhead < s1) {
-        detail::prefetch(hist_[s + kAhead].data());
-        detail::prefetch(index_[s + kAhead].pos.data());
+      if (s + kAhead < s1) prefetch_blocks(s + kAhead);
+      const bool has_out = out != out_end && out->slot == s;
+      const std::uint32_t k0 = slot_start_[s];
+      const std::uint32_t k1 = slot_start_[s + 1];
+      if (!has_out && k0 == k1) continue;
+      if (has_out) {
+        update_cell(s, expired_.points.data() + out->begin, out->count, out->generation,
+                    frame->points.data() + k0, k1 - k0, sc);
+        ++out;
+      } else {
+        update_cell(s, nullptr, 0, 0U, frame->points.data() + k0, k1 - k0, sc);
       }
-      const FrameRecord* o = out;
-      while (out != out_end && out->slot == s) ++out;
-      const std::size_t k0 = slot_start_[s];
-      const std::size_t k1 = slot_start_[s + 1];
-      if (o == out && k0 == k1) continue;
-      update_cell(s, o, static_cast<std::size_t>(out - o), sorted_bin_.data() + k0,
-                  sorted_weight_.data() + k0, k1 - k0, sc);
-      if (records != nullptr) {
-        const std::uint32_t gen = generation_[s];
-        for (std::size_t k = k0; k < k1; ++k) {
-          (*records)[k] = {static_cast<std::uint32_t>(s), gen, sorted_bin_[k], sorted_weight_[k]};
-        }
-      }
+      if (k1 > k0) sc.runs.push_back({static_cast<std::uint32_t>(s), generation_[s], k0, k1 - k0});
     }
   });
+  frame->runs.clear();
+  for (const Scratch& sc : scratch_) {
+    frame->runs.insert(frame->runs.end(), sc.runs.begin(), sc.runs.end());
+  }
   for (const Scratch& sc : scratch_) dirty_.insert(dirty_.end(), sc.dirty.begin(), sc.dirty.end());
   return binned;
 }
@@ -575,15 +608,15 @@ inline std::size_t CellHistograms::memory_bytes() const noexcept {
   std::size_t total = bytes(hist_) + bytes(weight_) + bytes(factor_) + bytes(min_bin_) +
                       bytes(max_bin_) + bytes(generation_) + bytes(dirty_flag_) + bytes(dirty_) +
                       bytes(changed_) + bytes(scratch_) + bytes(ring_) + bytes(point_slot_) +
-                      bytes(point_bin_) + bytes(point_weight_) + bytes(slot_start_) +
-                      bytes(range_total_) + bytes(sorted_bin_) + bytes(sorted_weight_) +
+                      bytes(point_data_) + bytes(slot_start_) + bytes(range_total_) +
                       bytes(total_) + bytes(points_) + bytes(run_min_) + bytes(run_max_) +
                       bytes(exactness_) + bytes(low_bin_);
-  for (const Scratch& sc : scratch_) total += bytes(sc.dirty) + bytes(sc.bins);
+  for (const Scratch& sc : scratch_) total += bytes(sc.dirty) + bytes(sc.bins) + bytes(sc.runs);
   total += bytes(index_);
   for (const BinIndex& x : index_) total += bytes(x.pos);
   for (const auto& e : hist_) total += bytes(e);
-  for (const auto& f : ring_) total += bytes(f);
+  for (const Frame* f : {&expired_, &unkept_}) total += bytes(f->points) + bytes(f->runs);
+  for (const Frame& f : ring_) total += bytes(f.points) + bytes(f.runs);
   return total;
 }
 
