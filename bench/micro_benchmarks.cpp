@@ -83,7 +83,8 @@ void BM_CrossEntropyModel(benchmark::State& state) {
 BENCHMARK(BM_CrossEntropyModel)->Arg(4)->Arg(16)->Arg(64);
 
 /// add_frame of a frame of range(1) points (30k or 1M) on 100 x 100 cells (horizon range(0):
-/// includes the expiry of the oldest frame once the ring is full).
+/// includes the expiry of the oldest frame once the ring is full). 12 distinct frames in turn,
+/// more than the horizon holds, so entries are created and emptied as with fresh data.
 void BM_HistogramInsertion(benchmark::State& state) {
   const SyntheticTerrain terrain;
   GroundGridParams p;
@@ -92,7 +93,7 @@ void BM_HistogramInsertion(benchmark::State& state) {
   GroundGrid<> grid(p);
   std::mt19937_64 rng(2);
   std::vector<Points> frames;
-  for (int i = 0; i < 4; ++i) frames.push_back(terrain.frame(grid.geometry(), points, rng));
+  for (int i = 0; i < 12; ++i) frames.push_back(terrain.frame(grid.geometry(), points, rng));
   std::size_t f = 0;
   for (auto _ : state) {
     benchmark::DoNotOptimize(grid.add_frame(frames[f++ % frames.size()]));
