@@ -115,7 +115,10 @@ void BM_GridScroll(benchmark::State& state) {
   const double res = p.resolution;
   int step = 0;
   for (auto _ : state) {
-    grid.center_on(Position2((p.cols / 2 + 0.5 + (step++ % 2)) * res, (p.rows / 2 + 0.5) * res));
+    // The centre of cell (cols / 2 + step % 2, rows / 2), integer division meant.
+    const int col = p.cols / 2 + step++ % 2;
+    const int row = p.rows / 2;
+    grid.center_on(Position2((col + 0.5) * res, (row + 0.5) * res));
   }
 }
 BENCHMARK(BM_GridScroll)->Arg(100)->Arg(400)->Arg(1000)->Unit(benchmark::kMicrosecond);
@@ -166,7 +169,8 @@ void BM_MemoryPerCell(benchmark::State& state) {
   GroundGrid<> grid(p);
   grid.center_on(Position2(0.5 * p.cols * p.resolution, 0.5 * p.rows * p.resolution));
   std::mt19937_64 rng(4);
-  const auto points = static_cast<std::size_t>(3 * p.cols * p.rows);
+  const std::size_t points =
+      3 * static_cast<std::size_t>(p.cols) * static_cast<std::size_t>(p.rows);
   std::vector<Points> frames;
   for (int i = 0; i < 3; ++i) frames.push_back(terrain.frame(grid.geometry(), points, rng));
   for (int i = 0; i < 10; ++i) grid.add_frame(frames[static_cast<std::size_t>(i) % frames.size()]);
