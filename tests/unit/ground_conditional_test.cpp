@@ -1,6 +1,13 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include "undergrowth/ground_conditional.hpp"
 
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <map>
+#include <random>
+#include <vector>
+
 #include <catch2/catch.hpp>
 
 #include "support/ground_grid_helpers.hpp"
@@ -148,4 +155,73 @@ TEST_CASE("mean_8 averages the neighbours that have a state", "[ground_grid]") {
   m = -1.0;
   CHECK_FALSE(undergrowth::neighbour_mean(empty + 4, 3, m));
   CHECK(m == -1.0);
+}
+
+TEST_CASE(
+    "Under a matched model the tempered data term's posterior mean beats the median; its "
+    "maximum lies on the bin lattice",
+    "[ground_grid]") {
+  // 2000 cells of 30 points, heights N(h, 8 mm), scored with Eq. (3) under a model learned from
+  // 400k offsets of the same distribution (1 cm bins, no prior). Point bins and model bins share
+  // the lattice and log M is linear between bin centres, so the log-likelihood is piecewise
+  // linear in h with every kink at a multiple of the bin size: its maximum lies on the lattice
+  // (an extra bin / sqrt(12) of error). The sampler reports a posterior mean instead, which is
+  // not quantised and, with the default tempering c(n) = 3 / n, is more accurate than the median.
+  std::mt19937_64 rng(31);
+  std::normal_distribution<double> noise(0.0, 0.008);
+  HeightModelParams mp;
+  mp.prior_strength = 0.0;
+  HeightModel<> model(mp);
+  std::vector<double> dz(400000);
+  for (double& v : dz) v = noise(rng);
+  model.add_samples(dz, std::vector<double>(dz.size(), 1.0));
+  undergrowth::detail::ShiftTables tables;
+  tables.assign(model);
+  constexpr int kCells = 2000;
+  constexpr int kPoints = 30;
+  constexpr double kStep = 0.0002;  // [m] grid of h for the maximum and the posterior mean
+  double se_mean = 0.0, se_median = 0.0, bias = 0.0;
+  int on_lattice = 0;
+  for (int c = 0; c < kCells; ++c) {
+    const double truth = uniform(rng, 0.0, 1.0);
+    std::vector<double> z(kPoints);
+    std::map<std::int32_t, double> bins;
+    for (double& v : z) {
+      v = truth + noise(rng);
+      bins[static_cast<std::int32_t>(std::floor(v / mp.bin_size))] += 1.0;
+    }
+    std::vector<undergrowth::detail::HistogramEntry> e;
+    for (const auto& [bin, w] : bins) e.push_back({bin, static_cast<std::uint32_t>(w), w});
+    const undergrowth::CellData d{e.data(),      e.size(),      double{kPoints},
+                                  3.0 / kPoints, e.front().bin, e.back().bin};
+    std::vector<double> h, lp;
+    for (double x = truth - 0.08; x <= truth + 0.08; x += kStep) {
+      h.push_back(x);
+      lp.push_back(undergrowth::log_data(d, x, tables));
+    }
+    const std::size_t best =
+        static_cast<std::size_t>(std::max_element(lp.begin(), lp.end()) - lp.begin());
+    // The maximum is a kink: within one grid step of a multiple of the bin size.
+    const double to_lattice = std::abs(h[best] / mp.bin_size - std::round(h[best] / mp.bin_size));
+    on_lattice += to_lattice * mp.bin_size <= kStep ? 1 : 0;
+    double wsum = 0.0, hsum = 0.0;
+    for (std::size_t i = 0; i < h.size(); ++i) {
+      const double p = std::exp(lp[i] - lp[best]);
+      wsum += p;
+      hsum += p * h[i];
+    }
+    const double mean = hsum / wsum;
+    std::nth_element(z.begin(), z.begin() + kPoints / 2, z.end());
+    const double median = z[kPoints / 2];
+    se_mean += (mean - truth) * (mean - truth);
+    se_median += (median - truth) * (median - truth);
+    bias += mean - truth;
+  }
+  const double rmse_mean = std::sqrt(se_mean / kCells);
+  const double rmse_median = std::sqrt(se_median / kCells);
+  INFO("posterior mean RMSE " << 1000 * rmse_mean << " mm, median " << 1000 * rmse_median
+                              << " mm, on lattice " << on_lattice);
+  CHECK(on_lattice == kCells);
+  CHECK(rmse_mean < 0.9 * rmse_median);
+  CHECK(std::abs(bias / kCells) < 0.3e-3);
 }
