@@ -12,7 +12,9 @@ ground as: their median; their mean; and the maximum-likelihood shift of the lea
 (each point counted once, no smoothing, no bounds: the data term of Eq. 3 alone, on a 1 mm grid,
 with the model interpolated between bin centres as the estimator does). It prints ME, RMSE and
 the spread (SD) of each against the truth [mm], and where the wheels' contact plane lies against
-the truth near cell centres, with the model's mean, median and mode.
+the truth near cell centres, with the model's mean, median and mode; and how far the base plane
+misses the truth under each wheel, in all and in the part no plane through the wheels explains
+(the terrain's twist under a rigid chassis).
 """
 import argparse
 
@@ -55,6 +57,20 @@ def main():
     points = {}
     contact = []
     wheels = np.array(ds.vehicle.wheels)
+    # Residual space of the least-squares plane through the wheel positions (I - H): the part of
+    # the wheels' offsets from the base plane that no plane (no pose) explains.
+    A = np.column_stack([np.ones(len(wheels)), wheels[:, 0], wheels[:, 1]])
+    residual_maker = np.eye(len(wheels)) - A @ np.linalg.pinv(A)
+    plane_offsets = []
+
+    def truth_at(x, y):  # bilinear between cell centres; NaN outside
+        u, v = (x - ox) / res - 0.5, (y - oy) / res - 0.5
+        c0, r0 = int(np.floor(u)), int(np.floor(v))
+        if c0 < 0 or r0 < 0 or c0 + 1 >= g.cols or r0 + 1 >= g.rows:
+            return np.nan
+        fu, fv = u - c0, v - r0
+        return ((1 - fu) * (1 - fv) * truth[r0, c0] + fu * (1 - fv) * truth[r0, c0 + 1] +
+                (1 - fu) * fv * truth[r0 + 1, c0] + fu * fv * truth[r0 + 1, c0 + 1])
     for k in range(len(ds)):
         frame = ds[k]
         T = frame["T_world_sensor"]
@@ -66,6 +82,12 @@ def main():
         for cell, z in zip((r * g.cols + c)[keep], p[keep, 2]):
             points.setdefault(int(cell), []).append(z)
         Tb = frame["T_world_base"]
+        offsets = []
+        for w in wheels:  # the base plane against the truth under each wheel
+            q = Tb[:3, :3] @ np.array([w[0], w[1], 0.0]) + Tb[:3, 3]
+            offsets.append(q[2] - truth_at(q[0], q[1]))
+        if np.all(np.isfinite(offsets)):
+            plane_offsets.append(offsets)
         for w in wheels:  # the contact plane at each wheel, where it lies near a cell centre
             q = Tb[:3, :3] @ np.array([w[0], w[1], 0.0]) + Tb[:3, 3]
             cc, rr = int(np.floor((q[0] - ox) / res)), int(np.floor((q[1] - oy) / res))
@@ -95,6 +117,12 @@ def main():
     cdf = np.cumsum(m)
     print(f"contact plane - truth near cell centres ({len(contact)} wheel positions): "
           f"median {np.median(contact):.1f} mm, mean {contact.mean():.1f} mm")
+    if plane_offsets:
+        o = 1e3 * np.array(plane_offsets)
+        r = o @ residual_maker.T
+        print(f"base plane - truth at the wheels ({len(o)} poses with every wheel on the truth): "
+              f"mean {o.mean():.1f} mm, SD {o.std():.1f} mm; the part no plane explains "
+              f"(twist): SD {r.std():.1f} mm")
     print(f"learned model: mean {1e3 * (m * centres).sum():.1f} mm, median bin "
           f"{1e3 * centres[np.searchsorted(cdf, 0.5)]:.1f} mm, mode bin "
           f"{1e3 * centres[m.argmax()]:.1f} mm")
