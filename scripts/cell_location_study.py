@@ -82,19 +82,18 @@ def main():
         for cell, z in zip((r * g.cols + c)[keep], p[keep, 2]):
             points.setdefault(int(cell), []).append(z)
         Tb = frame["T_world_base"]
-        offsets = []
-        for w in wheels:  # the base plane against the truth under each wheel
+        offsets = []  # the base plane against the truth under each wheel
+        for w in wheels:
             q = Tb[:3, :3] @ np.array([w[0], w[1], 0.0]) + Tb[:3, 3]
             offsets.append(q[2] - truth_at(q[0], q[1]))
-        if np.all(np.isfinite(offsets)):
-            plane_offsets.append(offsets)
-        for w in wheels:  # the contact plane at each wheel, where it lies near a cell centre
-            q = Tb[:3, :3] @ np.array([w[0], w[1], 0.0]) + Tb[:3, 3]
+            # The contact plane at the wheel, where it lies near a cell centre.
             cc, rr = int(np.floor((q[0] - ox) / res)), int(np.floor((q[1] - oy) / res))
             if 0 <= cc < g.cols and 0 <= rr < g.rows:
                 dx, dy = q[0] - (ox + (cc + 0.5) * res), q[1] - (oy + (rr + 0.5) * res)
                 if abs(dx) < 0.02 and abs(dy) < 0.02:
                     contact.append(q[2] - truth[rr, cc])
+        if np.all(np.isfinite(offsets)):
+            plane_offsets.append(offsets)
 
     shifts = np.arange(-0.08, 0.08, 0.001)
     errors = {"median": [], "mean": [], "learned model, maximum likelihood": []}

@@ -40,13 +40,6 @@ inline std::int32_t cell_low_bin(BinCount* first, BinCount* last, double fractio
   return (last - 1)->bin;
 }
 
-/// The value of rank `nth` (0-based) of [first, last) (nth < last - first), as
-/// std::nth_element would place it; reorders the range.
-inline std::int32_t order_statistic(std::int32_t* first, std::int32_t* last, std::size_t nth) {
-  std::nth_element(first, first + static_cast<std::ptrdiff_t>(nth), last);
-  return first[nth];
-}
-
 /// Sorts the N values of each of n neighbourhoods side by side (value k of neighbourhood i at
 /// planes[k * stride + i], stride >= n) without branches: odd-even transposition, N rounds of
 /// compare-exchanges applied element-wise, which the compiler vectorises across neighbourhoods
@@ -79,8 +72,9 @@ constexpr std::size_t neighbourhood_low_rank(std::size_t m) noexcept {
 /// [first, last). INT32_MAX for an empty range.
 inline std::int32_t neighbourhood_low_bin(std::int32_t* first, std::int32_t* last) {
   if (first == last) return std::numeric_limits<std::int32_t>::max();
-  return order_statistic(first, last,
-                         neighbourhood_low_rank(static_cast<std::size_t>(last - first)));
+  std::int32_t* nth = first + neighbourhood_low_rank(static_cast<std::size_t>(last - first));
+  std::nth_element(first, nth, last);
+  return *nth;
 }
 
 }  // namespace undergrowth::detail

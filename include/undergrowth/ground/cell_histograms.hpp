@@ -136,18 +136,22 @@ class CellHistograms {
     std::int32_t bin;
     float weight;
   };
-  /// The points of one slot in a frame: points[begin, begin + count) of the frame (the slot's
-  /// generation detects a reset since).
+  /// The points of one slot in a frame, from points[begin] up to the next run's begin (the
+  /// slot's generation detects a reset since).
   struct SlotRun {
     std::uint32_t slot;
     std::uint32_t generation;
     std::uint32_t begin;
-    std::uint32_t count;
   };
-  /// A frame's binned points sorted by slot, and one run per slot with points, in slot order.
+  /// A frame's binned points sorted by slot, and one run per slot with points, in slot order:
+  /// the runs tile the points.
   struct Frame {
     std::vector<BinnedPoint> points;
     std::vector<SlotRun> runs;
+    /// One past the last point of runs[k].
+    [[nodiscard]] std::size_t run_end(std::size_t k) const noexcept {
+      return k + 1 < runs.size() ? runs[k + 1].begin : points.size();
+    }
   };
 
   /// Per-participant scratch: the slots it changed, and the bins of a cell being summarised.
@@ -475,13 +479,14 @@ std::size_t CellHistograms::add_frame(const Source& world_points,
       const std::uint32_t k1 = slot_start_[s + 1];
       if (!has_out && k0 == k1) continue;
       if (has_out) {
-        update_cell(s, expired_.points.data() + out->begin, out->count, out->generation,
-                    frame->points.data() + k0, k1 - k0, sc);
+        const auto run = static_cast<std::size_t>(out - expired_.runs.data());
+        update_cell(s, expired_.points.data() + out->begin, expired_.run_end(run) - out->begin,
+                    out->generation, frame->points.data() + k0, k1 - k0, sc);
         ++out;
       } else {
         update_cell(s, nullptr, 0, 0U, frame->points.data() + k0, k1 - k0, sc);
       }
-      if (k1 > k0) sc.runs.push_back({static_cast<std::uint32_t>(s), generation_[s], k0, k1 - k0});
+      if (k1 > k0) sc.runs.push_back({static_cast<std::uint32_t>(s), generation_[s], k0});
     }
   });
   frame->runs.clear();
