@@ -94,7 +94,12 @@ void BM_HistogramInsertion(benchmark::State& state) {
   std::mt19937_64 rng(2);
   std::vector<Points> frames;
   for (int i = 0; i < 12; ++i) frames.push_back(terrain.frame(grid.geometry(), points, rng));
+  // Steady state: the ring full and every buffer grown before timing (the first frames
+  // allocate the ring's frames and the cells' entries).
   std::size_t f = 0;
+  for (int i = 0; i < 2 * static_cast<int>(frames.size()); ++i) {
+    grid.add_frame(frames[f++ % frames.size()]);
+  }
   for (auto _ : state) {
     benchmark::DoNotOptimize(grid.add_frame(frames[f++ % frames.size()]));
   }

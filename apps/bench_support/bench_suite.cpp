@@ -261,9 +261,10 @@ BenchReport run_bench(const BenchOptions& opt,
     row.points = points;
     row.horizon = p.horizon_frames;
     // Steady state: medians over the updates after the horizon has filled, where every frame
-    // also expires the oldest one (2 of them with --quick).
-    const auto from = static_cast<std::size_t>(p.horizon_frames);
-    const int n = p.horizon_frames + (opt.quick ? 2 : (points >= 300000 ? 4 : 10));
+    // also expires the oldest one (3 of them with --quick), from the second such update on: the
+    // first expiry allocates the ring's one spare frame (a one-off, page faults included).
+    const auto from = static_cast<std::size_t>(p.horizon_frames) + 1;
+    const int n = p.horizon_frames + 1 + (opt.quick ? 3 : (points >= 300000 ? 5 : 10));
     thread_pair(
         runner, scene, p, n, [from](const RunResult&) { return from; }, row, report, report.points);
   }
