@@ -20,6 +20,7 @@
 #include "config.hpp"
 #include "dataset/atomic_file.hpp"
 #include "experiments/evaluate.hpp"
+#include "experiments/evaluation_targets.hpp"
 
 namespace undergrowth::cli {
 namespace {
@@ -90,6 +91,27 @@ void print_scenario(const experiments::ScenarioSummary& s,
   }
 }
 
+/// The accuracy targets (experiments/evaluation_targets.hpp), one line each, and a count.
+void print_targets(const std::vector<experiments::ScenarioSummary>& scenarios) {
+  fmt::print("\nTargets (docs/evaluate.md), on these medians over seeds:\n");
+  fmt::print("{:<10} {:<42} {:>8} {:>14} {:>8}\n", "scenario", "target", "value", "limit", "");
+  std::size_t met = 0;
+  std::size_t measured = 0;
+  for (const experiments::ScenarioSummary& s : scenarios) {
+    for (const experiments::TargetCheck& t : experiments::check_targets(s)) {
+      const std::string limit = t.low <= 0.0 ? fmt::format("<= {:g}", t.high)
+                                             : fmt::format("{:g} .. {:g}", t.low, t.high);
+      const std::string verdict = !t.measurable ? "n/a" : (t.met ? "met" : "MISSED");
+      fmt::print("{:<10} {:<42} {:>8.3f} {:>14} {:>8}\n", t.scenario, t.target, t.value, limit,
+                 verdict);
+      measured += t.measurable ? 1U : 0U;
+      met += t.met ? 1U : 0U;
+    }
+  }
+  fmt::print("{} of {} targets met (n/a: fewer than {} cells of that state)\n", met, measured,
+             experiments::kMinCalibrationCells);
+}
+
 void evaluate_command(const EvaluateFlags& f) {
   experiments::EvaluationOptions o =
       f.quick ? experiments::quick_options() : experiments::EvaluationOptions{};
@@ -136,6 +158,7 @@ void evaluate_command(const EvaluateFlags& f) {
   for (const experiments::ScenarioSummary& s : report.scenarios) {
     print_scenario(s, report.default_is_normalised, report.default_weighting);
   }
+  print_targets(report.scenarios);
   fmt::print("\n{:.1f} s in all\n", report.seconds);
   if (!f.json.empty()) {
     apps::write_text_atomically(f.json, experiments::evaluation_json(report));

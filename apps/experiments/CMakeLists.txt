@@ -14,7 +14,7 @@ undergrowth_target_defaults(undergrowth_experiments)
 # `undergrowth evaluate`: the accuracy benchmark over a scenario matrix (simulate, run the
 # pipeline twice, score every method; docs/evaluate.md). Apart from the library above: it runs the
 # `run` pipeline (apps/cli's undergrowth_cli_run).
-add_library(undergrowth_evaluate STATIC evaluate.cpp)
+add_library(undergrowth_evaluate STATIC evaluate.cpp evaluation_targets.cpp)
 target_include_directories(undergrowth_evaluate PUBLIC "${PROJECT_SOURCE_DIR}/apps")
 target_link_libraries(undergrowth_evaluate PUBLIC undergrowth::undergrowth undergrowth_sim
                       undergrowth_cli_run undergrowth_dataset fmt::fmt)

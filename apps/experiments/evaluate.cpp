@@ -18,6 +18,7 @@
 #include "cli/run_reports.hpp"
 #include "dataset/dataset.hpp"
 #include "dataset/json_writer.hpp"
+#include "experiments/evaluation_targets.hpp"
 #include "sim/field_simulator.hpp"
 #include "undergrowth/params_fields.hpp"
 
@@ -289,6 +290,7 @@ EvaluationReport run_evaluation(const EvaluationOptions& options) {
       }
     }
     report.scenarios.push_back(summarise_scenario(scenarios[k], std::move(runs)));
+    report.scenarios.back().vegetated = params[k].vegetation.any();
   }
   report.seconds = seconds_since(t0);
   return report;
@@ -317,6 +319,7 @@ std::string evaluation_json(const EvaluationReport& report) {
   for (const ScenarioSummary& s : report.scenarios) {
     json.begin_object();
     json.key("name").value(s.scenario);
+    json.key("vegetated").value(s.vegetated);
     json.key("best_baseline").value(s.best_baseline);
     json.key("best_reference").value(s.best_reference);
     json.key("proposed_ratio_to_best_reference").value(s.proposed_ratio_to_best_reference);
@@ -333,6 +336,18 @@ std::string evaluation_json(const EvaluationReport& report) {
       json.end_object();
     }
     json.end_object();
+    json.key("targets").begin_array();
+    for (const TargetCheck& t : check_targets(s)) {
+      json.begin_object();
+      json.key("target").value(t.target);
+      json.key("value").value(t.value);
+      json.key("low").value(t.low);
+      json.key("high").value(t.high);
+      json.key("measurable").value(t.measurable);
+      json.key("met").value(t.met);
+      json.end_object();
+    }
+    json.end_array();
     json.key("runs").begin_array();
     for (const RunScore& r : s.runs) {
       json.begin_object();

@@ -116,6 +116,7 @@ struct MethodSummary {
 
 struct ScenarioSummary {
   std::string scenario;
+  bool vegetated = true;  ///< The scenario's field has vegetation (false: bare ground).
   std::vector<RunScore> runs;
   std::map<std::string, MethodSummary> methods;
   std::string best_baseline;  ///< Smallest median RMSE among evaluation_baselines().

@@ -75,6 +75,14 @@ struct VegetationParams {
   TussockParams tussocks;
   double tile_size = 1.0;  ///< Generation tile [m]: each tile draws from its own random key.
 
+  /// Whether the field has any vegetation (a stalk layer that is on, straw or tussocks).
+  [[nodiscard]] bool any() const noexcept {
+    for (const StalkLayer& l : layers) {
+      if (l.density > 0.0) return true;
+    }
+    return straw.pieces_per_m2 > 0.0 || tussocks.per_m2 > 0.0;
+  }
+
   /// @throws std::invalid_argument naming the offending field.
   void validate() const;
 };

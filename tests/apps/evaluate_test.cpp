@@ -17,6 +17,7 @@
 #include <catch2/catch.hpp>
 #include <yaml-cpp/yaml.h>
 
+#include "experiments/evaluation_targets.hpp"
 #include "sim/field_simulator.hpp"
 #include "undergrowth/baselines.hpp"
 #include "undergrowth/metrics.hpp"
@@ -90,6 +91,66 @@ TEST_CASE("scenario statistics are medians over seeds, ratios to the best baseli
     runs[1].metrics.erase("q10");
     CHECK_THROWS_AS(ex::summarise_scenario("field", runs), std::runtime_error);
     CHECK_THROWS_AS(ex::summarise_scenario("field", {}), std::runtime_error);
+  }
+}
+
+TEST_CASE("evaluate's targets: ratio and error limits by vegetation, calibration bands") {
+  ex::ScenarioSummary s;
+  s.scenario = "field";
+  s.methods["proposed"] = {-0.004, 0.020, 0.040, 0.0};
+  s.methods["median"] = {0.001, 0.030, 0.060, 0.0};
+  s.proposed_ratio_to_best_reference = 0.79;
+  s.coverage = {{"proposed", 0.95}, {"normalised", 1.0}};
+  s.calibration["measured"] = {5000, 0.955, 0.67};
+  s.calibration["bridged"] = {29, 0.5, 2.0};  // too few cells to judge
+  const auto find = [](const std::vector<ex::TargetCheck>& all, const std::string& target) {
+    for (const ex::TargetCheck& t : all) {
+      if (t.target == target) return t;
+    }
+    FAIL("no target " << target);
+    return ex::TargetCheck{};
+  };
+
+  SECTION("vegetated: 0.8x the best reference and |ME| <= 15 mm") {
+    std::vector<ex::TargetCheck> t = ex::check_targets(s);
+    REQUIRE(t.size() == 7);
+    CHECK(t.front().scenario == "field");
+    CHECK(find(t, "RMSE / best of baselines and normalised").met);
+    CHECK(find(t, "|ME| [mm]").value == Approx(4.0));
+    CHECK(find(t, "|ME| [mm]").met);
+    CHECK(find(t, "observed truth cells with an estimate").met);  // the bound itself
+    CHECK(find(t, "measured cells: errors within +-2 std").met);
+    CHECK(find(t, "measured cells: median |error| / std").met);
+    const ex::TargetCheck bridged = find(t, "bridged cells: errors within +-2 std");
+    CHECK_FALSE(bridged.measurable);
+    CHECK_FALSE(bridged.met);
+    CHECK(std::isnan(bridged.value));
+    s.proposed_ratio_to_best_reference = 0.81;
+    s.methods["proposed"].mean_error = 0.016;
+    s.coverage["proposed"] = 0.949;
+    s.calibration["measured"] = {5000, 0.975, 0.45};
+    s.calibration["bridged"] = {30, 0.93, 0.7};
+    t = ex::check_targets(s);
+    CHECK_FALSE(find(t, "RMSE / best of baselines and normalised").met);
+    CHECK_FALSE(find(t, "|ME| [mm]").met);
+    CHECK_FALSE(find(t, "observed truth cells with an estimate").met);
+    CHECK_FALSE(find(t, "measured cells: errors within +-2 std").met);  // too wide a std
+    CHECK_FALSE(find(t, "measured cells: median |error| / std").met);
+    CHECK(find(t, "bridged cells: errors within +-2 std").measurable);
+    CHECK(find(t, "bridged cells: errors within +-2 std").met);
+    CHECK(find(t, "bridged cells: median |error| / std").met);
+  }
+  SECTION("bare ground: the per-cell median's RMSE and |ME| <= 3 mm") {
+    s.vegetated = false;
+    std::vector<ex::TargetCheck> t = ex::check_targets(s);
+    CHECK(find(t, "RMSE / median's").value == Approx(0.020 / 0.030));
+    CHECK(find(t, "RMSE / median's").met);
+    CHECK_FALSE(find(t, "|ME| [mm]").met);  // 4 mm
+    s.methods["proposed"].rmse = 0.031;
+    s.methods["proposed"].mean_error = 0.003;
+    t = ex::check_targets(s);
+    CHECK_FALSE(find(t, "RMSE / median's").met);
+    CHECK(find(t, "|ME| [mm]").met);
   }
 }
 
@@ -167,6 +228,19 @@ TEST_CASE("evaluate --quick writes every scenario and method, finite", "[quick_j
     CHECK(cal["within_2std"].as<double>() >= 0.0);
     CHECK(cal["within_2std"].as<double>() <= 1.0);
     CHECK(cal["median_abs_error_over_std"].as<double>() > 0.0);
+    // The targets: the bare field is judged against the median, the others the reference set;
+    // the first target's value is that ratio.
+    const bool vegetated = s["vegetated"].as<bool>();
+    CHECK(vegetated == (quick.scenarios[k] != "bare"));
+    REQUIRE(s["targets"].size() == 7);
+    const YAML::Node ratio = s["targets"][0];
+    CHECK(ratio["target"].as<std::string>() ==
+          (vegetated ? "RMSE / best of baselines and normalised" : "RMSE / median's"));
+    const double expected = vegetated ? s["proposed_ratio_to_best_reference"].as<double>()
+                                      : s["methods"]["proposed"]["rmse_mm"].as<double>() /
+                                            s["methods"]["median"]["rmse_mm"].as<double>();
+    CHECK(ratio["value"].as<double>() == Approx(expected));
+    CHECK(ratio["met"].as<bool>() == (expected <= ratio["high"].as<double>()));
     REQUIRE(s["runs"].size() == quick.seeds.size());
     for (const YAML::Node& r : s["runs"]) {
       INFO("seed " << r["seed"].as<std::uint64_t>());
