@@ -163,8 +163,9 @@ void print_points(const BenchReport& r) {
   fmt::print(
       "(hist: the estimator's histogram stage, GroundGrid::add_frame: binning, counting sort, "
       "expiry of the oldest frame, histogram update and the bounds/states refresh with the "
-      "robust low bins; ns/pt: hist per point, wall and process CPU time; medians once the "
-      "horizon is full, every update adding a frame and expiring one)\n");
+      "robust low bins; ns/pt: hist per point, wall and process CPU time; steady-state "
+      "medians: the horizon full, every update adding a frame and expiring one, from the "
+      "second such update on, as the first allocates the ring's spare frame)\n");
   fmt::print("{:<10}{:>8}{:>10}{:>10}{:>11}{:>10}{:>10}{:>11}{:>11}\n", "points", "threads", "hist",
              "ns/pt", "cpu ns/pt", "init", "resample", "total", "identical");
   for (const ScalingRow& row : r.points) {

@@ -94,7 +94,8 @@ void print_scenario(const experiments::ScenarioSummary& s,
 /// The accuracy targets (experiments/evaluation_targets.hpp), one line each, and a count.
 void print_targets(const std::vector<experiments::ScenarioSummary>& scenarios) {
   fmt::print("\nTargets (docs/evaluate.md), on these medians over seeds:\n");
-  fmt::print("{:<10} {:<42} {:>8} {:>14} {:>8}\n", "scenario", "target", "value", "limit", "");
+  fmt::print("{:<10} {:<42} {:>8} {:>14} {:>8}\n", "scenario", "target", "value", "limit",
+             "verdict");
   std::size_t met = 0;
   std::size_t measured = 0;
   for (const experiments::ScenarioSummary& s : scenarios) {
@@ -102,8 +103,8 @@ void print_targets(const std::vector<experiments::ScenarioSummary>& scenarios) {
       const std::string limit = t.low <= 0.0 ? fmt::format("<= {:g}", t.high)
                                              : fmt::format("{:g} .. {:g}", t.low, t.high);
       const std::string verdict = !t.measurable ? "n/a" : (t.met ? "met" : "MISSED");
-      fmt::print("{:<10} {:<42} {:>8.3f} {:>14} {:>8}\n", t.scenario, t.target, t.value, limit,
-                 verdict);
+      const std::string value = t.measurable ? fmt::format("{:.3f}", t.value) : "-";
+      fmt::print("{:<10} {:<42} {:>8} {:>14} {:>8}\n", t.scenario, t.target, value, limit, verdict);
       measured += t.measurable ? 1U : 0U;
       met += t.met ? 1U : 0U;
     }
