@@ -31,13 +31,6 @@ inline constexpr std::uint64_t mix64(std::uint64_t z) noexcept {
   return z ^ (z >> 31U);
 }
 
-/// floor(x) as an integer without a libm call (the x86-64 baseline has no SSE4.1 roundsd);
-/// exact for |x| < 2^62.
-inline std::int64_t floor_to_int(double x) noexcept {
-  auto i = static_cast<std::int64_t>(x);
-  return static_cast<double>(i) > x ? i - 1 : i;
-}
-
 /// Hash of a key and up to three signed integer coordinates (two mix64 rounds; the coordinates
 /// enter through odd multipliers, so distinct small tuples do not collide). The simulator keys
 /// everything it draws by it: a stalk of tile (i, j), the noise of pixel k of frame n.

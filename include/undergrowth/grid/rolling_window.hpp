@@ -23,6 +23,7 @@
 #include <string>
 #include <vector>
 
+#include "undergrowth/detail/floor_to_int.hpp"
 #include "undergrowth/grid/grid_geometry.hpp"
 
 namespace undergrowth {
@@ -142,8 +143,8 @@ class RollingWindow {
     const double gx = (x - anchor_.x()) / resolution_;
     const double gy = (y - anchor_.y()) / resolution_;
     if (!(std::abs(gx) < 0x1.0p61 && std::abs(gy) < 0x1.0p61)) return false;
-    col = floor_to_int64(gx) - first_.col;
-    row = floor_to_int64(gy) - first_.row;
+    col = detail::floor_to_int(gx) - first_.col;
+    row = detail::floor_to_int(gy) - first_.row;
     return true;
   }
 
@@ -225,12 +226,6 @@ class RollingWindow {
   static std::int64_t positive_mod(std::int64_t a, std::int64_t n) noexcept {
     const std::int64_t m = a % n;
     return m < 0 ? m + n : m;
-  }
-  /// floor(v) as an integer without a libm call; exact for |v| < 2^62.
-  static std::int64_t floor_to_int64(double v) noexcept {
-    auto i = static_cast<std::int64_t>(v);
-    if (static_cast<double>(i) > v) --i;
-    return i;
   }
   void update_slot_tables() {
     for (std::int64_t r = 0; r < rows_; ++r) {

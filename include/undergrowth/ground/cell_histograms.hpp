@@ -27,9 +27,9 @@
 
 #include <Eigen/Core>
 
+#include "undergrowth/detail/floor_to_int.hpp"
 #include "undergrowth/detail/histogram_shift.hpp"
 #include "undergrowth/detail/low_quantile.hpp"
-#include "undergrowth/detail/random.hpp"
 #include "undergrowth/detail/workers.hpp"
 #include "undergrowth/grid/rolling_window.hpp"
 #include "undergrowth/ground_conditional.hpp"
