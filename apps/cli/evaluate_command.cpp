@@ -175,7 +175,8 @@ void add_evaluate_command(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand(
       "evaluate",
       "Accuracy benchmark: simulate every scenario at several seeds, run the estimator (default "
-      "and the paper's normalised form) and score it against the per-cell baselines");
+      "and the paper's normalised form), score it against the per-cell baselines and check "
+      "the accuracy targets");
   cmd->add_flag("--quick", f->quick,
                 "Small matrix for tests: stubble, bare and slope, 2 seeds, the first 64 frames");
   cmd->add_option("--seeds", f->seeds, "Seeds 1..N (default 3; --quick: 2)")
