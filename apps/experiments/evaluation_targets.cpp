@@ -22,11 +22,10 @@ std::vector<TargetCheck> check_targets(const ScenarioSummary& s) {
   const MethodSummary& proposed = s.methods.at("proposed");
   if (s.vegetated) {
     add("RMSE / best of baselines and normalised", s.proposed_ratio_to_best_reference, 0.0, 0.8);
-    add("|ME| [mm]", 1000.0 * std::abs(proposed.mean_error), 0.0, 15.0);
   } else {
     add("RMSE / median's", proposed.rmse / s.methods.at("median").rmse, 0.0, 1.0);
-    add("|ME| [mm]", 1000.0 * std::abs(proposed.mean_error), 0.0, 3.0);
   }
+  add("|ME| [mm]", 1000.0 * std::abs(proposed.mean_error), 0.0, s.vegetated ? 15.0 : 3.0);
   const auto coverage = s.coverage.find("proposed");
   add("observed truth cells with an estimate",
       coverage == s.coverage.end() ? kNaN : coverage->second, 0.95, 1.0);
