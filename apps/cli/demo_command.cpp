@@ -177,7 +177,7 @@ void demo(const DemoOptions& o) {
   };
   const PipelineResult result = run_pipeline(dataset, options);
   PipelineOptions paper_options = options;
-  paper_options.params.grid.use_paper_data_term();
+  paper_options.params.use_paper_form();
   ProgressReporter paper_progress("demo: estimating (the paper's form)");
   paper_options.progress = [&](std::size_t done, std::size_t total) {
     paper_progress.update(done, total);

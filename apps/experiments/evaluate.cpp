@@ -227,7 +227,7 @@ EvaluationReport run_evaluation(const EvaluationOptions& options) {
   report.sensor = options.sensor;
   report.default_weighting = weighting_name(defaults.grid.weighting);
   EstimatorParams paper_form;
-  paper_form.grid.use_paper_data_term();
+  paper_form.use_paper_form();
   // The proposed configuration is the paper's form (then its two rows are the same runs).
   report.default_is_normalised =
       cli::estimator_config_yaml(defaults) == cli::estimator_config_yaml(paper_form);

@@ -31,6 +31,7 @@
 #include <cstdint>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 #include <type_traits>
 #include <utility>
@@ -146,6 +147,13 @@ class GroundGrid {
       if (parts_->states.has_state(s)) out(r, c) = static_cast<float>(parts_->chains.estimate(s));
     });
     return out;
+  }
+  /// Estimated ground height [m] of the window cell containing world x, y `p` (the value of
+  /// height() there); NaN outside the window or where unknown.
+  [[nodiscard]] double height_at(const Position2& p) const {
+    const std::optional<std::size_t> s = window_.slot_at(p);
+    if (!s || !parts_->states.has_state(*s)) return std::numeric_limits<double>::quiet_NaN();
+    return parts_->chains.estimate(*s);
   }
   /// Std of the estimate [m]: of the averaged samples, and for a bridged cell also the gap's
   /// random-walk variance (CellStates::bridge_variance()); NaN where unknown or with fewer than

@@ -5,8 +5,9 @@
 /// OnlineGroundEstimator: what a robot stack calls once per frame. It composes the height model
 /// (HeightModel, paper 3.1), its wheel-contact builder (WheelContactModelBuilder, 3.1) and the
 /// sampled ground grid (GroundGrid, 3.2). Per update, in this order:
-///   1. track the frame's points for the model builder,           } model construction
-///   2. learn from the wheel contacts since the last update,        }
+///   1. track the frame's points for the model builder,              } model construction
+///   2. learn from the wheel contacts since the last update, the     }
+///      previous update's map giving the relief under each patch,    }
 ///   3. recentre the grid window ahead of the vehicle,               (other)
 ///   4. add the frame to the cells' histograms,                      histograms
 ///   5. initialise new cells by brute force,                         initialisation
@@ -97,6 +98,14 @@ struct EstimatorParams {
   /// at data/tiny_stubble's quarter density), twice the 1000 samples `run` wants before it calls
   /// a model learned. +infinity: the loaded weight as saved. > 0.
   double warm_start_weight = 2000.0;
+
+  /// The paper's estimator (sections 3.1, 3.2): its data term for every cell
+  /// (GroundGridParams::use_paper_data_term()) and its model samples, taken against the contact
+  /// plane alone (builder.relief_cap = 0). The rest of the configuration is kept.
+  void use_paper_form() noexcept {
+    grid.use_paper_data_term();
+    builder.relief_cap = 0.0;
+  }
 
   /// @throws std::invalid_argument naming the offending field.
   void validate() const {
@@ -406,7 +415,9 @@ UpdateResult OnlineGroundEstimator<Model>::update_world(const Source& points_wor
   const std::clock_t c1 = std::clock();
   if (params_.learn_model) {
     builder_.track(points_world, T_world_base);
-    stats.contact_samples = builder_.update(T_world_base, time, model_);
+    // The map as of the previous update gives the relief within each wheel's patch.
+    stats.contact_samples = builder_.update(
+        T_world_base, time, model_, [this](const Position2& p) { return grid_.height_at(p); });
   }
   const Clock::time_point t2 = Clock::now();
   const std::clock_t c2 = std::clock();

@@ -144,6 +144,10 @@ detail::if_params_t<P, ModelBuilderParams> visit_fields(P& p, V&& v) {
                incl(1e4)},
     p.max_sweep_distance);
   v(ParamField{"seed", "", "seed of the reservoir subsampling"}, p.seed);
+  v(ParamField{"relief_cap", "m",
+               "samples corrected for the map's relief within their patch, by at most this; 0: off",
+               incl(0.0), incl(10.0)},
+    p.relief_cap);
 }
 
 template <class P, class V>

@@ -22,6 +22,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <stdexcept>
 #include <string>
@@ -79,6 +80,17 @@ struct ModelBuilderParams {
   double max_sweep_distance = 5.0;
   /// Seed of the reservoir subsampling (results are deterministic for a given seed).
   std::uint64_t seed = 0;
+  /// [m] >= 0; 0: off (the paper's samples: against the contact plane alone). Used when update()
+  /// is given the ground map's heights. A tyre rests on the mean height of the ground under its
+  /// patch, while each point's own ground lies above or below that mean by the soil's relief
+  /// within the patch (clods, a rut's wall), which the samples would otherwise learn as spread.
+  /// So the samples of one wheel at one swept pose are each shifted by the map's height at the
+  /// point less the mean of the map's heights at that batch's points (before the cap the shifts
+  /// sum to zero: the level stays the tyre's), each shift capped at +-relief_cap (a map cell
+  /// that is wrong, e.g. under a canopy, moves its sample by at most this). Default 0.1 m: the
+  /// few centimetres of clods and rut walls within a patch pass; 0.05, 0.1 and 0.2 m were
+  /// within 2 % of each other over the evaluate matrix but for one grass field (docs/method.md).
+  double relief_cap = 0.1;
 
   /// @throws std::invalid_argument naming the offending field.
   void validate() const {
@@ -103,6 +115,7 @@ struct ModelBuilderParams {
     require(in(stationary_distance, 0.0, 1000.0), "stationary_distance must be in [0, 1000]");
     require(max_sweep_distance > 0.0 && max_sweep_distance <= 1e4,
             "max_sweep_distance must be in (0, 1e4]");
+    require(in(relief_cap, 0.0, 10.0), "relief_cap must be in [0, 10]");
   }
 };
 
@@ -205,6 +218,9 @@ class WheelContactModelBuilder {
     return offered;
   }
 
+  /// The ground map's height [m] at a world x, y; NaN where the map has none.
+  using MapHeight = std::function<double(const Position2&)>;
+
   /// Moves the vehicle to `T_world_base` at `time` [s] and learns from the wheels:
   /// 1. forgets: model.decay(0.5^(dt / half_life)) for the time since the previous update
   ///    (nothing on the first update, when time did not advance, or, unless
@@ -217,6 +233,17 @@ class WheelContactModelBuilder {
   /// @return the number of samples the model accepted.
   /// @throws std::invalid_argument for a non-finite time or pose.
   std::size_t update(const Pose3& T_world_base, double time, Model& model) {
+    return update(T_world_base, time, model, MapHeight{});
+  }
+
+  /// update() with the ground map's heights (see ModelBuilderParams::relief_cap): with
+  /// relief_cap > 0 and a non-empty `map_height`, each patch's samples are corrected for the
+  /// map's relief within the patch; samples whose point has no map height (NaN) are not shifted,
+  /// and a batch with fewer than two such points is left as it is.
+  std::size_t update(const Pose3& T_world_base,
+                     double time,
+                     Model& model,
+                     const MapHeight& map_height) {
     if (!std::isfinite(time)) {
       throw std::invalid_argument("WheelContactModelBuilder::update: time must be finite");
     }
@@ -233,7 +260,10 @@ class WheelContactModelBuilder {
     }
     batch_dz_.clear();
     batch_w_.clear();
-    for (const Pose3& pose : sweep_poses(T_world_contact, moved)) consume_under_patches(pose);
+    const MapHeight* relief = params_.relief_cap > 0.0 && map_height ? &map_height : nullptr;
+    for (const Pose3& pose : sweep_poses(T_world_contact, moved)) {
+      consume_under_patches(pose, relief);
+    }
     const std::size_t added =
         batch_dz_.empty() ? 0 : static_cast<std::size_t>(model.add_samples(batch_dz_, batch_w_));
     drop_outside(T_world_contact);
@@ -376,13 +406,15 @@ class WheelContactModelBuilder {
   }
 
   /// Drops the tracked points under every wheel's patch at `pose`, appending their samples to
-  /// batch_dz_ / batch_w_.
-  void consume_under_patches(const Pose3& pose) {
+  /// batch_dz_ / batch_w_, each wheel's corrected for the relief of `map_height` (if not null).
+  void consume_under_patches(const Pose3& pose, const MapHeight* map_height) {
     const ContactPlane plane(pose);
     if (!plane.valid || cells_.empty()) return;
     const double half_w = 0.5 * vehicle_.wheel_width;
     const double half_l = 0.5 * vehicle_.contact_length;
     for (const Position2& wheel : vehicle_.wheels) {
+      const std::size_t batch_begin = batch_dz_.size();
+      map_z_.clear();
       // World x, y bounding box of the patch (the plane's vertical projection keeps x, y).
       Position2 lo = Position2::Constant(std::numeric_limits<double>::infinity());
       Position2 hi = -lo;
@@ -406,6 +438,9 @@ class WheelContactModelBuilder {
             if (std::abs(q.x() - wheel.x()) <= half_l && std::abs(q.y() - wheel.y()) <= half_w) {
               batch_dz_.push_back(pts[i].p.z() - z_contact);
               batch_w_.push_back(pts[i].w);
+              if (map_height != nullptr) {
+                map_z_.push_back((*map_height)(Position2(pts[i].p.x(), pts[i].p.y())));
+              }
               pts[i] = pts.back();
               pts.pop_back();
               --tracked_;
@@ -415,6 +450,29 @@ class WheelContactModelBuilder {
           }
           if (pts.empty()) cells_.erase(it);
         }
+      }
+      if (map_height != nullptr) correct_relief(batch_begin);
+    }
+  }
+
+  /// Shifts the samples from batch_begin on (one wheel at one pose; map_z_ holds the map's
+  /// height at each one's point) by the map's height less the batch's mean map height, each
+  /// shift capped at +-relief_cap; samples without a map height stay.
+  void correct_relief(std::size_t batch_begin) {
+    double sum = 0.0;
+    std::size_t known = 0;
+    for (const double z : map_z_) {
+      if (std::isfinite(z)) {
+        sum += z;
+        ++known;
+      }
+    }
+    if (known < 2) return;
+    const double mean = sum / static_cast<double>(known);
+    const double cap = params_.relief_cap;
+    for (std::size_t k = 0; k < map_z_.size(); ++k) {
+      if (std::isfinite(map_z_[k])) {
+        batch_dz_[batch_begin + k] -= std::clamp(map_z_[k] - mean, -cap, cap);
       }
     }
   }
@@ -477,6 +535,7 @@ class WheelContactModelBuilder {
   double rear_limit_ = 0.0;      ///< Base x of the rearmost patch's rear edge [m].
   double front_limit_ = 0.0;     ///< Base x of the end of the look-ahead [m].
   std::unordered_map<std::uint64_t, Cell, KeyHash> cells_;
+  std::vector<double> map_z_;     ///< update(): the map's height at each sample of one batch.
   std::vector<double> batch_dz_;  ///< This update's samples for the model [m] (reused buffers).
   std::vector<double> batch_w_;   ///< Their weights.
   std::size_t tracked_ = 0;

@@ -269,8 +269,9 @@ undergrowth_cli_test(run_warns_about_low_truth_coverage 0
   STDERR "warning: only 37\\.2 % of the ground truth's 10000 cells got an estimate"
   FILES "${cli_dir}/run_tiny_warn/summary.json")
 # A base frame 0.3 m above the ground the sensor sees (T_base_sensor's z 1.55 -> 1.25 m: the
-# points, and the ground, 0.3 m lower under the same poses) is warned about; with
-# vehicle.contact_height: -0.3 it is not (FAIL_REGULAR_EXPRESSION: no such line in the output).
+# points, and the ground, 0.3 m lower under the same poses; the mode's 1 cm bin lies within 2 cm
+# of -0.3 m) is warned about; with vehicle.contact_height: -0.3 it is not
+# (FAIL_REGULAR_EXPRESSION: no such line in the output).
 broken_copy(base_link)
 file(READ "${broken}/dataset.yaml" text)
 string(REPLACE "-0.25881904510252074, 1.55," "-0.25881904510252074, 1.25," raised "${text}")
@@ -280,7 +281,7 @@ endif()
 file(WRITE "${broken}/dataset.yaml" "${raised}")
 undergrowth_cli_test(run_warns_when_the_base_frame_is_above_the_ground 0
   ARGS run "${broken}" --out "${broken}_out" --quiet
-  STDERR "warning: the learned height model's mode sits -(29[0-9]|3[0-9][0-9]) mm from the wheels' contact plane.*origin above the ground.*vehicle\.contact_height"
+  STDERR "warning: the learned height model's mode sits -(2[89][0-9]|3[0-9][0-9]) mm from the wheels' contact plane.*origin above the ground.*vehicle\.contact_height"
   FILES "${broken}_out/summary.json")
 broken_copy(base_link_height)
 string(REPLACE "  contact_length: 0.15\n" "  contact_length: 0.15\n  contact_height: -0.3\n" keyed "${raised}")

@@ -135,7 +135,7 @@ TEST_CASE("VehicleGeometry and ModelBuilderParams reject invalid values", "[mode
   REQUIRE_NOTHROW(p.validate());
   p.forgetting_half_life = inf;  // never forget: allowed
   REQUIRE_NOTHROW(p.validate());
-  const int field = GENERATE(range(0, 14));
+  const int field = GENERATE(range(0, 16));
   p = ModelBuilderParams{};
   switch (field) {
     case 0:
@@ -173,6 +173,12 @@ TEST_CASE("VehicleGeometry and ModelBuilderParams reject invalid values", "[mode
       break;
     case 11:
       p.max_sweep_distance = 0.0;
+      break;
+    case 12:
+      p.relief_cap = -0.01;
+      break;
+    case 13:
+      p.relief_cap = nan;
       break;
     default:
       p.cell_size = inf;
@@ -627,4 +633,94 @@ TEST_CASE("The model builder measures dz above the contact plane of a raised bas
   for (const double h : heights) expected.insert(std::lround(h * 1e6));
   for (const double d : model.dz) got.insert(std::lround(d * 1e6));
   CHECK(got == expected);  // without contact_height every dz would be about 0.3 m too high
+}
+
+namespace {
+
+// Drives example_vehicle() along +x over flat ground whose relief is a ridge along each wheel's
+// track (+2 cm outside |y| = 0.62, -2 cm inside), with points on the ground ahead, and returns
+// every sample; `map` is given to update() when set.
+RecordingModel drive_over_ridge(const ModelBuilderParams& params,
+                                const WheelContactModelBuilder<RecordingModel>::MapHeight& map) {
+  const auto ridge = [](double y) {
+    return std::abs(y) > 0.62 ? 0.02 : -0.02;
+  };
+  WheelContactModelBuilder<RecordingModel> builder(undergrowth::example_vehicle(), params);
+  RecordingModel model;
+  std::vector<Eigen::Vector3d> points;
+  for (double x = 2.5; x < 5.0; x += 0.02) {
+    for (const double side : {-1.0, 1.0}) {
+      for (double y = 0.51; y < 0.74; y += 0.02) points.emplace_back(x, side * y, ridge(y));
+    }
+  }
+  builder.track(points, planar_pose(0.0, 0.0, 0.0));
+  for (int k = 0; k <= 40; ++k) {
+    const Pose3 T = planar_pose(0.1 * k, 0.0, 0.0);
+    if (map) {
+      builder.update(T, 0.1 * k, model, map);
+    } else {
+      builder.update(T, 0.1 * k, model);
+    }
+  }
+  return model;
+}
+
+double spread(const std::vector<double>& v) {
+  double mean = 0.0;
+  for (const double x : v) mean += x;
+  mean /= static_cast<double>(v.size());
+  double ss = 0.0;
+  for (const double x : v) ss += (x - mean) * (x - mean);
+  return std::sqrt(ss / static_cast<double>(v.size()));
+}
+
+}  // namespace
+
+TEST_CASE("With a map the model builder removes the relief within each patch, keeping the level",
+          "[model_builder][relief]") {
+  const auto truth = [](const undergrowth::Position2& p) {
+    return std::abs(p.y()) > 0.62 ? 0.02 : -0.02;
+  };
+  const ModelBuilderParams params;  // relief_cap 0.1
+  const RecordingModel plain = drive_over_ridge(params, {});
+  REQUIRE(plain.dz.size() > 1000);
+  // The tyre rests on the plane z = 0, the mean of the ridge: the samples learn the ridge.
+  CHECK(spread(plain.dz) > 0.018);
+
+  const RecordingModel corrected = drive_over_ridge(params, truth);
+  REQUIRE(corrected.dz.size() == plain.dz.size());  // the same points, in the same order
+  double sum_plain = 0.0;
+  double sum_corrected = 0.0;
+  double largest_shift = 0.0;
+  for (std::size_t i = 0; i < plain.dz.size(); ++i) {
+    sum_plain += plain.dz[i];
+    sum_corrected += corrected.dz[i];
+    largest_shift = std::max(largest_shift, std::abs(corrected.dz[i] - plain.dz[i]));
+  }
+  INFO("spread " << spread(corrected.dz) << " largest shift " << largest_shift);
+  CHECK(spread(corrected.dz) < 0.006);  // each batch's samples at its mean height of the ridge
+  CHECK(std::abs(sum_corrected - sum_plain) < 1e-9);  // the shifts of a batch sum to zero
+  CHECK(largest_shift <= 0.04 + 1e-12);
+
+  SECTION("each shift is capped at relief_cap") {
+    ModelBuilderParams capped = params;
+    capped.relief_cap = 0.005;
+    const RecordingModel c = drive_over_ridge(capped, truth);
+    REQUIRE(c.dz.size() == plain.dz.size());
+    double largest = 0.0;
+    for (std::size_t i = 0; i < c.dz.size(); ++i) {
+      largest = std::max(largest, std::abs(c.dz[i] - plain.dz[i]));
+    }
+    CHECK(largest == Approx(0.005).margin(1e-12));
+    CHECK(spread(c.dz) > 0.012);
+  }
+  SECTION("relief_cap 0, or a map without heights, leaves the samples as they were") {
+    ModelBuilderParams off = params;
+    off.relief_cap = 0.0;
+    CHECK(drive_over_ridge(off, truth).dz == plain.dz);
+    const auto unknown = [](const undergrowth::Position2&) {
+      return std::numeric_limits<double>::quiet_NaN();
+    };
+    CHECK(drive_over_ridge(params, unknown).dz == plain.dz);
+  }
 }
