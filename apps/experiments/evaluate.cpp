@@ -268,7 +268,8 @@ EvaluationReport run_evaluation(const EvaluationOptions& options) {
         run_options.params = paper_form;
         run_options.params.grid.seed = seed;
         run_options.params.grid.threads = options.threads;
-        say(label + ": estimating (the paper's data term: grid.weighting normalised)");
+        say(label +
+            ": estimating (the paper's form: grid.weighting normalised, builder.relief_cap 0)");
         const cli::PipelineResult normalised = cli::run_pipeline(dataset, run_options);
         const double run_s = seconds_since(tr);
 

@@ -5,12 +5,12 @@
 /// The accuracy benchmark behind `undergrowth evaluate` (docs/evaluate.md): a matrix of simulated
 /// scenarios x seeds. For each cell of the matrix: simulate the survey (sim::simulate_dataset, as
 /// `simulate`), run the online pipeline (cli::run_pipeline, as `run`) with the default
-/// EstimatorParams and the seed, run it again with the paper's data term
-/// (GroundGridParams::use_paper_data_term(): `grid.weighting: normalised`, `canopy_rise: 0`), and
-/// score every method on one common cell set (metrics.hpp's protocol: cells with ground truth,
-/// observed at least once, every method finite there). Methods: "proposed" (the default
-/// configuration), "normalised" (the paper's form), and the per-cell baselines of the same
-/// observations, "mean", "median", "minimum", "q10", "q25" (baselines.hpp).
+/// EstimatorParams and the seed, run it again in the paper's form
+/// (EstimatorParams::use_paper_form(): `grid.weighting: normalised`, `canopy_rise: 0`,
+/// `builder.relief_cap: 0`), and score every method on one common cell set (metrics.hpp's protocol:
+/// cells with ground truth, observed at least once, every method finite there). Methods: "proposed"
+/// (the default configuration), "normalised" (the paper's form), and the per-cell baselines of the
+/// same observations, "mean", "median", "minimum", "q10", "q25" (baselines.hpp).
 ///
 /// Statistics per scenario (summarise_scenario()): for each method the median over seeds of ME,
 /// RMSE and P95; the best baseline is the per-cell baseline with the smallest median RMSE, and each
