@@ -45,17 +45,19 @@ struct GroundGridParams {
   double lambda_g = 3.0;
   /// Smoothing std, Eq. (4) [m]. > 0. Default 3 cm: ground roughness between 0.1 m cells.
   double sigma_g = 0.03;
-  /// Data term weighting (Eq. 3). Default tempered with n0 = 3 and canopy_rise 0.06 m, chosen on
+  /// Data term weighting (Eq. 3). Default tempered with n0 = 4 and canopy_rise 0.06 m, chosen on
   /// the whole `undergrowth evaluate` matrix (docs/evaluate.md): the paper's normalised form
   /// weighs 3 points like 3000, so on bare ground and thin canopies the prior and the smoothing
   /// outweigh the data (2.5x the per-cell median's error on bare ground); the full likelihood
   /// (count weighted) trusts stereo points as if independent, while the points of one 0.1 m cell
   /// share most of their error (the matching window, the frame's pose) and its canopy is one
-  /// draw of the vegetation, so clumps and tall patches rise into plateaus. Three effective
-  /// points per cell is the middle of what won over the matrix (2-6); canopy cells (below) keep
-  /// the paper's weight. use_paper_data_term() restores the paper's form.
+  /// draw of the vegetation, so clumps and tall patches rise into plateaus. Four effective
+  /// points per cell won over the matrix once the model's samples were corrected for the relief
+  /// under the tyre (ModelBuilderParams::relief_cap: a narrower model the data may lean on more;
+  /// 3 before it; 6 hurt tussock by 15 %); canopy cells (below) keep the paper's weight.
+  /// use_paper_data_term() restores the paper's form.
   DataWeighting weighting = DataWeighting::kTempered;
-  double tempering_count = 3.0;  ///< n0 of DataWeighting::kTempered. > 0.
+  double tempering_count = 4.0;  ///< n0 of DataWeighting::kTempered. > 0.
   /// [m] >= 0; 0: off. A cell whose own low (its robust low, or its lowest bin when
   /// bound_quantile is 0) lies more than
   /// canopy_rise above the median own low of the cells with data around it (the cell and the 8

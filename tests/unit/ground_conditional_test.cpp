@@ -166,7 +166,7 @@ TEST_CASE(
   // the lattice and log M is linear between bin centres, so the log-likelihood is piecewise
   // linear in h with every kink at a multiple of the bin size: its maximum lies on the lattice
   // (an extra bin / sqrt(12) of error). The sampler reports a posterior mean instead, which is
-  // not quantised and, with the default tempering c(n) = 3 / n, is more accurate than the median.
+  // not quantised and, with the default tempering c(n) = n0 / n, is more accurate than the median.
   std::mt19937_64 rng(31);
   std::normal_distribution<double> noise(0.0, 0.008);
   HeightModelParams mp;
@@ -192,8 +192,10 @@ TEST_CASE(
     }
     std::vector<undergrowth::detail::HistogramEntry> e;
     for (const auto& [bin, w] : bins) e.push_back({bin, static_cast<std::uint32_t>(w), w});
-    const undergrowth::CellData d{e.data(),      e.size(),      double{kPoints},
-                                  3.0 / kPoints, e.front().bin, e.back().bin};
+    const undergrowth::CellData d{
+        e.data(),        e.size(),
+        double{kPoints}, undergrowth::GroundGridParams{}.tempering_count / kPoints,
+        e.front().bin,   e.back().bin};
     std::vector<double> h, lp;
     for (double x = truth - 0.08; x <= truth + 0.08; x += kStep) {
       h.push_back(x);

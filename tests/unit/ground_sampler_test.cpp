@@ -102,11 +102,11 @@ TEST_CASE("The fast sampler and the reference give statistically indistinguishab
   INFO("cells compared " << n << ", mean z^2 " << z2);
   CHECK(n > 100);
   CHECK(z2 < 2.0);
-  // Control: the reference with a smoothing std 50 % wider is told apart (20 % was enough under
-  // the paper's normalised data term; the default's stronger data term leaves the smoothing less
-  // say).
+  // Control: the reference with a smoothing std twice as wide is told apart (20 % was enough
+  // under the paper's normalised data term, 50 % with tempering_count 3; the default's stronger
+  // data term leaves the smoothing less say).
   GroundGridParams wider = p;
-  wider.sigma_g = 1.5 * p.sigma_g;
+  wider.sigma_g = 2.0 * p.sigma_g;
   const auto [z2_wrong, n_wrong] = compare(fast, reference_means(wider, start));
   INFO("control: mean z^2 " << z2_wrong << " over " << n_wrong << " cells");
   CHECK(z2_wrong > 4.0);
@@ -276,8 +276,10 @@ TEST_CASE("The prior lowers a cell whose data is symmetric", "[ground_grid]") {
     run(grid, model, 20000);
     return static_cast<double>(grid.height()(0, 0));
   };
+  // lambda 60: the posterior mean moves down by about lambda times the data's variance of h
+  // (more than 1 cm here with the default tempering).
   const double flat = estimate(0.0);
-  const double low = estimate(40.0);
+  const double low = estimate(60.0);
   CHECK(flat == Approx(0.305).margin(0.01));  // bin centres: the data's centre is 0.305
   CHECK(low < flat - 0.01);
 }
