@@ -89,3 +89,44 @@ TEST_CASE("On a synthetic field the estimate beats the per-cell median", "[groun
     CHECK(std::abs(me) < std::abs(me_median));
   }
 }
+
+TEST_CASE("height_at() is height() at the cell under a world position, NaN where height() is",
+          "[ground_grid]") {
+  undergrowth::testing::SyntheticTerrain terrain;
+  std::mt19937_64 rng(5);
+  const HeightModel<> model = terrain.model(20000, rng);
+  GroundGridParams p = small_params(12, 10);
+  GroundGrid<> grid(p);
+  // Points on the left half of the window only: the right half stays unknown.
+  Points pts = terrain.frame(grid.geometry(), 1200, rng);
+  const undergrowth::GridGeometry g = grid.geometry();
+  const double split = g.origin.x() + 0.5 * g.cols * g.resolution;
+  pts.erase(std::remove_if(pts.begin(), pts.end(),
+                           [&](const Eigen::Vector3d& q) { return q.x() >= split; }),
+            pts.end());
+  grid.add_frame(pts);
+  grid.resample(model);
+  const undergrowth::Grid<float> h = grid.height();
+  int known = 0;
+  int unknown = 0;
+  for (int r = 0; r < g.rows; ++r) {
+    for (int c = 0; c < g.cols; ++c) {
+      const undergrowth::Position2 centre = g.cell_center({c, r});
+      // Anywhere inside the cell, not only at its centre.
+      for (const double d : {0.0, 0.45 * g.resolution, -0.45 * g.resolution}) {
+        const double at = grid.height_at(centre + undergrowth::Position2(d, -d));
+        if (std::isnan(h(r, c))) {
+          CHECK(std::isnan(at));
+        } else {
+          CHECK(static_cast<float>(at) == h(r, c));
+        }
+      }
+      (std::isnan(h(r, c)) ? unknown : known) += 1;
+    }
+  }
+  CHECK(known > 20);
+  CHECK(unknown > 20);
+  // Outside the window and for non-finite positions: NaN.
+  CHECK(std::isnan(grid.height_at(g.origin - undergrowth::Position2(0.05, 0.05))));
+  CHECK(std::isnan(grid.height_at(undergrowth::Position2(std::nan(""), 0.0))));
+}
