@@ -637,20 +637,22 @@ TEST_CASE("The model builder measures dz above the contact plane of a raised bas
 
 namespace {
 
-// Drives example_vehicle() along +x over flat ground whose relief is a ridge along each wheel's
-// track (+2 cm outside |y| = 0.62, -2 cm inside), with points on the ground ahead, and returns
-// every sample; `map` is given to update() when set.
+// Ground height [m] at world y of the ridge along each wheel's track of example_vehicle():
+// +2 cm outside |y| = 0.62, -2 cm inside.
+double ridge_height(double y) {
+  return std::abs(y) > 0.62 ? 0.02 : -0.02;
+}
+
+// Drives example_vehicle() along +x over flat ground with the ridge (ridge_height()), with points
+// on the ground ahead, and returns every sample; `map` is given to update() when set.
 RecordingModel drive_over_ridge(const ModelBuilderParams& params,
                                 const WheelContactModelBuilder<RecordingModel>::MapHeight& map) {
-  const auto ridge = [](double y) {
-    return std::abs(y) > 0.62 ? 0.02 : -0.02;
-  };
   WheelContactModelBuilder<RecordingModel> builder(undergrowth::example_vehicle(), params);
   RecordingModel model;
   std::vector<Eigen::Vector3d> points;
   for (double x = 2.5; x < 5.0; x += 0.02) {
     for (const double side : {-1.0, 1.0}) {
-      for (double y = 0.51; y < 0.74; y += 0.02) points.emplace_back(x, side * y, ridge(y));
+      for (double y = 0.51; y < 0.74; y += 0.02) points.emplace_back(x, side * y, ridge_height(y));
     }
   }
   builder.track(points, planar_pose(0.0, 0.0, 0.0));
@@ -679,7 +681,7 @@ double spread(const std::vector<double>& v) {
 TEST_CASE("With a map the model builder removes the relief within each patch, keeping the level",
           "[model_builder][relief]") {
   const auto truth = [](const undergrowth::Position2& p) {
-    return std::abs(p.y()) > 0.62 ? 0.02 : -0.02;
+    return ridge_height(p.y());
   };
   const ModelBuilderParams params;  // relief_cap 0.1
   const RecordingModel plain = drive_over_ridge(params, {});
