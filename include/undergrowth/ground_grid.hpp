@@ -168,6 +168,22 @@ class GroundGrid {
     });
     return out;
   }
+  /// How deep the estimate lies below what the cell sees [m]: the height of the cell's median
+  /// point (the centre of its median bin, CellHistograms::quantile_bin() with q = 0.5) less its
+  /// estimate (window geometry); NaN where the cell has no points or no estimate.
+  [[nodiscard]] Grid<float> return_depth() const {
+    Grid<float> out = make_unknown_grid<float>(geometry());
+    std::vector<detail::BinCount> scratch;
+    const double bin = params_.bin_size;
+    for_each_local([&](int r, int c, std::size_t s) {
+      if (!parts_->states.has_state(s) || parts_->hist.empty(s)) return;
+      const double h = parts_->chains.estimate(s);
+      if (std::isnan(h)) return;
+      const std::int32_t k = parts_->hist.quantile_bin(s, 0.5, scratch);
+      out(r, c) = static_cast<float>((static_cast<double>(k) + 0.5) * bin - h);
+    });
+    return out;
+  }
   /// Each cell's GroundState (window geometry, as height()): unknown exactly where height() is
   /// NaN, measured where the cell has its own observations (and an estimate), bridged or frozen
   /// where it has an estimate without them.

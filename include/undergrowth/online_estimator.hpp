@@ -37,6 +37,7 @@
 #include "undergrowth/traits/strided.hpp"
 #include "undergrowth/types.hpp"
 #include "undergrowth/vehicle.hpp"
+#include "undergrowth/wheel_checked_error.hpp"
 #include "undergrowth/wheel_contact_model_builder.hpp"
 
 namespace undergrowth {
@@ -98,13 +99,19 @@ struct EstimatorParams {
   /// at data/tiny_stubble's quarter density), twice the 1000 samples `run` wants before it calls
   /// a model learned. +infinity: the loaded weight as saved. > 0.
   double warm_start_weight = 2000.0;
+  /// height_std() adds to the sampler's std the map error the wheels measured at the cell's
+  /// depth (WheelCheckedError: the median return above the estimate), where the ground is
+  /// hidden. false: the sampler's std alone (the paper).
+  bool std_from_wheels = true;
 
   /// The paper's estimator (sections 3.1, 3.2): its data term for every cell
-  /// (GroundGridParams::use_paper_data_term()) and its model samples, taken against the contact
-  /// plane alone (builder.relief_cap = 0). The rest of the configuration is kept.
+  /// (GroundGridParams::use_paper_data_term()), its model samples, taken against the contact
+  /// plane alone (builder.relief_cap = 0), and the sampler's std (std_from_wheels = false). The
+  /// rest of the configuration is kept.
   void use_paper_form() noexcept {
     grid.use_paper_data_term();
     builder.relief_cap = 0.0;
+    std_from_wheels = false;
   }
 
   /// @throws std::invalid_argument naming the offending field.
@@ -294,8 +301,21 @@ class OnlineGroundEstimator {
 
   /// Ground height [m] on the current window (grid().geometry()); NaN where unknown.
   [[nodiscard]] Grid<float> height() const { return grid_.height(); }
-  /// Per-cell uncertainty: std of the averaged samples [m]; NaN where unknown.
-  [[nodiscard]] Grid<float> height_std() const { return grid_.height_std(); }
+  /// Per-cell uncertainty [m]: the std of the averaged samples (GroundGrid::height_std()), and
+  /// with params.std_from_wheels, where the cell has data, at least the map error the wheels
+  /// measured at the cell's depth (WheelCheckedError::error_std() of
+  /// GroundGrid::return_depth()); NaN where unknown.
+  [[nodiscard]] Grid<float> height_std() const {
+    Grid<float> out = grid_.height_std();
+    if (!params_.std_from_wheels) return out;
+    const Grid<float> depth = grid_.return_depth();
+    const WheelCheckedError& checks = builder_.map_error();
+    for (std::size_t i = 0; i < out.data.size(); ++i) {
+      if (!std::isfinite(out.data[i])) continue;
+      out.data[i] = std::max(out.data[i], static_cast<float>(checks.error_std(depth.data[i])));
+    }
+    return out;
+  }
   /// Sum of point weights per cell on the current window.
   [[nodiscard]] Grid<float> observation_count() const { return grid_.observation_count(); }
   /// Per-cell GroundState (ground_state.hpp) on the current window, the geometry of height():
@@ -415,9 +435,15 @@ UpdateResult OnlineGroundEstimator<Model>::update_world(const Source& points_wor
   const std::clock_t c1 = std::clock();
   if (params_.learn_model) {
     builder_.track(points_world, T_world_base);
-    // The map as of the previous update gives the relief within each wheel's patch.
-    stats.contact_samples = builder_.update(
-        T_world_base, time, model_, [this](const Position2& p) { return grid_.height_at(p); });
+    // The map as of the previous update gives the relief within each wheel's patch, and the
+    // wheels check it (height_std()).
+    typename WheelContactModelBuilder<Model>::MapHeight map;
+    if (params_.builder.relief_cap > 0.0 || params_.std_from_wheels) {
+      map = [this](const Position2& p) {
+        return grid_.height_at(p);
+      };
+    }
+    stats.contact_samples = builder_.update(T_world_base, time, model_, map);
   }
   const Clock::time_point t2 = Clock::now();
   const std::clock_t c2 = std::clock();

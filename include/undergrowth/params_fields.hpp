@@ -229,6 +229,9 @@ detail::if_params_t<P, EstimatorParams> visit_fields(P& p, V&& v) {
                "a warm-start model is scaled down to this sample weight (1-4 m of driving)",
                excl(0.0), incl(kFieldInf)},
     p.warm_start_weight);
+  v(ParamField{"std_from_wheels", "",
+               "add the map error the wheels measure, by depth below the returns, to the std"},
+    p.std_from_wheels);
 }
 
 /// EstimatorParams' nested parameter structs, in the order of the config file.

@@ -22,6 +22,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <deque>
 #include <functional>
 #include <limits>
 #include <stdexcept>
@@ -38,6 +39,7 @@
 #include "undergrowth/traits/point_source.hpp"
 #include "undergrowth/types.hpp"
 #include "undergrowth/vehicle.hpp"
+#include "undergrowth/wheel_checked_error.hpp"
 
 namespace undergrowth {
 
@@ -149,6 +151,7 @@ class WheelContactModelBuilder {
     params_.validate();
     rear_limit_ = vehicle_.rear_x() - 0.5 * vehicle_.contact_length;
     front_limit_ = vehicle_.front_x() + 0.5 * vehicle_.contact_length + params_.look_ahead;
+    check_delay_ = vehicle_.front_x() - vehicle_.rear_x() + vehicle_.contact_length;
     for (const Position2& w : vehicle_.wheels) wheel_y_.push_back(w.y());
     lateral_keep_ = 0.5 * vehicle_.wheel_width + params_.corridor_margin + params_.retain_margin;
   }
@@ -161,6 +164,14 @@ class WheelContactModelBuilder {
   [[nodiscard]] std::size_t tracked_cells() const noexcept { return cells_.size(); }
   /// Samples added to a model since construction.
   [[nodiscard]] std::size_t samples_added() const noexcept { return samples_added_; }
+  /// The map's error at the wheels, from every update() given a map (forgotten as the model).
+  [[nodiscard]] const WheelCheckedError& map_error() const noexcept { return map_error_; }
+  /// How far the wheels travel before the map is checked where a patch passed [m]: the length
+  /// of the vehicle over its patches (rearmost patch's rear edge to frontmost's front edge), so
+  /// every wheel has passed the place and the model has learned from it first (the map behind
+  /// the wheels follows the model as it changes; checked sooner, a map that is about to be
+  /// corrected would be scored).
+  [[nodiscard]] double check_delay() const noexcept { return check_delay_; }
   /// Bytes held by the tracked points and the hash table (capacities included; the node size is
   /// estimated as the key, the cell and two pointers).
   [[nodiscard]] std::size_t memory_bytes() const noexcept {
@@ -236,10 +247,11 @@ class WheelContactModelBuilder {
     return update(T_world_base, time, model, MapHeight{});
   }
 
-  /// update() with the ground map's heights (see ModelBuilderParams::relief_cap): with
-  /// relief_cap > 0 and a non-empty `map_height`, each patch's samples are corrected for the
-  /// map's relief within the patch; samples whose point has no map height (NaN) are not shifted,
-  /// and a batch with fewer than two such points is left as it is.
+  /// update() with the ground map's heights: with a non-empty `map_height`, each patch (one
+  /// wheel at one swept pose) with at least three points where the map has a height checks the
+  /// map (map_error()), and with relief_cap > 0 (ModelBuilderParams::relief_cap) its samples
+  /// are corrected for the map's relief within the patch; samples whose point has no map height
+  /// (NaN) are not shifted, and a batch with fewer than two such points is left as it is.
   std::size_t update(const Pose3& T_world_base,
                      double time,
                      Model& model,
@@ -257,12 +269,15 @@ class WheelContactModelBuilder {
         std::isfinite(params_.forgetting_half_life)) {
       const double factor = std::exp2(-(time - previous_time_) / params_.forgetting_half_life);
       model.decay(std::max(factor, 1e-12));  // 1e-12: forgotten, yet still a valid factor
+      map_error_.decay(std::max(factor, 1e-12));
     }
     batch_dz_.clear();
     batch_w_.clear();
-    const MapHeight* relief = params_.relief_cap > 0.0 && map_height ? &map_height : nullptr;
+    odometer_ += moved;
+    if (map_height) run_checks(map_height);
+    const MapHeight* map = map_height ? &map_height : nullptr;
     for (const Pose3& pose : sweep_poses(T_world_contact, moved)) {
-      consume_under_patches(pose, relief);
+      consume_under_patches(pose, map);
     }
     const std::size_t added =
         batch_dz_.empty() ? 0 : static_cast<std::size_t>(model.add_samples(batch_dz_, batch_w_));
@@ -406,7 +421,8 @@ class WheelContactModelBuilder {
   }
 
   /// Drops the tracked points under every wheel's patch at `pose`, appending their samples to
-  /// batch_dz_ / batch_w_, each wheel's corrected for the relief of `map_height` (if not null).
+  /// batch_dz_ / batch_w_; with `map_height` (if not null) each wheel's patch checks the map and,
+  /// with relief_cap > 0, its samples are corrected for the map's relief.
   void consume_under_patches(const Pose3& pose, const MapHeight* map_height) {
     const ContactPlane plane(pose);
     if (!plane.valid || cells_.empty()) return;
@@ -415,6 +431,8 @@ class WheelContactModelBuilder {
     for (const Position2& wheel : vehicle_.wheels) {
       const std::size_t batch_begin = batch_dz_.size();
       map_z_.clear();
+      point_z_.clear();
+      point_xy_.clear();
       // World x, y bounding box of the patch (the plane's vertical projection keeps x, y).
       Position2 lo = Position2::Constant(std::numeric_limits<double>::infinity());
       Position2 hi = -lo;
@@ -439,7 +457,9 @@ class WheelContactModelBuilder {
               batch_dz_.push_back(pts[i].p.z() - z_contact);
               batch_w_.push_back(pts[i].w);
               if (map_height != nullptr) {
+                point_xy_.emplace_back(pts[i].p.x(), pts[i].p.y());
                 map_z_.push_back((*map_height)(Position2(pts[i].p.x(), pts[i].p.y())));
+                point_z_.push_back(pts[i].p.z());
               }
               pts[i] = pts.back();
               pts.pop_back();
@@ -451,7 +471,49 @@ class WheelContactModelBuilder {
           if (pts.empty()) cells_.erase(it);
         }
       }
-      if (map_height != nullptr) correct_relief(batch_begin);
+      if (map_height != nullptr) {
+        queue_check(batch_begin);
+        if (params_.relief_cap > 0.0) correct_relief(batch_begin);
+      }
+    }
+  }
+
+  /// Queues the check of the map (WheelCheckedError) by the batch from batch_begin on (one
+  /// wheel at one pose; map_z_ and point_z_ / point_xy_ hold each sample's map height and its
+  /// point): its points where the map has a height, if at least three.
+  void queue_check(std::size_t batch_begin) {
+    PendingCheck c;
+    c.odometer = odometer_;
+    for (std::size_t k = 0; k < map_z_.size(); ++k) {
+      if (!std::isfinite(map_z_[k])) continue;
+      c.xy.push_back(point_xy_[k]);
+      c.point_z.push_back(point_z_[k]);
+      c.contact_z.push_back(point_z_[k] - batch_dz_[batch_begin + k]);
+    }
+    if (c.xy.size() >= 3) pending_checks_.push_back(std::move(c));
+  }
+
+  /// Checks the map with every queued patch whose wheel has travelled check_delay() since: the
+  /// mean of map - contact and the median of point - map over its points where the map has a
+  /// height, if at least three.
+  void run_checks(const MapHeight& map_height) {
+    while (!pending_checks_.empty() &&
+           odometer_ - pending_checks_.front().odometer >= check_delay()) {
+      const PendingCheck& c = pending_checks_.front();
+      double error_sum = 0.0;
+      depth_.clear();
+      for (std::size_t k = 0; k < c.xy.size(); ++k) {
+        const double m = map_height(c.xy[k]);
+        if (!std::isfinite(m)) continue;
+        error_sum += m - c.contact_z[k];
+        depth_.push_back(c.point_z[k] - m);
+      }
+      if (depth_.size() >= 3) {
+        const auto mid = depth_.begin() + static_cast<std::ptrdiff_t>(depth_.size() / 2);
+        std::nth_element(depth_.begin(), mid, depth_.end());
+        map_error_.add(*mid, error_sum / static_cast<double>(depth_.size()));
+      }
+      pending_checks_.pop_front();
     }
   }
 
@@ -535,7 +597,21 @@ class WheelContactModelBuilder {
   double rear_limit_ = 0.0;      ///< Base x of the rearmost patch's rear edge [m].
   double front_limit_ = 0.0;     ///< Base x of the end of the look-ahead [m].
   std::unordered_map<std::uint64_t, Cell, KeyHash> cells_;
-  std::vector<double> map_z_;     ///< update(): the map's height at each sample of one batch.
+  std::vector<double> map_z_;        ///< update(): the map's height at each sample of one batch.
+  std::vector<double> point_z_;      ///< update(): each sample's point height, with map_z_ ...
+  std::vector<Position2> point_xy_;  ///< ... and its world x, y.
+  std::vector<double> depth_;        ///< check_map() scratch.
+  /// A patch's check waiting for its delay: each point's world x, y, height and contact height.
+  struct PendingCheck {
+    double odometer = 0.0;  ///< odometer_ when the wheel passed [m].
+    std::vector<Position2> xy;
+    std::vector<double> point_z;
+    std::vector<double> contact_z;
+  };
+  std::deque<PendingCheck> pending_checks_;
+  double odometer_ = 0.0;     ///< Largest-wheel distance travelled since construction [m].
+  double check_delay_ = 0.0;  ///< See check_delay().
+  WheelCheckedError map_error_;
   std::vector<double> batch_dz_;  ///< This update's samples for the model [m] (reused buffers).
   std::vector<double> batch_w_;   ///< Their weights.
   std::size_t tracked_ = 0;

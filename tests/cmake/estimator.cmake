@@ -3,6 +3,7 @@
 undergrowth_add_test(model_test
   unit/height_model_test.cpp
   unit/wheel_contact_model_builder_test.cpp
+  unit/wheel_checked_error_test.cpp
   unit/online_estimator_test.cpp)
 # GroundGrid (the façade) and its parts: the conditional (Eq. 1-4), the histograms, the cell
 # states and bounds, the sampler, and the detail layer (random streams, filters, threads).

@@ -934,3 +934,57 @@ TEST_CASE(
   }
   CHECK(changed == 0);
 }
+
+TEST_CASE("height_std() is at least the map error the wheels measured at the cell's depth",
+          "[estimator][std_from_wheels]") {
+  // Dense vegetation: 5 % ground returns under a canopy 0.25 m deep on average.
+  Field field = stubble_field();
+  field.vegetation.ground_fraction = 0.05;
+  field.vegetation.canopy_mean = 0.25;
+  EstimatorParams params = test_params();
+  params.builder.forgetting_half_life = std::numeric_limits<double>::infinity();  // keep checks
+  EstimatorParams plain_params = params;
+  plain_params.std_from_wheels = false;
+  OnlineGroundEstimator<> calibrated(undergrowth::example_vehicle(), params);
+  OnlineGroundEstimator<> plain(undergrowth::example_vehicle(), plain_params);
+  drive_and_compare(calibrated, field, 900, 600, false);
+  drive_and_compare(plain, field, 900, 600, false);
+  const auto same = [](const Grid<float>& a, const Grid<float>& b) {
+    return std::equal(a.data.begin(), a.data.end(), b.data.begin(), b.data.end(),
+                      [](float x, float y) { return x == y || (std::isnan(x) && std::isnan(y)); });
+  };
+  CHECK(same(calibrated.height(), plain.height()));  // the std does not change the map
+  const Grid<float> sampler = calibrated.grid().height_std();
+  CHECK(same(plain.height_std(), plain.grid().height_std()));
+  const Grid<float> depth = calibrated.grid().return_depth();
+  const Grid<float> count = calibrated.observation_count();
+  const Grid<float> height = calibrated.height();
+  const Grid<float> std = calibrated.height_std();
+  const undergrowth::WheelCheckedError& checks = calibrated.builder().map_error();
+  double weight = 0.0;
+  double largest = 0.0;
+  for (std::size_t c = 0; c < undergrowth::WheelCheckedError::kClasses; ++c) {
+    weight += checks.weight(c);
+    largest = std::max(largest, checks.weight(c));
+  }
+  for (std::size_t c = 0; c < undergrowth::WheelCheckedError::kClasses; ++c) {
+    UNSCOPED_INFO("class " << c << ": " << checks.weight(c) << " checks, median |error| "
+                           << checks.median_abs_error(c) << " m at depth " << checks.mean_depth(c));
+  }
+  INFO("wheel checks " << weight);
+  // 135 m of driving: some depth class has enough checks to set a floor (on this field the
+  // wheels find the map about as good as its std says, so the floor rarely binds; what it does
+  // where the ground is hidden is measured by `undergrowth evaluate`).
+  REQUIRE(largest >= undergrowth::WheelCheckedError::kMinWeight);
+  REQUIRE(checks.error_std(0.15) > 0.0);
+  std::size_t raised = 0;
+  for (std::size_t i = 0; i < std.data.size(); ++i) {
+    CHECK(std::isfinite(std.data[i]) == std::isfinite(sampler.data[i]));
+    CHECK(std::isfinite(depth.data[i]) == (count.data[i] > 0.0F && std::isfinite(height.data[i])));
+    if (!std::isfinite(std.data[i])) continue;
+    const auto floor = static_cast<float>(checks.error_std(depth.data[i]));
+    CHECK(std.data[i] == std::max(sampler.data[i], floor));
+    if (std.data[i] > sampler.data[i]) ++raised;
+  }
+  INFO("cells whose std the wheels raised: " << raised);
+}

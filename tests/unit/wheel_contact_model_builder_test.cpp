@@ -726,3 +726,71 @@ TEST_CASE("With a map the model builder removes the relief within each patch, ke
     CHECK(drive_over_ridge(params, unknown).dz == plain.dz);
   }
 }
+
+TEST_CASE("With a map the wheels check it where they passed, once the vehicle has passed",
+          "[model_builder][map_error]") {
+  // Flat ground z = 0 under a 0.25 m canopy (every point at 0.25 m), a map 32 mm too low.
+  const ModelBuilderParams params;
+  const auto run = [&](const WheelContactModelBuilder<RecordingModel>::MapHeight& map,
+                       double& first_sample_x, double& first_check_x) {
+    WheelContactModelBuilder<RecordingModel> builder(undergrowth::example_vehicle(), params);
+    RecordingModel model;
+    std::vector<Eigen::Vector3d> points;
+    for (double x = 2.5; x < 10.0; x += 0.02) {
+      for (const double side : {-1.0, 1.0}) {
+        for (double y = 0.51; y < 0.74; y += 0.04) points.emplace_back(x, side * y, 0.25);
+      }
+    }
+    builder.track(points, planar_pose(0.0, 0.0, 0.0));
+    first_sample_x = first_check_x = std::numeric_limits<double>::quiet_NaN();
+    for (int k = 0; k <= 100; ++k) {
+      const double x = 0.1 * k;
+      if (map) {
+        builder.update(planar_pose(x, 0.0, 0.0), 0.1 * k, model, map);
+      } else {
+        builder.update(planar_pose(x, 0.0, 0.0), 0.1 * k, model);
+      }
+      double checks = 0.0;
+      for (std::size_t c = 0; c < undergrowth::WheelCheckedError::kClasses; ++c) {
+        checks += builder.map_error().weight(c);
+      }
+      if (std::isnan(first_sample_x) && !model.dz.empty()) first_sample_x = x;
+      if (std::isnan(first_check_x) && checks > 0.0) first_check_x = x;
+    }
+    return builder.map_error();
+  };
+  const auto low_map = [](const undergrowth::Position2&) {
+    return -0.032;
+  };
+  double sample_x = 0.0;
+  double check_x = 0.0;
+  const undergrowth::WheelCheckedError checked = run(low_map, sample_x, check_x);
+  const double delay =
+      WheelContactModelBuilder<RecordingModel>(undergrowth::example_vehicle(), params)
+          .check_delay();
+  CHECK(delay == Approx(1.9 + 0.15));  // front to rear patch edge of example_vehicle()
+  REQUIRE(std::isfinite(sample_x));
+  REQUIRE(std::isfinite(check_x));
+  INFO("first sample at x " << sample_x << ", first check at x " << check_x);
+  CHECK(check_x - sample_x >= delay - 0.1 - 1e-9);  // not before the vehicle passed
+  CHECK(check_x - sample_x <= delay + 0.1 + 1e-9);  // and then at once
+  // Every check at depth 0.25 + 0.032 (class 5) with |error| 0.032.
+  const std::size_t k = undergrowth::WheelCheckedError::depth_class(0.282);
+  REQUIRE(checked.weight(k) >= undergrowth::WheelCheckedError::kMinWeight);
+  CHECK(checked.mean_depth(k) == Approx(0.282).margin(1e-9));
+  CHECK(checked.median_abs_error(k) >= 0.03);
+  CHECK(checked.median_abs_error(k) <= 0.035);
+  for (std::size_t c = 0; c < undergrowth::WheelCheckedError::kClasses; ++c) {
+    if (c != k) CHECK(checked.weight(c) == 0.0);
+  }
+  // Without a map (or with one that has no heights) nothing is checked.
+  const undergrowth::WheelCheckedError none = run({}, sample_x, check_x);
+  CHECK(std::isnan(check_x));
+  const auto unknown = [](const undergrowth::Position2&) {
+    return std::numeric_limits<double>::quiet_NaN();
+  };
+  const undergrowth::WheelCheckedError none2 = run(unknown, sample_x, check_x);
+  CHECK(std::isnan(check_x));
+  CHECK(none.weight(k) == 0.0);
+  CHECK(none2.weight(k) == 0.0);
+}

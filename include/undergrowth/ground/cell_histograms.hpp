@@ -121,6 +121,14 @@ class CellHistograms {
   /// With bound_quantile > 0, each slot's low bin (detail::cell_low_bin() of its points, with
   /// fraction bound_quantile); INT32_MAX for an empty one. Empty when bound_quantile is 0.
   [[nodiscard]] const std::vector<std::int32_t>& low_bins() const noexcept { return low_bin_; }
+  /// The lowest bin of slot s at or below which more than max(q * n, 1) of its n points lie
+  /// (detail::cell_low_bin()'s rule; q = 0.5: the median bin), INT32_MAX for an empty slot.
+  /// q in [0, 1); `scratch` is reused.
+  [[nodiscard]] std::int32_t quantile_bin(std::size_t s,
+                                          double q,
+                                          std::vector<detail::BinCount>& scratch) const {
+    return low_bin_of(s, q, scratch);
+  }
   /// Hint that slot s's entries will be read soon.
   void prefetch(std::size_t s) const noexcept { detail::prefetch(hist_[s].data()); }
 
@@ -190,7 +198,9 @@ class CellHistograms {
   /// bin index from the lowest bin when every entry lies in the index span (the common case);
   /// otherwise one pass over the entries first, sorting only those outside the span. `bins` is
   /// scratch.
-  [[nodiscard]] std::int32_t low_bin_of(std::size_t s, std::vector<detail::BinCount>& bins) const;
+  [[nodiscard]] std::int32_t low_bin_of(std::size_t s,
+                                        double quantile,
+                                        std::vector<detail::BinCount>& bins) const;
 
   /// Prefetches slot s's entries and bin index whole (up to kPrefetchLines cache lines each):
   /// its update touches them in no particular order.
@@ -526,11 +536,12 @@ inline void CellHistograms::update_summaries(std::uint32_t s, std::vector<detail
   factor_[s] = entries.empty() ? 0.0 : data_weight(weighting_, total_[s], tempering_count_);
   if (!low_bin_.empty()) {
     bins.clear();
-    low_bin_[s] = low_bin_of(s, bins);
+    low_bin_[s] = low_bin_of(s, low_quantile_, bins);
   }
 }
 
 inline std::int32_t CellHistograms::low_bin_of(std::size_t s,
+                                               double quantile,
                                                std::vector<detail::BinCount>& bins) const {
   const std::vector<detail::HistogramEntry>& entries = hist_[s];
   const BinIndex& x = index_[s];
@@ -538,12 +549,12 @@ inline std::int32_t CellHistograms::low_bin_of(std::size_t s,
   if (entries.empty()) return kEmptyMin;
   if (x.pos.empty()) {
     for (const detail::HistogramEntry& e : entries) bins.push_back({e.bin, e.count});
-    return detail::cell_low_bin(bins.data(), bins.data() + bins.size(), low_quantile_);
+    return detail::cell_low_bin(bins.data(), bins.data() + bins.size(), quantile);
   }
   const std::int64_t span_end =
       static_cast<std::int64_t>(x.base) + static_cast<std::int64_t>(x.pos.size());
   if (min_bin_[s] >= x.base && max_bin_[s] < span_end) {  // every entry in the span: walk it
-    const double skip = std::max(low_quantile_ * static_cast<double>(points_[s]), 1.0);
+    const double skip = std::max(quantile * static_cast<double>(points_[s]), 1.0);
     double below = 0.0;
     for (auto j = static_cast<std::size_t>(min_bin_[s] - x.base); j < x.pos.size(); ++j) {
       if (x.pos[j] == kNoEntry) continue;
@@ -557,7 +568,7 @@ inline std::int32_t CellHistograms::low_bin_of(std::size_t s,
     n += e.count;
     if (e.bin < x.base || e.bin >= span_end) bins.push_back({e.bin, e.count});
   }
-  const double skip = std::max(low_quantile_ * n, 1.0);
+  const double skip = std::max(quantile * n, 1.0);
   std::sort(bins.begin(), bins.end(),
             [](const detail::BinCount& a, const detail::BinCount& b) { return a.bin < b.bin; });
   double below = 0.0;
