@@ -295,6 +295,7 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
   result.baselines.q25 = frame.to_world(std::move(result.baselines.q25), true);
   result.baselines.count = frame.to_world(std::move(result.baselines.count), false);
   result.model = estimator.model();
+  result.wheel_checks = estimator.builder().map_error();
   result.model_mode = model_mode(result.model);
 
   if (result.truth) {

@@ -24,6 +24,7 @@
 #include "undergrowth/height_model.hpp"
 #include "undergrowth/metrics.hpp"
 #include "undergrowth/online_estimator.hpp"
+#include "undergrowth/wheel_checked_error.hpp"
 
 namespace undergrowth::cli {
 
@@ -37,6 +38,7 @@ struct PipelineResult {
   std::optional<Grid<float>> truth;
   std::vector<UpdateTiming> timings;  ///< One per processed frame.
   HeightModel<double> model;          ///< The model at the end of the run.
+  WheelCheckedError wheel_checks;     ///< The wheels' checks of the map at the end of the run.
 
   explicit PipelineResult(HeightModel<double> final_model) : model(std::move(final_model)) {}
   std::filesystem::path dataset;  ///< The dataset folder.

@@ -55,6 +55,25 @@ std::string summary_json(const PipelineResult& r,
   w.key("warm_start_loaded_weight").value(r.warm_start_loaded_weight);
   w.key("mode").value(r.model_mode);
   w.end_object();
+  // The wheels' checks of the map by depth class (WheelCheckedError; docs/dataset-format.md).
+  const WheelCheckedError& checks = r.wheel_checks;
+  w.key("wheel_checks").begin_array();
+  for (std::size_t k = 0; k < WheelCheckedError::kClasses; ++k) {
+    w.begin_object();
+    w.key("depth_below_m");
+    if (k < WheelCheckedError::kDepthEdges.size()) {
+      w.value(WheelCheckedError::kDepthEdges[k]);
+    } else {
+      w.null();
+    }
+    w.key("checks").value(checks.weight(k));
+    w.key("mean_depth_m").value(checks.mean_depth(k));
+    w.key("mean_error_m").value(checks.mean_error(k));
+    w.key("median_abs_error_m").value(checks.median_abs_error(k));
+    w.key("error_std_m").value(checks.error_std(checks.mean_depth(k)));
+    w.end_object();
+  }
+  w.end_array();
   w.key("warnings").begin_array();
   for (const std::string& message : r.warnings) w.value(message);
   w.end_array();

@@ -64,6 +64,7 @@ class WheelCheckedError {
         b < static_cast<double>(kErrorBins) ? static_cast<std::size_t>(b) : kErrorBins - 1;
     weight_[k] += weight;
     sum_depth_[k] += weight * depth;
+    sum_error_[k] += weight * error;
     abs_error_[k][bin] += weight;
   }
 
@@ -76,6 +77,7 @@ class WheelCheckedError {
     for (std::size_t k = 0; k < kClasses; ++k) {
       weight_[k] *= factor;
       sum_depth_[k] *= factor;
+      sum_error_[k] *= factor;
       for (double& w : abs_error_[k]) w *= factor;
     }
   }
@@ -85,6 +87,10 @@ class WheelCheckedError {
   [[nodiscard]] double weight(std::size_t k) const { return weight_.at(k); }
   [[nodiscard]] double mean_depth(std::size_t k) const {
     return weight_.at(k) > 0.0 ? sum_depth_[k] / weight_[k] : kNaN;
+  }
+  /// Class k's mean (signed) error [m], map less contact (NaN when empty).
+  [[nodiscard]] double mean_error(std::size_t k) const {
+    return weight_.at(k) > 0.0 ? sum_error_[k] / weight_[k] : kNaN;
   }
   [[nodiscard]] double median_abs_error(std::size_t k) const {
     if (!(weight_.at(k) > 0.0)) return kNaN;
@@ -136,6 +142,7 @@ class WheelCheckedError {
   }
   std::array<double, kClasses> weight_{};
   std::array<double, kClasses> sum_depth_{};
+  std::array<double, kClasses> sum_error_{};
   std::array<std::array<double, kErrorBins>, kClasses> abs_error_{};
 };
 

@@ -498,6 +498,15 @@ TEST_CASE("summary.json is the manifest: every output with its size and SHA-256"
   CHECK_THAT(summary, Catch::Contains("\"format\": \"undergrowth-run-summary/1\""));
   CHECK_THAT(summary, Catch::Contains("\"read\": " + std::to_string(r.points_read)));
   CHECK_THAT(summary, Catch::Contains("\"processed\": 20"));
+  // One wheel-check entry per depth class, the first one's edge 2 cm.
+  CHECK_THAT(summary, Catch::Contains("\"wheel_checks\": [{\n      \"depth_below_m\": 0.02,"));
+  std::size_t entries = 0;
+  for (std::size_t at = summary.find("\"depth_below_m\""); at != std::string::npos;
+       at = summary.find("\"depth_below_m\"", at + 1)) {
+    ++entries;
+  }
+  CHECK(entries == undergrowth::WheelCheckedError::kClasses);
+  CHECK_THAT(summary, Catch::Contains("\"depth_below_m\": null,"));
   CHECK_THAT(summary, Catch::Contains("\"contact_samples\": " + std::to_string(r.contact_samples)));
   CHECK_THAT(summary, Catch::Contains("\"wall_time_s\": "));
   CHECK_THAT(summary, Catch::Contains("\"warnings\": [\"only 37.2 % of the ground truth's"));
