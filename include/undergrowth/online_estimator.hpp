@@ -307,9 +307,9 @@ class OnlineGroundEstimator {
   /// GroundGrid::return_depth()); NaN where unknown.
   [[nodiscard]] Grid<float> height_std() const {
     Grid<float> out = grid_.height_std();
-    if (!params_.std_from_wheels) return out;
-    const Grid<float> depth = grid_.return_depth();
     const WheelCheckedError& checks = builder_.map_error();
+    if (!params_.std_from_wheels || !checks.has_floor()) return out;
+    const Grid<float> depth = grid_.return_depth();
     for (std::size_t i = 0; i < out.data.size(); ++i) {
       if (!std::isfinite(out.data[i])) continue;
       out.data[i] = std::max(out.data[i], static_cast<float>(checks.error_std(depth.data[i])));

@@ -93,37 +93,31 @@ class WheelCheckedError {
     return weight_.at(k) > 0.0 ? sum_error_[k] / weight_[k] : kNaN;
   }
   [[nodiscard]] double median_abs_error(std::size_t k) const {
-    if (!(weight_.at(k) > 0.0)) return kNaN;
-    const double half = 0.5 * weight_[k];
-    double below = 0.0;
-    for (std::size_t b = 0; b < kErrorBins; ++b) {
-      const double w = abs_error_[k][b];
-      if (w > 0.0 && below + w >= half) {
-        return (static_cast<double>(b) + (half - below) / w) * kErrorBin;
-      }
-      below += w;
+    return weight_.at(k) > 0.0 ? median_of(k) : kNaN;
+  }
+
+  /// Whether error_std() is above 0 anywhere: some class below the seen-ground one has
+  /// kMinWeight of checks and a std above the seen-ground class's.
+  [[nodiscard]] bool has_floor() const noexcept {
+    const double base = seen_ground_std();
+    for (std::size_t k = 1; k < kClasses; ++k) {
+      if (weight_[k] >= kMinWeight && class_std(k, base) > 0.0) return true;
     }
-    return static_cast<double>(kErrorBins) * kErrorBin;
+    return false;
   }
 
   /// The map's error std [m] at depth d [m] (see the file comment); 0 while no class has
   /// kMinWeight of checks, and for a NaN depth.
   [[nodiscard]] double error_std(double depth) const noexcept {
     if (!(depth == depth)) return 0.0;
-    constexpr double kMadToStd = 1.0 / 0.6744897501960817;  // median |e| of N(0, 1)
-    const double base = weight_[0] >= kMinWeight ? median_abs_error_unchecked(0) * kMadToStd : 0.0;
+    const double base = seen_ground_std();
     double d0 = 0.0;  // the last measured class below `depth`, when found
     double s0 = 0.0;
     bool below = false;
     for (std::size_t k = 0; k < kClasses; ++k) {
       if (!(weight_[k] >= kMinWeight)) continue;
-      double dk = 0.0;
-      double sk = 0.0;
-      if (k > 0) {
-        dk = sum_depth_[k] / weight_[k];
-        const double s = median_abs_error_unchecked(k) * kMadToStd;
-        sk = std::sqrt(std::max(s * s - base * base, 0.0));
-      }
+      const double dk = k == 0 ? 0.0 : sum_depth_[k] / weight_[k];
+      const double sk = k == 0 ? 0.0 : class_std(k, base);
       if (dk >= depth) {
         if (!below || !(dk > d0)) return sk;
         return s0 + (sk - s0) * (depth - d0) / (dk - d0);
@@ -137,8 +131,28 @@ class WheelCheckedError {
 
  private:
   static constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-  [[nodiscard]] double median_abs_error_unchecked(std::size_t k) const noexcept {
-    return median_abs_error(k);  // k < kClasses and weight_[k] > 0 here
+  static constexpr double kMadToStd = 1.0 / 0.6744897501960817;  ///< median |e| of N(0, 1)
+  /// The median |error| of class k < kClasses, weight_[k] > 0 (interpolated within its bin).
+  [[nodiscard]] double median_of(std::size_t k) const noexcept {
+    const double half = 0.5 * weight_[k];
+    double below = 0.0;
+    for (std::size_t b = 0; b < kErrorBins; ++b) {
+      const double w = abs_error_[k][b];
+      if (w > 0.0 && below + w >= half) {
+        return (static_cast<double>(b) + (half - below) / w) * kErrorBin;
+      }
+      below += w;
+    }
+    return static_cast<double>(kErrorBins) * kErrorBin;
+  }
+  /// The seen-ground class's robust std [m], 0 without kMinWeight of checks there.
+  [[nodiscard]] double seen_ground_std() const noexcept {
+    return weight_[0] >= kMinWeight ? median_of(0) * kMadToStd : 0.0;
+  }
+  /// Class k's robust std [m] less `base` in quadrature (k < kClasses, weight_[k] > 0).
+  [[nodiscard]] double class_std(std::size_t k, double base) const noexcept {
+    const double s = median_of(k) * kMadToStd;
+    return std::sqrt(std::max(s * s - base * base, 0.0));
   }
   std::array<double, kClasses> weight_{};
   std::array<double, kClasses> sum_depth_{};

@@ -36,7 +36,12 @@ TEST_CASE("WheelCheckedError measures a Gaussian-consistent std from the median 
           "[wheel_checked_error]") {
   WheelCheckedError t;
   CHECK(t.error_std(0.25) == 0.0);  // nothing measured yet
+  CHECK_FALSE(t.has_floor());
+  add_gaussian(t, 0.005, 0.04, 4000, 6);  // seen ground alone sets no floor
+  CHECK_FALSE(t.has_floor());
+  t = WheelCheckedError{};
   add_gaussian(t, 0.25, 0.04, 4000, 1);
+  CHECK(t.has_floor());
   CHECK(t.weight(5) == 4000.0);
   CHECK(t.mean_depth(5) == Approx(0.25));
   CHECK(t.median_abs_error(5) == Approx(0.6745 * 0.04).epsilon(0.05));
