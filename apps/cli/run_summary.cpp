@@ -55,7 +55,7 @@ std::string summary_json(const PipelineResult& r,
   w.key("warm_start_loaded_weight").value(r.warm_start_loaded_weight);
   w.key("mode").value(r.model_mode);
   w.end_object();
-  // The wheels' checks of the map by depth class (WheelCheckedError; docs/dataset-format.md).
+  // The wheels' checks of the map by depth class (WheelCheckedError; docs/outputs.md).
   const WheelCheckedError& checks = r.wheel_checks;
   w.key("wheel_checks").begin_array();
   for (std::size_t k = 0; k < WheelCheckedError::kClasses; ++k) {

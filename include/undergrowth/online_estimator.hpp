@@ -99,9 +99,9 @@ struct EstimatorParams {
   /// at data/tiny_stubble's quarter density), twice the 1000 samples `run` wants before it calls
   /// a model learned. +infinity: the loaded weight as saved. > 0.
   double warm_start_weight = 2000.0;
-  /// height_std() adds to the sampler's std the map error the wheels measured at the cell's
-  /// depth (WheelCheckedError: the median return above the estimate), where the ground is
-  /// hidden. false: the sampler's std alone (the paper).
+  /// height_std() is at least the map error the wheels measured at the cell's depth
+  /// (WheelCheckedError: the median return above the estimate), which matters where the ground
+  /// is hidden. false: the sampler's std alone (the paper).
   bool std_from_wheels = true;
 
   /// The paper's estimator (sections 3.1, 3.2): its data term for every cell

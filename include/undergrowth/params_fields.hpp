@@ -230,7 +230,7 @@ detail::if_params_t<P, EstimatorParams> visit_fields(P& p, V&& v) {
                excl(0.0), incl(kFieldInf)},
     p.warm_start_weight);
   v(ParamField{"std_from_wheels", "",
-               "add the map error the wheels measure, by depth below the returns, to the std"},
+               "the std is at least the map error the wheels measure at the cell's depth"},
     p.std_from_wheels);
 }
 

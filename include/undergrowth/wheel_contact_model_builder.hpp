@@ -249,7 +249,8 @@ class WheelContactModelBuilder {
 
   /// update() with the ground map's heights: with a non-empty `map_height`, each patch (one
   /// wheel at one swept pose) with at least three points where the map has a height checks the
-  /// map (map_error()), and with relief_cap > 0 (ModelBuilderParams::relief_cap) its samples
+  /// map (map_error()) once the vehicle has travelled check_delay() since, and with
+  /// relief_cap > 0 (ModelBuilderParams::relief_cap) its samples
   /// are corrected for the map's relief within the patch; samples whose point has no map height
   /// (NaN) are not shifted, and a batch with fewer than two such points is left as it is.
   std::size_t update(const Pose3& T_world_base,
@@ -268,8 +269,9 @@ class WheelContactModelBuilder {
     if (has_previous_ && time > previous_time_ && moving &&
         std::isfinite(params_.forgetting_half_life)) {
       const double factor = std::exp2(-(time - previous_time_) / params_.forgetting_half_life);
-      model.decay(std::max(factor, 1e-12));  // 1e-12: forgotten, yet still a valid factor
-      map_error_.decay(std::max(factor, 1e-12));
+      const double kept = std::max(factor, 1e-12);  // 1e-12: forgotten, yet still a valid factor
+      model.decay(kept);
+      map_error_.decay(kept);
     }
     batch_dz_.clear();
     batch_w_.clear();
@@ -600,7 +602,7 @@ class WheelContactModelBuilder {
   std::vector<double> map_z_;        ///< update(): the map's height at each sample of one batch.
   std::vector<double> point_z_;      ///< update(): each sample's point height, with map_z_ ...
   std::vector<Position2> point_xy_;  ///< ... and its world x, y.
-  std::vector<double> depth_;        ///< check_map() scratch.
+  std::vector<double> depth_;        ///< run_checks() scratch.
   /// A patch's check waiting for its delay: each point's world x, y, height and contact height.
   struct PendingCheck {
     double odometer = 0.0;  ///< odometer_ when the wheel passed [m].
