@@ -19,16 +19,19 @@
 #include <optional>
 #include <string>
 
+#include "undergrowth/global_ground_map.hpp"
 #include "undergrowth/grid/grid_geometry.hpp"
 #include "undergrowth/ground_grid_params.hpp"
 
 namespace undergrowth::cli {
 
 /// Bytes per output cell held at the end of the run, when the most coexist: the painted height,
-/// std, support (float) and state (byte) maps, the baselines' per-cell lists (an empty
+/// std, support (float) and state (byte) maps with the global map's visit sums
+/// (GlobalGroundMap::fusion_bytes_per_cell()), the baselines' per-cell lists (an empty
 /// std::vector<float> each) and their mean, median, minimum and count maps (float).
 inline constexpr double kRunBytesPerCell =
-    3 * 4 + 1 + static_cast<double>(sizeof(std::vector<float>)) + 4 * 4;
+    3 * 4 + 1 + static_cast<double>(GlobalGroundMap::fusion_bytes_per_cell()) +
+    static_cast<double>(sizeof(std::vector<float>)) + 4 * 4;
 /// Bytes per output cell held while the outputs are written (the baselines' lists are gone): the
 /// ground, std and four baseline maps (float).
 inline constexpr double kWriteBytesPerCell = 6 * 4;

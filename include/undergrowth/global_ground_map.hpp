@@ -5,7 +5,15 @@
 /// GlobalGroundMap: a fixed world raster into which the rolling window's estimate is stitched as
 /// the window scrolls (the map a planner or a survey wants; the estimator itself only keeps its
 /// window). Layers: height [m], height std [m], the observation count behind each value, and the
-/// GroundState (ground_state.hpp) of the window cell that wrote it. Eigen only; never prints.
+/// GroundState (ground_state.hpp) of the visit with the most observations. Eigen only; never
+/// prints.
+///
+/// A visit is one stay of a map cell in the window, from the paint that first covers it to the
+/// last before the window leaves it (the estimator forgets a cell that leaves its window and
+/// starts afresh when it comes back). With MapMerge::kFuseVisits (the default) a cell's value
+/// fuses the final estimates of all its visits, each weighted by its observation count, so a
+/// survey that crosses a place on several passes uses all of them; MapMerge::kBestVisit keeps the
+/// one visit with the most observations.
 ///
 /// Frames: the raster and the windows are in one world frame (x, y [m]); heights are copied as
 /// they are, so the caller shifts them (and the origin) if it runs in a local frame.
@@ -27,6 +35,12 @@
 
 namespace undergrowth {
 
+/// How GlobalGroundMap combines the visits of a cell.
+enum class MapMerge {
+  kFuseVisits,  ///< Count-weighted mean of every visit's final estimate (default).
+  kBestVisit,   ///< The visit with the most observations (ties: the later) alone.
+};
+
 class GlobalGroundMap {
  public:
   /// The raster's layers, all of the map's geometry.
@@ -37,14 +51,21 @@ class GlobalGroundMap {
     Grid<std::uint8_t> state;       ///< GroundState of the painting cell; 0 (unknown) where never.
   };
 
-  /// An empty map (every cell unknown) of `geometry`.
+  /// An empty map (every cell unknown) of `geometry`, merging visits by `merge`.
   /// @throws std::invalid_argument for an invalid geometry (GridGeometry::validate()).
-  explicit GlobalGroundMap(const GridGeometry& geometry) {
+  explicit GlobalGroundMap(const GridGeometry& geometry, MapMerge merge = MapMerge::kFuseVisits)
+      : merge_(merge) {
     geometry.validate();
     layers_.height = make_unknown_grid<float>(geometry);
     layers_.height_std = make_unknown_grid<float>(geometry);
     layers_.observation_count = Grid<float>(geometry, 0.0F);
     layers_.state = Grid<std::uint8_t>(geometry, static_cast<std::uint8_t>(GroundState::kUnknown));
+    if (merge_ == MapMerge::kFuseVisits) {
+      open_.resize(geometry.size());
+      closed_.resize(geometry.size());
+      stamp_.assign(geometry.size(), 0U);
+      pos_.assign(geometry.size(), 0U);
+    }
   }
 
   /// The raster covering every window an estimator with `grid`'s window size can use while its
@@ -106,13 +127,25 @@ class GlobalGroundMap {
           estimator.cell_states());
   }
 
-  /// Paints one window (four layers of one geometry, any origin and resolution): for each window
-  /// cell with a finite height, the map cell containing its centre takes the window cell's
-  /// height, std, count and state when the window cell's observation count is at least the count
-  /// already there (ties: the later window wins). A map cell thus keeps the estimate of the
-  /// window visit that saw it with the most data: a later pass that glimpses it at the window's
-  /// edge, with little data and few sweeps, does not overwrite it. Window cells whose centre lies
-  /// outside the map are ignored.
+  /// Paints one window (four layers of one geometry, any origin and resolution). Each window cell
+  /// with a finite height paints the map cell containing its centre; window cells whose centre
+  /// lies outside the map are ignored.
+  /// - kFuseVisits: a paint (several window cells in one map cell: their count-weighted mean)
+  ///   becomes the value of the cell's open visit when its count is at least the value's (ties
+  ///   and growing counts: the later paint; a frozen estimate whose data expired does not
+  ///   replace the estimate the data gave). A visit closes at the first paint whose window no
+  ///   longer covers the cell's centre. The layers hold, over the closed visits
+  ///   and the open one, the mean height weighted by w = count + 1e-3 (a visit without
+  ///   observations, a bridged cell, counts next to nothing), the std weighted the same way
+  ///   (the visits' errors are taken as shared: fusing never claims more certainty than the
+  ///   visits had), the sum of the counts, and the state of the visit with the most
+  ///   observations (ties: the later). A window cell without a finite std adds nothing to it.
+  /// - kBestVisit: the map cell takes the window cell's height, std, count and state when the
+  ///   window cell's count is at least the count already there (ties: the later window wins):
+  ///   a later pass that glimpses the cell at the window's edge, with little data and few
+  ///   sweeps, does not overwrite it.
+  /// With one visit per cell and counts that do not fall during it (horizon_frames 0), both give
+  /// the same layers.
   /// @throws std::invalid_argument when the layers' sizes differ from their geometry's.
   void paint(const Grid<float>& height,
              const Grid<float>& height_std,
@@ -123,18 +156,16 @@ class GlobalGroundMap {
         observation_count.data.size() != n || state.data.size() != n) {
       throw std::invalid_argument("GlobalGroundMap::paint: the window's layers differ in size");
     }
-    for (int r = 0; r < height.rows(); ++r) {
-      for (int c = 0; c < height.cols(); ++c) {
-        const float v = height(r, c);
-        if (!std::isfinite(v)) continue;
-        const auto cell = layers_.height.geometry.cell_of(height.geometry.cell_center({c, r}));
-        if (!cell || observation_count(r, c) < layers_.observation_count.at(*cell)) continue;
-        layers_.height.at(*cell) = v;
-        layers_.height_std.at(*cell) = height_std(r, c);
-        layers_.observation_count.at(*cell) = observation_count(r, c);
-        layers_.state.at(*cell) = state(r, c);
-      }
+    if (merge_ == MapMerge::kBestVisit) {
+      paint_best(height, height_std, observation_count, state);
+    } else {
+      paint_fused(height, height_std, observation_count, state);
     }
+  }
+
+  /// Bytes per map cell that kFuseVisits holds beside the four layers (kBestVisit: none).
+  [[nodiscard]] static constexpr std::size_t fusion_bytes_per_cell() noexcept {
+    return sizeof(OpenVisit) + sizeof(ClosedVisits) + 2 * sizeof(std::uint32_t);
   }
 
   [[nodiscard]] const GridGeometry& geometry() const noexcept { return layers_.height.geometry; }
@@ -150,7 +181,163 @@ class GlobalGroundMap {
   [[nodiscard]] Layers release() && { return std::move(layers_); }
 
  private:
+  /// A visit's running sums over the window cells of its latest paint.
+  struct OpenVisit {
+    double w = 0.0;      ///< Sum of the window cells' weights.
+    double wh = 0.0;     ///< Sum of weight x height.
+    double wsd = 0.0;    ///< Sum of weight x std, over the window cells with a finite std.
+    double ws = 0.0;     ///< Sum of their weights.
+    double count = 0.0;  ///< Sum of the counts.
+    std::uint8_t state = 0;
+    float state_count = -1.F;  ///< The count of the window cell that gave `state`.
+    bool open = false;
+  };
+  /// The closed visits of a cell, summed.
+  struct ClosedVisits {
+    double w = 0.0, wh = 0.0, wsd = 0.0, ws = 0.0, count = 0.0;
+    double best_count = -1.0;  ///< The largest visit count so far, whose state is `state`.
+    std::uint8_t state = 0;
+  };
+  static constexpr double kBridgedWeight = 1e-3;
+
+  void paint_best(const Grid<float>& height,
+                  const Grid<float>& height_std,
+                  const Grid<float>& observation_count,
+                  const Grid<std::uint8_t>& state) {
+    for (int r = 0; r < height.rows(); ++r) {
+      for (int c = 0; c < height.cols(); ++c) {
+        const float v = height(r, c);
+        if (!std::isfinite(v)) continue;
+        const auto cell = layers_.height.geometry.cell_of(height.geometry.cell_center({c, r}));
+        if (!cell || observation_count(r, c) < layers_.observation_count.at(*cell)) continue;
+        layers_.height.at(*cell) = v;
+        layers_.height_std.at(*cell) = height_std(r, c);
+        layers_.observation_count.at(*cell) = observation_count(r, c);
+        layers_.state.at(*cell) = state(r, c);
+      }
+    }
+  }
+
+  void paint_fused(const Grid<float>& height,
+                   const Grid<float>& height_std,
+                   const Grid<float>& observation_count,
+                   const Grid<std::uint8_t>& state) {
+    const GridGeometry& map = layers_.height.geometry;
+    ++paints_;
+    painted_now_.clear();
+    paint_.clear();
+    for (int r = 0; r < height.rows(); ++r) {
+      for (int c = 0; c < height.cols(); ++c) {
+        const float v = height(r, c);
+        if (!std::isfinite(v)) continue;
+        const auto cell = map.cell_of(height.geometry.cell_center({c, r}));
+        if (!cell) continue;
+        const std::size_t i = map.linear_index(*cell);
+        if (stamp_[i] != paints_) {  // the first window cell of this paint in map cell i
+          stamp_[i] = paints_;
+          pos_[i] = static_cast<std::uint32_t>(painted_now_.size());
+          painted_now_.push_back(i);
+          paint_.emplace_back();
+        }
+        OpenVisit& o = paint_[pos_[i]];
+        const float count = observation_count(r, c);
+        const double w = weight_of(count);
+        const float sd = height_std(r, c);
+        o.w += w;
+        o.wh += w * static_cast<double>(v);
+        if (std::isfinite(sd)) {
+          o.wsd += w * static_cast<double>(sd);
+          o.ws += w;
+        }
+        o.count += static_cast<double>(count);
+        if (count >= o.state_count) {
+          o.state_count = count;
+          o.state = state(r, c);
+        }
+      }
+    }
+    // Within a visit, a paint with at least as many observations as the visit's value so far
+    // replaces it: later estimates of the same data are better sampled, and an estimate whose
+    // data expired (frozen) does not replace the one the data gave.
+    for (std::size_t k = 0; k < painted_now_.size(); ++k) {
+      OpenVisit& o = open_[painted_now_[k]];
+      if (!o.open || paint_[k].count >= o.count) {
+        o = paint_[k];
+        o.open = true;
+      }
+    }
+    // Visits painted before but not now: closed once the window has left the cell (a cell that
+    // is still covered but had no finite height this time keeps its open visit).
+    for (const std::size_t i : painted_before_) {
+      if (stamp_[i] == paints_ || !open_[i].open) continue;
+      if (height.geometry.cell_of(map.cell_center(map.cell_at(i)))) {
+        painted_now_.push_back(i);  // still in the window
+        continue;
+      }
+      close_visit(i);
+      refresh(i);
+    }
+    for (const std::size_t i : painted_now_) refresh(i);
+    painted_before_.swap(painted_now_);
+  }
+
+  [[nodiscard]] static double weight_of(float count) noexcept {
+    return (std::isfinite(count) && count > 0.F ? static_cast<double>(count) : 0.0) +
+           kBridgedWeight;
+  }
+
+  void close_visit(std::size_t i) {
+    OpenVisit& o = open_[i];
+    ClosedVisits& f = closed_[i];
+    f.w += o.w;
+    f.wh += o.wh;
+    f.wsd += o.wsd;
+    f.ws += o.ws;
+    f.count += o.count;
+    if (o.count >= f.best_count) {
+      f.best_count = o.count;
+      f.state = o.state;
+    }
+    o.open = false;
+  }
+
+  /// The layers of map cell i from its closed visits and its open one.
+  void refresh(std::size_t i) {
+    const OpenVisit& o = open_[i];
+    const ClosedVisits& f = closed_[i];
+    double w = f.w;
+    double wh = f.wh;
+    double wsd = f.wsd;
+    double ws = f.ws;
+    double count = f.count;
+    std::uint8_t st = f.state;
+    if (o.open) {
+      w += o.w;
+      wh += o.wh;
+      wsd += o.wsd;
+      ws += o.ws;
+      count += o.count;
+      if (o.count >= f.best_count) st = o.state;
+    }
+    if (!(w > 0.0)) return;
+    layers_.height.data[i] = static_cast<float>(wh / w);
+    layers_.height_std.data[i] =
+        ws > 0.0 ? static_cast<float>(wsd / ws) : std::numeric_limits<float>::quiet_NaN();
+    layers_.observation_count.data[i] = static_cast<float>(count);
+    layers_.state.data[i] = st;
+  }
+
+  MapMerge merge_;
   Layers layers_;
+  // kFuseVisits only: per map cell, its open visit, its closed visits and the paint that last
+  // covered it; the cells painted by the last paint.
+  std::vector<OpenVisit> open_;
+  std::vector<ClosedVisits> closed_;
+  std::vector<std::uint32_t> stamp_;
+  std::vector<std::uint32_t> pos_;  ///< Position in painted_now_ of a cell the paint covers.
+  std::vector<std::size_t> painted_before_, painted_now_;
+  std::vector<OpenVisit> paint_;  ///< The current paint's values, in painted_now_ order.
+  std::uint32_t paints_ = 0;
 };
 
 }  // namespace undergrowth

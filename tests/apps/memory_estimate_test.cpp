@@ -124,12 +124,15 @@ TEST_CASE("The output estimate counts the rasters' bytes per cell and ground.png
   const cli::MemoryEstimate e = cli::estimate_run_memory(p, geometry(2000, 1000), 2);
   CHECK(e.output_cols == 2000);
   CHECK(e.output_rows == 1000);
-  // 53 bytes a cell at the end of the run (more than 24 + 4 px x 4 bytes while writing).
-  CHECK(cli::kRunBytesPerCell == 53.0);
-  CHECK(e.output_bytes == Approx(2e6 * 53.0));
-  // At 6 px a cell ground.png dominates: 24 + 36 px x 4 bytes a cell.
-  const cli::MemoryEstimate e6 = cli::estimate_run_memory(p, geometry(2000, 1000), 6);
-  CHECK(e6.output_bytes == Approx(2e6 * (24.0 + 36 * 4.0)));
+  // 53 bytes a cell at the end of the run and the global map's visit sums (more than 24 + 4 px
+  // x 4 bytes while writing).
+  const double run_bytes =
+      53.0 + static_cast<double>(undergrowth::GlobalGroundMap::fusion_bytes_per_cell());
+  CHECK(cli::kRunBytesPerCell == run_bytes);
+  CHECK(e.output_bytes == Approx(2e6 * run_bytes));
+  // At 12 px a cell ground.png dominates: 24 + 144 px x 4 bytes a cell.
+  const cli::MemoryEstimate e12 = cli::estimate_run_memory(p, geometry(2000, 1000), 12);
+  CHECK(e12.output_bytes == Approx(2e6 * (24.0 + 144 * 4.0)));
   CHECK(e.total_bytes() == Approx(e.window_bytes + e.output_bytes));
   CHECK_THROWS_AS(cli::estimate_run_memory(p, geometry(-1, 3), 2), std::invalid_argument);
   p.cols = 0;

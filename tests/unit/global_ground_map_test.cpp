@@ -17,6 +17,7 @@ using undergrowth::CellIndex;
 using undergrowth::GlobalGroundMap;
 using undergrowth::Grid;
 using undergrowth::GridGeometry;
+using undergrowth::MapMerge;
 using undergrowth::Position2;
 
 namespace {
@@ -116,7 +117,7 @@ std::size_t mismatches(const Grid<T>& a, const Grid<T>& b) {
 /// Paints windows of `window` (its origin moved along a curved path, `step` [m] per window) into
 /// a map of `map`, and compares with the oracle.
 void check_drive(const GridGeometry& map, GridGeometry window, double step, int n_windows) {
-  GlobalGroundMap painted(map);
+  GlobalGroundMap painted(map, MapMerge::kBestVisit);
   std::vector<WindowSnapshot> windows;
   const Position2 start = window.origin;
   for (int k = 0; k < n_windows; ++k) {
@@ -133,6 +134,23 @@ void check_drive(const GridGeometry& map, GridGeometry window, double step, int 
   CHECK(mismatches(painted.height_std(), expected.height_std) == 0);
   CHECK(mismatches(painted.observation_count(), expected.observation_count) == 0);
   CHECK(mismatches(painted.state(), expected.state) == 0);
+}
+
+/// The 6 m x 2 m map and the 1.2 m x 0.9 m window of the drive tests (0.1 m cells).
+GridGeometry drive_map() {
+  GridGeometry map;
+  map.origin = Position2(-0.3, -0.5);
+  map.resolution = 0.1;
+  map.cols = 60;
+  map.rows = 20;
+  return map;
+}
+GridGeometry drive_window() {
+  GridGeometry window;
+  window.resolution = 0.1;
+  window.cols = 12;
+  window.rows = 9;
+  return window;
 }
 
 }  // namespace
@@ -161,17 +179,10 @@ TEST_CASE("GlobalGroundMap starts unknown and rejects a bad geometry or mismatch
                   std::invalid_argument);
 }
 
-TEST_CASE("Painting a scrolling window equals the oracle over every window sampled directly",
+TEST_CASE("kBestVisit: a scrolling window's paints equal the oracle over every window sampled",
           "[global_map]") {
-  GridGeometry map;
-  map.origin = Position2(-0.3, -0.5);
-  map.resolution = 0.1;
-  map.cols = 60;
-  map.rows = 20;
-  GridGeometry window;
-  window.resolution = 0.1;
-  window.cols = 12;
-  window.rows = 9;
+  GridGeometry map = drive_map();
+  GridGeometry window = drive_window();
   SECTION("window on the map's lattice, scrolling by whole cells") {
     window.origin = Position2(-1.0, -0.7);
     check_drive(map, window, 0.2, 35);
@@ -189,12 +200,13 @@ TEST_CASE("Painting a scrolling window equals the oracle over every window sampl
   }
 }
 
-TEST_CASE("A later window with less data does not overwrite a cell; one with as much does",
-          "[global_map]") {
+TEST_CASE(
+    "kBestVisit: a later window with less data does not overwrite a cell; one with as much does",
+    "[global_map]") {
   GridGeometry g;
   g.cols = 1;
   g.rows = 1;
-  GlobalGroundMap map(g);
+  GlobalGroundMap map(g, MapMerge::kBestVisit);
   const auto window = [&](float h, float n, std::uint8_t state) {
     return WindowSnapshot{Grid<float>(g, h), Grid<float>(g, 0.01F), Grid<float>(g, n),
                           Grid<std::uint8_t>(g, state)};
@@ -260,4 +272,142 @@ TEST_CASE("covering_windows holds every window plus its margin, on the lattice, 
                   std::runtime_error);
   CHECK_THROWS_AS(GlobalGroundMap::covering_windows(centres, grid, -1.0, 1e7),
                   std::invalid_argument);
+}
+
+namespace {
+
+/// The oracle of kFuseVisits for windows on the map's lattice (one window cell per map cell):
+/// for each map cell, its visits are the runs of consecutive windows whose geometry covers the
+/// cell's centre; a visit's value is its window with a finite height there and the largest count
+/// (ties: the later). The cell's
+/// layers are the count-weighted (count + 1e-3) means of the visits' heights and stds, the sum
+/// of their counts and the state of the visit with the largest count (ties: the later).
+GlobalGroundMap::Layers fused_oracle(const GridGeometry& map,
+                                     const std::vector<WindowSnapshot>& windows) {
+  GlobalGroundMap::Layers out{Grid<float>(map, kNaN), Grid<float>(map, kNaN), Grid<float>(map, 0.F),
+                              Grid<std::uint8_t>(map, std::uint8_t{0})};
+  for (std::size_t i = 0; i < map.size(); ++i) {
+    const Position2 centre = map.cell_center(map.cell_at(i));
+    struct Value {
+      float h, s, n;
+      std::uint8_t st;
+    };
+    std::vector<Value> visits;
+    std::optional<Value> open;
+    bool covered_before = false;
+    for (const WindowSnapshot& w : windows) {
+      const std::optional<CellIndex> in = w.h.geometry.cell_of(centre);
+      if (!in && covered_before && open) {  // the window left the cell: its visit ends
+        visits.push_back(*open);
+        open.reset();
+      }
+      covered_before = in.has_value();
+      if (in && std::isfinite(w.h.at(*in)) && (!open || w.n.at(*in) >= open->n)) {
+        open = Value{w.h.at(*in), w.s.at(*in), w.n.at(*in), w.st.at(*in)};
+      }
+    }
+    if (open) visits.push_back(*open);
+    if (visits.empty()) continue;
+    double sw = 0.0, swh = 0.0, sws = 0.0, swsd = 0.0, count = 0.0, best = -1.0;
+    std::uint8_t st = 0;
+    for (const Value& v : visits) {
+      const double wt = static_cast<double>(v.n) + 1e-3;
+      sw += wt;
+      swh += wt * v.h;
+      if (std::isfinite(v.s)) {
+        swsd += wt * v.s;
+        sws += wt;
+      }
+      count += v.n;
+      if (v.n >= best) {
+        best = v.n;
+        st = v.st;
+      }
+    }
+    out.height.data[i] = static_cast<float>(swh / sw);
+    out.height_std.data[i] = sws > 0.0 ? static_cast<float>(swsd / sws) : kNaN;
+    out.observation_count.data[i] = static_cast<float>(count);
+    out.state.data[i] = st;
+  }
+  return out;
+}
+
+std::size_t far_apart(const Grid<float>& a, const Grid<float>& b, double tol) {
+  REQUIRE(a.data.size() == b.data.size());
+  std::size_t bad = 0;
+  for (std::size_t i = 0; i < a.data.size(); ++i) {
+    const bool both_nan = std::isnan(a.data[i]) && std::isnan(b.data[i]);
+    if (!both_nan && !(std::abs(a.data[i] - b.data[i]) <= tol)) ++bad;
+  }
+  return bad;
+}
+
+}  // namespace
+
+TEST_CASE("kFuseVisits: a drive that crosses the map three times equals the visit oracle",
+          "[global_map]") {
+  GridGeometry map = drive_map();
+  GridGeometry window = drive_window();
+  // Out along x, back, and out again on the map's lattice: most cells get three visits, and
+  // some windows leave cells NaN while still covering them (open visits kept, not doubled).
+  std::vector<WindowSnapshot> windows;
+  GlobalGroundMap fused(map);  // kFuseVisits is the default
+  int k = 0;
+  for (const int dir : {1, -1, 1}) {
+    for (int step = 0; step < 25; ++step, ++k) {
+      const int col = dir > 0 ? step * 2 : 48 - step * 2;
+      window.origin = map.origin + Position2(col * 0.1 - 0.2, (k % 3) * 0.1);
+      windows.push_back(sample_window(window, k));
+      fused.paint(windows.back());
+    }
+  }
+  const GlobalGroundMap::Layers expected = fused_oracle(map, windows);
+  std::size_t multi = 0;  // cells whose count sums more than one visit's (checks are not vacuous)
+  const GlobalGroundMap::Layers best = [&] {
+    GlobalGroundMap b(map, MapMerge::kBestVisit);
+    for (const WindowSnapshot& w : windows) b.paint(w);
+    return std::move(b).release();
+  }();
+  for (std::size_t i = 0; i < map.size(); ++i) {
+    if (fused.observation_count().data[i] > best.observation_count.data[i]) ++multi;
+  }
+  INFO(multi << " cells fuse several visits");
+  CHECK(multi > map.size() / 4);
+  CHECK(far_apart(fused.height(), expected.height, 1e-6) == 0);
+  CHECK(far_apart(fused.height_std(), expected.height_std, 1e-7) == 0);
+  CHECK(far_apart(fused.observation_count(), expected.observation_count, 1e-3) == 0);
+  CHECK(mismatches(fused.state(), expected.state) == 0);
+}
+
+TEST_CASE("kFuseVisits: visits are count-weighted; within one, the paint with the most data",
+          "[global_map]") {
+  GridGeometry map;
+  map.cols = 1;
+  map.rows = 1;
+  GridGeometry away = map;
+  away.origin = Position2(5.0, 5.0);  // a window that does not cover the cell
+  GlobalGroundMap fused(map);
+  const auto window = [](const GridGeometry& g, float h, float s, float n, std::uint8_t state) {
+    return WindowSnapshot{Grid<float>(g, h), Grid<float>(g, s), Grid<float>(g, n),
+                          Grid<std::uint8_t>(g, state)};
+  };
+  fused.paint(window(map, 0.5F, 0.01F, 8.F, 1));   // visit 1, superseded within the visit
+  fused.paint(window(map, 1.0F, 0.02F, 10.F, 1));  // more data: visit 1's value
+  fused.paint(window(map, 0.7F, 0.01F, 2.F, 3));   // its data expired (frozen): kept out
+  CHECK(fused.height().data[0] == 1.0F);           // one visit: its value as painted
+  CHECK(fused.height_std().data[0] == 0.02F);
+  CHECK(fused.observation_count().data[0] == 10.F);
+  fused.paint(window(away, 9.F, 9.F, 99.F, 2));    // the window leaves: visit 1 closes
+  fused.paint(window(map, 2.0F, 0.04F, 30.F, 2));  // visit 2
+  fused.paint(window(map, kNaN, kNaN, 0.F, 0));    // still covered, no estimate: visit 2 open
+  const double w1 = 10.001;
+  const double w2 = 30.001;
+  CHECK(fused.height().data[0] == Approx((w1 * 1.0 + w2 * 2.0) / (w1 + w2)).epsilon(1e-6));
+  CHECK(fused.height_std().data[0] == Approx((w1 * 0.02 + w2 * 0.04) / (w1 + w2)).epsilon(1e-5));
+  CHECK(fused.observation_count().data[0] == 40.F);
+  CHECK(fused.state().data[0] == 2);  // the visit with the most observations
+  // A visit of a bridged cell (no observations) barely moves a measured value.
+  fused.paint(window(away, 9.F, 9.F, 99.F, 2));
+  fused.paint(window(map, 100.F, 1.F, 0.F, 2));
+  CHECK(std::abs(fused.height().data[0] - 1.75F) < 0.01F);
 }
