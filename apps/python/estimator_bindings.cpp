@@ -181,8 +181,13 @@ visit with the most observations.)doc")
           "height", [](const GlobalGroundMap& g) { return grid_to_array(g.height()); },
           "(rows, cols) float32 [m]; NaN where never painted.")
       .def(
-          "height_std", [](const GlobalGroundMap& g) { return grid_to_array(g.height_std()); },
-          "(rows, cols) float32 [m]; NaN where never painted.")
+          "height_std",
+          [](GlobalGroundMap& g) {
+            g.settle();
+            return grid_to_array(g.height_std());
+          },
+          "(rows, cols) float32 [m]; NaN where never painted (settled: with the shared error "
+          "learned so far).")
       .def(
           "state", [](const GlobalGroundMap& g) { return grid_to_array(g.state()); },
           "(rows, cols) uint8 cell states (0 unknown, 1 measured, 2 bridged, 3 frozen).")

@@ -18,6 +18,8 @@
 /// Frames: the raster and the windows are in one world frame (x, y [m]); heights are copied as
 /// they are, so the caller shifts them (and the origin) if it runs in a local frame.
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -136,10 +138,14 @@ class GlobalGroundMap {
   ///   replace the estimate the data gave). A visit closes at the first paint whose window no
   ///   longer covers the cell's centre. The layers hold, over the closed visits
   ///   and the open one, the mean height weighted by w = count + 1e-3 (a visit without
-  ///   observations, a bridged cell, counts next to nothing), the std weighted the same way
-  ///   (the visits' errors are taken as shared: fusing never claims more certainty than the
-  ///   visits had), the sum of the counts, and the state of the visit with the most
-  ///   observations (ties: the later). A window cell without a finite std adds nothing to it.
+  ///   observations, a bridged cell, counts next to nothing); the std of that mean, with the
+  ///   share of the visits' error variance that they have in common learned from how far
+  ///   later visits land from earlier ones (shared_error_fraction(); until it is learned, all
+  ///   shared: the visits' weighted std, so fusing never claims more certainty than the visits
+  ///   had), widened where visits disagree by more than their stds allow
+  ///   (visit_std_scale()); the sum of the counts; and the state of the visit with the most
+  ///   observations (ties: the later). A window cell without a finite std adds nothing to the
+  ///   std.
   /// - kBestVisit: the map cell takes the window cell's height, std, count and state when the
   ///   window cell's count is at least the count already there (ties: the later window wins):
   ///   a later pass that glimpses the cell at the window's edge, with little data and few
@@ -177,8 +183,31 @@ class GlobalGroundMap {
   /// GroundState values (ground_state.hpp), one byte per cell.
   [[nodiscard]] const Grid<std::uint8_t>& state() const noexcept { return layers_.state; }
   [[nodiscard]] const Layers& layers() const noexcept { return layers_; }
-  /// Moves the layers out (no copy of a large raster); the map is left empty.
-  [[nodiscard]] Layers release() && { return std::move(layers_); }
+  /// kFuseVisits: brings the std of every cell with several visits up to the shared error
+  /// learned so far (a cell's std otherwise uses what was learned as of its last paint).
+  /// O(cells); release() calls it.
+  void settle() {
+    if (merge_ != MapMerge::kFuseVisits) return;
+    for (std::size_t i = 0; i < closed_.size(); ++i) {
+      if (closed_[i].visits > 0) refresh(i);
+    }
+  }
+  /// The share of a visit's error variance that the other visits of its cell share, as the map
+  /// has learned it for visits with std `sd` [m] from how far their visits land from each other
+  /// (1 until 100 visits of that octave of std closed on cells with earlier ones; kBestVisit:
+  /// 1). In [0, 1].
+  [[nodiscard]] double shared_error_fraction(double sd) const noexcept {
+    return shared_fraction(sd);
+  }
+  /// The factor by which the map widens the stds of visits with std `sd` [m]: sqrt(r) where
+  /// its visits disagree by r > 1 times what their stds allow (docs/method.md), else 1 (also
+  /// until learned). >= 1.
+  [[nodiscard]] double visit_std_scale(double sd) const noexcept { return std_scale(sd); }
+  /// Moves the layers out (no copy of a large raster), settled; the map is left empty.
+  [[nodiscard]] Layers release() && {
+    settle();
+    return std::move(layers_);
+  }
 
  private:
   /// A visit's running sums over the window cells of its latest paint.
@@ -195,10 +224,46 @@ class GlobalGroundMap {
   /// The closed visits of a cell, summed.
   struct ClosedVisits {
     double w = 0.0, wh = 0.0, wsd = 0.0, ws = 0.0, count = 0.0;
+    double w2var = 0.0;        ///< Sum over the visits of ws^2 x (their std)^2.
     double best_count = -1.0;  ///< The largest visit count so far, whose state is `state`.
+    std::uint32_t visits = 0;
     std::uint8_t state = 0;
   };
   static constexpr double kBridgedWeight = 1e-3;
+
+  /// What the visits that closed on a cell with earlier visits said about their errors, per
+  /// octave of the closing visit's std: with h and s the closing visit's height and std, hp the
+  /// earlier visits' fused height and sp its std for independent errors, and r = sum q (h -
+  /// hp)^2 / sum q (s^2 + sp^2) (each pair weighted by q, the smaller of the two sides' weights:
+  /// a short glimpse says little), E[(h - hp)^2] = (1 - rho) (s^2 + sp^2) gives the share of
+  /// the error the visits have in common, rho = 1 - r (shared_error_fraction()). Where visits
+  /// disagree by more than their stds allow (r > 1: pose drift, which no visit's std knows),
+  /// rho = 0 and every std of that octave is too small by sqrt(r) (visit_std_scale()).
+  struct SharedError {
+    double d2 = 0.0;  ///< Sum of q (h - hp)^2.
+    double v = 0.0;   ///< Sum of q (s^2 + sp^2).
+    std::size_t pairs = 0;
+  };
+  static constexpr std::size_t kShareOctaves = 11;  ///< Stds from < 2 mm to >= 1 m.
+  static constexpr std::size_t kMinPairs = 100;     ///< Below this, rho = 1.
+  [[nodiscard]] static std::size_t share_octave(double sd) noexcept {
+    const double o = std::floor(std::log2(sd / 1e-3));  // 0: below 2 mm
+    return !(o > 0.0) ? 0 : std::min(static_cast<std::size_t>(o), kShareOctaves - 1);
+  }
+  /// r of the octave of `sd`, or NaN below kMinPairs pairs.
+  [[nodiscard]] double disagreement(double sd) const noexcept {
+    const SharedError& e = shared_[share_octave(sd)];
+    if (e.pairs < kMinPairs || !(e.v > 0.0)) return std::numeric_limits<double>::quiet_NaN();
+    return e.d2 / e.v;
+  }
+  [[nodiscard]] double shared_fraction(double sd) const noexcept {
+    const double r = disagreement(sd);
+    return std::isnan(r) ? 1.0 : std::clamp(1.0 - r, 0.0, 1.0);
+  }
+  [[nodiscard]] double std_scale(double sd) const noexcept {
+    const double r = disagreement(sd);
+    return r > 1.0 ? std::sqrt(r) : 1.0;
+  }
 
   void paint_best(const Grid<float>& height,
                   const Grid<float>& height_std,
@@ -289,6 +354,17 @@ class GlobalGroundMap {
   void close_visit(std::size_t i) {
     OpenVisit& o = open_[i];
     ClosedVisits& f = closed_[i];
+    if (o.ws > 0.0 && f.ws > 0.0) {  // a later visit: how far it lands from the earlier ones
+      const double sd = o.wsd / o.ws;
+      const double d = o.wh / o.w - f.wh / f.w;
+      const double q = std::min(o.w, f.w);
+      SharedError& e = shared_[share_octave(sd)];
+      e.d2 += q * d * d;
+      e.v += q * (sd * sd + f.w2var / (f.ws * f.ws));
+      ++e.pairs;
+    }
+    if (o.ws > 0.0) f.w2var += o.wsd * o.wsd;  // ws^2 (wsd / ws)^2
+    ++f.visits;
     f.w += o.w;
     f.wh += o.wh;
     f.wsd += o.wsd;
@@ -309,6 +385,8 @@ class GlobalGroundMap {
     double wh = f.wh;
     double wsd = f.wsd;
     double ws = f.ws;
+    double w2var = f.w2var;
+    std::uint32_t visits = f.visits;
     double count = f.count;
     std::uint8_t st = f.state;
     if (o.open) {
@@ -316,19 +394,37 @@ class GlobalGroundMap {
       wh += o.wh;
       wsd += o.wsd;
       ws += o.ws;
+      w2var += o.wsd * o.wsd;
+      ++visits;
       count += o.count;
       if (o.count >= f.best_count) st = o.state;
     }
     if (!(w > 0.0)) return;
     layers_.height.data[i] = static_cast<float>(wh / w);
-    layers_.height_std.data[i] =
-        ws > 0.0 ? static_cast<float>(wsd / ws) : std::numeric_limits<float>::quiet_NaN();
+    layers_.height_std.data[i] = static_cast<float>(fused_std(wsd, ws, w2var, visits));
     layers_.observation_count.data[i] = static_cast<float>(count);
     layers_.state.data[i] = st;
   }
 
+  /// The std of a fused height: k sqrt(rho s_shared^2 + (1 - rho) s_indep^2), with s_shared =
+  /// wsd / ws (the visits' weighted std: errors all shared), s_indep = sqrt(w2var) / ws (the
+  /// std of the weighted mean of independent errors), rho = shared_fraction(s_shared) and k =
+  /// std_scale(s_shared); one visit: k times its std as painted. NaN without a finite std.
+  [[nodiscard]] double fused_std(double wsd,
+                                 double ws,
+                                 double w2var,
+                                 std::uint32_t visits) const noexcept {
+    if (!(ws > 0.0)) return std::numeric_limits<double>::quiet_NaN();
+    const double shared = wsd / ws;
+    const double k = std_scale(shared);
+    if (visits <= 1) return k * shared;
+    const double rho = shared_fraction(shared);
+    return k * std::sqrt(rho * shared * shared + (1.0 - rho) * w2var / (ws * ws));
+  }
+
   MapMerge merge_;
   Layers layers_;
+  std::array<SharedError, kShareOctaves> shared_{};
   // kFuseVisits only: per map cell, its open visit, its closed visits and the paint that last
   // covered it; the cells painted by the last paint.
   std::vector<OpenVisit> open_;

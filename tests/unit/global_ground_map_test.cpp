@@ -1,11 +1,13 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include "undergrowth/global_ground_map.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <limits>
 #include <optional>
+#include <random>
 #include <stdexcept>
 #include <vector>
 
@@ -279,44 +281,82 @@ namespace {
 /// The oracle of kFuseVisits for windows on the map's lattice (one window cell per map cell):
 /// for each map cell, its visits are the runs of consecutive windows whose geometry covers the
 /// cell's centre; a visit's value is its window with a finite height there and the largest count
-/// (ties: the later). The cell's
-/// layers are the count-weighted (count + 1e-3) means of the visits' heights and stds, the sum
-/// of their counts and the state of the visit with the largest count (ties: the later).
+/// (ties: the later); a visit closes when the window leaves, the last one may still be open.
+/// Heights: means weighted by w = count + 1e-3; counts summed; the state of the visit with the
+/// largest count (ties: the later). Stds: sqrt(rho s_sh^2 + (1 - rho) s_ind^2), rho per octave
+/// of the closing visit's std from every closed visit after the first, rho = 1 - sum q d^2 /
+/// sum q (s^2 + sp^2) (q the smaller weight, d the height against the earlier visits' mean, sp
+/// their independent-error std), 1 below 100 such visits; where 1 - rho came out above 1, rho =
+/// 0 and every std of the octave times sqrt(1 - rho).
 GlobalGroundMap::Layers fused_oracle(const GridGeometry& map,
                                      const std::vector<WindowSnapshot>& windows) {
   GlobalGroundMap::Layers out{Grid<float>(map, kNaN), Grid<float>(map, kNaN), Grid<float>(map, 0.F),
                               Grid<std::uint8_t>(map, std::uint8_t{0})};
+  struct Value {
+    float h, s, n;
+    std::uint8_t st;
+    bool closed;
+  };
+  std::vector<std::vector<Value>> visits(map.size());
   for (std::size_t i = 0; i < map.size(); ++i) {
     const Position2 centre = map.cell_center(map.cell_at(i));
-    struct Value {
-      float h, s, n;
-      std::uint8_t st;
-    };
-    std::vector<Value> visits;
     std::optional<Value> open;
     bool covered_before = false;
     for (const WindowSnapshot& w : windows) {
       const std::optional<CellIndex> in = w.h.geometry.cell_of(centre);
       if (!in && covered_before && open) {  // the window left the cell: its visit ends
-        visits.push_back(*open);
+        open->closed = true;
+        visits[i].push_back(*open);
         open.reset();
       }
       covered_before = in.has_value();
       if (in && std::isfinite(w.h.at(*in)) && (!open || w.n.at(*in) >= open->n)) {
-        open = Value{w.h.at(*in), w.s.at(*in), w.n.at(*in), w.st.at(*in)};
+        open = Value{w.h.at(*in), w.s.at(*in), w.n.at(*in), w.st.at(*in), false};
       }
     }
-    if (open) visits.push_back(*open);
-    if (visits.empty()) continue;
-    double sw = 0.0, swh = 0.0, sws = 0.0, swsd = 0.0, count = 0.0, best = -1.0;
+    if (open) visits[i].push_back(*open);
+  }
+  const auto weight = [](const Value& v) {
+    return static_cast<double>(v.n) + 1e-3;
+  };
+  const auto octave = [](double sd) {
+    const double o = std::floor(std::log2(sd / 1e-3));
+    return !(o > 0.0) ? std::size_t{0} : std::min(static_cast<std::size_t>(o), std::size_t{10});
+  };
+  std::vector<double> d2(11, 0.0), v2(11, 0.0), pairs(11, 0.0);
+  for (const std::vector<Value>& cell : visits) {
+    double w = 0.0, wh = 0.0, ws = 0.0, w2var = 0.0;
+    for (const Value& v : cell) {
+      const double wt = weight(v);
+      if (v.closed && std::isfinite(v.s) && ws > 0.0) {
+        const std::size_t k = octave(v.s);
+        const double d = v.h - wh / w;
+        const double q = std::min(wt, w);
+        d2[k] += q * d * d;
+        v2[k] += q * (static_cast<double>(v.s) * v.s + w2var / (ws * ws));
+        pairs[k] += 1.0;
+      }
+      if (!v.closed) break;  // the open visit is the last
+      w += wt;
+      wh += wt * v.h;
+      if (std::isfinite(v.s)) {
+        ws += wt;
+        w2var += wt * wt * static_cast<double>(v.s) * v.s;
+      }
+    }
+  }
+  for (std::size_t i = 0; i < map.size(); ++i) {
+    if (visits[i].empty()) continue;
+    double sw = 0.0, swh = 0.0, sws = 0.0, swsd = 0.0, w2var = 0.0, count = 0.0, best = -1.0;
     std::uint8_t st = 0;
-    for (const Value& v : visits) {
-      const double wt = static_cast<double>(v.n) + 1e-3;
+    for (const Value& v : visits[i]) {
+      const double wt = weight(v);
       sw += wt;
       swh += wt * v.h;
       if (std::isfinite(v.s)) {
         swsd += wt * v.s;
         sws += wt;
+        w2var += wt * wt * static_cast<double>(v.s) * v.s;
       }
       count += v.n;
       if (v.n >= best) {
@@ -325,7 +365,18 @@ GlobalGroundMap::Layers fused_oracle(const GridGeometry& map,
       }
     }
     out.height.data[i] = static_cast<float>(swh / sw);
-    out.height_std.data[i] = sws > 0.0 ? static_cast<float>(swsd / sws) : kNaN;
+    if (sws > 0.0) {
+      const double shared = swsd / sws;
+      const std::size_t k = octave(shared);
+      const bool learned = pairs[k] >= 100.0 && v2[k] > 0.0;
+      const double r = learned ? d2[k] / v2[k] : 0.0;
+      const double rho = learned ? std::clamp(1.0 - r, 0.0, 1.0) : 1.0;
+      const double scale = r > 1.0 ? std::sqrt(r) : 1.0;
+      out.height_std.data[i] = static_cast<float>(
+          scale * (visits[i].size() == 1
+                       ? shared
+                       : std::sqrt(rho * shared * shared + (1.0 - rho) * w2var / (sws * sws))));
+    }
     out.observation_count.data[i] = static_cast<float>(count);
     out.state.data[i] = st;
   }
@@ -361,6 +412,7 @@ TEST_CASE("kFuseVisits: a drive that crosses the map three times equals the visi
       fused.paint(windows.back());
     }
   }
+  fused.settle();  // every cell with the shared error learned at the end, as the oracle has it
   const GlobalGroundMap::Layers expected = fused_oracle(map, windows);
   std::size_t multi = 0;  // cells whose count sums more than one visit's (checks are not vacuous)
   const GlobalGroundMap::Layers best = [&] {
@@ -410,4 +462,62 @@ TEST_CASE("kFuseVisits: visits are count-weighted; within one, the paint with th
   fused.paint(window(away, 9.F, 9.F, 99.F, 2));
   fused.paint(window(map, 100.F, 1.F, 0.F, 2));
   CHECK(std::abs(fused.height().data[0] - 1.75F) < 0.01F);
+}
+
+TEST_CASE("kFuseVisits learns how much of the visits' error is shared, and the fused std holds",
+          "[global_map]") {
+  // 2000 cells, each visited twice with the same count and std s; each visit's error is a
+  // shared part (variance rho s^2, the same in both visits) plus its own (variance
+  // (1 - rho) s^2). The map must learn rho from how far the second visits land from the first,
+  // and its fused std must then describe the fused errors.
+  // rho < 0: the errors are independent and sqrt(1 - rho) times larger than the painted std
+  // (the visits know nothing of, say, pose drift), which the map must widen.
+  const double rho = GENERATE(0.2, 0.7, -3.0);
+  constexpr double kStd = 0.02;
+  const double error_std = rho < 0.0 ? kStd * std::sqrt(1.0 - rho) : kStd;
+  GridGeometry map;
+  map.cols = 200;
+  map.rows = 10;
+  GridGeometry away = map;
+  away.origin = Position2(100.0, 100.0);  // a window that covers none of the map
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  std::vector<double> shared(map.size());
+  for (double& e : shared) e = rho < 0.0 ? 0.0 : std::sqrt(rho) * kStd * normal(rng);
+  const auto visit = [&] {
+    WindowSnapshot w{Grid<float>(map), Grid<float>(map, static_cast<float>(kStd)),
+                     Grid<float>(map, 40.F), Grid<std::uint8_t>(map, std::uint8_t{1})};
+    for (std::size_t i = 0; i < map.size(); ++i) {
+      const double own = rho < 0.0 ? error_std : std::sqrt(1.0 - rho) * kStd;
+      w.h.data[i] = static_cast<float>(shared[i] + own * normal(rng));
+    }
+    return w;
+  };
+  const WindowSnapshot nowhere{Grid<float>(away, 0.F), Grid<float>(away, 0.F),
+                               Grid<float>(away, 0.F), Grid<std::uint8_t>(away)};
+  GlobalGroundMap fused(map);
+  CHECK(fused.shared_error_fraction(kStd) == 1.0);  // nothing learned yet: all shared
+  for (int pass = 0; pass < 2; ++pass) {
+    fused.paint(visit());
+    fused.paint(nowhere);  // the window leaves: the visits close
+  }
+  // Each pair's d^2 has expectation 2 (1 - rho) s^2; over 2000 pairs rho is within ~0.04 (and
+  // 1 - rho within ~0.2 at 4).
+  CHECK(fused.shared_error_fraction(kStd) == Approx(std::max(rho, 0.0)).margin(0.06));
+  CHECK(fused.visit_std_scale(kStd) ==
+        Approx(rho < 0.0 ? std::sqrt(1.0 - rho) : 1.0).epsilon(0.05));
+  const GlobalGroundMap::Layers layers = std::move(fused).release();
+  // Two equal visits: the fused std is s sqrt(rho + (1 - rho) / 2) (independent and too
+  // small: the true std over sqrt(2)) ...
+  const double expected_std =
+      rho < 0.0 ? error_std / std::sqrt(2.0) : kStd * std::sqrt(rho + 0.5 * (1.0 - rho));
+  CHECK(layers.height_std.data[0] == Approx(expected_std).epsilon(0.05));
+  // ... and about 95 % of the fused errors (the truth is 0) lie within +-2 std.
+  std::size_t within = 0;
+  for (std::size_t i = 0; i < map.size(); ++i) {
+    if (std::abs(layers.height.data[i]) <= 2.0F * layers.height_std.data[i]) ++within;
+  }
+  const double share = static_cast<double>(within) / static_cast<double>(map.size());
+  CHECK(share > 0.93);
+  CHECK(share < 0.97);
 }
