@@ -183,13 +183,13 @@ class GlobalGroundMap {
   /// GroundState values (ground_state.hpp), one byte per cell.
   [[nodiscard]] const Grid<std::uint8_t>& state() const noexcept { return layers_.state; }
   [[nodiscard]] const Layers& layers() const noexcept { return layers_; }
-  /// kFuseVisits: brings the std of every cell with several visits up to the shared error
-  /// learned so far (a cell's std otherwise uses what was learned as of its last paint).
-  /// O(cells); release() calls it.
+  /// kFuseVisits: recomputes the std of every painted cell with what the map has learned so far
+  /// about the visits' errors (shared_error_fraction(), visit_std_scale()); a cell's std
+  /// otherwise uses what was learned as of its last paint. O(cells); release() calls it.
   void settle() {
     if (merge_ != MapMerge::kFuseVisits) return;
     for (std::size_t i = 0; i < closed_.size(); ++i) {
-      if (closed_[i].visits > 0) refresh(i);
+      if (closed_[i].visits > 0 || open_[i].open) refresh(i);
     }
   }
   /// The share of a visit's error variance that the other visits of its cell share, as the map

@@ -521,3 +521,48 @@ TEST_CASE("kFuseVisits learns how much of the visits' error is shared, and the f
   CHECK(share > 0.93);
   CHECK(share < 0.97);
 }
+
+TEST_CASE("kFuseVisits: a cell painted once, before the map learned to widen, is widened too",
+          "[global_map]") {
+  // Rows 0-9 are visited twice, each visit's error independent and twice its std, so the map
+  // learns to widen stds of 2 cm twofold; row 10 was painted once, before that, and its visit is
+  // still open (the windows keep covering it, with no estimate there), so every paint updates
+  // its std.
+  constexpr float kStd = 0.02F;
+  GridGeometry map;
+  map.cols = 200;
+  map.rows = 11;
+  GridGeometry last_row = map;
+  last_row.rows = 1;
+  last_row.origin = Position2(0.0, 10 * map.resolution);
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  const auto window = [&](const GridGeometry& g, bool rows_0_9, bool row_10) {
+    WindowSnapshot w{Grid<float>(g, kNaN), Grid<float>(g, kStd), Grid<float>(g, 40.F),
+                     Grid<std::uint8_t>(g, std::uint8_t{1})};
+    for (int r = 0; r < g.rows; ++r) {
+      const bool last = g.rows == 1 || r == 10;
+      for (int c = 0; c < g.cols; ++c) {
+        if (last ? row_10 : rows_0_9) w.h(r, c) = static_cast<float>(2.0 * kStd * normal(rng));
+      }
+    }
+    return w;
+  };
+  GlobalGroundMap fused(map);
+  fused.paint(window(map, false, true));  // row 10's one visit
+  for (int pass = 0; pass < 2; ++pass) {
+    fused.paint(window(map, true, false));        // a visit of rows 0-9
+    fused.paint(window(last_row, false, false));  // it closes; row 10 stays covered
+  }
+  const std::size_t last = map.linear_index({7, 10});
+  REQUIRE(fused.visit_std_scale(kStd) == Approx(2.0).epsilon(0.1));
+  const float widened = fused.height_std().data[last];
+  CHECK(widened == Approx(kStd * fused.visit_std_scale(kStd)));
+  CHECK(fused.observation_count().data[last] == 40.F);  // still its one visit
+  fused.settle();                                       // nothing left to bring up to date
+  CHECK(fused.height_std().data[last] == widened);
+  // The same cell without anything learned keeps its std as painted.
+  GlobalGroundMap once(map);
+  once.paint(window(map, false, true));
+  CHECK(once.height_std().data[last] == kStd);
+}
