@@ -171,8 +171,9 @@ non-finite or non-rigid poses (nothing changes then).)doc")
 A fixed world-frame raster that collects the estimator's moving window (what `undergrowth run`
 writes as ground.tif): GlobalGroundMap(geometry), then paint(estimator) after each update. A map
 cell fuses every visit of the window (each stay of the cell in it): the mean of the visits'
-heights and stds weighted by their observation counts, the sum of the counts, the state of the
-visit with the most observations.)doc")
+heights weighted by their observation counts, the std of that mean (with the share of error the
+visits have in common, learned from how far they land from each other), the sum of the counts,
+the state of the visit with the most observations.)doc")
       .def(py::init<const GridGeometry&>(), py::arg("geometry"))
       .def(
           "paint", [](GlobalGroundMap& g, const Estimator& e) { g.paint(e); }, py::arg("estimator"),
