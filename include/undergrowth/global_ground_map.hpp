@@ -363,7 +363,13 @@ class GlobalGroundMap {
       e.v += q * (sd * sd + f.w2var / (f.ws * f.ws));
       ++e.pairs;
     }
-    if (o.ws > 0.0) f.w2var += o.wsd * o.wsd;  // ws^2 (wsd / ws)^2
+    absorb(f, o);
+    o.open = false;
+  }
+
+  /// Adds visit o to the visit sums f.
+  static void absorb(ClosedVisits& f, const OpenVisit& o) noexcept {
+    f.w2var += o.wsd * o.wsd;  // ws^2 (wsd / ws)^2; 0 without a finite std
     ++f.visits;
     f.w += o.w;
     f.wh += o.wh;
@@ -374,36 +380,17 @@ class GlobalGroundMap {
       f.best_count = o.count;
       f.state = o.state;
     }
-    o.open = false;
   }
 
   /// The layers of map cell i from its closed visits and its open one.
   void refresh(std::size_t i) {
-    const OpenVisit& o = open_[i];
-    const ClosedVisits& f = closed_[i];
-    double w = f.w;
-    double wh = f.wh;
-    double wsd = f.wsd;
-    double ws = f.ws;
-    double w2var = f.w2var;
-    std::uint32_t visits = f.visits;
-    double count = f.count;
-    std::uint8_t st = f.state;
-    if (o.open) {
-      w += o.w;
-      wh += o.wh;
-      wsd += o.wsd;
-      ws += o.ws;
-      w2var += o.wsd * o.wsd;
-      ++visits;
-      count += o.count;
-      if (o.count >= f.best_count) st = o.state;
-    }
-    if (!(w > 0.0)) return;
-    layers_.height.data[i] = static_cast<float>(wh / w);
-    layers_.height_std.data[i] = static_cast<float>(fused_std(wsd, ws, w2var, visits));
-    layers_.observation_count.data[i] = static_cast<float>(count);
-    layers_.state.data[i] = st;
+    ClosedVisits f = closed_[i];
+    if (open_[i].open) absorb(f, open_[i]);
+    if (!(f.w > 0.0)) return;
+    layers_.height.data[i] = static_cast<float>(f.wh / f.w);
+    layers_.height_std.data[i] = static_cast<float>(fused_std(f.wsd, f.ws, f.w2var, f.visits));
+    layers_.observation_count.data[i] = static_cast<float>(f.count);
+    layers_.state.data[i] = f.state;
   }
 
   /// The std of a fused height: k sqrt(rho s_shared^2 + (1 - rho) s_indep^2), with s_shared =
