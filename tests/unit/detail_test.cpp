@@ -1,5 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include <algorithm>
+#include <array>
+#include <cmath>
 #include <cstdint>
 #include <limits>
 #include <vector>
@@ -7,6 +9,7 @@
 #include <catch2/catch.hpp>
 
 #include "support/ground_grid_helpers.hpp"
+#include "undergrowth/detail/grid_filter.hpp"
 #include "undergrowth/detail/low_quantile.hpp"
 
 using namespace undergrowth::testing;  // NOLINT(google-build-using-namespace): test helpers
@@ -140,30 +143,113 @@ TEST_CASE("Box min/max filters equal brute force", "[ground_grid][detail]") {
   }
 }
 
-TEST_CASE("The element-wise sorting network sorts every neighbourhood as std::sort does",
+TEST_CASE("The whole-row box filter equals brute force over any rectangle",
           "[ground_grid][detail]") {
-  // 9 values per neighbourhood, with ties and INT32_MAX (a cell without data) as they occur in
-  // the bounds; 37 neighbourhoods side by side, in planes of stride 40.
-  std::mt19937_64 rng(5);
-  constexpr std::size_t kN = 37;
-  constexpr std::size_t kStride = 40;
-  for (int trial = 0; trial < 200; ++trial) {
-    std::vector<std::int32_t> planes(9 * kStride, -7);
-    for (std::int32_t& v : planes) {
-      const double u = uniform(rng, 0.0, 1.0);
-      v = u < 0.2 ? std::numeric_limits<std::int32_t>::max()
-                  : static_cast<std::int32_t>(uniform(rng, -6.0, 6.0));
+  // detail::box_filter() (the fast path of the bounds) against the truncated window of its
+  // contract, over random rectangles and radii, min and max; cells outside the rectangle stay.
+  std::mt19937_64 rng(6);
+  constexpr std::int32_t kMax = std::numeric_limits<std::int32_t>::max();
+  for (int trial = 0; trial < 300; ++trial) {
+    const auto cols = static_cast<std::size_t>(uniform(rng, 1.0, 40.0));
+    const auto rows = static_cast<std::size_t>(uniform(rng, 1.0, 30.0));
+    const auto radius = static_cast<std::size_t>(
+        uniform(rng, 0.0, static_cast<double>(undergrowth::detail::kMaxBoxRadius) + 0.999));
+    const auto c0 = static_cast<std::size_t>(uniform(rng, 0.0, static_cast<double>(cols)));
+    const auto c1 = static_cast<std::size_t>(
+        uniform(rng, static_cast<double>(c0) + 1.0, static_cast<double>(cols) + 0.999));
+    const auto r0 = static_cast<std::size_t>(uniform(rng, 0.0, static_cast<double>(rows)));
+    const auto r1 = static_cast<std::size_t>(
+        uniform(rng, static_cast<double>(r0) + 1.0, static_cast<double>(rows) + 0.999));
+    std::vector<std::int32_t> in(cols * rows);
+    for (std::int32_t& v : in) {
+      v = uniform(rng, 0.0, 1.0) < 0.3 ? kMax : static_cast<std::int32_t>(uniform(rng, -50, 50));
     }
-    const std::vector<std::int32_t> before = planes;
-    undergrowth::detail::sort_planes<9>(planes.data(), kStride, kN);
-    for (std::size_t i = 0; i < kStride; ++i) {
-      std::vector<std::int32_t> want, got;
-      for (std::size_t k = 0; k < 9; ++k) {
-        want.push_back(before[k * kStride + i]);
-        got.push_back(planes[k * kStride + i]);
+    const bool use_min = trial % 2 == 0;
+    const auto op = [use_min](std::int32_t a, std::int32_t b) {
+      return use_min ? (a < b ? a : b) : (a > b ? a : b);
+    };
+    std::vector<std::int32_t> out(cols * rows, -12345);
+    std::vector<std::int32_t> buf;
+    undergrowth::detail::box_filter(in.data(), out.data(), cols, rows, c0, c1, r0, r1, radius, op,
+                                    buf);
+    for (std::size_t r = 0; r < rows; ++r) {
+      for (std::size_t c = 0; c < cols; ++c) {
+        std::int32_t want = -12345;  // untouched outside the rectangle
+        if (r >= r0 && r < r1 && c >= c0 && c < c1) {
+          want = use_min ? kMax : std::numeric_limits<std::int32_t>::min();
+          for (std::size_t rr = r > radius ? r - radius : 0; rr < std::min(rows, r + radius + 1);
+               ++rr) {
+            for (std::size_t cc = c > radius ? c - radius : 0; cc < std::min(cols, c + radius + 1);
+                 ++cc) {
+              want = op(want, in[rr * cols + cc]);
+            }
+          }
+        }
+        REQUIRE(out[r * cols + c] == want);
       }
-      if (i < kN) std::sort(want.begin(), want.end());  // columns past n are left alone
-      REQUIRE(got == want);
+    }
+  }
+}
+
+TEST_CASE("Ranks of nine values from sorted column triples equal std::sort's",
+          "[ground_grid][detail]") {
+  // sort_column_triples() then rank_of_sorted_triples() (the 3 x 3 neighbourhood lows of the
+  // bounds), in 32 and 16 bits, against sorting the nine: INT32_MAX (no data) sorts last, ties
+  // occur, the rank depends on how many of the nine have data.
+  std::mt19937_64 rng(5);
+  constexpr std::int32_t kMax = std::numeric_limits<std::int32_t>::max();
+  constexpr std::size_t kN = 300;  // more than one of the functions' blocks of 256
+  for (int trial = 0; trial < 60; ++trial) {
+    const bool narrow = trial % 2 == 1;
+    const std::int32_t base = narrow ? static_cast<std::int32_t>(uniform(rng, -1e6, 1e6)) : 0;
+    const double spread = narrow ? 32766.0 : (trial % 4 == 0 ? 6.0 : 2e9);
+    std::vector<std::int32_t> col[3][3];  // [column offset][row]: the nine values per column i
+    for (auto& c : col) {
+      for (auto& v : c) {
+        v.resize(kN);
+        for (std::int32_t& x : v) {
+          const double u = uniform(rng, 0.0, 1.0);
+          const double off = uniform(rng, 0.0, spread);
+          x = u < 0.25 ? kMax
+                       : static_cast<std::int32_t>(
+                             std::min(static_cast<double>(base) + std::floor(off), 2147483646.0));
+        }
+      }
+    }
+    const auto rank = [](auto m) {
+      return m / 2;
+    };  // the canopy rule's median
+    std::vector<std::int32_t> got(kN);
+    const auto run = [&](auto tag) {
+      using T = decltype(tag);
+      std::vector<T> t[3][4];
+      for (std::size_t k = 0; k < 3; ++k) {
+        for (auto& v : t[k]) v.resize(kN);
+        undergrowth::detail::sort_column_triples<T>(
+            col[k][0].data(), col[k][1].data(), col[k][2].data(), kN, base,
+            {t[k][0].data(), t[k][1].data(), t[k][2].data(), t[k][3].data()});
+      }
+      const auto view = [&](std::size_t k) {
+        return std::array<const T*, 4>{t[k][0].data(), t[k][1].data(), t[k][2].data(),
+                                       t[k][3].data()};
+      };
+      undergrowth::detail::rank_of_sorted_triples<T>(view(0), view(1), view(2), kN, rank, base,
+                                                     got.data());
+    };
+    if (narrow) {
+      run(std::int16_t{});
+    } else {
+      run(std::int32_t{});
+    }
+    for (std::size_t i = 0; i < kN; ++i) {
+      std::vector<std::int32_t> nine;
+      for (const auto& c : col) {
+        for (const auto& v : c) nine.push_back(v[i]);
+      }
+      std::sort(nine.begin(), nine.end());
+      const auto m = static_cast<std::size_t>(
+          std::count_if(nine.begin(), nine.end(), [](std::int32_t x) { return x != kMax; }));
+      REQUIRE(got[i] == nine[m / 2]);
     }
   }
 }

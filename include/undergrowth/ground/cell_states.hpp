@@ -30,9 +30,11 @@
 /// them, and its average restarts.
 
 #include <algorithm>
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <limits>
+#include <type_traits>
 #include <vector>
 
 #include "undergrowth/detail/grid_filter.hpp"
@@ -136,31 +138,55 @@ class CellStates {
     std::size_t c0 = 0, c1 = 0, r0 = 0, r1 = 0;
     [[nodiscard]] std::size_t size() const noexcept { return (c1 - c0) * (r1 - r0); }
   };
+  /// ranks_3x3() buffers, values as T (see detail::sort_column_triples()).
+  template <typename T>
+  struct Triples {
+    std::vector<T> planes;  ///< 4 x columns reached.
+    std::vector<T> none;    ///< "No data", never written.
+    std::vector<T> zero;    ///< 0, never written.
+  };
   /// Per-participant scratch: newly pending slots and the filter buffers.
   struct Scratch {
     std::vector<std::uint32_t> list;
-    std::vector<std::int32_t> g, h;
+    std::vector<std::int32_t> g, h;  ///< line_filter().
+    std::vector<std::int32_t> box;   ///< detail::box_filter().
     std::vector<std::int32_t> lows;
-    std::vector<std::int32_t> planes;  ///< gather_3x3(): 9 x row width.
-    std::vector<std::uint8_t> counts;
+    std::vector<std::int32_t> none;  ///< ranks_3x3(): INT32_MAX (no data), never written.
+    /// data_ranges(): per row from range_row, the range of the values with data.
+    std::vector<std::int32_t> row_lo, row_hi;
+    std::size_t range_row = 0;
+    std::vector<std::int32_t> ranks;  ///< ranks_3x3(): the result, one per column.
+    Triples<std::int16_t> narrow;     ///< ranks_3x3() where the values fit 16 bits.
+    Triples<std::int32_t> wide;
+    template <typename T>
+    Triples<T>& triples() noexcept {
+      if constexpr (std::is_same_v<T, std::int16_t>) {
+        return narrow;
+      } else {
+        return wide;
+      }
+    }
   };
 
-  /// `reference` (within q): where the reference lows may have changed.
+  /// `reference` (within q): where the reference lows may have changed. With `list`, appends
+  /// the newly pending slots to `pending`.
   void refresh_region(const LocalRect& q,
                       const LocalRect& reference,
                       const CellHistograms& hist,
                       const RollingWindow& window,
                       CellChains& chains,
                       detail::Workers& workers,
+                      bool list,
                       std::vector<std::uint32_t>& pending);
   /// Classifies local row r, columns [c0, c1), from the filtered bin ranges (local order);
-  /// appends newly pending slots.
+  /// with `list`, appends newly pending slots to `pending`.
   void classify_row(std::size_t r,
                     std::size_t c0,
                     std::size_t c1,
                     const CellHistograms& hist,
                     const RollingWindow& window,
                     CellChains& chains,
+                    bool list,
                     std::vector<std::uint32_t>& pending);
 
   /// R of the file comment: how far a cell's own data reaches other cells' bounds and states.
@@ -186,16 +212,39 @@ class CellStates {
   /// without (INT32_MAX when there are none). Needs min_b_ over q and local_low_ over q dilated
   /// by the radius.
   void robust_lows(const LocalRect& q, detail::Workers& workers);
-  /// For local row r, columns [c0, c1) (w of them), into sc.planes (9 x w): value 3 j + i of
-  /// column c is `src` (local order) at row r + (j - 1) step, column c + (i - 1) step, INT32_MAX
-  /// outside the window; sc.counts gets the number of the 9 that are not INT32_MAX (cells with
-  /// data). Then sorts each column's 9 (detail::sort_planes()).
-  void gather_3x3(const std::vector<std::int32_t>& src,
-                  std::size_t r,
-                  std::size_t c0,
-                  std::size_t c1,
-                  std::size_t step,
-                  Scratch& sc) const;
+  /// For local row r, columns [c0, c1): into sc.ranks[c - c0], of the nine values of `src`
+  /// (local order) at rows r - step, r, r + step and columns c - step, c, c + step (INT32_MAX,
+  /// "no data", outside the window; it sorts last), the one of rank rank(m) in the sorted nine,
+  /// m being how many of them are not INT32_MAX (rank(m) in [0, 4]). Sorts each column's three
+  /// once (shared by the three cells that read it), then detail::rank_of_sorted_triples(); in
+  /// 16 bits (twice the lanes, and SSE2 has 16-bit min / max) where the row's values allow.
+  template <typename Rank>
+  void ranks_3x3(const std::vector<std::int32_t>& src,
+                 std::size_t r,
+                 std::size_t c0,
+                 std::size_t c1,
+                 std::size_t step,
+                 Rank rank,
+                 Scratch& sc) const;
+  /// Before ranks_3x3() over rows [r0, r1) of the same columns [c0, c1) and step: the range of
+  /// the values with data in each row it reads.
+  void data_ranges(const std::vector<std::int32_t>& src,
+                   std::size_t r0,
+                   std::size_t r1,
+                   std::size_t c0,
+                   std::size_t c1,
+                   std::size_t step,
+                   Scratch& sc) const;
+  /// ranks_3x3() with the values as T, less `base`.
+  template <typename T, typename Rank>
+  void ranks_3x3_as(const std::vector<std::int32_t>& src,
+                    std::size_t r,
+                    std::size_t c0,
+                    std::size_t c1,
+                    std::size_t step,
+                    Rank rank,
+                    std::int32_t base,
+                    Scratch& sc) const;
 
   GroundGridParams params_;
   bool robust_ = false;     ///< bound_quantile > 0.
@@ -319,7 +368,8 @@ inline void CellStates::refresh(const CellHistograms& hist,
   }
   std::vector<std::uint32_t>& pending = pending_next_;
   pending.clear();
-  if (regions.size() == 1 && regions.front().size() == n) {
+  const bool all = regions.size() == 1 && regions.front().size() == n;
+  if (all) {
     pending_.clear();  // every cell is reclassified
   } else {
     for (const std::uint32_t sl : pending_) {  // keep the still-pending ones from before
@@ -327,12 +377,22 @@ inline void CellStates::refresh(const CellHistograms& hist,
     }
   }
   for (std::size_t k = 0; k < regions.size(); ++k) {
-    refresh_region(regions[k], cores[k], hist, window, chains, workers, pending);
+    refresh_region(regions[k], cores[k], hist, window, chains, workers, !all, pending);
   }
   // A cell in several regions is listed once; the order does not matter (initialisation is a
   // Jacobi pass per stage), so the slot order is used.
-  std::sort(pending.begin(), pending.end());
-  pending.erase(std::unique(pending.begin(), pending.end()), pending.end());
+  if (all) {  // every cell was classified, none listed: list the pending ones in slot order
+    pending.resize(n);
+    std::size_t m = 0;
+    for (std::size_t s = 0; s < n; ++s) {
+      pending[m] = static_cast<std::uint32_t>(s);
+      m += state_[s] == CellState::kPending ? 1U : 0U;
+    }
+    pending.resize(m);
+  } else {
+    std::sort(pending.begin(), pending.end());
+    pending.erase(std::unique(pending.begin(), pending.end()), pending.end());
+  }
   pending_.swap(pending);
   changed_.clear();
   changed_all_ = false;
@@ -345,6 +405,7 @@ inline void CellStates::refresh_region(const LocalRect& q,
                                        const RollingWindow& window,
                                        CellChains& chains,
                                        detail::Workers& workers,
+                                       bool list,
                                        std::vector<std::uint32_t>& pending) {
   const auto cols = static_cast<std::size_t>(params_.cols);
   const auto rows = static_cast<std::size_t>(params_.rows);
@@ -362,11 +423,18 @@ inline void CellStates::refresh_region(const LocalRect& q,
   workers.for_each(ir1 - ir0, [&](std::size_t k) {
     const std::size_t r = ir0 + k;
     const std::size_t base = window.row_slot_base(r);
-    for (std::size_t c = ic0; c < ic1; ++c) {
+    // Runs of columns with consecutive slots (a row's slots wrap around at most once).
+    for (std::size_t c = ic0; c < ic1;) {
       const std::size_t s = base + window.col_slot_offset(c);
-      local_min_[r * cols + c] = own_min[s];
-      local_max_[r * cols + c] = own_max[s];
-      if (robust_) local_low_[r * cols + c] = own_low[s];
+      std::size_t e = c + 1;
+      while (e < ic1 && window.col_slot_offset(e) == window.col_slot_offset(c) + (e - c)) ++e;
+      const std::size_t li = r * cols + c;
+      std::copy(own_min.begin() + s, own_min.begin() + s + (e - c), local_min_.begin() + li);
+      std::copy(own_max.begin() + s, own_max.begin() + s + (e - c), local_max_.begin() + li);
+      if (robust_) {
+        std::copy(own_low.begin() + s, own_low.begin() + s + (e - c), local_low_.begin() + li);
+      }
+      c = e;
     }
   });
   const auto min_op = [](std::int32_t a, std::int32_t b) {
@@ -375,10 +443,18 @@ inline void CellStates::refresh_region(const LocalRect& q,
   const auto max_op = [](std::int32_t a, std::int32_t b) {
     return a > b ? a : b;
   };
-  // Separable box filters: the row pass over the input rows and columns into tmp_ (valid in
-  // q's columns), then the column pass over q's columns (valid in q's rows), each in parallel.
+  // Box filters into `out`, valid over q. Small radii: detail::box_filter() over each
+  // participant's rows of q. Else separable: the row pass over the input rows and columns into
+  // tmp_ (valid in q's columns), then the column pass over q's columns (valid in q's rows).
   const auto filter = [&](const std::vector<std::int32_t>& in, std::size_t r_filter,
                           std::int32_t identity, auto op, std::vector<std::int32_t>& out) {
+    if (r_filter <= detail::kMaxBoxRadius) {
+      workers.for_ranges(q.r1 - q.r0, [&](std::size_t b, std::size_t e, int t) {
+        detail::box_filter(in.data(), out.data(), cols, rows, q.c0, q.c1, q.r0 + b, q.r0 + e,
+                           r_filter, op, scratch_[static_cast<std::size_t>(t)].box);
+      });
+      return;
+    }
     workers.for_ranges(ir1 - ir0, [&](std::size_t b, std::size_t e, int t) {
       Scratch& sc = scratch_[static_cast<std::size_t>(t)];
       for (std::size_t r = ir0 + b; r < ir0 + e; ++r) {
@@ -407,10 +483,10 @@ inline void CellStates::refresh_region(const LocalRect& q,
   }
 
   workers.for_ranges(q.r1 - q.r0, [&](std::size_t b, std::size_t e, int t) {
-    std::vector<std::uint32_t>& list = scratch_[static_cast<std::size_t>(t)].list;
-    list.clear();
+    std::vector<std::uint32_t>& pending_list = scratch_[static_cast<std::size_t>(t)].list;
+    pending_list.clear();
     for (std::size_t r = q.r0 + b; r < q.r0 + e; ++r) {
-      classify_row(r, q.c0, q.c1, hist, window, chains, list);
+      classify_row(r, q.c0, q.c1, hist, window, chains, list, pending_list);
     }
   });
   for (const Scratch& sc : scratch_) pending.insert(pending.end(), sc.list.begin(), sc.list.end());
@@ -422,46 +498,69 @@ inline void CellStates::classify_row(std::size_t r,
                                      const CellHistograms& hist,
                                      const RollingWindow& window,
                                      CellChains& chains,
+                                     bool list,
                                      std::vector<std::uint32_t>& pending) {
   constexpr std::int32_t kMax = std::numeric_limits<std::int32_t>::max();
+  constexpr double kInf = std::numeric_limits<double>::infinity();
   const auto cols = static_cast<std::size_t>(params_.cols);
-  const double bin = params_.bin_size;
   const std::size_t base = window.row_slot_base(r);
+  // Locals: the stores below (bytes among them) could otherwise alias every member, which the
+  // compiler would then reload cell by cell.
+  const double bin = params_.bin_size;
+  const double below = params_.bound_below;
+  const double above = params_.bound_above;
+  const double rise = params_.canopy_rise;
+  const double sigma_g2 = params_.sigma_g * params_.sigma_g;
+  const bool robust = robust_;
+  const std::int32_t* const min_b = min_b_.data() + r * cols;
+  const std::int32_t* const max_b = max_b_.data() + r * cols;
+  const std::int32_t* const max_a = max_a_.data() + r * cols;
+  // The own-data low: robust, or the minimum over bound_radius (min_a_ is not filtered then).
+  const std::int32_t* const low_a = (robust ? robust_low_.data() : min_a_.data()) + r * cols;
+  const std::int32_t* const low_b = (robust ? robust_low_.data() : min_b_.data()) + r * cols;
+  const std::int32_t* const own_lows = robust ? hist.low_bins().data() : hist.min_bins().data();
+  const std::int32_t* const reference = reference_low_.data();
+  CellState* const state = state_.data();
+  std::uint8_t* const ever_observed = ever_observed_.data();
+  std::uint8_t* const canopy = canopy_.data();
+  float* const bridge_var = bridge_var_.data();
+  double* const lo_s = lo_.data();
+  double* const hi_s = hi_.data();
+  double* const h = chains.h.data();
+  double* const mean = chains.mean.data();
+  std::uint8_t* const data_valid = chains.data_valid.data();
+  const std::uint32_t* const samples = chains.samples.data();
   for (std::size_t c = c0; c < c1; ++c) {
-    const std::size_t li = r * cols + c;
     const std::size_t s = base + window.col_slot_offset(c);
     const bool own = !hist.empty(s);
     // Data within bridge_radius (two-sided with bridge_between_data) for a cell without its own.
-    const double steps = own || min_b_[li] == kMax ? 0.0 : bridge_steps(r, c);
-    const bool support = min_b_[li] != kMax && steps < std::numeric_limits<double>::infinity();
-    const CellState st = state_[s];
-    const bool ever = ever_observed_[s] != 0U;
-    double lo = lo_[s];
-    double hi = hi_[s];
+    const double steps = own || min_b[c] == kMax ? 0.0 : bridge_steps(r, c);
+    const bool support = min_b[c] != kMax && steps < kInf;
+    const CellState st = state[s];
+    const bool ever = ever_observed[s] != 0U;
+    double lo = lo_s[s];
+    double hi = hi_s[s];
     if (own) {
-      const std::int32_t low = robust_ ? robust_low_[li] : min_a_[li];
-      lo = static_cast<double>(low) * bin - params_.bound_below;
-      hi = static_cast<double>(max_a_[li] + 1) * bin + params_.bound_above;
+      lo = static_cast<double>(low_a[c]) * bin - below;
+      hi = static_cast<double>(max_a[c] + 1) * bin + above;
     } else if (support) {
-      const std::int32_t low = robust_ ? robust_low_[li] : min_b_[li];
-      lo = static_cast<double>(low) * bin - params_.bound_below;
-      hi = static_cast<double>(max_b_[li] + 1) * bin + params_.bound_above;
+      lo = static_cast<double>(low_b[c]) * bin - below;
+      hi = static_cast<double>(max_b[c] + 1) * bin + above;
     }
     CellState next = CellState::kUnknown;
-    if (own && params_.canopy_rise > 0.0) {
-      const std::int32_t own_low = robust_ ? hist.low_bins()[s] : hist.min_bins()[s];
-      const std::uint8_t canopy =
-          static_cast<double>(own_low - reference_low_[s]) * bin > params_.canopy_rise ? 1U : 0U;
-      if (canopy != canopy_[s]) {
-        canopy_[s] = canopy;
-        chains.data_valid[s] = 0U;
+    if (own && rise > 0.0) {
+      const std::uint8_t flag =
+          static_cast<double>(own_lows[s] - reference[s]) * bin > rise ? 1U : 0U;
+      if (flag != canopy[s]) {
+        canopy[s] = flag;
+        data_valid[s] = 0U;
       }
     }
     if (own) {
       next = (st == CellState::kObserved || (st == CellState::kFrozen && ever))
                  ? CellState::kObserved
                  : CellState::kPending;
-      ever_observed_[s] = 1U;
+      ever_observed[s] = 1U;
     } else if (support) {
       if (st == CellState::kObserved) {
         next = CellState::kFrozen;  // its own data expired
@@ -473,39 +572,39 @@ inline void CellStates::classify_row(std::size_t r,
         next = CellState::kPending;
       }
     } else {
-      next = has_state(s) ? CellState::kFrozen : CellState::kUnknown;
+      const bool had_state = st == CellState::kObserved || st == CellState::kBridged ||
+                             st == CellState::kFrozen;  // has_state(s)
+      next = had_state ? CellState::kFrozen : CellState::kUnknown;
     }
 
     if (next == CellState::kObserved || next == CellState::kBridged ||
         next == CellState::kPending) {  // a frozen cell keeps its value
-      bridge_var_[s] = own ? 0.0F : static_cast<float>(params_.sigma_g * params_.sigma_g * steps);
+      bridge_var[s] = own ? 0.0F : static_cast<float>(sigma_g2 * steps);
     }
     if (next == CellState::kFrozen) {
-      if (st != CellState::kFrozen && chains.samples[s] > 0U) chains.h[s] = chains.mean[s];
+      if (st != CellState::kFrozen && samples[s] > 0U) h[s] = mean[s];
     } else if (next == CellState::kObserved || next == CellState::kBridged) {
-      lo_[s] = lo;
-      hi_[s] = hi;
-      if (chains.h[s] < lo || chains.h[s] > hi) {
-        chains.h[s] = std::clamp(chains.h[s], lo, hi);
-        chains.data_valid[s] = 0U;
+      lo_s[s] = lo;
+      hi_s[s] = hi;
+      if (h[s] < lo || h[s] > hi) {
+        h[s] = std::clamp(h[s], lo, hi);
+        data_valid[s] = 0U;
       }
       // An average outside the bounds (samples from before the bounds rose past them, e.g. from
       // an outlier that a cell's first sparse data could not yet outvote) is not an estimate.
-      if (chains.samples[s] > 0U && (chains.mean[s] < lo || chains.mean[s] > hi)) {
-        chains.clear_samples(s);
-      }
+      if (samples[s] > 0U && (mean[s] < lo || mean[s] > hi)) chains.clear_samples(s);
     } else if (next == CellState::kPending) {
-      lo_[s] = lo;
-      hi_[s] = hi;
-      chains.h[s] = kNaN;
-      chains.data_valid[s] = 0U;
-      pending.push_back(static_cast<std::uint32_t>(s));
+      lo_s[s] = lo;
+      hi_s[s] = hi;
+      h[s] = kNaN;
+      data_valid[s] = 0U;
+      if (list) pending.push_back(static_cast<std::uint32_t>(s));
     } else {
-      chains.h[s] = kNaN;
-      lo_[s] = kNaN;
-      hi_[s] = kNaN;
+      h[s] = kNaN;
+      lo_s[s] = kNaN;
+      hi_s[s] = kNaN;
     }
-    state_[s] = next;
+    state[s] = next;
   }
 }
 
@@ -552,45 +651,113 @@ inline double CellStates::bridge_steps(std::size_t r, std::size_t c) const noexc
   return best;
 }
 
-inline void CellStates::gather_3x3(const std::vector<std::int32_t>& src,
-                                   std::size_t r,
-                                   std::size_t c0,
-                                   std::size_t c1,
-                                   std::size_t step,
-                                   Scratch& sc) const {
+inline void CellStates::data_ranges(const std::vector<std::int32_t>& src,
+                                    std::size_t r0,
+                                    std::size_t r1,
+                                    std::size_t c0,
+                                    std::size_t c1,
+                                    std::size_t step,
+                                    Scratch& sc) const {
   constexpr std::int32_t kMax = std::numeric_limits<std::int32_t>::max();
-  const auto cols = static_cast<std::ptrdiff_t>(params_.cols);
-  const auto rows = static_cast<std::ptrdiff_t>(params_.rows);
+  constexpr std::int32_t kMin = std::numeric_limits<std::int32_t>::min();
+  const auto cols = static_cast<std::size_t>(params_.cols);
+  const auto rows = static_cast<std::size_t>(params_.rows);
+  const std::size_t x0 = c0 > step ? c0 - step : 0;
+  const std::size_t x1 = std::min(c1 + step, cols);
+  const std::size_t y0 = r0 > step ? r0 - step : 0;
+  const std::size_t y1 = std::min(r1 + step, rows);
+  sc.range_row = y0;
+  sc.row_lo.assign(y1 - y0, kMax);
+  sc.row_hi.assign(y1 - y0, kMin);
+  for (std::size_t y = y0; y < y1; ++y) {
+    detail::widen_data_range(src.data() + y * cols + x0, x1 - x0, sc.row_lo[y - y0],
+                             sc.row_hi[y - y0]);
+  }
+}
+
+template <typename Rank>
+void CellStates::ranks_3x3(const std::vector<std::int32_t>& src,
+                           std::size_t r,
+                           std::size_t c0,
+                           std::size_t c1,
+                           std::size_t step,
+                           Rank rank,
+                           Scratch& sc) const {
+  constexpr std::int32_t kMax = std::numeric_limits<std::int32_t>::max();
+  constexpr std::int32_t kMin = std::numeric_limits<std::int32_t>::min();
+  const auto rows = static_cast<std::size_t>(params_.rows);
+  // The range of the values with data that the nine reach (rows r - step, r, r + step).
+  std::int32_t lo = kMax;
+  std::int32_t hi = kMin;
+  for (const std::size_t y : {r - step, r, r + step}) {
+    if (y >= rows) continue;  // outside the window (wrapped below 0 or past the end)
+    lo = std::min(lo, sc.row_lo[y - sc.range_row]);
+    hi = std::max(hi, sc.row_hi[y - sc.range_row]);
+  }
+  constexpr std::int64_t kLimit = std::int64_t{1} << 30;
+  if (lo > hi) {  // no data
+    ranks_3x3_as<std::int16_t>(src, r, c0, c1, step, rank, 0, sc);
+  } else if (lo >= -kLimit && hi <= kLimit &&
+             std::int64_t{hi} - lo < std::numeric_limits<std::int16_t>::max()) {
+    ranks_3x3_as<std::int16_t>(src, r, c0, c1, step, rank, lo, sc);
+  } else {
+    ranks_3x3_as<std::int32_t>(src, r, c0, c1, step, rank, 0, sc);
+  }
+}
+
+template <typename T, typename Rank>
+void CellStates::ranks_3x3_as(const std::vector<std::int32_t>& src,
+                              std::size_t r,
+                              std::size_t c0,
+                              std::size_t c1,
+                              std::size_t step,
+                              Rank rank,
+                              std::int32_t base,
+                              Scratch& sc) const {
+  constexpr std::int32_t kMax = std::numeric_limits<std::int32_t>::max();
+  constexpr T kNone = std::numeric_limits<T>::max();
+  const auto cols = static_cast<std::size_t>(params_.cols);
+  const auto rows = static_cast<std::size_t>(params_.rows);
   const std::size_t w = c1 - c0;
-  sc.planes.resize(9 * w);
-  sc.counts.assign(w, 0U);
-  const auto d = static_cast<std::ptrdiff_t>(step);
-  for (std::ptrdiff_t j = 0; j < 3; ++j) {
-    const std::ptrdiff_t y = static_cast<std::ptrdiff_t>(r) + (j - 1) * d;
-    for (std::ptrdiff_t i = 0; i < 3; ++i) {
-      std::int32_t* plane = sc.planes.data() + static_cast<std::size_t>(3 * j + i) * w;
-      // Columns c0 + k + (i - 1) d inside the window: k in [k0, k1).
-      const std::ptrdiff_t shift = static_cast<std::ptrdiff_t>(c0) + (i - 1) * d;
-      const std::ptrdiff_t k0 =
-          std::clamp<std::ptrdiff_t>(-shift, 0, static_cast<std::ptrdiff_t>(w));
-      const std::ptrdiff_t k1 =
-          std::clamp<std::ptrdiff_t>(cols - shift, k0, static_cast<std::ptrdiff_t>(w));
-      if (y < 0 || y >= rows) {
-        std::fill(plane, plane + w, kMax);
-        continue;
-      }
-      std::fill(plane, plane + k0, kMax);
-      std::copy(src.data() + y * cols + shift + k0, src.data() + y * cols + shift + k1, plane + k0);
-      std::fill(plane + k1, plane + w, kMax);
-    }
+  // Columns with the sorted three (and how many have data) at planes[k * len + j], k = 0, 1, 2
+  // (3: the count), j = column - first: [c0 - step, c1 + step) when step < cols (no data outside
+  // the window), else [c0, c1) (the side columns are all outside).
+  const bool sides = step < cols;
+  const std::size_t pad = sides ? step : 0;
+  const std::size_t len = w + 2 * pad;
+  const std::size_t x0 = c0 > pad ? c0 - pad : 0;  // columns [x0, x1) are in the window
+  const std::size_t x1 = std::min(c1 + pad, cols);
+  const std::size_t j0 = x0 + pad - c0;  // where column x0 lies
+  const std::size_t nx = x1 - x0;
+  Triples<T>& tr = sc.triples<T>();
+  if (sc.none.size() < len) sc.none.assign(len, kMax);
+  if (tr.none.size() < len) {
+    tr.none.assign(len, kNone);
+    tr.zero.assign(len, 0);
   }
-  for (std::size_t k = 0; k < 9; ++k) {
-    const std::int32_t* plane = sc.planes.data() + k * w;
-    for (std::size_t c = 0; c < w; ++c) {
-      sc.counts[c] = static_cast<std::uint8_t>(sc.counts[c] + (plane[c] != kMax ? 1 : 0));
-    }
+  tr.planes.resize(4 * len);
+  sc.ranks.resize(w);
+  T* t = tr.planes.data();
+  const std::array<T*, 4> planes = {t, t + len, t + 2 * len, t + 3 * len};
+  for (std::size_t k = 0; k < 4; ++k) {
+    const T none = k < 3 ? kNone : 0;
+    std::fill(planes[k], planes[k] + j0, none);
+    std::fill(planes[k] + j0 + nx, planes[k] + len, none);
   }
-  detail::sort_planes<9>(sc.planes.data(), w, w);
+  const auto row = [&](bool inside, std::size_t y) {
+    return inside ? src.data() + y * cols + x0 : sc.none.data();
+  };
+  detail::sort_column_triples<T>(row(r >= step, r - step), row(true, r),
+                                 row(r + step < rows, r + step), nx, base,
+                                 {planes[0] + j0, planes[1] + j0, planes[2] + j0, planes[3] + j0});
+  using Columns = std::array<const T*, 4>;
+  const auto columns = [&](std::size_t j) {
+    return Columns{planes[0] + j, planes[1] + j, planes[2] + j, planes[3] + j};
+  };
+  const Columns none = {tr.none.data(), tr.none.data(), tr.none.data(), tr.zero.data()};
+  detail::rank_of_sorted_triples<T>(sides ? columns(0) : none, columns(pad),
+                                    sides ? columns(2 * pad) : none, w, rank, base,
+                                    sc.ranks.data());
 }
 
 inline void CellStates::reference_lows(const LocalRect& q,
@@ -604,16 +771,21 @@ inline void CellStates::reference_lows(const LocalRect& q,
   workers.for_ranges(q.r1 - q.r0, [&](std::size_t b, std::size_t e, int t) {
     Scratch& sc = scratch_[static_cast<std::size_t>(t)];
     const std::size_t w = q.c1 - q.c0;
+    if (radius > 0) data_ranges(low, q.r0 + b, q.r0 + e, q.c0, q.c1, radius, sc);
     for (std::size_t r = q.r0 + b; r < q.r0 + e; ++r) {
       const std::size_t base = window.row_slot_base(r);
       // The 3 x 3 cells at row and column offsets -b, 0, b (within the window): the cell and 8
       // around it at bridge_radius, as wide as a clump or a patch; the cell alone for b = 0.
-      if (radius > 0) gather_3x3(low, r, q.c0, q.c1, radius, sc);
-      for (std::size_t k = 0; k < w; ++k) {
-        const std::int32_t own = low[r * cols + q.c0 + k];
-        if (own == kMax) continue;  // no data of its own
-        reference_low_[base + window.col_slot_offset(q.c0 + k)] =
-            radius == 0 ? own : sc.planes[static_cast<std::size_t>(sc.counts[k] / 2) * w + k];
+      if (radius > 0) {
+        ranks_3x3(
+            low, r, q.c0, q.c1, radius, [](auto m) { return m / 2; }, sc);
+      }
+      const std::int32_t* const own = low.data() + r * cols + q.c0;
+      const std::int32_t* const value = radius == 0 ? own : sc.ranks.data();
+      std::int32_t* const reference = reference_low_.data();
+      for (std::size_t k = 0; k < w; ++k) {  // cells with data of their own (no branch)
+        std::int32_t& dst = reference[base + window.col_slot_offset(q.c0 + k)];
+        dst = own[k] == kMax ? dst : value[k];
       }
     }
   });
@@ -623,25 +795,38 @@ inline void CellStates::robust_lows(const LocalRect& q, detail::Workers& workers
   constexpr std::int32_t kMax = std::numeric_limits<std::int32_t>::max();
   const auto cols = static_cast<std::size_t>(params_.cols);
   const auto rows = static_cast<std::size_t>(params_.rows);
-  const bool unit = params_.bound_radius == 1;  // the 3 x 3 of cells with data: gather_3x3()
+  const bool unit = params_.bound_radius == 1;  // the 3 x 3 of cells with data: ranks_3x3()
   workers.for_ranges(q.r1 - q.r0, [&](std::size_t b, std::size_t e, int t) {
     Scratch& sc = scratch_[static_cast<std::size_t>(t)];
     std::vector<std::int32_t>& lows = sc.lows;
     const std::size_t w = q.c1 - q.c0;
+    if (unit) data_ranges(local_low_, q.r0 + b, q.r0 + e, q.c0, q.c1, 1, sc);
     for (std::size_t r = q.r0 + b; r < q.r0 + e; ++r) {
-      if (unit) gather_3x3(local_low_, r, q.c0, q.c1, 1, sc);
-      for (std::size_t k = 0; k < w; ++k) {
+      if (unit) {
+        // neighbourhood_low_rank(m), and 0 for m = 0 (then unused).
+        const auto rank = [](auto m) {
+          return m == 1 ? 0 : (m + 3) / 4;
+        };
+        ranks_3x3(local_low_, r, q.c0, q.c1, 1, rank, sc);
+      }
+      const std::int32_t* const own_low = local_low_.data() + r * cols;
+      const std::int32_t* const near = min_b_.data() + r * cols;
+      std::int32_t* const out = robust_low_.data() + r * cols;
+      // Without data of its own or within bridge_radius: unknown; with, and bound_radius 1: the
+      // 3 x 3 rank (no branch).
+      if (unit) {
+        const std::int32_t* const ranks = sc.ranks.data();
+        for (std::size_t k = 0; k < w; ++k) {
+          out[q.c0 + k] = own_low[q.c0 + k] != kMax ? ranks[k] : kMax;
+        }
+      } else {
+        std::fill(out + q.c0, out + q.c1, kMax);
+      }
+      for (std::size_t k = 0; k < w; ++k) {  // the rest: by brute force
         const std::size_t c = q.c0 + k;
+        const bool own = own_low[c] != kMax;
+        if (own ? unit : near[c] == kMax) continue;
         const std::size_t li = r * cols + c;
-        const bool own = local_low_[li] != kMax;
-        if (!own && min_b_[li] == kMax) {  // no data within bridge_radius: unknown
-          robust_low_[li] = kMax;
-          continue;
-        }
-        if (own && unit) {
-          robust_low_[li] = sc.planes[detail::neighbourhood_low_rank(sc.counts[k]) * w + k];
-          continue;
-        }
         const auto radius =
             static_cast<std::size_t>(own ? params_.bound_radius : params_.bridge_radius);
         const std::size_t cc0 = c > radius ? c - radius : 0;
@@ -674,8 +859,10 @@ inline std::size_t CellStates::memory_bytes() const noexcept {
       bytes(max_b_) + bytes(tmp_) + bytes(scratch_) + bytes(robust_low_) + bytes(local_low_) +
       bytes(canopy_) + bytes(reference_low_) + bytes(bridge_var_);
   for (const Scratch& sc : scratch_) {
-    total += bytes(sc.list) + bytes(sc.g) + bytes(sc.h) + bytes(sc.lows) + bytes(sc.planes) +
-             bytes(sc.counts);
+    total += bytes(sc.list) + bytes(sc.g) + bytes(sc.h) + bytes(sc.box) + bytes(sc.lows) +
+             bytes(sc.none) + bytes(sc.row_lo) + bytes(sc.row_hi) + bytes(sc.ranks) +
+             bytes(sc.narrow.planes) + bytes(sc.narrow.none) + bytes(sc.narrow.zero) +
+             bytes(sc.wide.planes) + bytes(sc.wide.none) + bytes(sc.wide.zero);
   }
   return total;
 }
