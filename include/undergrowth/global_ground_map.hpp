@@ -197,12 +197,16 @@ class GlobalGroundMap {
   /// (1 until 100 visits of that octave of std closed on cells with earlier ones; kBestVisit:
   /// 1). In [0, 1].
   [[nodiscard]] double shared_error_fraction(double sd) const noexcept {
-    return shared_fraction(sd);
+    const double r = disagreement(sd);
+    return std::isnan(r) ? 1.0 : std::clamp(1.0 - r, 0.0, 1.0);
   }
   /// The factor by which the map widens the stds of visits with std `sd` [m]: sqrt(r) where
   /// its visits disagree by r > 1 times what their stds allow (docs/method.md), else 1 (also
   /// until learned). >= 1.
-  [[nodiscard]] double visit_std_scale(double sd) const noexcept { return std_scale(sd); }
+  [[nodiscard]] double visit_std_scale(double sd) const noexcept {
+    const double r = disagreement(sd);
+    return r > 1.0 ? std::sqrt(r) : 1.0;
+  }
   /// Moves the layers out (no copy of a large raster), settled; the map is left empty.
   [[nodiscard]] Layers release() && {
     settle();
@@ -255,14 +259,6 @@ class GlobalGroundMap {
     const SharedError& e = shared_[share_octave(sd)];
     if (e.pairs < kMinPairs || !(e.v > 0.0)) return std::numeric_limits<double>::quiet_NaN();
     return e.d2 / e.v;
-  }
-  [[nodiscard]] double shared_fraction(double sd) const noexcept {
-    const double r = disagreement(sd);
-    return std::isnan(r) ? 1.0 : std::clamp(1.0 - r, 0.0, 1.0);
-  }
-  [[nodiscard]] double std_scale(double sd) const noexcept {
-    const double r = disagreement(sd);
-    return r > 1.0 ? std::sqrt(r) : 1.0;
   }
 
   void paint_best(const Grid<float>& height,
@@ -395,17 +391,18 @@ class GlobalGroundMap {
 
   /// The std of a fused height: k sqrt(rho s_shared^2 + (1 - rho) s_indep^2), with s_shared =
   /// wsd / ws (the visits' weighted std: errors all shared), s_indep = sqrt(w2var) / ws (the
-  /// std of the weighted mean of independent errors), rho = shared_fraction(s_shared) and k =
-  /// std_scale(s_shared); one visit: k times its std as painted. NaN without a finite std.
+  /// std of the weighted mean of independent errors), rho = shared_error_fraction(s_shared) and
+  /// k = visit_std_scale(s_shared); one visit: k times its std as painted. NaN without a finite
+  /// std.
   [[nodiscard]] double fused_std(double wsd,
                                  double ws,
                                  double w2var,
                                  std::uint32_t visits) const noexcept {
     if (!(ws > 0.0)) return std::numeric_limits<double>::quiet_NaN();
     const double shared = wsd / ws;
-    const double k = std_scale(shared);
+    const double k = visit_std_scale(shared);
     if (visits <= 1) return k * shared;
-    const double rho = shared_fraction(shared);
+    const double rho = shared_error_fraction(shared);
     return k * std::sqrt(rho * shared * shared + (1.0 - rho) * w2var / (ws * ws));
   }
 

@@ -185,8 +185,10 @@ void rank_of_sorted_triples(const std::array<const T*, 4>& lo,
 }
 
 /// Rank of the neighbourhood low among m >= 1 cell lows (see neighbourhood_low_bin()).
-constexpr std::size_t neighbourhood_low_rank(std::size_t m) noexcept {
-  return m == 1 ? 0 : (m + 3) / 4;
+/// Any integer type (the bounds' 3 x 3 fast path evaluates it in its lanes' narrow type).
+template <typename Int>
+constexpr Int neighbourhood_low_rank(Int m) noexcept {
+  return static_cast<Int>(m == 1 ? 0 : (m + 3) / 4);
 }
 
 /// A neighbourhood's low from the low bins of its m >= 1 cells with data: the lowest for m = 1,

@@ -803,9 +803,9 @@ inline void CellStates::robust_lows(const LocalRect& q, detail::Workers& workers
     if (unit) data_ranges(local_low_, q.r0 + b, q.r0 + e, q.c0, q.c1, 1, sc);
     for (std::size_t r = q.r0 + b; r < q.r0 + e; ++r) {
       if (unit) {
-        // neighbourhood_low_rank(m), and 0 for m = 0 (then unused).
+        // The robust low's rank (0 for m = 0, then unused).
         const auto rank = [](auto m) {
-          return m == 1 ? 0 : (m + 3) / 4;
+          return detail::neighbourhood_low_rank(m);
         };
         ranks_3x3(local_low_, r, q.c0, q.c1, 1, rank, sc);
       }
