@@ -217,8 +217,8 @@ class GroundGrid {
       return -std::numeric_limits<double>::infinity();
     }
     const detail::ShiftTables& current = parts_->sampler.tables();
-    if (!current.empty() && current.matches(model)) {
-      return parts_->sampler.log_conditional_at(grid_parts(), slot, h, current);
+    if (!current.empty() && current.matches(model)) {  // the sweeps' own tables for the cell
+      return parts_->sampler.log_conditional_at(grid_parts(), slot, h);
     }
     detail::ShiftTables local;  // not the model of the last update: build its tables
     local.assign(model);
@@ -229,6 +229,12 @@ class GroundGrid {
   [[nodiscard]] CellState cell_state(std::size_t slot) const { return parts_->states.state(slot); }
   /// The cell shows a canopy top (GroundGridParams::canopy_rise): its data term has weight 1 / n.
   [[nodiscard]] bool canopy_cell(std::size_t slot) const { return parts_->states.canopy(slot); }
+  /// The cell showed seen ground in the last resample() (GroundGridParams::seen_spread): its data
+  /// term used the SeenGroundKernel, of scale seen_kernel_scale() [m].
+  [[nodiscard]] bool seen_ground_cell(std::size_t slot) const {
+    return parts_->sampler.seen_ground(slot);
+  }
+  [[nodiscard]] double seen_kernel_scale() const { return parts_->sampler.seen_kernel_scale(); }
   /// Current MH state of the cell [m] (NaN without a state).
   [[nodiscard]] double sample(std::size_t slot) const { return parts_->chains.h[slot]; }
   [[nodiscard]] HeightBounds bounds(std::size_t slot) const {

@@ -69,6 +69,19 @@ struct GroundGridParams {
   /// neighbourhood, so a plane of any slope cancels), below the shortest vegetation that hides the
   /// ground (0.1 m).
   double canopy_rise = 0.06;
+  /// Seen ground, an option (0, the default: off). [m] >= 0. A cell with points shows seen ground
+  /// when the canopy rule does not flag it, its upper quartile lies at most seen_spread above its
+  /// median point, and that median lies at most seen_rise above the mean estimate of its
+  /// neighbours with a state: its points lie on the ground (vegetation would lift the upper
+  /// quartile; a dense, even canopy top would lie above the neighbours' ground). Its data term
+  /// (Eq. 3) then scores the points under a SeenGroundKernel about h, whose scale is the mean
+  /// absolute deviation of all seen cells' points about their estimates (learned every update,
+  /// at least half a bin), instead of the learned height model, which is as wide as the wheels'
+  /// contacts miss the soil. 0.02 with seen_rise 0.04: RMSE lower on all eight fields of
+  /// `undergrowth evaluate` and bare ground's mean error near 0, but the std too wide where the
+  /// ground is seen (docs/evaluate.md), so not the default.
+  double seen_spread = 0.0;
+  double seen_rise = 0.04;  ///< [m] >= 0, see seen_spread.
 
   /// Std of the Gaussian MH proposal [m]. > 0. Default 0.1: under the normalised data term the
   /// conditional is a few cm wide with heavy tails; on the bench, RMSE after 4-8 sweeps per update
@@ -137,6 +150,7 @@ struct GroundGridParams {
   void use_paper_data_term() noexcept {
     weighting = DataWeighting::kNormalised;
     canopy_rise = 0.0;
+    seen_spread = 0.0;
   }
 
   /// @throws std::invalid_argument naming the offending field.
@@ -163,6 +177,8 @@ struct GroundGridParams {
       fail("proposal_sigma must be finite, > 0");
     }
     if (!in(canopy_rise, 0.0, 100.0)) fail("canopy_rise must be in [0, 100]");
+    if (!in(seen_spread, 0.0, 100.0)) fail("seen_spread must be in [0, 100]");
+    if (!in(seen_rise, 0.0, 100.0)) fail("seen_rise must be in [0, 100]");
     if (!in(bound_below, 0.0, 100.0)) fail("bound_below must be in [0, 100]");
     if (!in(bound_above, 0.0, 100.0)) fail("bound_above must be in [0, 100]");
     if (bound_radius < 0 || bound_radius > 1000) fail("bound_radius must be in [0, 1000]");

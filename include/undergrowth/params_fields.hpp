@@ -165,6 +165,15 @@ detail::if_params_t<P, GroundGridParams> visit_fields(P& p, V&& v) {
                "cells whose low is this far above their neighbourhood's get weight 1/n (0: off)",
                incl(0.0), incl(100.0)},
     p.canopy_rise);
+  v(ParamField{"seen_spread", "m",
+               "cells whose upper quartile is this close to their median use a Laplace kernel "
+               "(0: off)",
+               incl(0.0), incl(100.0)},
+    p.seen_spread);
+  v(ParamField{"seen_rise", "m",
+               "seen ground: the median at most this far above the neighbours' mean estimate",
+               incl(0.0), incl(100.0)},
+    p.seen_rise);
   v(ParamField{"tempering_count", "", "n0 of the tempered weighting", excl(0.0), excl(kFieldInf)},
     p.tempering_count);
   v(ParamField{"proposal_sigma", "m", "std of the Gaussian MH proposal", excl(0.0),

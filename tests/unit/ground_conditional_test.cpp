@@ -6,12 +6,14 @@
 #include <cstdint>
 #include <map>
 #include <random>
+#include <stdexcept>
 #include <vector>
 
 #include <catch2/catch.hpp>
 
 #include "support/ground_grid_helpers.hpp"
 #include "support/reference_sampler.hpp"
+#include "undergrowth/ground/seen_ground_kernel.hpp"
 
 using namespace undergrowth::testing;  // NOLINT(google-build-using-namespace): test helpers
 
@@ -226,4 +228,41 @@ TEST_CASE(
   CHECK(on_lattice == kCells);
   CHECK(rmse_mean < 0.9 * rmse_median);
   CHECK(std::abs(bias / kCells) < 0.3e-3);
+}
+
+TEST_CASE("The seen-ground kernel is a Laplace density on the bin lattice", "[ground_grid][seen]") {
+  const undergrowth::SeenGroundKernel k(0.01, 0.012);
+  const std::vector<double>& t = k.log_table();
+  REQUIRE(t.size() % 2 == 0);
+  const std::size_t half = t.size() / 2;
+  CHECK(k.min_offset() == Approx(-0.01 * static_cast<double>(half)));
+  CHECK(-k.min_offset() >= 6.0 * 0.012);  // reaches past 6 b
+  double mass = 0.0;
+  for (std::size_t j = 0; j < t.size(); ++j) {
+    const double u = k.min_offset() + (static_cast<double>(j) + 0.5) * 0.01;  // bin centre
+    CHECK(t[j] == Approx(std::max(-std::log(2.0 * 0.012) - std::abs(u) / 0.012, k.log_floor())));
+    CHECK(t[j] == Approx(t[t.size() - 1 - j]));  // symmetric about 0
+    mass += std::exp(t[j]) * 0.01;
+  }
+  CHECK(mass == Approx(1.0).margin(0.05));  // a density (midpoint rule, 1 cm bins)
+  CHECK(k.log_floor() == Approx(-std::log(2.0 * 0.012) - 6.0));
+  CHECK(k.log_floor() == t.front());  // flat from 6 b on, inside the table and beyond
+  CHECK_THROWS_AS(undergrowth::SeenGroundKernel(0.01, 0.0), std::invalid_argument);
+  CHECK_THROWS_AS(undergrowth::SeenGroundKernel(0.0, 0.01), std::invalid_argument);
+  // Under Eq. (3) its maximum is at the median of the points, whatever the outliers.
+  undergrowth::detail::ShiftTables tables;
+  tables.assign(k);
+  const std::vector<undergrowth::detail::HistogramEntry> e = {
+      {20, 3, 3.0}, {21, 4, 4.0}, {22, 2, 2.0}, {-30, 1, 1.0}, {70, 1, 1.0}};
+  const undergrowth::CellData d{e.data(), e.size(), 11.0, 1.0, -30, 70};
+  double best = -1e300;
+  double best_h = 0.0;
+  for (double h = 0.0; h <= 0.5; h += 0.0005) {
+    const double v = undergrowth::log_data(d, h, tables);
+    if (v > best) {
+      best = v;
+      best_h = h;
+    }
+  }
+  CHECK(best_h == Approx(0.215).margin(0.0051));  // the median bin's centre, 0.215
 }

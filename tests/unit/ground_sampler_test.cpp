@@ -331,3 +331,80 @@ TEST_CASE("The anytime mode sweeps at least once and keeps sweeping within its b
   CHECK(sweeps >= 1);
   CHECK(grid.sweeps() == sweeps);
 }
+
+TEST_CASE("Where the ground is seen, seen_spread scores the points under the Laplace kernel",
+          "[ground_grid][seen]") {
+  // A model that says points lie 2 cm above the ground (as a model learned from wheels that
+  // miss the soil can), and cells whose points lie on it: N(0, 8 mm) about a 0.2 m plane. The
+  // learned model puts the map 2 cm low; the kernel puts it at the points' median. Cells whose
+  // points spread upwards (half of them up to 0.3 m above, as vegetation) are not seen ground,
+  // and their maps are those without the option, bit for bit.
+  HeightModelParams mp;
+  mp.prior_strength = 0.0;
+  HeightModel<> shifted(mp);
+  std::mt19937_64 model_rng(5);
+  std::vector<double> dz(50000);
+  for (double& d : dz) d = 0.02 + 0.03 * normal(model_rng);
+  shifted.add_samples(dz, std::vector<double>(dz.size(), 1.0));
+  const auto make_points = [](bool vegetated) {
+    Points pts;
+    std::mt19937_64 rng(6);
+    for (int r = 0; r < 12; ++r) {
+      for (int c = 0; c < 12; ++c) {
+        int k = 0;
+        add_cell_points(pts, c, r, 0.1, 0.2, 30, [&] {
+          const bool canopy = vegetated && (k++ % 2 == 1);
+          return canopy ? uniform(rng, 0.05, 0.3) : 0.008 * normal(rng);
+        });
+      }
+    }
+    return pts;
+  };
+  const auto mean_error = [](const GroundGrid<>& g) {
+    double sum = 0.0;
+    for (const float v : g.height().data) sum += static_cast<double>(v) - 0.2;
+    return sum / static_cast<double>(g.height().data.size());
+  };
+  const auto seen_cells = [](const GroundGrid<>& g) {
+    int n = 0;
+    for (int r = 0; r < 12; ++r) {
+      for (int c = 0; c < 12; ++c) n += g.seen_ground_cell(slot(g, c, r)) ? 1 : 0;
+    }
+    return n;
+  };
+  GroundGridParams off = small_params(12, 12);
+  off.sweeps_per_update = 4;
+  GroundGridParams on = off;
+  on.seen_spread = 0.02;
+
+  GroundGrid<> plain(off);
+  GroundGrid<> seen(on);
+  const Points ground = make_points(false);
+  for (GroundGrid<>* g : {&plain, &seen}) {
+    g->add_frame(ground);
+    run(*g, shifted, 60);
+  }
+  INFO("mean error: model " << 1000 * mean_error(plain) << " mm, kernel " << 1000 * mean_error(seen)
+                            << " mm, kernel scale " << 1000 * seen.seen_kernel_scale() << " mm");
+  CHECK(mean_error(plain) < -0.012);
+  CHECK(std::abs(mean_error(seen)) < 0.003);
+  CHECK(seen_cells(seen) >= 130);  // of 144: edge cells have fewer neighbours, all have some
+  CHECK(seen_cells(plain) == 0);
+  // The kernel's scale is the points' mean absolute deviation (8 mm * sqrt(2 / pi) = 6.4 mm,
+  // plus the 1 cm bins' rounding).
+  CHECK(seen.seen_kernel_scale() == Approx(0.0072).margin(0.0012));
+  // The conditional a test reads is the one the sweeps use.
+  const std::size_t s = slot(seen, 6, 6);
+  const double h = seen.height()(6, 6);
+  CHECK(seen.conditional_log_prob(s, h, shifted) > seen.conditional_log_prob(s, h - 0.02, shifted));
+
+  GroundGrid<> plain_veg(off);
+  GroundGrid<> seen_veg(on);
+  const Points vegetated = make_points(true);
+  for (GroundGrid<>* g : {&plain_veg, &seen_veg}) {
+    g->add_frame(vegetated);
+    run(*g, shifted, 20);
+  }
+  CHECK(seen_cells(seen_veg) == 0);
+  CHECK(same_bits(plain_veg.height(), seen_veg.height()));
+}

@@ -34,6 +34,7 @@
 #include "undergrowth/ground/cell_chains.hpp"
 #include "undergrowth/ground/cell_histograms.hpp"
 #include "undergrowth/ground/cell_states.hpp"
+#include "undergrowth/ground/seen_ground_kernel.hpp"
 #include "undergrowth/ground_conditional.hpp"
 #include "undergrowth/ground_grid_params.hpp"
 
@@ -98,6 +99,18 @@ class GroundSampler {
                                           std::size_t s,
                                           double h,
                                           const detail::ShiftTables& tables) const;
+  /// The same with the tables the sweeps use for slot s: the seen-ground kernel's where the cell
+  /// shows seen ground (GroundGridParams::seen_spread, as of the last resample()), the model's
+  /// (prepare_model()) elsewhere.
+  [[nodiscard]] double log_conditional_at(const GridParts& g, std::size_t s, double h) const {
+    return log_conditional_at(g, s, h, tables_of(s));
+  }
+  /// Whether slot s showed seen ground in the last resample() (always false with seen_spread 0).
+  [[nodiscard]] bool seen_ground(std::size_t s) const noexcept {
+    return s < seen_.size() && seen_[s] != 0U;
+  }
+  /// The seen-ground kernel's scale b [m] (0 before the first seen cell).
+  [[nodiscard]] double seen_kernel_scale() const noexcept { return kernel_scale_; }
 
   /// Sweeps done since construction (the sweep index of the random streams).
   [[nodiscard]] std::uint64_t sweeps() const noexcept { return sweeps_; }
@@ -132,9 +145,21 @@ class GroundSampler {
   void mh_step(
       const GridParts& g, std::size_t s, std::size_t i, std::int64_t gc, std::uint64_t row_key);
 
+  /// The tables of slot s's data term (see log_conditional_at(g, s, h)).
+  [[nodiscard]] const detail::ShiftTables& tables_of(std::size_t s) const noexcept {
+    return seen_ground(s) ? kernel_tables_ : tables_;
+  }
+  /// With seen_spread > 0: flags the sampled cells that show seen ground, learns the kernel's
+  /// scale from them and rebuilds its tables; marks the cached data terms that change.
+  void classify_seen(const GridParts& g);
+
   GroundGridParams params_;
   ConditionalTerms terms_;
   detail::ShiftTables tables_;
+  detail::ShiftTables kernel_tables_;  ///< log of the SeenGroundKernel of scale kernel_scale_.
+  double kernel_scale_ = 0.0;          ///< [m]; 0 until a cell shows seen ground.
+  std::vector<std::uint8_t> seen_;     ///< Per slot: 1 where the kernel scores the data.
+  std::vector<std::vector<detail::BinCount>> seen_scratch_;  ///< Per participant.
   std::uint64_t seed_key_ = 0;
   detail::NormalZiggurat normal_;
   detail::ExponentialZiggurat exponential_;
@@ -224,6 +249,7 @@ inline std::size_t GroundSampler::initialise(const GridParts& g) {
       g.chains.h[s] = init_result_[i];
       g.chains.data[s] = init_data_[i];
       g.chains.data_valid[s] = 1U;
+      if (s < seen_.size()) seen_[s] = 0U;  // data[s] is the model's (classify_seen() may flip it)
       g.chains.clear_samples(s);
       g.states.set_initialised(s, !g.hist.empty(s));
     }
@@ -252,7 +278,7 @@ inline std::size_t GroundSampler::initialise(const GridParts& g) {
 inline void GroundSampler::compute_data_terms(const GridParts& g) {
   g.workers.for_each(g.chains.h.size(), [&](std::size_t s) {
     if (!g.states.sampled(s) || g.chains.data_valid[s] != 0U) return;
-    g.chains.data[s] = log_data(cell_data(g, s), g.chains.h[s], tables_);
+    g.chains.data[s] = log_data(cell_data(g, s), g.chains.h[s], tables_of(s));
     g.chains.data_valid[s] = 1U;
   });
 }
@@ -356,9 +382,10 @@ inline void GroundSampler::mh_step(
     d1 += log_smoothing_change(h, hp, m, terms_.inv_two_sigma2);
   }
   const CellData d = cell_data(g, s);
+  const detail::ShiftTables& tables = tables_of(s);
   const double old_data = g.chains.data[s];
-  if (d1 + log_data_upper_bound(d, tables_) - old_data <= -e) return;
-  const double new_data = log_data(d, hp, tables_);
+  if (d1 + log_data_upper_bound(d, tables) - old_data <= -e) return;
+  const double new_data = log_data(d, hp, tables);
   if (d1 + (new_data - old_data) > -e) {
     *p = hp;
     g.chains.data[s] = new_data;
@@ -412,10 +439,80 @@ inline void GroundSampler::accumulate_samples(const GridParts& g) {
   for_each_sampled_in_box(g, [&](std::size_t s, double x) { g.chains.add_sample(s, x, window); });
 }
 
+inline void GroundSampler::classify_seen(const GridParts& g) {
+  if (!(params_.seen_spread > 0.0)) return;
+  const std::size_t slots = g.chains.h.size();
+  seen_.resize(slots, 0U);
+  seen_scratch_.resize(static_cast<std::size_t>(g.workers.size()));
+  const double bin = params_.bin_size;
+  const RollingWindow& w = g.window;
+  // Per slot, from the histograms and the neighbours' estimates before this update's sweeps
+  // (only chains' estimates are read, and only seen_[s] and data_valid[s] written).
+  g.workers.for_ranges(slots, [&](std::size_t s0, std::size_t s1, int t) {
+    std::vector<detail::BinCount>& scratch = seen_scratch_[static_cast<std::size_t>(t)];
+    for (std::size_t s = s0; s < s1; ++s) {
+      std::uint8_t flag = 0U;
+      if (g.states.sampled(s) && !g.hist.empty(s) && !g.states.canopy(s)) {
+        const std::int32_t median = g.hist.quantile_bin(s, 0.5, scratch);
+        const std::int32_t upper = g.hist.quantile_bin(s, 0.75, scratch);
+        const double spread = static_cast<double>(static_cast<std::int64_t>(upper) - median) * bin;
+        double sum = 0.0;
+        int count = 0;
+        if (spread <= params_.seen_spread) {
+          const CellIndex lc = w.local_of_slot(s);
+          for (int dr = -1; dr <= 1; ++dr) {
+            for (int dc = -1; dc <= 1; ++dc) {
+              const int r = lc.row + dr;
+              const int c = lc.col + dc;
+              if ((dr == 0 && dc == 0) || r < 0 || c < 0 || r >= w.rows() || c >= w.cols()) {
+                continue;
+              }
+              const std::size_t n = w.slot_of_local(r, c);
+              if (!std::isnan(g.chains.h[n])) {
+                sum += g.chains.estimate(n);
+                ++count;
+              }
+            }
+          }
+        }
+        const double z = (static_cast<double>(median) + 0.5) * bin;
+        if (count > 0 && z <= sum / static_cast<double>(count) + params_.seen_rise) flag = 1U;
+      }
+      if (flag != seen_[s]) {
+        seen_[s] = flag;
+        g.chains.data_valid[s] = 0U;
+      }
+    }
+  });
+  // The kernel's scale: the mean absolute deviation of the seen cells' points about their
+  // estimates (a Laplace scale's maximum likelihood), summed in slot order (deterministic), on
+  // a 0.1 mm grid so that the tables (and the cached data terms) change only when it moves.
+  double deviation = 0.0;
+  double weight = 0.0;
+  for (std::size_t s = 0; s < slots; ++s) {
+    if (seen_[s] == 0U) continue;
+    const double h = g.chains.estimate(s);
+    if (std::isnan(h)) continue;
+    for (const detail::HistogramEntry& e : g.hist.entries(s)) {
+      deviation += e.weight * std::abs((static_cast<double>(e.bin) + 0.5) * bin - h);
+      weight += e.weight;
+    }
+  }
+  if (!(weight > 0.0)) return;  // no seen cell: no kernel in use, keep the last one
+  const double b = std::max(0.5 * bin, std::round(deviation / weight * 1e4) * 1e-4);
+  if (b == kernel_scale_) return;
+  kernel_scale_ = b;
+  kernel_tables_.assign(SeenGroundKernel(bin, b));
+  for (std::size_t s = 0; s < slots; ++s) {
+    if (seen_[s] != 0U) g.chains.data_valid[s] = 0U;
+  }
+}
+
 inline std::size_t GroundSampler::resample(const GridParts& g,
                                            std::chrono::steady_clock::time_point start) {
   using Clock = std::chrono::steady_clock;
   update_active_box(g);
+  classify_seen(g);
   compute_data_terms(g);
   gather_local(g);
   std::size_t done = 0;
