@@ -288,8 +288,11 @@ TEST_CASE("Maps are bit-identical for the same seed and any thread count", "[gro
   undergrowth::testing::SyntheticTerrain terrain;
   std::mt19937_64 model_rng(1);
   const HeightModel<> model = terrain.model(20000, model_rng);
+  // Also with the seen-ground kernel (a wide spread, so that many cells use it).
+  const double seen_spread = GENERATE(0.0, 0.1);
   const auto make = [&](int threads, std::uint64_t seed) {
     GroundGridParams p = small_params(23, 17);
+    p.seen_spread = seen_spread;
     p.threads = threads;
     p.seed = seed;
     p.sweeps_per_update = 3;
@@ -309,6 +312,10 @@ TEST_CASE("Maps are bit-identical for the same seed and any thread count", "[gro
   const GroundGrid<> c = make(2, 7);
   const GroundGrid<> d = make(3, 7);
   const GroundGrid<> e = make(1, 8);
+  std::size_t seen = 0;
+  for (std::size_t s = 0; s < a.window().size(); ++s) seen += a.seen_ground_cell(s) ? 1U : 0U;
+  INFO("seen_spread " << seen_spread << ": " << seen << " cells used the kernel");
+  CHECK((seen_spread > 0.0) == (seen > 0U));
   CHECK(same_bits(a.height(), b.height()));
   CHECK(same_bits(a.height_std(), b.height_std()));
   CHECK(same_bits(a.height(), c.height()));
