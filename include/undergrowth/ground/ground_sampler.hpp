@@ -128,7 +128,9 @@ class GroundSampler {
   };
 
   /// mean_8 of local cell (r, c) from slot storage (NaN outside the window); false without one.
-  bool slot_neighbour_mean(const GridParts& g, int r, int c, double& mean) const noexcept;
+  /// Of the neighbours' states, or with `estimates` of their estimates (CellChains::estimate()).
+  bool slot_neighbour_mean(
+      const GridParts& g, int r, int c, double& mean, bool estimates = false) const noexcept;
   /// The lattice-grid argmax of Eq. (1) within the bounds of slot s at local (r, c).
   [[nodiscard]] double brute_force(const GridParts& g, std::size_t s, int r, int c) const;
   void update_active_box(const GridParts& g);
@@ -175,10 +177,8 @@ class GroundSampler {
 
 // ---- definitions ------------------------------------------------------------------------
 
-inline bool GroundSampler::slot_neighbour_mean(const GridParts& g,
-                                               int r,
-                                               int c,
-                                               double& mean) const noexcept {
+inline bool GroundSampler::slot_neighbour_mean(
+    const GridParts& g, int r, int c, double& mean, bool estimates) const noexcept {
   // The 3 x 3 neighbourhood from slot storage (NaN outside the window), then the one mean_8.
   double patch[9];
   const RollingWindow& w = g.window;
@@ -187,8 +187,12 @@ inline bool GroundSampler::slot_neighbour_mean(const GridParts& g,
     for (int dc = -1; dc <= 1; ++dc) {
       const int cc = c + dc;
       const bool inside = rr >= 0 && rr < w.rows() && cc >= 0 && cc < w.cols();
-      patch[(dr + 1) * 3 + dc + 1] =
-          inside ? g.chains.h[w.slot_of_local(rr, cc)] : CellChains::kNaN;
+      double v = CellChains::kNaN;
+      if (inside) {
+        const std::size_t n = w.slot_of_local(rr, cc);
+        v = estimates && !std::isnan(g.chains.h[n]) ? g.chains.estimate(n) : g.chains.h[n];
+      }
+      patch[(dr + 1) * 3 + dc + 1] = v;
     }
   }
   return neighbour_mean(patch + 4, 3, mean);
@@ -456,27 +460,14 @@ inline void GroundSampler::classify_seen(const GridParts& g) {
         const std::int32_t median = g.hist.quantile_bin(s, 0.5, scratch);
         const std::int32_t upper = g.hist.quantile_bin(s, 0.75, scratch);
         const double spread = static_cast<double>(static_cast<std::int64_t>(upper) - median) * bin;
-        double sum = 0.0;
-        int count = 0;
-        if (spread <= params_.seen_spread) {
-          const CellIndex lc = w.local_of_slot(s);
-          for (int dr = -1; dr <= 1; ++dr) {
-            for (int dc = -1; dc <= 1; ++dc) {
-              const int r = lc.row + dr;
-              const int c = lc.col + dc;
-              if ((dr == 0 && dc == 0) || r < 0 || c < 0 || r >= w.rows() || c >= w.cols()) {
-                continue;
-              }
-              const std::size_t n = w.slot_of_local(r, c);
-              if (!std::isnan(g.chains.h[n])) {
-                sum += g.chains.estimate(n);
-                ++count;
-              }
-            }
-          }
-        }
         const double z = (static_cast<double>(median) + 0.5) * bin;
-        if (count > 0 && z <= sum / static_cast<double>(count) + params_.seen_rise) flag = 1U;
+        const CellIndex lc = w.local_of_slot(s);
+        double around = 0.0;  // the neighbours' mean estimate
+        if (spread <= params_.seen_spread &&
+            slot_neighbour_mean(g, lc.row, lc.col, around, /*estimates=*/true) &&
+            z <= around + params_.seen_rise) {
+          flag = 1U;
+        }
       }
       if (flag != seen_[s]) {
         seen_[s] = flag;
