@@ -15,6 +15,8 @@ endif()
 
 # undergrowth_add_test(<name> <sources>...): one executable per area; each TEST_CASE becomes its
 # own ctest entry "<name>.<test case name>". Tests run from the source root (to open data/...).
+# "-w NoTests": an entry whose name matches no test case fails instead of passing empty (a ';'
+# in a test case's name splits it in ctest's list, so such names are not allowed).
 function(undergrowth_add_test name)
   add_executable(${name} ${ARGN})
   target_include_directories(${name} PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
@@ -23,6 +25,7 @@ function(undergrowth_add_test name)
   undergrowth_target_defaults(${name})
   catch_discover_tests(${name}
     TEST_PREFIX "${name}."
+    EXTRA_ARGS -w NoTests
     WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}"
     PROPERTIES ENVIRONMENT "UNDERGROWTH_BUILD_DIR=${PROJECT_BINARY_DIR}")
 endfunction()

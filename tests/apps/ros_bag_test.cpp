@@ -297,7 +297,7 @@ TEST_CASE("BagDataset::open: poses from a nav_msgs/Odometry topic, the vehicle f
   }
 }
 
-TEST_CASE("BagDataset::open: a missing topic lists the bag's topics; other errors name the bag") {
+TEST_CASE("BagDataset::open: a missing topic lists the bag's topics, other errors name the bag") {
   TempDir tmp("undergrowth_ros_bag_test_");
   const ua::Dataset folder = write_folder(tmp / "folder", 3);
   const fs::path bag = tmp / "drive.bag";

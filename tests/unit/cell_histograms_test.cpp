@@ -31,12 +31,13 @@ TEST_CASE("Points are binned per cell on the absolute height lattice", "[ground_
   CHECK(g.cell_state(slot(g, 0, 0)) == CellState::kPending);
 }
 
-TEST_CASE("Observations expire after horizon_frames; cells without data freeze", "[ground_grid]") {
+TEST_CASE("Observations expire after horizon_frames, cells without data freeze", "[ground_grid]") {
   std::mt19937_64 rng(12);
   const HeightModel<> model = random_model(rng);
   GroundGridParams p = small_params(6, 1);
   p.horizon_frames = 2;
   p.bridge_radius = 1;
+  p.bridge_between_data = false;  // cell 1 is bridged from cell 0 alone (one-sided)
   GroundGrid<> grid(p);
   const auto frame = [&](int col, int n) {
     Points pts;

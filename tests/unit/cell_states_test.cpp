@@ -7,7 +7,7 @@
 
 using namespace undergrowth::testing;  // NOLINT(google-build-using-namespace): test helpers
 
-TEST_CASE("A fully obscured patch is bridged from the surrounding ground; no data is NaN",
+TEST_CASE("A fully obscured patch is bridged from the surrounding ground, no data is NaN",
           "[ground_grid]") {
   std::mt19937_64 rng(6);
   const HeightModel<> model = ground_model(0.01, 6);
@@ -274,7 +274,7 @@ TEST_CASE("Scrolling keeps each world cell's state and resets entered cells", "[
   CHECK(grid.resample(model) == 5);
 }
 
-TEST_CASE("Robust bounds ignore outliers far below the ground; the minimum does not",
+TEST_CASE("Robust bounds ignore outliers far below the ground, the minimum does not",
           "[ground_grid][outliers]") {
   // A flat 10 x 10 patch at 0.2 m, 40 points per cell; one cell also holds a point 10 m down,
   // and a corner cell holds nothing but a point 3 m down (a sparse outlier cell).

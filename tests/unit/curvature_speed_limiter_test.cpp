@@ -414,9 +414,13 @@ TEST_CASE("The propagated std of y'' matches a brute-force perturbation of the f
   CHECK(checked > 40);
 }
 
-TEST_CASE("A constant slope is only capped; a step is limited hard", "[limiter]") {
+TEST_CASE("A constant slope is only capped, a step is limited hard", "[limiter]") {
+  // A stiff configuration (a 0.2 m window, 0.2 g at the contact), not the defaults for
+  // estimated maps, so that a 10 cm step binds far below the cap.
   SpeedLimiterParams p;
   p.v_cap = 5.0;
+  p.smoothing_length = 0.2;
+  p.a_max = 2.0;
   const CurvatureSpeedLimiter limiter(p, undergrowth::example_vehicle());
 
   SECTION("tilted plane, Grid<float>") {

@@ -203,7 +203,7 @@ TEST_CASE("kBestVisit: a scrolling window's paints equal the oracle over every w
 }
 
 TEST_CASE(
-    "kBestVisit: a later window with less data does not overwrite a cell; one with as much does",
+    "kBestVisit: a later window with less data does not overwrite a cell, one with as much does",
     "[global_map]") {
   GridGeometry g;
   g.cols = 1;
@@ -431,7 +431,7 @@ TEST_CASE("kFuseVisits: a drive that crosses the map three times equals the visi
   CHECK(mismatches(fused.state(), expected.state) == 0);
 }
 
-TEST_CASE("kFuseVisits: visits are count-weighted; within one, the paint with the most data",
+TEST_CASE("kFuseVisits: visits are count-weighted, within one, the paint with the most data",
           "[global_map]") {
   GridGeometry map;
   map.cols = 1;

@@ -160,7 +160,7 @@ TEST_CASE("mean_8 averages the neighbours that have a state", "[ground_grid]") {
 }
 
 TEST_CASE(
-    "Under a matched model the tempered data term's posterior mean beats the median; its "
+    "Under a matched model the tempered data term's posterior mean beats the median, its "
     "maximum lies on the bin lattice",
     "[ground_grid]") {
   // 2000 cells of 30 points, heights N(h, 8 mm), scored with Eq. (3) under a model learned from

@@ -215,7 +215,7 @@ TEST_CASE("LAS origin falls back to the first point when the header's bounds are
   }
 }
 
-TEST_CASE("LAS: non-finite points are dropped and counted; points beyond 1e7 m reject the file",
+TEST_CASE("LAS: non-finite points are dropped and counted, points beyond 1e7 m reject the file",
           "[las]") {
   TempDir dir;
   LasFile las;

@@ -52,7 +52,7 @@ TEST_CASE("Common cells need finite truth and every map finite", "[metrics]") {
   CHECK(mask == std::vector<bool>{false, true, false});
 }
 
-TEST_CASE("evaluate() scores every method over the same cells; error_map() shows those cells",
+TEST_CASE("evaluate() scores every method over the same cells, error_map() shows those cells",
           "[metrics]") {
   undergrowth::GridGeometry g;
   g.cols = 4;
