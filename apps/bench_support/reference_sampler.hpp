@@ -47,7 +47,9 @@ class ReferenceSampler {
     double lo = std::numeric_limits<double>::quiet_NaN();
     double hi = std::numeric_limits<double>::quiet_NaN();
     bool observed = false;
-    bool canopy = false;  ///< GroundGridParams::canopy_rise: the data term's weight is 1 / n.
+    /// GroundGridParams::canopy_rise: the weight is canopy_weight / n (the lower bound of
+    /// canopy_weight < 1 is not modelled: the bench runs at 1).
+    bool canopy = false;
   };
 
   [[nodiscard]] const GridGeometry& geometry() const { return geometry_; }
@@ -185,9 +187,10 @@ class ReferenceSampler {
     return weighting_scale(cl) * sum;
   }
 
-  /// n c(n): 1 for the normalised form (and canopy cells), n count-weighted, min(n, n0) tempered.
+  /// n c(n): 1 for the normalised form, canopy_weight for canopy cells, n count-weighted,
+  /// min(n, n0) tempered.
   [[nodiscard]] double weighting_scale(const Cell& cell) const {
-    if (cell.canopy) return 1.0;
+    if (cell.canopy) return params_.canopy_weight;
     switch (params_.weighting) {
       case DataWeighting::kNormalised:
         return 1.0;

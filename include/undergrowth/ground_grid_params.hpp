@@ -62,13 +62,22 @@ struct GroundGridParams {
   /// bound_quantile is 0) lies more than
   /// canopy_rise above the median own low of the cells with data around it (the cell and the 8
   /// cells bridge_radius rows and columns away; CellStates::canopy()) shows a canopy top, not
-  /// ground (a clump, a tall patch): its data term gets the normalised weight 1 / n whatever
-  /// `weighting` says, so its height comes from the smoothing prior and the ground around it rather
-  /// than from its canopy. Default 0.06 m: above what soil roughness, stereo noise and the pose
-  /// error put between the lows of neighbouring ground cells (2-3 cm; a median over the
-  /// neighbourhood, so a plane of any slope cancels), below the shortest vegetation that hides the
-  /// ground (0.1 m).
+  /// ground (a clump, a tall patch): its data term gets the normalised weight 1 / n (times
+  /// canopy_weight) whatever `weighting` says, so its height comes from the smoothing prior and the
+  /// ground around it rather than from its canopy. Default 0.06 m: above what soil roughness,
+  /// stereo noise and the pose error put between the lows of neighbouring ground cells (2-3 cm; a
+  /// median over the neighbourhood, so a plane of any slope cancels), below the shortest vegetation
+  /// that hides the ground (0.1 m).
   double canopy_rise = 0.06;
+  /// In [0, 1]: a canopy cell's data term weight is canopy_weight / n (1, the default: the
+  /// paper's normalised weight). Below 1 the cell is also bounded below by the ground around it
+  /// (the canopy rule's reference low, less bound_below) instead of its own low, which is the
+  /// canopy's. 0: its points carry no height, so it is sampled from the prior and the smoothing
+  /// between the ground around it, like a bridged cell. 0 on the evaluate matrix: tussock's RMSE
+  /// 19 % lower (its target met), rough ground's 5.5 % higher (ridges between ruts taken for
+  /// canopy lose their data), the same number of targets met (docs/evaluate.md), so not the
+  /// default.
+  double canopy_weight = 1.0;
   /// Seen ground, an option (0, the default: off). [m] >= 0. A cell with points shows seen ground
   /// when the canopy rule does not flag it, its upper quartile lies at most seen_spread above its
   /// median point, and that median lies at most seen_rise above the mean estimate of its
@@ -177,6 +186,7 @@ struct GroundGridParams {
       fail("proposal_sigma must be finite, > 0");
     }
     if (!in(canopy_rise, 0.0, 100.0)) fail("canopy_rise must be in [0, 100]");
+    if (!in(canopy_weight, 0.0, 1.0)) fail("canopy_weight must be in [0, 1]");
     if (!in(seen_spread, 0.0, 100.0)) fail("seen_spread must be in [0, 100]");
     if (!in(seen_rise, 0.0, 100.0)) fail("seen_rise must be in [0, 100]");
     if (!in(bound_below, 0.0, 100.0)) fail("bound_below must be in [0, 100]");

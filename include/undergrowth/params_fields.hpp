@@ -165,6 +165,10 @@ detail::if_params_t<P, GroundGridParams> visit_fields(P& p, V&& v) {
                "cells whose low is this far above their neighbourhood's get weight 1/n (0: off)",
                incl(0.0), incl(100.0)},
     p.canopy_rise);
+  v(ParamField{"canopy_weight", "",
+               "a canopy cell's data term weight times n (1: the paper's 1/n; 0: no data)",
+               incl(0.0), incl(1.0)},
+    p.canopy_weight);
   v(ParamField{"seen_spread", "m",
                "cells whose upper quartile is this close to their median use a Laplace kernel "
                "(0: off)",

@@ -1,6 +1,9 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include "undergrowth/ground/cell_states.hpp"
 
+#include <cstdint>
+#include <limits>
+
 #include <catch2/catch.hpp>
 
 #include "support/ground_grid_helpers.hpp"
@@ -62,12 +65,14 @@ TEST_CASE("Bounds and states equal brute force while scrolling, adding and expir
     double quantile;
     bool between;
     double canopy_rise;
-    int bound_radius;  // 1: the 3 x 3 neighbourhoods sorted side by side; else one by one
+    int bound_radius;            // 1: the 3 x 3 neighbourhoods sorted side by side; else one by one
+    double canopy_weight = 1.0;  // < 1: canopy cells bounded below by their reference low
   };
   for (const Case k :
        {Case{1, 0.0, true, 0.0, 1}, Case{2, 0.0, false, 0.04, 1}, Case{1, 0.05, true, 0.06, 1},
         Case{2, 0.3, true, 0.02, 1}, Case{1, 0.05, false, 0.0, 1}, Case{2, 0.05, true, 0.06, 2},
-        Case{1, 0.05, true, 0.06, 0}}) {
+        Case{1, 0.05, true, 0.06, 0}, Case{2, 0.05, true, 0.04, 1, 0.0},
+        Case{1, 0.0, false, 0.04, 2, 0.5}}) {
     const int threads = k.threads;
     GroundGridParams p = small_params(40, 31);
     p.horizon_frames = 3;
@@ -77,7 +82,9 @@ TEST_CASE("Bounds and states equal brute force while scrolling, adding and expir
     p.bound_quantile = k.quantile;
     p.bridge_between_data = k.between;
     p.canopy_rise = k.canopy_rise;
+    p.canopy_weight = k.canopy_weight;
     int canopy_cells = 0;
+    int relaxed_cells = 0;  // canopy cells whose reference low set the lower bound
     GroundGrid<> grid(p, Position2(0.13, -0.21));
     Position2 centre(2.0, 1.5);
     int checked_cells = 0;
@@ -178,6 +185,7 @@ TEST_CASE("Bounds and states equal brute force while scrolling, adding and expir
           const CellState st = grid.cell_state(sl);
           std::int64_t lo = 0;
           std::int64_t hi = 0;
+          std::int64_t reference = std::numeric_limits<std::int64_t>::max();
           INFO("update " << u << " threads " << threads << " quantile " << p.bound_quantile
                          << " bound_radius " << p.bound_radius << " cell " << c << "," << r);
           if (!grid.histogram(sl).empty()) {
@@ -205,11 +213,16 @@ TEST_CASE("Bounds and states equal brute force while scrolling, adding and expir
               std::sort(lows.begin(), lows.end());
               const double rise = static_cast<double>(self - lows[lows.size() / 2]) * p.bin_size;
               REQUIRE(grid.canopy_cell(sl) == (rise > p.canopy_rise));
+              if (grid.canopy_cell(sl) && p.canopy_weight < 1.0) reference = lows[lows.size() / 2];
               canopy_cells += grid.canopy_cell(sl) ? 1 : 0;
             } else {
               REQUIRE_FALSE(grid.canopy_cell(sl));
             }
             if (p.bound_quantile > 0.0) lo = robust_low(c, r, p.bound_radius);
+            if (reference < lo) {
+              lo = reference;
+              ++relaxed_cells;
+            }
           } else if (range_of(c, r, p.bridge_radius, lo, hi) &&
                      (!p.bridge_between_data || two_sided(c, r))) {
             REQUIRE((st == CellState::kBridged || st == CellState::kFrozen));
@@ -230,6 +243,7 @@ TEST_CASE("Bounds and states equal brute force while scrolling, adding and expir
     }
     CHECK(checked_cells > 5000);
     if (p.canopy_rise > 0.0) CHECK(canopy_cells > 0);
+    if (p.canopy_weight < 1.0) CHECK(relaxed_cells > 0);
   }
 }
 

@@ -339,6 +339,22 @@ TEST_CASE("The anytime mode sweeps at least once and keeps sweeping within its b
   CHECK(grid.sweeps() == sweeps);
 }
 
+namespace {
+
+/// A model learned, without a prior, from 50 000 point offsets N(mean, 3 cm) above the ground.
+HeightModel<> gaussian_offsets_model(double mean, std::uint64_t seed) {
+  HeightModelParams mp;
+  mp.prior_strength = 0.0;
+  HeightModel<> m(mp);
+  std::mt19937_64 rng(seed);
+  std::vector<double> dz(50000);
+  for (double& d : dz) d = mean + 0.03 * normal(rng);
+  m.add_samples(dz, std::vector<double>(dz.size(), 1.0));
+  return m;
+}
+
+}  // namespace
+
 TEST_CASE("Where the ground is seen, seen_spread scores the points under the Laplace kernel",
           "[ground_grid][seen]") {
   // A model that says points lie 2 cm above the ground (as a model learned from wheels that
@@ -346,13 +362,7 @@ TEST_CASE("Where the ground is seen, seen_spread scores the points under the Lap
   // learned model puts the map 2 cm low; the kernel puts it at the points' median. Cells whose
   // points spread upwards (half of them up to 0.3 m above, as vegetation) are not seen ground,
   // and their maps are those without the option, bit for bit.
-  HeightModelParams mp;
-  mp.prior_strength = 0.0;
-  HeightModel<> shifted(mp);
-  std::mt19937_64 model_rng(5);
-  std::vector<double> dz(50000);
-  for (double& d : dz) d = 0.02 + 0.03 * normal(model_rng);
-  shifted.add_samples(dz, std::vector<double>(dz.size(), 1.0));
+  const HeightModel<> shifted = gaussian_offsets_model(0.02, 5);
   const auto make_points = [](bool vegetated) {
     Points pts;
     std::mt19937_64 rng(6);
@@ -414,4 +424,90 @@ TEST_CASE("Where the ground is seen, seen_spread scores the points under the Lap
   }
   CHECK(seen_cells(seen_veg) == 0);
   CHECK(same_bits(plain_veg.height(), seen_veg.height()));
+}
+
+TEST_CASE("With canopy_weight 0 a canopy cell's points carry no height, only its bounds",
+          "[ground_grid][canopy]") {
+  // A 16 x 16 field of ground points, N(0, 8 mm) about a 0.2 m plane, with a solid clump of
+  // 4 x 4 cells whose points lie well above it (no ground seen). The model says points lie on
+  // the ground. The canopy rule flags the clump (its lows are 0.25 m above the lows 0.5 m away).
+  // With weight 0 the map does not depend on where in the clump its points lie (two clumps, one
+  // 10 cm taller: the same bits, as long as the bounds they set do not bind), and the clump's
+  // map lies on the ground around it; with the paper's 1 / n it does depend on them.
+  const HeightModel<> on_ground = gaussian_offsets_model(0.0, 9);
+  const auto in_clump = [](int c, int r) {
+    return c >= 6 && c < 10 && r >= 6 && r < 10;
+  };
+  const auto field = [&](double clump_low) {
+    Points pts;
+    std::mt19937_64 rng(10);
+    for (int r = 0; r < 16; ++r) {
+      for (int c = 0; c < 16; ++c) {
+        add_cell_points(pts, c, r, 0.1, 0.2, 20, [&] {
+          const double u = uniform(rng, 0.0, 0.1);  // drawn for every point: the same streams
+          const double n = 0.008 * normal(rng);
+          return in_clump(c, r) ? clump_low + u : n;
+        });
+      }
+    }
+    return pts;
+  };
+  const auto clump_error = [&](const GroundGrid<>& g) {  // mean over the clump [m]
+    double sum = 0.0;
+    for (int r = 6; r < 10; ++r) {
+      for (int c = 6; c < 10; ++c) sum += static_cast<double>(g.height()(r, c)) - 0.2;
+    }
+    return sum / 16.0;
+  };
+  GroundGridParams paper_weight = small_params(16, 16);
+  paper_weight.sweeps_per_update = 4;
+  GroundGridParams no_data = paper_weight;
+  no_data.canopy_weight = 0.0;
+  const auto make = [&](const GroundGridParams& p, double clump_low) {
+    GroundGrid<> g(p);
+    g.add_frame(field(clump_low));
+    run(g, on_ground, 40);
+    return g;
+  };
+  const GroundGrid<> a = make(paper_weight, 0.25);
+  const GroundGrid<> a_taller = make(paper_weight, 0.35);
+  const GroundGrid<> b = make(no_data, 0.25);
+  const GroundGrid<> b_taller = make(no_data, 0.35);
+  for (int r = 0; r < 16; ++r) {
+    for (int c = 0; c < 16; ++c) {
+      REQUIRE(a.canopy_cell(slot(a, c, r)) == in_clump(c, r));
+      REQUIRE(b.canopy_cell(slot(b, c, r)) == in_clump(c, r));
+    }
+  }
+  INFO("clump's mean error: weight 1/n " << 1000 * clump_error(a) << " mm, weight 0 "
+                                         << 1000 * clump_error(b) << " mm");
+  CHECK(same_bits(b.height(), b_taller.height()));
+  CHECK_FALSE(same_bits(a.height(), a_taller.height()));
+  CHECK(std::abs(clump_error(b)) < 0.02);
+  CHECK(std::abs(static_cast<double>(b.height()(1, 1)) - 0.2) < 0.01);  // ground: on its points
+  // A canopy cell's conditional with weight 0 is the prior and the smoothing alone (Eq. 2 and
+  // Eq. 4 about the mean of its neighbours' current states), whatever its points say.
+  const auto terms = undergrowth::ConditionalTerms::from(no_data);
+  double mean = 0.0;
+  for (int dr = -1; dr <= 1; ++dr) {
+    for (int dc = -1; dc <= 1; ++dc) {
+      if (dr != 0 || dc != 0) mean += b.sample(slot(b, 7 + dc, 7 + dr)) / 8.0;
+    }
+  }
+  for (const double h : {0.19, 0.22, 0.26}) {
+    CHECK(b.conditional_log_prob(slot(b, 7, 7), h, on_ground) ==
+          Approx(undergrowth::log_prior(h, terms.lambda_g) +
+                 undergrowth::log_smoothing(h, mean, terms.inv_two_sigma2))
+              .epsilon(1e-12));
+  }
+}
+
+TEST_CASE("canopy_weight outside [0, 1] is rejected", "[ground_grid][canopy]") {
+  GroundGridParams p = small_params(4, 4);
+  p.canopy_weight = -0.1;
+  CHECK_THROWS_AS(GroundGrid<>(p), std::invalid_argument);
+  p.canopy_weight = 1.5;
+  CHECK_THROWS_AS(GroundGrid<>(p), std::invalid_argument);
+  p.canopy_weight = 0.0;
+  CHECK_NOTHROW(GroundGrid<>(p));
 }

@@ -89,7 +89,8 @@ class CellStates {
   [[nodiscard]] double lo(std::size_t s) const noexcept { return lo_[s]; }
   /// With GroundGridParams::canopy_rise > 0: the cell's own low lies more than canopy_rise above
   /// the median own low of the cells with data around it (reference_lows(); a clump or a patch of
-  /// tall canopy whose ground is not seen): its data term gets the normalised weight (1 / n).
+  /// tall canopy whose ground is not seen): its data term gets the weight canopy_weight / n
+  /// (1 / n by default), and with canopy_weight < 1 its lower bound comes from that median.
   [[nodiscard]] bool canopy(std::size_t s) const noexcept { return canopy_[s] != 0U; }
   /// A bridged cell's variance from the gap [m^2]: Eq. (4)'s random walk across it, sigma_g^2
   /// times bridge_steps() (the Gibbs chain, tied to its neighbours, explores little of it); 0 for
@@ -510,6 +511,7 @@ inline void CellStates::classify_row(std::size_t r,
   const double below = params_.bound_below;
   const double above = params_.bound_above;
   const double rise = params_.canopy_rise;
+  const bool relax_canopy = params_.canopy_weight < 1.0;
   const double sigma_g2 = params_.sigma_g * params_.sigma_g;
   const bool robust = robust_;
   const std::int32_t* const min_b = min_b_.data() + r * cols;
@@ -540,14 +542,6 @@ inline void CellStates::classify_row(std::size_t r,
     const bool ever = ever_observed[s] != 0U;
     double lo = lo_s[s];
     double hi = hi_s[s];
-    if (own) {
-      lo = static_cast<double>(low_a[c]) * bin - below;
-      hi = static_cast<double>(max_a[c] + 1) * bin + above;
-    } else if (support) {
-      lo = static_cast<double>(low_b[c]) * bin - below;
-      hi = static_cast<double>(max_b[c] + 1) * bin + above;
-    }
-    CellState next = CellState::kUnknown;
     if (own && rise > 0.0) {
       const std::uint8_t flag =
           static_cast<double>(own_lows[s] - reference[s]) * bin > rise ? 1U : 0U;
@@ -556,6 +550,19 @@ inline void CellStates::classify_row(std::size_t r,
         data_valid[s] = 0U;
       }
     }
+    if (own) {
+      lo = static_cast<double>(low_a[c]) * bin - below;
+      hi = static_cast<double>(max_a[c] + 1) * bin + above;
+      // A canopy cell with less than the paper's weight: bounded below by the ground around it
+      // (the canopy rule's reference low), not by its own low, which is the canopy's.
+      if (canopy[s] != 0U && relax_canopy) {
+        lo = std::min(lo, static_cast<double>(reference[s]) * bin - below);
+      }
+    } else if (support) {
+      lo = static_cast<double>(low_b[c]) * bin - below;
+      hi = static_cast<double>(max_b[c] + 1) * bin + above;
+    }
+    CellState next = CellState::kUnknown;
     if (own) {
       next = (st == CellState::kObserved || (st == CellState::kFrozen && ever))
                  ? CellState::kObserved

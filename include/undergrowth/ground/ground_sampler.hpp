@@ -49,11 +49,13 @@ struct GridParts {
   detail::Workers& workers;
 };
 
-/// The data term's view of slot s: its histogram, with the normalised weight c(n) = 1 / n when
-/// the cell shows a canopy top (CellStates::canopy()).
-[[nodiscard]] inline CellData cell_data(const GridParts& g, std::size_t s) noexcept {
+/// The data term's view of slot s: its histogram, with the weight c(n) = canopy_weight / n when
+/// the cell shows a canopy top (CellStates::canopy(), GroundGridParams::canopy_weight).
+[[nodiscard]] inline CellData cell_data(const GridParts& g,
+                                        std::size_t s,
+                                        double canopy_weight) noexcept {
   CellData d = g.hist.data(s);
-  if (d.size > 0 && g.states.canopy(s)) d.factor = 1.0 / d.weight;
+  if (d.size > 0 && g.states.canopy(s)) d.factor = canopy_weight / d.weight;
   return d;
 }
 
@@ -205,7 +207,7 @@ inline double GroundSampler::log_conditional_at(const GridParts& g,
   const CellIndex lc = g.window.local_of_slot(s);
   double m = 0.0;
   const bool smooth = slot_neighbour_mean(g, lc.row, lc.col, m);
-  return log_conditional(cell_data(g, s), h, tables, terms_, smooth, m);
+  return log_conditional(cell_data(g, s, params_.canopy_weight), h, tables, terms_, smooth, m);
 }
 
 inline double GroundSampler::brute_force(const GridParts& g, std::size_t s, int r, int c) const {
@@ -215,7 +217,7 @@ inline double GroundSampler::brute_force(const GridParts& g, std::size_t s, int 
   const double hi = g.states.hi(s);
   const double step = params_.bin_size / static_cast<double>(params_.init_subdivisions);
   const double off = tables_.min_offset();
-  const CellData d = cell_data(g, s);
+  const CellData d = cell_data(g, s, params_.canopy_weight);
   const double g0 = std::ceil((lo + off) / step);
   const double g1 = std::floor((hi + off) / step);
   double best = -std::numeric_limits<double>::infinity();
@@ -246,7 +248,7 @@ inline std::size_t GroundSampler::initialise(const GridParts& g) {
       const std::size_t s = list[i];
       const CellIndex lc = g.window.local_of_slot(s);
       init_result_[i] = brute_force(g, s, lc.row, lc.col);
-      init_data_[i] = log_data(cell_data(g, s), init_result_[i], tables_);
+      init_data_[i] = log_data(cell_data(g, s, params_.canopy_weight), init_result_[i], tables_);
     });
     for (std::size_t i = 0; i < list.size(); ++i) {
       const std::size_t s = list[i];
@@ -282,7 +284,8 @@ inline std::size_t GroundSampler::initialise(const GridParts& g) {
 inline void GroundSampler::compute_data_terms(const GridParts& g) {
   g.workers.for_each(g.chains.h.size(), [&](std::size_t s) {
     if (!g.states.sampled(s) || g.chains.data_valid[s] != 0U) return;
-    g.chains.data[s] = log_data(cell_data(g, s), g.chains.h[s], tables_of(s));
+    g.chains.data[s] =
+        log_data(cell_data(g, s, params_.canopy_weight), g.chains.h[s], tables_of(s));
     g.chains.data_valid[s] = 1U;
   });
 }
@@ -385,7 +388,7 @@ inline void GroundSampler::mh_step(
   if (neighbour_mean(p, static_cast<std::ptrdiff_t>(g.window.cols()) + 2, m)) {
     d1 += log_smoothing_change(h, hp, m, terms_.inv_two_sigma2);
   }
-  const CellData d = cell_data(g, s);
+  const CellData d = cell_data(g, s, params_.canopy_weight);
   const detail::ShiftTables& tables = tables_of(s);
   const double old_data = g.chains.data[s];
   if (d1 + log_data_upper_bound(d, tables) - old_data <= -e) return;
