@@ -74,7 +74,7 @@ struct GroundGridParams {
   /// (the canopy rule's reference low, less bound_below) instead of its own low, which is the
   /// canopy's. 0: its points carry no height, so it is sampled from the prior and the smoothing
   /// between the ground around it, like a bridged cell. 0 on the evaluate matrix: tussock's RMSE
-  /// 19 % lower (its target met), rough ground's 5.5 % higher (ridges between ruts taken for
+  /// 19 % lower (its target met), rough ground's 5.6 % higher (ridges between ruts taken for
   /// canopy lose their data), the same number of targets met (docs/evaluate.md), so not the
   /// default.
   double canopy_weight = 1.0;
