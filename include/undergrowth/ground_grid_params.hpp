@@ -74,9 +74,8 @@ struct GroundGridParams {
   /// (the canopy rule's reference low, less bound_below) instead of its own low, which is the
   /// canopy's. 0: its points carry no height, so it is sampled from the prior and the smoothing
   /// between the ground around it, like a bridged cell. 0 on the evaluate matrix: tussock's RMSE
-  /// 19 % lower (its target met), rough ground's 5.6 % higher (ridges between ruts taken for
-  /// canopy lose their data), the same number of targets met (docs/evaluate.md), so not the
-  /// default.
+  /// 19 % lower (its target met), rough ground's 5.6 % higher (relief taken for canopy loses
+  /// its data), the same number of targets met (docs/evaluate.md), so not the default.
   double canopy_weight = 1.0;
   /// Seen ground, an option (0, the default: off). [m] >= 0. A cell with points shows seen ground
   /// when the canopy rule does not flag it, its upper quartile lies at most seen_spread above its
