@@ -16,16 +16,22 @@
 #include "bench_support/reference_sampler.hpp"
 #include "bench_support/synthetic_terrain.hpp"
 #include "undergrowth/detail/histogram_shift.hpp"
+#include "undergrowth/detail/workers.hpp"
+#include "undergrowth/grid/rolling_window.hpp"
+#include "undergrowth/ground/cell_histograms.hpp"
 #include "undergrowth/ground_grid.hpp"
 #include "undergrowth/height_model.hpp"
 #include "undergrowth/traits/eigen.hpp"
 
 namespace {
 
+using undergrowth::CellHistograms;
+using undergrowth::GlobalRect;
 using undergrowth::GroundGrid;
 using undergrowth::GroundGridParams;
 using undergrowth::HeightModel;
 using undergrowth::Position2;
+using undergrowth::RollingWindow;
 using undergrowth::bench::SyntheticTerrain;
 using Points = std::vector<Eigen::Vector3d>;
 
@@ -107,6 +113,37 @@ void BM_HistogramInsertion(benchmark::State& state) {
 }
 BENCHMARK(BM_HistogramInsertion)
     ->Args({0, 30000})
+    ->Args({10, 30000})
+    ->Args({10, 1000000})
+    ->Unit(benchmark::kMillisecond);
+
+/// CellHistograms::add_frame alone, on BM_HistogramInsertion's frames (its bounds and states
+/// refresh left out: the difference between the two is that refresh).
+void BM_CellHistogramsAddFrame(benchmark::State& state) {
+  const SyntheticTerrain terrain;
+  GroundGridParams p;
+  p.horizon_frames = static_cast<int>(state.range(0));
+  const auto points = static_cast<std::size_t>(state.range(1));
+  const GroundGrid<> grid(p);  // for its geometry: the window at global cell (0, 0)
+  RollingWindow window(p.resolution, p.cols, p.rows);
+  window.move_to({0, 0});
+  CellHistograms hist(p, window.size());
+  undergrowth::detail::Workers workers(p.threads);
+  std::mt19937_64 rng(2);
+  std::vector<Points> frames;
+  for (int i = 0; i < 12; ++i) frames.push_back(terrain.frame(grid.geometry(), points, rng));
+  GlobalRect changed;
+  std::size_t f = 0;
+  const auto add = [&] {
+    const std::size_t binned = hist.add_frame(frames[f++ % frames.size()], window, workers);
+    (void)hist.update_dirty(window, workers, changed);
+    return binned;
+  };
+  for (int i = 0; i < 2 * static_cast<int>(frames.size()); ++i) add();  // steady state
+  for (auto _ : state) benchmark::DoNotOptimize(add());
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(points));
+}
+BENCHMARK(BM_CellHistogramsAddFrame)
     ->Args({10, 30000})
     ->Args({10, 1000000})
     ->Unit(benchmark::kMillisecond);

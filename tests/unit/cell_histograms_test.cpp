@@ -162,9 +162,10 @@ bool same_double(double a, double b) {
 }  // namespace
 
 TEST_CASE("CellHistograms equal a linear-search oracle bit for bit", "[ground_grid][oracle]") {
-  // Dense frames (the per-cell bin index), sparse ones (linear search), outliers far from a
-  // cell's other heights (outside the index span), integer and fractional weights (running vs
-  // summed totals), scrolling (resets), horizons and thread counts.
+  // Dense frames (the per-cell bin index), sparse ones (linear search), few and many points
+  // per cell and frame (the update's two forms), outliers far from a cell's other heights
+  // (outside the index span), integer and fractional weights (running vs summed totals),
+  // scrolling (resets), horizons and thread counts.
   using undergrowth::CellHistograms;
   using undergrowth::RollingWindow;
   for (const int threads : {1, 2}) {
@@ -190,7 +191,9 @@ TEST_CASE("CellHistograms equal a linear-search oracle bit for bit", "[ground_gr
             ref.reset(s);
           }
           const undergrowth::GridGeometry g = window.geometry();
-          const int n = f % 3 == 0 ? 40 : 3000;
+          // ~28 points per cell (the branching update) or ~3 (the branch-free one, in and
+          // out: frames 0-9 and 20-29), and sparse frames between.
+          const int n = f % 3 == 0 ? 40 : (f / 10) % 2 == 0 ? 300 : 3000;
           WeightedPoints pts;
           std::vector<ReferenceHistograms::Record> frame;
           for (int i = 0; i < n; ++i) {
@@ -283,7 +286,7 @@ TEST_CASE("Summaries and low bins are current right after add_frame", "[ground_g
               return a.bin == b.bin && a.count == b.count;
             });
         if (changed) changed_want.push_back(static_cast<std::uint32_t>(s));
-        before[s] = e;
+        before[s].assign(e.begin(), e.end());
         double sum = 0.0;
         std::vector<undergrowth::detail::BinCount> bins;
         for (const auto& entry : e) {

@@ -16,6 +16,9 @@
 ///
 /// Entries of a cell are kept in insertion order (a removed entry takes the last one's place):
 /// the data term sums them in that order, so maps do not depend on how the storage is laid out.
+/// Each cell keeps its room for entries (only the count changes when points expire) and a bin
+/// index; a cell's update has two forms, branch-free for the few points per cell and frame of a
+/// sparse cloud, branching for many (update_cell()).
 
 #include <algorithm>
 #include <cmath>
@@ -47,6 +50,7 @@ class CellHistograms {
         weighting_(params.weighting),
         tempering_count_(params.tempering_count),
         hist_(cells),
+        entry_count_(cells, 0U),
         weight_(cells, 0.0),
         factor_(cells, 0.0),
         min_bin_(cells, kEmptyMin),
@@ -71,7 +75,7 @@ class CellHistograms {
   /// ignored when they expire. Its summaries are those of an empty cell; if listed as changed it
   /// stays listed.
   void reset(std::size_t s) {
-    hist_[s].clear();  // keeps its capacity: no reallocation when the slot fills again
+    entry_count_[s] = 0U;  // keeps its room: no reallocation when the slot fills again
     weight_[s] = 0.0;
     factor_[s] = 0.0;
     min_bin_[s] = kEmptyMin;
@@ -82,7 +86,7 @@ class CellHistograms {
     run_max_[s] = kEmptyMax;
     exactness_[s] = 0U;
     if (!low_bin_.empty()) low_bin_[s] = kEmptyMin;
-    index_[s].pos.clear();  // keeps its capacity
+    index_[s].clear();
     ++generation_[s];
   }
 
@@ -104,14 +108,24 @@ class CellHistograms {
                                                  GlobalRect& changed_box);
 
   // ---- per slot ----------------------------------------------------------------------------
-  [[nodiscard]] bool empty(std::size_t s) const noexcept { return hist_[s].empty(); }
+  /// A slot's entries (read-only, in storage order), valid until the next add_frame() / reset().
+  struct Entries {
+    const detail::HistogramEntry* first = nullptr;
+    std::size_t count = 0;
+    [[nodiscard]] const detail::HistogramEntry* begin() const noexcept { return first; }
+    [[nodiscard]] const detail::HistogramEntry* end() const noexcept { return first + count; }
+    [[nodiscard]] std::size_t size() const noexcept { return count; }
+    [[nodiscard]] bool empty() const noexcept { return count == 0; }
+    const detail::HistogramEntry& operator[](std::size_t i) const noexcept { return first[i]; }
+  };
+
+  [[nodiscard]] bool empty(std::size_t s) const noexcept { return entry_count_[s] == 0U; }
   /// The cell's data for the conditional (summaries as of the last add_frame() or reset()).
   [[nodiscard]] CellData data(std::size_t s) const noexcept {
-    const std::vector<detail::HistogramEntry>& e = hist_[s];
-    return {e.data(), e.size(), weight_[s], factor_[s], min_bin_[s], max_bin_[s]};
+    return {hist_[s].data(), entry_count_[s], weight_[s], factor_[s], min_bin_[s], max_bin_[s]};
   }
-  [[nodiscard]] const std::vector<detail::HistogramEntry>& entries(std::size_t s) const noexcept {
-    return hist_[s];
+  [[nodiscard]] Entries entries(std::size_t s) const noexcept {
+    return {hist_[s].data(), entry_count_[s]};
   }
   /// Sum of the point weights of slot s (as of the last add_frame() or reset()).
   [[nodiscard]] double weight(std::size_t s) const noexcept { return weight_[s]; }
@@ -174,22 +188,29 @@ class CellHistograms {
   /// from the cell's other heights) are found by a linear search.
   struct BinIndex {
     std::int32_t base = 0;
+    std::uint32_t span = 0;  ///< pos.size(), kept beside it (read on every lookup).
     std::vector<std::uint16_t> pos;
+    void clear() noexcept {
+      pos.clear();  // keeps its capacity
+      span = 0;
+    }
   };
   static constexpr std::uint16_t kNoEntry = 0xFFFFU;
   static constexpr std::int64_t kMaxSpan = 512;
   static constexpr std::int64_t kSpanMargin = 8;  ///< Bins added on each side when the span grows.
 
-  /// Entry position of `bin` in slot s (kNone when absent); grows the index to cover `bin` when
-  /// the span allows.
-  std::uint32_t find_entry(std::size_t s, std::int32_t bin);
+  /// Entry position of `bin` among the `size` entries at `entries` of slot s (kNone when absent);
+  /// grows the index to cover `bin` when the span allows (rebuilt from those entries).
+  std::uint32_t find_entry(std::size_t s,
+                           std::int32_t bin,
+                           const detail::HistogramEntry* entries,
+                           std::size_t size);
   /// The index cell of `bin` in slot s, or nullptr outside its span.
   std::uint16_t* index_of(std::size_t s, std::int32_t bin) noexcept {
     BinIndex& x = index_[s];
-    const std::int64_t j = static_cast<std::int64_t>(bin) - x.base;
-    return j >= 0 && j < static_cast<std::int64_t>(x.pos.size())
-               ? &x.pos[static_cast<std::size_t>(j)]
-               : nullptr;
+    // One unsigned compare: bins below the base wrap around to huge offsets.
+    const auto j = static_cast<std::uint64_t>(static_cast<std::int64_t>(bin) - x.base);
+    return j < x.span ? x.pos.data() + j : nullptr;
   }
 
   /// Recomputes the summaries of slot s (n, c(n), bin range, low bin); `bins` is scratch.
@@ -208,7 +229,7 @@ class CellHistograms {
     constexpr std::size_t kLine = 64;
     constexpr std::size_t kPrefetchLines = 16;
     const auto* e = reinterpret_cast<const char*>(hist_[s].data());
-    const std::size_t e_bytes = hist_[s].size() * sizeof(detail::HistogramEntry);
+    const std::size_t e_bytes = entry_count_[s] * sizeof(detail::HistogramEntry);
     for (std::size_t b = 0; b < std::min(e_bytes, kPrefetchLines * kLine); b += kLine) {
       detail::prefetch(e + b);
     }
@@ -230,6 +251,8 @@ class CellHistograms {
   /// they were added, at generation `out_generation`) and then the addition of `n_in` points, in
   /// that order: entries found through the dense index, appended when new, swapped with the
   /// last when emptied (the same result as a linear search).
+  /// kFewPoints: the branch-free form, for few points per cell and frame (see there).
+  template <bool kFewPoints>
   void update_cell(std::size_t s,
                    const BinnedPoint* out,
                    std::size_t n_out,
@@ -242,7 +265,10 @@ class CellHistograms {
   DataWeighting weighting_;
   double tempering_count_;
 
+  /// Per slot, the room for its entries; the first entry_count_[s] are live (a slot's room only
+  /// grows, so refilling a slot does not allocate).
   std::vector<std::vector<detail::HistogramEntry>> hist_;
+  std::vector<std::uint32_t> entry_count_;
   std::vector<double> weight_;  ///< n.
   std::vector<double> factor_;  ///< c(n).
   std::vector<std::int32_t> min_bin_, max_bin_;
@@ -280,8 +306,10 @@ class CellHistograms {
 
 // ---- definitions ------------------------------------------------------------------------
 
-inline std::uint32_t CellHistograms::find_entry(std::size_t s, std::int32_t bin) {
-  const std::vector<detail::HistogramEntry>& entries = hist_[s];
+inline std::uint32_t CellHistograms::find_entry(std::size_t s,
+                                                std::int32_t bin,
+                                                const detail::HistogramEntry* entries,
+                                                std::size_t size) {
   if (const std::uint16_t* p = index_of(s, bin)) return *p == kNoEntry ? kNone : *p;
   // Outside the span: grow it to cover `bin` if it stays within kMaxSpan, and rebuild.
   BinIndex& x = index_[s];
@@ -292,38 +320,61 @@ inline std::uint32_t CellHistograms::find_entry(std::size_t s, std::int32_t bin)
       x.pos.empty() ? b + kSpanMargin + 1
                     : std::max<std::int64_t>(x.base + static_cast<std::int64_t>(x.pos.size()),
                                              b + kSpanMargin + 1);
-  if (hi - lo <= kMaxSpan && entries.size() < kNoEntry &&
-      lo > std::numeric_limits<std::int32_t>::min() / 2 &&
+  if (hi - lo <= kMaxSpan && size < kNoEntry && lo > std::numeric_limits<std::int32_t>::min() / 2 &&
       hi < std::numeric_limits<std::int32_t>::max() / 2) {
     x.base = static_cast<std::int32_t>(lo);
     x.pos.assign(static_cast<std::size_t>(hi - lo), kNoEntry);
+    x.span = static_cast<std::uint32_t>(hi - lo);
     std::uint32_t found = kNone;
-    for (std::size_t i = 0; i < entries.size(); ++i) {
+    for (std::size_t i = 0; i < size; ++i) {
       if (std::uint16_t* p = index_of(s, entries[i].bin)) *p = static_cast<std::uint16_t>(i);
       if (entries[i].bin == bin) found = static_cast<std::uint32_t>(i);
     }
     return found;
   }
-  for (std::size_t i = 0; i < entries.size(); ++i) {
+  for (std::size_t i = 0; i < size; ++i) {
     if (entries[i].bin == bin) return static_cast<std::uint32_t>(i);
   }
   return kNone;
 }
 
-inline void CellHistograms::update_cell(std::size_t s,
-                                        const BinnedPoint* out,
-                                        std::size_t n_out,
-                                        std::uint32_t out_generation,
-                                        const BinnedPoint* in,
-                                        std::size_t n_in,
-                                        Scratch& sc) {
-  std::vector<detail::HistogramEntry>& entries = hist_[s];
+template <bool kFewPoints>
+void CellHistograms::update_cell(std::size_t s,
+                                 const BinnedPoint* out,
+                                 std::size_t n_out,
+                                 std::uint32_t out_generation,
+                                 const BinnedPoint* in,
+                                 std::size_t n_in,
+                                 Scratch& sc) {
+  if (generation_[s] != out_generation) n_out = 0;  // the cell was reset since
+  // hist_[s] is the slot's room; its first entry_count_[s] entries are live (a slot's room is
+  // kept, so it grows rarely: doubled when an added point finds it full).
+  std::vector<detail::HistogramEntry>& room = hist_[s];
+  std::size_t size = entry_count_[s];
+  detail::HistogramEntry* ent = room.data();
   // Invariant of index_[s]: every entry whose bin is inside the span has its position there.
-  const auto set_index = [&](std::int32_t bin, std::size_t i) {
-    if (i >= kNoEntry) {
-      index_[s].pos.clear();  // positions no longer fit: linear search from now on
-    } else if (std::uint16_t* p = index_of(s, bin)) {
-      *p = static_cast<std::uint16_t>(i);
+  // The index in locals (reloaded when find_entry() rebuilds it), so that the
+  // stores below need not reload it.
+  BinIndex& x = index_[s];
+  std::uint16_t* pos = x.pos.data();
+  std::int64_t base = x.base;
+  std::uint64_t span = x.span;
+  const auto reload = [&] {
+    pos = x.pos.data();
+    base = x.base;
+    span = x.span;
+  };
+  const auto lookup = [&](std::int32_t bin) -> std::uint32_t {
+    const auto j = static_cast<std::uint64_t>(static_cast<std::int64_t>(bin) - base);
+    if (j < span) return pos[j] == kNoEntry ? kNone : pos[j];
+    const std::uint32_t found = find_entry(s, bin, ent, size);
+    reload();
+    return found;
+  };
+  const auto make_room = [&] {  // room for one more entry
+    if (size == room.size()) {
+      room.resize(std::max<std::size_t>(2 * room.size(), 1U));
+      ent = room.data();
     }
   };
   // The running summaries in locals (stored back once: the same operations in the same order).
@@ -331,49 +382,83 @@ inline void CellHistograms::update_cell(std::size_t s,
   std::uint64_t points = points_[s];
   std::int32_t run_min = run_min_[s];
   std::int32_t run_max = run_max_[s];
-  std::uint8_t exactness = exactness_[s];
-  if (generation_[s] != out_generation) n_out = 0;  // the cell was reset since
+  std::uint32_t exactness = exactness_[s];
   bool changed = false;
+  // With few points per cell and frame, whether a bin empties or is new is unpredictable, so
+  // both loops then choose by arithmetic instead of branches: an emptied entry is overwritten by
+  // the last one (itself when it is the last); a new bin is written provisionally one past the
+  // end. With many, bins mostly exist and stay, and the loops branch on that. Either way the
+  // arrangement is that of "swap with the last and pop; append when new".
   for (std::size_t k = 0; k < n_out; ++k) {
-    const std::uint32_t i = find_entry(s, out[k].bin);
-    if (i == kNone) continue;
+    const std::int32_t bin = out[k].bin;
+    const auto w = static_cast<double>(out[k].weight);
+    const std::uint32_t i = lookup(bin);
+    if (i == kNone) continue;  // not there (cannot happen within one generation)
     changed = true;
-    detail::HistogramEntry& e = entries[i];
-    total -= static_cast<double>(out[k].weight);
+    total -= w;
     --points;
-    if (--e.count == 0U) {
-      if (e.bin == run_min || e.bin == run_max) exactness |= kRescanRange;
-      if (std::uint16_t* p = index_of(s, e.bin)) *p = kNoEntry;
-      e = entries.back();  // the last entry takes its place
-      entries.pop_back();
-      if (i < entries.size()) set_index(e.bin, i);
-    } else {
-      e.weight -= static_cast<double>(out[k].weight);
+    detail::HistogramEntry& e = ent[i];
+    const std::uint32_t count = e.count - 1U;
+    e.count = count;
+    e.weight -= w;  // discarded when the entry empties
+    if constexpr (!kFewPoints) {
+      if (count != 0U) continue;
     }
+    const std::size_t emptied = count == 0U ? 1U : 0U;
+    const std::size_t last = size - 1;
+    const detail::HistogramEntry moved = ent[i + (last - i) * emptied];  // e when not emptied
+    ent[i] = moved;
+    size -= emptied;
+    const std::size_t extreme = (bin == run_min) | (bin == run_max);
+    exactness |= static_cast<std::uint32_t>((emptied & extreme) * kRescanRange);
+    // The entry now at i (if any) points to i; then the removed bin points to none when it
+    // emptied (when i was the last both are the same bin).
+    const auto j_now = static_cast<std::uint64_t>(static_cast<std::int64_t>(moved.bin) - base);
+    if (i < size && j_now < span) pos[j_now] = static_cast<std::uint16_t>(i);
+    const auto j = static_cast<std::uint64_t>(static_cast<std::int64_t>(bin) - base);
+    if (j < span) pos[j] = static_cast<std::uint16_t>(pos[j] | (kNoEntry * emptied));
   }
+  changed = changed || n_in > 0;
   for (std::size_t k = 0; k < n_in; ++k) {
-    changed = true;
-    const auto w = static_cast<double>(in[k].weight);
     const std::int32_t bin = in[k].bin;
-    if (!(w <= 16777216.0 && w == std::floor(w))) exactness |= kInexact;
+    const auto w = static_cast<double>(in[k].weight);
+    // Integral and <= 2^24 (w > 0 here; the cast is taken only within range; no libm floor).
+    if (!(w <= 16777216.0 && w == static_cast<double>(static_cast<std::int32_t>(w)))) {
+      exactness |= kInexact;
+    }
     total += w;
     ++points;
     run_min = std::min(run_min, bin);
     run_max = std::max(run_max, bin);
-    const std::uint32_t i = find_entry(s, bin);
-    if (i != kNone) {
-      ++entries[i].count;
-      entries[i].weight += w;
-    } else {
-      entries.push_back({bin, 1U, w});
-      set_index(bin, entries.size() - 1);
+    const std::uint32_t found = lookup(bin);
+    make_room();
+    if constexpr (!kFewPoints) {
+      if (found != kNone) {
+        ++ent[found].count;
+        ent[found].weight += w;
+        continue;
+      }
     }
+    const std::size_t is_new = found == kNone ? 1U : 0U;
+    const std::size_t i = found + (size - found) * is_new;  // size when new (modular)
+    ent[size] = {bin, 0U, 0.0};  // provisional: kept only when the bin is new
+    ++ent[i].count;
+    ent[i].weight += w;  // 0 + w = w for a new bin
+    size += is_new;
+    if (i >= kNoEntry) {
+      x.clear();  // positions no longer fit: linear search from now on
+      reload();
+      continue;
+    }
+    const auto j = static_cast<std::uint64_t>(static_cast<std::int64_t>(bin) - base);
+    if (j < span) pos[j] = static_cast<std::uint16_t>(i);
   }
+  entry_count_[s] = static_cast<std::uint32_t>(size);
   total_[s] = total;
   points_[s] = points;
   run_min_[s] = run_min;
   run_max_[s] = run_max;
-  exactness_[s] = exactness;
+  exactness_[s] = static_cast<std::uint8_t>(exactness);
   if (changed) {
     mark_dirty(s, sc.dirty);
     update_summaries(static_cast<std::uint32_t>(s), sc.bins);  // its blocks are in cache now
@@ -488,13 +573,22 @@ std::size_t CellHistograms::add_frame(const Source& world_points,
       const std::uint32_t k0 = slot_start_[s];
       const std::uint32_t k1 = slot_start_[s + 1];
       if (!has_out && k0 == k1) continue;
+      const BinnedPoint* out_points = nullptr;
+      std::size_t n_out = 0;
+      std::uint32_t out_generation = 0U;
       if (has_out) {
         const auto run = static_cast<std::size_t>(out - expired_.runs.data());
-        update_cell(s, expired_.points.data() + out->begin, expired_.run_end(run) - out->begin,
-                    out->generation, frame->points.data() + k0, k1 - k0, sc);
+        out_points = expired_.points.data() + out->begin;
+        n_out = expired_.run_end(run) - out->begin;
+        out_generation = out->generation;
         ++out;
+      }
+      const BinnedPoint* in_points = frame->points.data() + k0;
+      constexpr std::size_t kFew = 16;  // points in and out below which bins change unpredictably
+      if (n_out + (k1 - k0) < kFew) {
+        update_cell<true>(s, out_points, n_out, out_generation, in_points, k1 - k0, sc);
       } else {
-        update_cell(s, nullptr, 0, 0U, frame->points.data() + k0, k1 - k0, sc);
+        update_cell<false>(s, out_points, n_out, out_generation, in_points, k1 - k0, sc);
       }
       if (k1 > k0) sc.runs.push_back({static_cast<std::uint32_t>(s), generation_[s], k0});
     }
@@ -508,7 +602,7 @@ std::size_t CellHistograms::add_frame(const Source& world_points,
 }
 
 inline void CellHistograms::update_summaries(std::uint32_t s, std::vector<detail::BinCount>& bins) {
-  const std::vector<detail::HistogramEntry>& entries = hist_[s];
+  const Entries entries = this->entries(s);
   if (entries.empty()) {  // every point expired: start afresh
     total_[s] = 0.0;
     points_[s] = 0U;
@@ -543,7 +637,7 @@ inline void CellHistograms::update_summaries(std::uint32_t s, std::vector<detail
 inline std::int32_t CellHistograms::low_bin_of(std::size_t s,
                                                double quantile,
                                                std::vector<detail::BinCount>& bins) const {
-  const std::vector<detail::HistogramEntry>& entries = hist_[s];
+  const Entries entries = this->entries(s);
   const BinIndex& x = index_[s];
   bins.clear();
   if (entries.empty()) return kEmptyMin;
@@ -556,9 +650,11 @@ inline std::int32_t CellHistograms::low_bin_of(std::size_t s,
   if (min_bin_[s] >= x.base && max_bin_[s] < span_end) {  // every entry in the span: walk it
     const double skip = std::max(quantile * static_cast<double>(points_[s]), 1.0);
     double below = 0.0;
+    // Empty index cells add 0 (a select, not a branch: they alternate unpredictably).
     for (auto j = static_cast<std::size_t>(min_bin_[s] - x.base); j < x.pos.size(); ++j) {
-      if (x.pos[j] == kNoEntry) continue;
-      below += entries[x.pos[j]].count;
+      const std::uint16_t p = x.pos[j];
+      const bool has = p != kNoEntry;
+      below += has ? entries[has ? p : 0U].count : 0U;
       if (below > skip) return static_cast<std::int32_t>(x.base + static_cast<std::int64_t>(j));
     }
     return max_bin_[s];
@@ -621,12 +717,12 @@ inline std::size_t CellHistograms::memory_bytes() const noexcept {
   const auto bytes = [](const auto& v) {
     return v.capacity() * sizeof(v[0]);
   };
-  std::size_t total = bytes(hist_) + bytes(weight_) + bytes(factor_) + bytes(min_bin_) +
-                      bytes(max_bin_) + bytes(generation_) + bytes(dirty_flag_) + bytes(dirty_) +
-                      bytes(changed_) + bytes(scratch_) + bytes(ring_) + bytes(point_slot_) +
-                      bytes(point_data_) + bytes(slot_start_) + bytes(range_total_) +
-                      bytes(total_) + bytes(points_) + bytes(run_min_) + bytes(run_max_) +
-                      bytes(exactness_) + bytes(low_bin_);
+  std::size_t total = bytes(hist_) + bytes(entry_count_) + bytes(weight_) + bytes(factor_) +
+                      bytes(min_bin_) + bytes(max_bin_) + bytes(generation_) + bytes(dirty_flag_) +
+                      bytes(dirty_) + bytes(changed_) + bytes(scratch_) + bytes(ring_) +
+                      bytes(point_slot_) + bytes(point_data_) + bytes(slot_start_) +
+                      bytes(range_total_) + bytes(total_) + bytes(points_) + bytes(run_min_) +
+                      bytes(run_max_) + bytes(exactness_) + bytes(low_bin_);
   for (const Scratch& sc : scratch_) total += bytes(sc.dirty) + bytes(sc.bins) + bytes(sc.runs);
   total += bytes(index_);
   for (const BinIndex& x : index_) total += bytes(x.pos);
