@@ -49,16 +49,6 @@ struct GridParts {
   detail::Workers& workers;
 };
 
-/// The data term's view of slot s: its histogram, with the weight c(n) = canopy_weight / n when
-/// the cell shows a canopy top (CellStates::canopy(), GroundGridParams::canopy_weight).
-[[nodiscard]] inline CellData cell_data(const GridParts& g,
-                                        std::size_t s,
-                                        double canopy_weight) noexcept {
-  CellData d = g.hist.data(s);
-  if (d.size > 0 && g.states.canopy(s)) d.factor = canopy_weight / d.weight;
-  return d;
-}
-
 class GroundSampler {
  public:
   explicit GroundSampler(const GroundGridParams& params)
@@ -149,6 +139,13 @@ class GroundSampler {
   void mh_step(
       const GridParts& g, std::size_t s, std::size_t i, std::int64_t gc, std::uint64_t row_key);
 
+  /// The data term's view of slot s: its histogram, with the weight c(n) = canopy_weight / n
+  /// when the cell shows a canopy top (CellStates::canopy(), GroundGridParams::canopy_weight).
+  [[nodiscard]] CellData cell_data(const GridParts& g, std::size_t s) const noexcept {
+    CellData d = g.hist.data(s);
+    if (d.size > 0 && g.states.canopy(s)) d.factor = params_.canopy_weight / d.weight;
+    return d;
+  }
   /// The tables of slot s's data term (see log_conditional_at(g, s, h)).
   [[nodiscard]] const detail::ShiftTables& tables_of(std::size_t s) const noexcept {
     return seen_ground(s) ? kernel_tables_ : tables_;
@@ -207,7 +204,7 @@ inline double GroundSampler::log_conditional_at(const GridParts& g,
   const CellIndex lc = g.window.local_of_slot(s);
   double m = 0.0;
   const bool smooth = slot_neighbour_mean(g, lc.row, lc.col, m);
-  return log_conditional(cell_data(g, s, params_.canopy_weight), h, tables, terms_, smooth, m);
+  return log_conditional(cell_data(g, s), h, tables, terms_, smooth, m);
 }
 
 inline double GroundSampler::brute_force(const GridParts& g, std::size_t s, int r, int c) const {
@@ -217,7 +214,7 @@ inline double GroundSampler::brute_force(const GridParts& g, std::size_t s, int 
   const double hi = g.states.hi(s);
   const double step = params_.bin_size / static_cast<double>(params_.init_subdivisions);
   const double off = tables_.min_offset();
-  const CellData d = cell_data(g, s, params_.canopy_weight);
+  const CellData d = cell_data(g, s);
   const double g0 = std::ceil((lo + off) / step);
   const double g1 = std::floor((hi + off) / step);
   double best = -std::numeric_limits<double>::infinity();
@@ -248,7 +245,7 @@ inline std::size_t GroundSampler::initialise(const GridParts& g) {
       const std::size_t s = list[i];
       const CellIndex lc = g.window.local_of_slot(s);
       init_result_[i] = brute_force(g, s, lc.row, lc.col);
-      init_data_[i] = log_data(cell_data(g, s, params_.canopy_weight), init_result_[i], tables_);
+      init_data_[i] = log_data(cell_data(g, s), init_result_[i], tables_);
     });
     for (std::size_t i = 0; i < list.size(); ++i) {
       const std::size_t s = list[i];
@@ -284,8 +281,7 @@ inline std::size_t GroundSampler::initialise(const GridParts& g) {
 inline void GroundSampler::compute_data_terms(const GridParts& g) {
   g.workers.for_each(g.chains.h.size(), [&](std::size_t s) {
     if (!g.states.sampled(s) || g.chains.data_valid[s] != 0U) return;
-    g.chains.data[s] =
-        log_data(cell_data(g, s, params_.canopy_weight), g.chains.h[s], tables_of(s));
+    g.chains.data[s] = log_data(cell_data(g, s), g.chains.h[s], tables_of(s));
     g.chains.data_valid[s] = 1U;
   });
 }
@@ -388,7 +384,7 @@ inline void GroundSampler::mh_step(
   if (neighbour_mean(p, static_cast<std::ptrdiff_t>(g.window.cols()) + 2, m)) {
     d1 += log_smoothing_change(h, hp, m, terms_.inv_two_sigma2);
   }
-  const CellData d = cell_data(g, s, params_.canopy_weight);
+  const CellData d = cell_data(g, s);
   const detail::ShiftTables& tables = tables_of(s);
   const double old_data = g.chains.data[s];
   if (d1 + log_data_upper_bound(d, tables) - old_data <= -e) return;
