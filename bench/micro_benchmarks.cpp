@@ -124,14 +124,13 @@ void BM_CellHistogramsAddFrame(benchmark::State& state) {
   GroundGridParams p;
   p.horizon_frames = static_cast<int>(state.range(0));
   const auto points = static_cast<std::size_t>(state.range(1));
-  const GroundGrid<> grid(p);  // for its geometry: the window at global cell (0, 0)
   RollingWindow window(p.resolution, p.cols, p.rows);
-  window.move_to({0, 0});
+  window.move_to({0, 0});  // where GroundGrid's window starts
   CellHistograms hist(p, window.size());
   undergrowth::detail::Workers workers(p.threads);
   std::mt19937_64 rng(2);
   std::vector<Points> frames;
-  for (int i = 0; i < 12; ++i) frames.push_back(terrain.frame(grid.geometry(), points, rng));
+  for (int i = 0; i < 12; ++i) frames.push_back(terrain.frame(window.geometry(), points, rng));
   GlobalRect changed;
   std::size_t f = 0;
   const auto add = [&] {

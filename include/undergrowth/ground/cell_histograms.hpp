@@ -353,8 +353,8 @@ void CellHistograms::update_cell(std::size_t s,
   std::size_t size = entry_count_[s];
   detail::HistogramEntry* ent = room.data();
   // Invariant of index_[s]: every entry whose bin is inside the span has its position there.
-  // The index in locals (reloaded when find_entry() rebuilds it), so that the
-  // stores below need not reload it.
+  // The index in locals (reloaded when find_entry() rebuilds it), so that the stores below need
+  // not reload it; index_at() is index_of() on them.
   BinIndex& x = index_[s];
   std::uint16_t* pos = x.pos.data();
   std::int64_t base = x.base;
@@ -364,9 +364,12 @@ void CellHistograms::update_cell(std::size_t s,
     base = x.base;
     span = x.span;
   };
-  const auto lookup = [&](std::int32_t bin) -> std::uint32_t {
+  const auto index_at = [&](std::int32_t bin) -> std::uint16_t* {
     const auto j = static_cast<std::uint64_t>(static_cast<std::int64_t>(bin) - base);
-    if (j < span) return pos[j] == kNoEntry ? kNone : pos[j];
+    return j < span ? pos + j : nullptr;
+  };
+  const auto lookup = [&](std::int32_t bin) -> std::uint32_t {
+    if (const std::uint16_t* p = index_at(bin)) return *p == kNoEntry ? kNone : *p;
     const std::uint32_t found = find_entry(s, bin, ent, size);
     reload();
     return found;
@@ -413,10 +416,12 @@ void CellHistograms::update_cell(std::size_t s,
     exactness |= static_cast<std::uint32_t>((emptied & extreme) * kRescanRange);
     // The entry now at i (if any) points to i; then the removed bin points to none when it
     // emptied (when i was the last both are the same bin).
-    const auto j_now = static_cast<std::uint64_t>(static_cast<std::int64_t>(moved.bin) - base);
-    if (i < size && j_now < span) pos[j_now] = static_cast<std::uint16_t>(i);
-    const auto j = static_cast<std::uint64_t>(static_cast<std::int64_t>(bin) - base);
-    if (j < span) pos[j] = static_cast<std::uint16_t>(pos[j] | (kNoEntry * emptied));
+    if (std::uint16_t* p = index_at(moved.bin); p != nullptr && i < size) {
+      *p = static_cast<std::uint16_t>(i);
+    }
+    if (std::uint16_t* p = index_at(bin)) {
+      *p = static_cast<std::uint16_t>(*p | (kNoEntry * emptied));
+    }
   }
   changed = changed || n_in > 0;
   for (std::size_t k = 0; k < n_in; ++k) {
@@ -450,8 +455,7 @@ void CellHistograms::update_cell(std::size_t s,
       reload();
       continue;
     }
-    const auto j = static_cast<std::uint64_t>(static_cast<std::int64_t>(bin) - base);
-    if (j < span) pos[j] = static_cast<std::uint16_t>(i);
+    if (std::uint16_t* p = index_at(bin)) *p = static_cast<std::uint16_t>(i);
   }
   entry_count_[s] = static_cast<std::uint32_t>(size);
   total_[s] = total;
