@@ -25,6 +25,7 @@
 #include "undergrowth/ground_state.hpp"
 #include "undergrowth/io/height_model_file.hpp"
 #include "undergrowth/traits/eigen.hpp"
+#include "undergrowth/wheel_track_correction.hpp"
 
 namespace undergrowth::cli {
 namespace {
@@ -152,6 +153,7 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
   }
 
   GlobalGroundMap global_map(out_local);  // the rolling window, stitched
+  std::vector<Eigen::Vector3d> contacts;  // for the track correction (local frame)
   BaselineAccumulator baselines(out_local);
 
   OnlineGroundEstimator<HeightModel<double>> estimator =
@@ -247,6 +249,13 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
     }
     result.points_in_output += baselines.insert(seen);
     global_map.paint(estimator);
+    // Where each wheel stood (its contact plane's point), for the track correction; world-frame
+    // clouds have no vehicle.
+    if (params.track_sigma > 0.0 && !world_frame) {
+      for (const Position2& w : vehicle.wheels) {
+        contacts.push_back(T_local_base * Eigen::Vector3d(w.x(), w.y(), vehicle.contact_height));
+      }
+    }
 
     ++result.frames;
     result.points += cloud.points.size();
@@ -278,6 +287,10 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
   if (stereo && stereo->vo()) result.vo_fallback_frames = stereo->vo()->fallback_frames();
   result.contact_samples = estimator.builder().samples_added();
   GlobalGroundMap::Layers layers = std::move(global_map).release();
+  if (params.track_sigma > 0.0) {
+    apply_wheel_track_correction(layers.height, contacts,
+                                 TrackCorrectionParams{params.track_sigma, params.track_shrinkage});
+  }
   for (std::size_t i = 0; i < layers.height.data.size(); ++i) {
     if (!std::isfinite(layers.height.data[i])) continue;
     ++result.cells_estimated;

@@ -103,15 +103,22 @@ struct EstimatorParams {
   /// (WheelCheckedError: the median return above the estimate), which matters where the ground
   /// is hidden. false: the sampler's std alone (the paper).
   bool std_from_wheels = true;
+  /// The survey map (GlobalGroundMap, as `run` and `evaluate` write it) is corrected by the
+  /// wheels' tracks (wheel_track_correction()) with this kernel std [m]; 0: off (the default).
+  /// The online estimator itself does not use it.
+  double track_sigma = 0.0;
+  /// TrackCorrectionParams::shrinkage of that correction [contacts], >= 0.
+  double track_shrinkage = 20.0;
 
   /// The paper's estimator (sections 3.1, 3.2): its data term for every cell
   /// (GroundGridParams::use_paper_data_term()), its model samples, taken against the contact
-  /// plane alone (builder.relief_cap = 0), and the sampler's std (std_from_wheels = false). The
-  /// rest of the configuration is kept.
+  /// plane alone (builder.relief_cap = 0), the sampler's std (std_from_wheels = false) and no
+  /// track correction (track_sigma = 0). The rest of the configuration is kept.
   void use_paper_form() noexcept {
     grid.use_paper_data_term();
     builder.relief_cap = 0.0;
     std_from_wheels = false;
+    track_sigma = 0.0;
   }
 
   /// @throws std::invalid_argument naming the offending field.
@@ -131,6 +138,12 @@ struct EstimatorParams {
     if (!(std::abs(grid_anchor.x()) <= 1e8 && std::abs(grid_anchor.y()) <= 1e8)) {
       throw std::invalid_argument(
           "EstimatorParams.grid_anchor must be in [-1e8, 1e8] (each of x, y)");
+    }
+    if (!(track_sigma >= 0.0 && track_sigma <= 1e4)) {
+      throw std::invalid_argument("EstimatorParams.track_sigma must be in [0, 1e4]");
+    }
+    if (!(track_shrinkage >= 0.0 && track_shrinkage <= 1e9)) {
+      throw std::invalid_argument("EstimatorParams.track_shrinkage must be in [0, 1e9]");
     }
     if (!(warm_start_weight > 0.0)) {
       throw std::invalid_argument(

@@ -245,6 +245,14 @@ detail::if_params_t<P, EstimatorParams> visit_fields(P& p, V&& v) {
   v(ParamField{"std_from_wheels", "",
                "the std is at least the map error the wheels measure at the cell's depth"},
     p.std_from_wheels);
+  v(ParamField{"track_sigma", "m",
+               "run/evaluate correct the survey map by the wheels' tracks with this kernel std "
+               "(0: off)",
+               incl(0.0), incl(1e4)},
+    p.track_sigma);
+  v(ParamField{"track_shrinkage", "contacts",
+               "the track correction's shrinkage towards none, in contacts", incl(0.0), incl(1e9)},
+    p.track_shrinkage);
 }
 
 /// EstimatorParams' nested parameter structs, in the order of the config file.

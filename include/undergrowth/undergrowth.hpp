@@ -28,3 +28,4 @@
 #include "undergrowth/vehicle.hpp"
 #include "undergrowth/wheel_contact_model_builder.hpp"
 #include "undergrowth/wheel_paths.hpp"
+#include "undergrowth/wheel_track_correction.hpp"
