@@ -1040,3 +1040,57 @@ TEST_CASE("A world-frame survey's median height holds over a huge z range", "[pi
   CHECK(r.points_outside_window == 70000);
   CHECK(has_warning(r, "the clouds reach far beyond the ground truth's raster"));
 }
+
+TEST_CASE("The track correction moves the map towards the wheels' contacts, not the std",
+          "[pipeline][track_correction]") {
+  const cli::PipelineResult plain = run_on(kTiny);
+  cli::PipelineOptions options;
+  options.params.grid.seed = 3;
+  options.params.track_sigma = 1.0;
+  const cli::PipelineResult corrected = cli::run_pipeline(apps::Dataset::open(kTiny), options);
+  REQUIRE(plain.ground.data.size() == corrected.ground.data.size());
+  std::size_t changed = 0;
+  for (std::size_t i = 0; i < plain.ground.data.size(); ++i) {
+    // The same cells have a height; the std and the states are the estimator's.
+    CHECK(std::isfinite(plain.ground.data[i]) == std::isfinite(corrected.ground.data[i]));
+    if (std::isfinite(plain.ground.data[i]) && plain.ground.data[i] != corrected.ground.data[i]) {
+      ++changed;
+    }
+  }
+  const auto same = [](const std::vector<float>& a, const std::vector<float>& b) {
+    if (a.size() != b.size()) return false;
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      if (!(a[i] == b[i] || (std::isnan(a[i]) && std::isnan(b[i])))) return false;
+    }
+    return true;
+  };
+  CHECK(same(plain.ground_std.data, corrected.ground_std.data));
+  CHECK(plain.ground_state.data == corrected.ground_state.data);
+  CHECK(changed > 100);
+  // The map lies below the truth (tiny_stubble is mapped largely before its own model samples
+  // arrive); the contacts, which rest on the soil, pull it up. Measured (gcc 12 Release): ME
+  // -14.7 mm, corrected -12.5 mm (4.75 m of two tracks: few contacts, much shrinkage).
+  const double me_plain = plain.metrics.at("proposed").mean_error;
+  const double me_corrected = corrected.metrics.at("proposed").mean_error;
+  INFO("proposed ME " << 1e3 * me_plain << " mm, corrected " << 1e3 * me_corrected << " mm");
+  CHECK(me_plain < -0.005);
+  CHECK(std::abs(me_corrected) < std::abs(me_plain) - 0.001);
+}
+
+TEST_CASE("A world-frame survey has no wheels: the track correction changes nothing",
+          "[pipeline][world][track_correction]") {
+  const undergrowth::testing::TempDir tmp;
+  const undergrowth::testing::WorldSurvey survey;
+  const fs::path dir = tmp / "survey";
+  survey.write(dir, 1);
+  cli::PipelineOptions options;
+  options.params.track_sigma = 1.0;
+  const cli::PipelineResult with = run_world(dir, options);
+  const cli::PipelineResult without = run_world(dir);
+  REQUIRE(with.ground.data.size() == without.ground.data.size());
+  for (std::size_t i = 0; i < with.ground.data.size(); ++i) {
+    const float a = with.ground.data[i];
+    const float b = without.ground.data[i];
+    CHECK((a == b || (std::isnan(a) && std::isnan(b))));
+  }
+}
