@@ -139,8 +139,8 @@ struct EstimatorParams {
       throw std::invalid_argument(
           "EstimatorParams.grid_anchor must be in [-1e8, 1e8] (each of x, y)");
     }
-    if (!(track_sigma >= 0.0 && track_sigma <= 1e4)) {
-      throw std::invalid_argument("EstimatorParams.track_sigma must be in [0, 1e4]");
+    if (!(track_sigma >= 0.0 && track_sigma <= 100.0)) {
+      throw std::invalid_argument("EstimatorParams.track_sigma must be in [0, 100]");
     }
     if (!(track_shrinkage >= 0.0 && track_shrinkage <= 1e9)) {
       throw std::invalid_argument("EstimatorParams.track_shrinkage must be in [0, 1e9]");

@@ -27,8 +27,8 @@
 namespace undergrowth {
 
 struct TrackCorrectionParams {
-  /// Std of the kernel [m], > 0: how far from a track one contact informs the map (the scale of
-  /// a canopy's patches).
+  /// Std of the kernel [m], in (0, 100]: how far from a track one contact informs the map (the
+  /// scale of a canopy's patches). The work grows with it: cells x 6 sigma / resolution.
   double sigma = 1.0;
   /// Contacts' worth of "no correction" in every cell's sum, >= 0: a cell with kernel weight W
   /// of contacts near it is corrected by W / (W + shrinkage) of their mean error, so single
@@ -37,8 +37,8 @@ struct TrackCorrectionParams {
 
   /// @throws std::invalid_argument naming the offending field.
   void validate() const {
-    if (!(sigma > 0.0) || !(sigma <= 1e4)) {
-      throw std::invalid_argument("TrackCorrectionParams.sigma must be in (0, 1e4] m");
+    if (!(sigma > 0.0) || !(sigma <= 100.0)) {
+      throw std::invalid_argument("TrackCorrectionParams.sigma must be in (0, 100] m");
     }
     if (!(shrinkage >= 0.0) || !(shrinkage <= 1e9)) {
       throw std::invalid_argument("TrackCorrectionParams.shrinkage must be in [0, 1e9]");
