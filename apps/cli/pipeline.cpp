@@ -252,8 +252,9 @@ PipelineResult run_pipeline(const apps::Dataset& dataset, const PipelineOptions&
     // Where each wheel stood (its contact plane's point), for the track correction; world-frame
     // clouds have no vehicle.
     if (params.track_sigma > 0.0 && !world_frame) {
+      const Pose3 T_local_contact = vehicle.contact_pose(T_local_base);
       for (const Position2& w : vehicle.wheels) {
-        contacts.push_back(T_local_base * Eigen::Vector3d(w.x(), w.y(), vehicle.contact_height));
+        contacts.push_back(T_local_contact * Eigen::Vector3d(w.x(), w.y(), 0.0));
       }
     }
 

@@ -79,31 +79,30 @@ struct TrackCorrectionParams {
     const double u = static_cast<double>(k) / s;
     taps[static_cast<std::size_t>(k + radius)] = std::exp(-0.5 * u * u);
   }
+  // One pass: along each of `lines` lines of `n` cells (cell i of line l at l * line_step +
+  // i * cell_step), out gains in's values spread over the taps.
+  const auto pass = [&](const std::vector<double>& in, std::vector<double>& out,
+                        std::ptrdiff_t lines, std::ptrdiff_t n, std::ptrdiff_t line_step,
+                        std::ptrdiff_t cell_step) {
+    for (std::ptrdiff_t l = 0; l < lines; ++l) {
+      for (std::ptrdiff_t i = 0; i < n; ++i) {
+        const double v = in[static_cast<std::size_t>(l * line_step + i * cell_step)];
+        if (v == 0.0) continue;
+        for (std::ptrdiff_t k = std::max(-radius, -i); k <= std::min(radius, n - 1 - i); ++k) {
+          out[static_cast<std::size_t>(l * line_step + (i + k) * cell_step)] +=
+              v * taps[static_cast<std::size_t>(k + radius)];
+        }
+      }
+    }
+  };
+  const auto nr = static_cast<std::ptrdiff_t>(rows);
+  const auto nc = static_cast<std::ptrdiff_t>(cols);
+  std::vector<double> tmp(rows * cols);
   const auto blur = [&](std::vector<double>& a) {
-    std::vector<double> tmp(a.size(), 0.0);
-    const auto nr = static_cast<std::ptrdiff_t>(rows);
-    const auto nc = static_cast<std::ptrdiff_t>(cols);
-    for (std::ptrdiff_t r = 0; r < nr; ++r) {  // along rows
-      for (std::ptrdiff_t c = 0; c < nc; ++c) {
-        const double v = a[static_cast<std::size_t>(r * nc + c)];
-        if (v == 0.0) continue;
-        for (std::ptrdiff_t k = std::max(-radius, -c); k <= std::min(radius, nc - 1 - c); ++k) {
-          tmp[static_cast<std::size_t>(r * nc + c + k)] +=
-              v * taps[static_cast<std::size_t>(k + radius)];
-        }
-      }
-    }
+    std::fill(tmp.begin(), tmp.end(), 0.0);
+    pass(a, tmp, nr, nc, nc, 1);  // along rows
     std::fill(a.begin(), a.end(), 0.0);
-    for (std::ptrdiff_t r = 0; r < nr; ++r) {  // along columns
-      for (std::ptrdiff_t c = 0; c < nc; ++c) {
-        const double v = tmp[static_cast<std::size_t>(r * nc + c)];
-        if (v == 0.0) continue;
-        for (std::ptrdiff_t k = std::max(-radius, -r); k <= std::min(radius, nr - 1 - r); ++k) {
-          a[static_cast<std::size_t>((r + k) * nc + c)] +=
-              v * taps[static_cast<std::size_t>(k + radius)];
-        }
-      }
-    }
+    pass(tmp, a, nc, nr, 1, nc);  // along columns
   };
   blur(sum);
   blur(num);

@@ -49,6 +49,17 @@ cli::PipelineResult run_on(const fs::path& dir) {
   return cli::run_pipeline(apps::Dataset::open(dir), options);
 }
 
+/// The same raster values, NaN matching NaN.
+bool same_values(const Grid<float>& a, const Grid<float>& b) {
+  if (a.data.size() != b.data.size()) return false;
+  for (std::size_t i = 0; i < a.data.size(); ++i) {
+    if (!(a.data[i] == b.data[i] || (std::isnan(a.data[i]) && std::isnan(b.data[i])))) {
+      return false;
+    }
+  }
+  return true;
+}
+
 fs::path copy_of_tiny(const undergrowth::testing::TempDir& tmp, const std::string& name) {
   const fs::path dir = tmp / name;
   fs::copy(kTiny, dir, fs::copy_options::recursive);
@@ -1057,14 +1068,7 @@ TEST_CASE("The track correction moves the map towards the wheels' contacts, not 
       ++changed;
     }
   }
-  const auto same = [](const std::vector<float>& a, const std::vector<float>& b) {
-    if (a.size() != b.size()) return false;
-    for (std::size_t i = 0; i < a.size(); ++i) {
-      if (!(a[i] == b[i] || (std::isnan(a[i]) && std::isnan(b[i])))) return false;
-    }
-    return true;
-  };
-  CHECK(same(plain.ground_std.data, corrected.ground_std.data));
+  CHECK(same_values(plain.ground_std, corrected.ground_std));
   CHECK(plain.ground_state.data == corrected.ground_state.data);
   CHECK(changed > 100);
   // The map lies below the truth (tiny_stubble is mapped largely before its own model samples
@@ -1087,10 +1091,5 @@ TEST_CASE("A world-frame survey has no wheels: the track correction changes noth
   options.params.track_sigma = 1.0;
   const cli::PipelineResult with = run_world(dir, options);
   const cli::PipelineResult without = run_world(dir);
-  REQUIRE(with.ground.data.size() == without.ground.data.size());
-  for (std::size_t i = 0; i < with.ground.data.size(); ++i) {
-    const float a = with.ground.data[i];
-    const float b = without.ground.data[i];
-    CHECK((a == b || (std::isnan(a) && std::isnan(b))));
-  }
+  CHECK(same_values(with.ground, without.ground));
 }
