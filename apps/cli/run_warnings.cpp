@@ -37,6 +37,20 @@ std::vector<std::string> run_warnings(const PipelineResult& r,
           percent(coverage), r.truth_cells, percent(kWarnTruthCoverage)));
     }
   }
+  if (r.truth) {
+    const double truth_res = r.truth->geometry.resolution;
+    const double grid_res = params.grid.resolution;
+    if (std::abs(truth_res - grid_res) > 1e-9 * grid_res) {
+      warnings.push_back(fmt::format(
+          "the ground truth's raster has cells of {} m and the estimator's of {} m "
+          "(grid.resolution): {}; set grid.resolution to {} for one estimate per cell",
+          truth_res, grid_res,
+          truth_res < grid_res ? "each estimate fills every raster cell whose centre it covers"
+                               : "each raster cell takes the mean of the estimates whose centres "
+                                 "it holds",
+          truth_res));
+    }
+  }
   const double learned = static_cast<double>(r.contact_samples) + r.warm_start_weight;
   if (r.world_frame) {
     // No wheel contact by construction (said above); no base frame whose height could be off.

@@ -26,7 +26,8 @@ inline constexpr double kWarnNonFinite = 0.05;         ///< Fraction of points r
 inline constexpr double kWarnModelMode = 0.03;
 
 /// The warnings of a finished run `r` (its statistics filled in), in the order summary.json
-/// lists them: world frame, skipped frames, truth coverage, the height model (too few contact
+/// lists them: world frame, skipped frames, truth coverage, the truth's resolution (when it is
+/// not the estimator's), the height model (too few contact
 /// samples, or a mode off the contact plane at `contact_height` [m]), points outside the window,
 /// non-finite points.
 std::vector<std::string> run_warnings(const PipelineResult& r,

@@ -130,8 +130,10 @@ class GlobalGroundMap {
   }
 
   /// Paints one window (four layers of one geometry, any origin and resolution). Each window cell
-  /// with a finite height paints the map cell containing its centre; window cells whose centre
-  /// lies outside the map are ignored.
+  /// with a finite height paints the map cell containing its centre (window cells whose centre
+  /// lies outside the map are ignored); where the map is finer than the window, it paints every
+  /// map cell whose centre it contains instead, so each map cell under the window takes the one
+  /// window cell over its centre and none is left out.
   /// - kFuseVisits: a paint (several window cells in one map cell: their count-weighted mean)
   ///   becomes the value of the cell's open visit when its count is at least the value's (ties
   ///   and growing counts: the later paint; a frozen estimate whose data expired does not
@@ -261,6 +263,38 @@ class GlobalGroundMap {
     return e.d2 / e.v;
   }
 
+  /// Calls f(i) for the linear index i of each map cell that window cell `cell` of `window`
+  /// paints (paint()'s rule): the map cell holding the window cell's centre, or, where the map
+  /// is finer than the window, every map cell whose centre lies in the window cell (the same
+  /// test as window.cell_of() on that centre, so each map cell has one window cell at most).
+  template <typename F>
+  void for_each_target(const GridGeometry& window, const CellIndex& cell, F&& f) const {
+    const GridGeometry& map = layers_.height.geometry;
+    if (!(map.resolution < window.resolution)) {
+      if (const auto target = map.cell_of(window.cell_center(cell))) f(map.linear_index(*target));
+      return;
+    }
+    // The map cells whose centres may lie in the window cell (one cell of margin on each side
+    // for rounding), each then tested exactly.
+    const Position2 lo = window.origin + window.resolution * Position2(cell.col, cell.row);
+    const auto first = [&](double edge, double origin, int size) {
+      const double j = std::floor((edge - origin) / map.resolution - 0.5);
+      return static_cast<int>(std::clamp(j, 0.0, static_cast<double>(size)));
+    };
+    const double step = window.resolution;
+    const int c0 = first(lo.x(), map.origin.x(), map.cols);
+    const int c1 = first(lo.x() + step, map.origin.x(), map.cols - 1) + 2;
+    const int r0 = first(lo.y(), map.origin.y(), map.rows);
+    const int r1 = first(lo.y() + step, map.origin.y(), map.rows - 1) + 2;
+    for (int r = r0; r < std::min(r1, map.rows); ++r) {
+      for (int c = c0; c < std::min(c1, map.cols); ++c) {
+        if (window.cell_of(map.cell_center({c, r})) == std::optional<CellIndex>(cell)) {
+          f(map.linear_index({c, r}));
+        }
+      }
+    }
+  }
+
   void paint_best(const Grid<float>& height,
                   const Grid<float>& height_std,
                   const Grid<float>& observation_count,
@@ -269,12 +303,13 @@ class GlobalGroundMap {
       for (int c = 0; c < height.cols(); ++c) {
         const float v = height(r, c);
         if (!std::isfinite(v)) continue;
-        const auto cell = layers_.height.geometry.cell_of(height.geometry.cell_center({c, r}));
-        if (!cell || observation_count(r, c) < layers_.observation_count.at(*cell)) continue;
-        layers_.height.at(*cell) = v;
-        layers_.height_std.at(*cell) = height_std(r, c);
-        layers_.observation_count.at(*cell) = observation_count(r, c);
-        layers_.state.at(*cell) = state(r, c);
+        for_each_target(height.geometry, {c, r}, [&](std::size_t i) {
+          if (observation_count(r, c) < layers_.observation_count.data[i]) return;
+          layers_.height.data[i] = v;
+          layers_.height_std.data[i] = height_std(r, c);
+          layers_.observation_count.data[i] = observation_count(r, c);
+          layers_.state.data[i] = state(r, c);
+        });
       }
     }
   }
@@ -291,30 +326,29 @@ class GlobalGroundMap {
       for (int c = 0; c < height.cols(); ++c) {
         const float v = height(r, c);
         if (!std::isfinite(v)) continue;
-        const auto cell = map.cell_of(height.geometry.cell_center({c, r}));
-        if (!cell) continue;
-        const std::size_t i = map.linear_index(*cell);
-        if (stamp_[i] != paints_) {  // the first window cell of this paint in map cell i
-          stamp_[i] = paints_;
-          pos_[i] = static_cast<std::uint32_t>(painted_now_.size());
-          painted_now_.push_back(i);
-          paint_.emplace_back();
-        }
-        OpenVisit& o = paint_[pos_[i]];
         const float count = observation_count(r, c);
         const double w = weight_of(count);
         const float sd = height_std(r, c);
-        o.w += w;
-        o.wh += w * static_cast<double>(v);
-        if (std::isfinite(sd)) {
-          o.wsd += w * static_cast<double>(sd);
-          o.ws += w;
-        }
-        o.count += static_cast<double>(count);
-        if (count >= o.state_count) {
-          o.state_count = count;
-          o.state = state(r, c);
-        }
+        for_each_target(height.geometry, {c, r}, [&](std::size_t i) {
+          if (stamp_[i] != paints_) {  // the first window cell of this paint in map cell i
+            stamp_[i] = paints_;
+            pos_[i] = static_cast<std::uint32_t>(painted_now_.size());
+            painted_now_.push_back(i);
+            paint_.emplace_back();
+          }
+          OpenVisit& o = paint_[pos_[i]];
+          o.w += w;
+          o.wh += w * static_cast<double>(v);
+          if (std::isfinite(sd)) {
+            o.wsd += w * static_cast<double>(sd);
+            o.ws += w;
+          }
+          o.count += static_cast<double>(count);
+          if (count >= o.state_count) {
+            o.state_count = count;
+            o.state = state(r, c);
+          }
+        });
       }
     }
     // Within a visit, a paint with at least as many observations as the visit's value so far

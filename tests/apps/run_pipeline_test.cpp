@@ -319,6 +319,54 @@ TEST_CASE("A ground truth half a cell off the lattice gives the same scores",
   CHECK(a.rmse < 0.03);
 }
 
+TEST_CASE("A ground truth finer than the estimator's cells gets the estimate in every cell",
+          "[pipeline][lattice]") {
+  // tiny_stubble's truth at 0.05 m (each 0.1 m cell's value in its 2 x 2 quarters): the
+  // estimator runs on its own 0.1 m lattice, as before, and every fine cell takes the estimate
+  // of the cell over its centre (before, only one quarter in four got one).
+  const undergrowth::testing::TempDir tmp;
+  const cli::PipelineResult coarse = run_on(kTiny);
+  const fs::path dir = copy_of_tiny(tmp, "fine");
+  GridGeometry fine_geometry = coarse.truth->geometry;
+  fine_geometry.resolution = 0.05;
+  fine_geometry.rows *= 2;
+  fine_geometry.cols *= 2;
+  Grid<float> fine_truth(fine_geometry);
+  for (int r = 0; r < fine_geometry.rows; ++r) {
+    for (int c = 0; c < fine_geometry.cols; ++c) fine_truth(r, c) = (*coarse.truth)(r / 2, c / 2);
+  }
+  set_truth(dir, fine_truth);
+  const cli::PipelineResult fine = run_on(dir);
+  INFO(warnings_of(fine));
+  CHECK(has_warning(fine,
+                    "the ground truth's raster has cells of 0.05 m and the estimator's of "
+                    "0.1 m (grid.resolution)"));
+  CHECK_FALSE(has_warning(coarse, "(grid.resolution)"));
+  REQUIRE(fine.ground.geometry.rows == fine_geometry.rows);
+  std::size_t estimated = 0;
+  std::size_t different = 0;
+  for (int r = 0; r < fine_geometry.rows; ++r) {
+    for (int c = 0; c < fine_geometry.cols; ++c) {
+      const float a = fine.ground(r, c);
+      const float b = coarse.ground(r / 2, c / 2);
+      if (std::isfinite(a)) ++estimated;
+      if (!(a == b || (std::isnan(a) && std::isnan(b)))) ++different;
+    }
+  }
+  CHECK(different == 0);
+  CHECK(estimated == 4 * coarse.cells_estimated);
+  CHECK(fine.truth_cells_estimated == 4 * coarse.truth_cells_estimated);
+  // A coarser truth is said too: each of its cells holds the mean of four estimates.
+  const fs::path coarser_dir = copy_of_tiny(tmp, "coarser");
+  GridGeometry coarser = coarse.truth->geometry;
+  coarser.resolution = 0.2;
+  coarser.rows /= 2;
+  coarser.cols /= 2;
+  set_truth(coarser_dir, Grid<float>(coarser, 0.0F));
+  const cli::PipelineResult wide = run_on(coarser_dir);
+  CHECK(has_warning(wide, "cells of 0.2 m and the estimator's of 0.1 m"));
+}
+
 TEST_CASE("Every method is scored over one cell set: truth, observed, every map finite",
           "[pipeline][metrics]") {
   const cli::PipelineResult r = run_on(kTiny);

@@ -67,8 +67,9 @@ WindowSnapshot sample_window(const GridGeometry& g, int k) {
   return w;
 }
 
-/// The oracle: for each map cell, every (window, window cell) whose centre lies in it, in paint
-/// order (window, then row-major); of those with a finite height, the last with the largest count
+/// The oracle: for each map cell, every (window, window cell) whose centre lies in it (a map
+/// finer than the windows: the window cell holding the map cell's centre), in paint order
+/// (window, then row-major); of those with a finite height, the last with the largest count
 /// gives the cell's layers. Unpainted cells: NaN, NaN, 0, 0.
 GlobalGroundMap::Layers oracle(const GridGeometry& map,
                                const std::vector<WindowSnapshot>& windows) {
@@ -81,10 +82,13 @@ GlobalGroundMap::Layers oracle(const GridGeometry& map,
       CellIndex best_cell;
       float best_count = -1.F;
       for (const WindowSnapshot& w : windows) {
+        const bool finer = map.resolution < w.h.geometry.resolution;
+        const std::optional<CellIndex> over = w.h.geometry.cell_of(map.cell_center(m));
         for (int r = 0; r < w.h.rows(); ++r) {
           for (int c = 0; c < w.h.cols(); ++c) {
             const std::optional<CellIndex> in = map.cell_of(w.h.geometry.cell_center({c, r}));
-            if (!in || *in != m || !std::isfinite(w.h(r, c))) continue;
+            const bool covers = finer ? over && *over == CellIndex{c, r} : in && *in == m;
+            if (!covers || !std::isfinite(w.h(r, c))) continue;
             if (w.n(r, c) >= best_count) {  // the largest count, the last of equals
               best = &w;
               best_cell = {c, r};
@@ -199,6 +203,59 @@ TEST_CASE("kBestVisit: a scrolling window's paints equal the oracle over every w
     map.rows = 9;
     window.origin = Position2(-0.95, -0.7);
     check_drive(map, window, 0.15, 40);
+  }
+  SECTION("map finer than the window, 2 x 2 map cells per window cell") {
+    map.resolution = 0.05;
+    map.cols = 120;
+    map.rows = 40;
+    window.origin = Position2(-1.0, -0.7);
+    check_drive(map, window, 0.2, 35);
+  }
+  SECTION("map finer than the window by 2.5, off its lattice") {
+    map.resolution = 0.04;
+    map.cols = 150;
+    map.rows = 50;
+    window.origin = Position2(-1.013, -0.671);
+    check_drive(map, window, 0.137, 45);
+  }
+}
+
+TEST_CASE("A map finer than the window gets every cell under the window painted", "[global_map]") {
+  GridGeometry window;
+  window.origin = Position2(0.0, 0.0);
+  window.resolution = 0.1;
+  window.cols = 4;
+  window.rows = 3;
+  GridGeometry fine;
+  fine.origin = Position2(-0.1, -0.1);
+  fine.resolution = 0.03;  // no whole number of map cells per window cell
+  fine.cols = 25;
+  fine.rows = 20;
+  for (const MapMerge merge : {MapMerge::kBestVisit, MapMerge::kFuseVisits}) {
+    GlobalGroundMap map(fine, merge);
+    Grid<float> h(window, 0.F);
+    for (int r = 0; r < window.rows; ++r) {
+      for (int c = 0; c < window.cols; ++c) h(r, c) = static_cast<float>(10 * r + c);
+    }
+    map.paint(h, Grid<float>(window, 0.01F), Grid<float>(window, 3.F),
+              Grid<std::uint8_t>(window, std::uint8_t{1}));
+    std::size_t under = 0;
+    for (int r = 0; r < fine.rows; ++r) {
+      for (int c = 0; c < fine.cols; ++c) {
+        const std::optional<CellIndex> over = window.cell_of(fine.cell_center({c, r}));
+        const float v = map.height()(r, c);
+        if (!over) {
+          CHECK(std::isnan(v));
+          continue;
+        }
+        ++under;
+        CHECK(v == h.at(*over));
+        CHECK(map.observation_count()(r, c) == 3.F);
+        CHECK(map.state()(r, c) == 1);
+      }
+    }
+    // 0.4 m x 0.3 m of 3 cm cells: the centres at 0.005 + 0.03 k inside [0, 0.4) x [0, 0.3).
+    CHECK(under == 14U * 10U);
   }
 }
 
