@@ -82,8 +82,13 @@ std::vector<std::string> run_warnings(const PipelineResult& r,
           "{} of the {} points fell outside the estimator's window (more than {}) and were not "
           "used: {}",
           percent(outside), r.points_read, percent(kWarnOutsideWindow),
-          r.world_frame ? "the clouds reach far beyond the ground truth's raster (the window)"
-                        : "check T_base_sensor and the poses, or the window size"));
+          r.world_frame
+              ? std::string("the clouds reach far beyond the ground truth's raster (the window)")
+              : fmt::format("check T_base_sensor and the poses, or the window's size (now {} m x "
+                            "{} m: grid.cols x grid.rows cells of grid.resolution, centred "
+                            "window_ahead {} m ahead of the base)",
+                            params.grid.cols * params.grid.resolution,
+                            params.grid.rows * params.grid.resolution, params.window_ahead)));
     }
     const double non_finite = static_cast<double>(r.points_non_finite) / read;
     if (non_finite > kWarnNonFinite) {

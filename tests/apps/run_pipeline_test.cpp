@@ -501,6 +501,7 @@ TEST_CASE("run warns when most points fall outside the window", "[pipeline][warn
   const cli::PipelineResult r = run_on(tmp / "far");
   INFO(warnings_of(r));
   CHECK(has_warning(r, "fell outside the estimator's window (more than 50.0 %)"));
+  CHECK(has_warning(r, "the window's size (now 10 m x 10 m: grid.cols x grid.rows cells"));
   CHECK(r.points_outside_window > r.points_read / 2);
 }
 
