@@ -39,6 +39,7 @@
 #include "undergrowth/vehicle.hpp"
 #include "undergrowth/wheel_checked_error.hpp"
 #include "undergrowth/wheel_contact_model_builder.hpp"
+#include "undergrowth/wheel_track_correction.hpp"
 
 namespace undergrowth {
 
@@ -139,10 +140,10 @@ struct EstimatorParams {
       throw std::invalid_argument(
           "EstimatorParams.grid_anchor must be in [-1e8, 1e8] (each of x, y)");
     }
-    if (!(track_sigma >= 0.0 && track_sigma <= 100.0)) {
+    if (!(track_sigma >= 0.0 && track_sigma <= TrackCorrectionParams::kMaxSigma)) {
       throw std::invalid_argument("EstimatorParams.track_sigma must be in [0, 100]");
     }
-    if (!(track_shrinkage >= 0.0 && track_shrinkage <= 1e9)) {
+    if (!(track_shrinkage >= 0.0 && track_shrinkage <= TrackCorrectionParams::kMaxShrinkage)) {
       throw std::invalid_argument("EstimatorParams.track_shrinkage must be in [0, 1e9]");
     }
     if (!(warm_start_weight > 0.0)) {

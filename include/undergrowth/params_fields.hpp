@@ -248,10 +248,11 @@ detail::if_params_t<P, EstimatorParams> visit_fields(P& p, V&& v) {
   v(ParamField{"track_sigma", "m",
                "run/evaluate correct the survey map by the wheels' tracks with this kernel std "
                "(0: off)",
-               incl(0.0), incl(100.0)},
+               incl(0.0), incl(TrackCorrectionParams::kMaxSigma)},
     p.track_sigma);
   v(ParamField{"track_shrinkage", "contacts",
-               "the track correction's shrinkage towards none, in contacts", incl(0.0), incl(1e9)},
+               "the track correction's shrinkage towards none, in contacts", incl(0.0),
+               incl(TrackCorrectionParams::kMaxShrinkage)},
     p.track_shrinkage);
 }
 

@@ -27,6 +27,9 @@
 namespace undergrowth {
 
 struct TrackCorrectionParams {
+  static constexpr double kMaxSigma = 100.0;    ///< [m]: sigma's upper bound.
+  static constexpr double kMaxShrinkage = 1e9;  ///< [contacts]: shrinkage's upper bound.
+
   /// Std of the kernel [m], in (0, 100]: how far from a track one contact informs the map (the
   /// scale of a canopy's patches). The work grows with it: cells x 6 sigma / resolution.
   double sigma = 1.0;
@@ -37,10 +40,10 @@ struct TrackCorrectionParams {
 
   /// @throws std::invalid_argument naming the offending field.
   void validate() const {
-    if (!(sigma > 0.0) || !(sigma <= 100.0)) {
+    if (!(sigma > 0.0) || !(sigma <= kMaxSigma)) {
       throw std::invalid_argument("TrackCorrectionParams.sigma must be in (0, 100] m");
     }
-    if (!(shrinkage >= 0.0) || !(shrinkage <= 1e9)) {
+    if (!(shrinkage >= 0.0) || !(shrinkage <= kMaxShrinkage)) {
       throw std::invalid_argument("TrackCorrectionParams.shrinkage must be in [0, 1e9]");
     }
   }
