@@ -277,17 +277,20 @@ class GlobalGroundMap {
     // The map cells whose centres may lie in the window cell (one cell of margin on each side
     // for rounding), each then tested exactly.
     const Position2 lo = window.origin + window.resolution * Position2(cell.col, cell.row);
-    const auto first = [&](double edge, double origin, int size) {
-      const double j = std::floor((edge - origin) / map.resolution - 0.5);
+    const Position2 hi = lo + Position2::Constant(window.resolution);
+    // The last map cell whose centre lies at or below `edge` along one axis (unbounded).
+    const auto below = [&](double edge, double origin) {
+      return std::floor((edge - origin) / map.resolution - 0.5);
+    };
+    const auto bounded = [](double j, int size) {
       return static_cast<int>(std::clamp(j, 0.0, static_cast<double>(size)));
     };
-    const double step = window.resolution;
-    const int c0 = first(lo.x(), map.origin.x(), map.cols);
-    const int c1 = first(lo.x() + step, map.origin.x(), map.cols - 1) + 2;
-    const int r0 = first(lo.y(), map.origin.y(), map.rows);
-    const int r1 = first(lo.y() + step, map.origin.y(), map.rows - 1) + 2;
-    for (int r = r0; r < std::min(r1, map.rows); ++r) {
-      for (int c = c0; c < std::min(c1, map.cols); ++c) {
+    const int c0 = bounded(below(lo.x(), map.origin.x()), map.cols);
+    const int c1 = bounded(below(hi.x(), map.origin.x()) + 2.0, map.cols);
+    const int r0 = bounded(below(lo.y(), map.origin.y()), map.rows);
+    const int r1 = bounded(below(hi.y(), map.origin.y()) + 2.0, map.rows);
+    for (int r = r0; r < r1; ++r) {
+      for (int c = c0; c < c1; ++c) {
         if (window.cell_of(map.cell_center({c, r})) == std::optional<CellIndex>(cell)) {
           f(map.linear_index({c, r}));
         }

@@ -342,19 +342,13 @@ TEST_CASE("A ground truth finer than the estimator's cells gets the estimate in 
                     "the ground truth's raster has cells of 0.05 m and the estimator's of "
                     "0.1 m (grid.resolution)"));
   CHECK_FALSE(has_warning(coarse, "(grid.resolution)"));
-  REQUIRE(fine.ground.geometry.rows == fine_geometry.rows);
-  std::size_t estimated = 0;
-  std::size_t different = 0;
+  // Every fine cell holds the coarse run's estimate of the cell over it (NaN where none).
+  Grid<float> expected(fine_geometry);
   for (int r = 0; r < fine_geometry.rows; ++r) {
-    for (int c = 0; c < fine_geometry.cols; ++c) {
-      const float a = fine.ground(r, c);
-      const float b = coarse.ground(r / 2, c / 2);
-      if (std::isfinite(a)) ++estimated;
-      if (!(a == b || (std::isnan(a) && std::isnan(b)))) ++different;
-    }
+    for (int c = 0; c < fine_geometry.cols; ++c) expected(r, c) = coarse.ground(r / 2, c / 2);
   }
-  CHECK(different == 0);
-  CHECK(estimated == 4 * coarse.cells_estimated);
+  CHECK(same_values(fine.ground, expected));
+  CHECK(fine.cells_estimated == 4 * coarse.cells_estimated);
   CHECK(fine.truth_cells_estimated == 4 * coarse.truth_cells_estimated);
   // A coarser truth is said too: each of its cells holds the mean of four estimates.
   const fs::path coarser_dir = copy_of_tiny(tmp, "coarser");
