@@ -206,7 +206,7 @@ void add_demo_command(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option(
          "--scenario", o->scenario,
-         "Simulated scenario (stubble, bare, grass, tussock, pasture, mixed, slope, rough)")
+         "Simulated scenario (stubble, bare, grass, tussock, pasture, mixed, slope, rough, lawn)")
       ->capture_default_str();
   cmd->add_flag("--keep-dataset", o->keep_dataset, "Keep the simulated dataset in OUT/dataset");
   cmd->add_flag("--detrend", o->detrend,

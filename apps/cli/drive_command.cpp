@@ -342,7 +342,7 @@ void add_drive_command(CLI::App& app) {
   cmd->add_option("--out,-o", o->out, "Output folder (created if absent)")->required();
   cmd->add_option(
          "--scenario", o->scenario,
-         "Simulated scenario (stubble, bare, grass, tussock, pasture, mixed, slope, rough)")
+         "Simulated scenario (stubble, bare, grass, tussock, pasture, mixed, slope, rough, lawn)")
       ->capture_default_str();
   cmd->add_option("--seed", o->seed, "Field, sensor and sampler seed")
       ->transform(seed_flag())

@@ -181,7 +181,9 @@ void add_evaluate_command(CLI::App& app) {
                 "Small matrix for tests: stubble, bare and slope, 2 seeds, the first 64 frames");
   cmd->add_option("--seeds", f->seeds, "Seeds 1..N (default 3; --quick: 2)")
       ->check(CLI::Range(1, 1000));
-  cmd->add_option("--scenarios", f->scenarios, "Comma-separated scenario names (default: all)")
+  cmd->add_option(
+         "--scenarios", f->scenarios,
+         "Comma-separated scenario names (default: the standard matrix, every scenario but lawn)")
       ->delimiter(',');
   cmd->add_option("--frames", f->frames, "Simulate at most N frames of each survey (default: all)")
       ->check(CLI::Range(1L, 1000000L));

@@ -111,7 +111,9 @@ PoseError parse_pose_error(const std::string& name) {
 }
 
 std::vector<std::string> standard_scenarios() {
-  return sim::scenario_names();
+  std::vector<std::string> names = sim::scenario_names();
+  names.erase(std::remove(names.begin(), names.end(), "lawn"), names.end());
+  return names;
 }
 
 EvaluationOptions quick_options() {

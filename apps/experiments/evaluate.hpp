@@ -82,7 +82,9 @@ struct EvaluationOptions {
   std::function<void(const std::string&)> progress;
 };
 
-/// The standard matrix's scenarios (every named scenario of the simulator).
+/// The standard matrix's scenarios: the simulator's named scenarios but "lawn", which joined
+/// later and is run on request (`--scenarios lawn`), so that the matrix's figures stay
+/// comparable with those measured before it.
 [[nodiscard]] std::vector<std::string> standard_scenarios();
 
 /// The `--quick` matrix: small enough for ctest (stubble, bare and slope, two seeds, the first

@@ -220,7 +220,7 @@ void ScenarioParams::validate() const {
 // ---- scenarios --------------------------------------------------------------------------
 
 std::vector<std::string> scenario_names() {
-  return {"stubble", "bare", "grass", "tussock", "pasture", "mixed", "slope", "rough"};
+  return {"stubble", "bare", "grass", "tussock", "pasture", "mixed", "slope", "rough", "lawn"};
 }
 
 ScenarioParams scenario(const std::string& name) {
@@ -310,6 +310,32 @@ ScenarioParams scenario(const std::string& name) {
     p.terrain.furrow_depth = 0.0;
     p.terrain.tracks.depth_min = 0.03;
     p.terrain.tracks.depth_max = 0.06;
+    p.terrain.cross_tracks_enabled = false;
+  } else if (name == "lawn") {
+    // Mown turf (a sports field, a park, a robot mower's lawn) at 5 cm: ~20,000 shoots per m^2
+    // whose 3-5 mm leaf blades close the sward, cut to an even top. Its spread is that of short
+    // grass, so a cell's points look like ground: the ground lies 2-5 cm below a surface as
+    // even as soil, and only the wheels, which press the turf down, show by how much. A lawn is
+    // levelled and rolled: no rows, no harvest ruts, a smoother soil, shallow wheel marks.
+    StalkLayer turf;
+    turf.density = 4000.0;
+    turf.stalks_per_plant = 5.0;
+    turf.cluster_spread = 0.01;
+    turf.height = 0.05;
+    turf.height_sd = 0.01;
+    turf.height_field_sd = 0.005;
+    turf.height_min = 0.02;
+    turf.height_max = 0.08;
+    turf.diameter_min = 0.003;
+    turf.diameter_max = 0.005;
+    turf.lean_sd = 0.3;
+    turf.track_flatten = 0.5;
+    p.vegetation.layers = {turf};
+    p.vegetation.straw.pieces_per_m2 = 0.0;
+    p.terrain.furrow_depth = 0.0;
+    p.terrain.roughness = 0.008;
+    p.terrain.tracks.depth_min = 0.01;
+    p.terrain.tracks.depth_max = 0.02;
     p.terrain.cross_tracks_enabled = false;
   } else if (name == "mixed") {
     // One survey over a field edge where the crop failed in places: patches of wheat stubble

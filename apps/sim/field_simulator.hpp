@@ -201,7 +201,8 @@ struct ScenarioParams {
 /// The named scenarios: "stubble" (default, paper-like wheat stubble), "bare", "grass",
 /// "tussock", and for `undergrowth evaluate` "pasture" (dense 0.3 m sward), "mixed" (patches of
 /// stubble, grass and bare soil), "slope" (stubble on an 11.7 % grade) and "rough" (stubble on
-/// deep ruts, a pothole and a step); the reasoning of each is commented where it is built.
+/// deep ruts, a pothole and a step), and "lawn" (mown 5 cm turf, outside evaluate's standard
+/// matrix); the reasoning of each is commented where it is built.
 /// @throws std::invalid_argument for an unknown name, listing the known ones.
 [[nodiscard]] ScenarioParams scenario(const std::string& name);
 /// Names accepted by scenario().

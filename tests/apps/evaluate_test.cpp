@@ -94,6 +94,18 @@ TEST_CASE("scenario statistics are medians over seeds, ratios to the best baseli
   }
 }
 
+TEST_CASE("the standard matrix is every named scenario but lawn, which runs on request") {
+  const std::vector<std::string> matrix = ex::standard_scenarios();
+  CHECK(matrix == std::vector<std::string>{"stubble", "bare", "grass", "tussock", "pasture",
+                                           "mixed", "slope", "rough"});
+  std::vector<std::string> named = sim::scenario_names();
+  REQUIRE(named.size() == matrix.size() + 1);
+  CHECK(named.back() == "lawn");
+  named.pop_back();
+  CHECK(named == matrix);
+  CHECK_NOTHROW(sim::scenario("lawn").validate());
+}
+
 TEST_CASE("evaluate's targets: ratio and error limits by vegetation, calibration bands") {
   ex::ScenarioSummary s;
   s.scenario = "field";

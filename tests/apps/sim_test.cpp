@@ -80,6 +80,25 @@ double stddev(const std::vector<double>& v) {
   return std::sqrt(ss / static_cast<double>(v.size() - 1));
 }
 
+/// Heights above the true ground [m] of the points a scenario's sensor returns from three poses
+/// along y = 2.5 (every 6th pixel), inside an 18 m x 15 m patch of it.
+std::vector<double> heights_above_ground(const std::string& scenario) {
+  sim::ScenarioParams p = sim::scenario(scenario);
+  p.extent = box(-3, -5, 15, 10);
+  p.camera.ray_step = 6;
+  const sim::Field f(p, 1);
+  std::vector<double> dz;
+  for (const double x : {-2.0, 0.5, 3.0}) {
+    const Eigen::Isometry3d t = sensor_pose(f, x, 2.5, 0.0);
+    for (const Eigen::Vector3f& q : f.sense(t, static_cast<std::uint64_t>(x * 10 + 100))) {
+      const Eigen::Vector3d w = t * q.cast<double>();
+      if (!p.extent.contains(w.head<2>())) continue;
+      dz.push_back(w.z() - f.ground_height(w.x(), w.y()));
+    }
+  }
+  return dz;
+}
+
 }  // namespace
 
 TEST_CASE("scenario() knows the four scenarios and lists them for an unknown name", "[sim]") {
@@ -664,19 +683,7 @@ TEST_CASE("Ground truth cells hold the exact height at their centres", "[sim]") 
 
 TEST_CASE("Stubble heights relative to the true ground have the paper's Figure 3 shape",
           "[sim][stereo]") {
-  sim::ScenarioParams p = sim::scenario("stubble");
-  p.extent = box(-3, -5, 15, 10);
-  p.camera.ray_step = 6;
-  const sim::Field f(p, 1);
-  std::vector<double> dz;
-  for (const double x : {-2.0, 0.5, 3.0}) {
-    const Eigen::Isometry3d t = sensor_pose(f, x, 2.5, 0.0);
-    for (const Eigen::Vector3f& q : f.sense(t, static_cast<std::uint64_t>(x * 10 + 100))) {
-      const Eigen::Vector3d w = t * q.cast<double>();
-      if (!p.extent.contains(w.head<2>())) continue;
-      dz.push_back(w.z() - f.ground_height(w.x(), w.y()));
-    }
-  }
+  const std::vector<double> dz = heights_above_ground("stubble");
   REQUIRE(dz.size() > 8000);
   std::vector<int> hist(80, 0);  // 1 cm bins from -0.2 m
   for (const double h : dz) {
@@ -708,6 +715,23 @@ TEST_CASE("Stubble heights relative to the true ground have the paper's Figure 3
   CHECK(band(0.05, 0.15) > band(0.15, 0.25));
   CHECK(band(0.15, 0.25) > band(0.25, 0.35));
   CHECK(upper < 0.05);
+}
+
+TEST_CASE("The lawn's sward hides the soil under an even top a few centimetres up",
+          "[sim][stereo]") {
+  std::vector<double> dz = heights_above_ground("lawn");
+  REQUIRE(dz.size() > 8000);
+  std::sort(dz.begin(), dz.end());
+  const auto at = [&](double q) {
+    return dz[static_cast<std::size_t>(q * static_cast<double>(dz.size() - 1))];
+  };
+  INFO("q25 " << at(0.25) << " median " << at(0.5) << " q75 " << at(0.75));
+  // Most points lie on the turf (cut at 5 cm, 2-8 cm), not on the soil ...
+  CHECK(at(0.5) > 0.015);
+  CHECK(at(0.5) < 0.06);
+  // ... whose top is as even as soil: the upper quartile within 2 cm of the median (the
+  // seen-ground rule's grid.seen_spread).
+  CHECK(at(0.75) - at(0.5) < 0.02);
 }
 
 TEST_CASE("simulate_dataset writes a dataset that reads back, byte-identical for a seed",

@@ -17,7 +17,7 @@ undergrowth_cli_test(simulate_writes_a_dataset 0
 set_tests_properties(cli.simulate_writes_a_dataset PROPERTIES FIXTURES_REQUIRED sim_cli_out)
 undergrowth_cli_test(simulate_rejects_an_unknown_scenario 1
   ARGS simulate "${sim_cli_dir}/never" --scenario moss
-  STDERR "unknown scenario 'moss' \\(known: stubble, bare, grass, tussock, pasture, mixed, slope, rough\\)")
+  STDERR "unknown scenario 'moss' \\(known: stubble, bare, grass, tussock, pasture, mixed, slope, rough, lawn\\)")
 undergrowth_cli_test(simulate_refuses_a_non_empty_folder 1
   ARGS simulate "${sim_cli_dir}/not_empty" --frames 1
   STDERR "not_empty: exists and is not empty")
