@@ -205,6 +205,10 @@ EvaluationReport run_evaluation(const EvaluationOptions& options) {
   // Every name first, so a typo fails before minutes of simulation.
   std::vector<sim::ScenarioParams> params;
   for (const std::string& name : scenarios) {
+    if (std::count(scenarios.begin(), scenarios.end(), name) > 1) {
+      throw std::runtime_error("evaluate: scenario '" + name +
+                               "' is listed more than once in --scenarios");
+    }
     try {
       params.push_back(sim::scenario(name));
       if (options.sensor == "lidar") params.back().sensor = sim::SensorModel::kLidar;

@@ -18,6 +18,9 @@ set_tests_properties(evaluate.cli_quick PROPERTIES FIXTURES_SETUP evaluate_quick
 undergrowth_cli_test(evaluate_rejects_an_unknown_scenario 1
   ARGS evaluate --scenarios stubble,meadow --seeds 1
   STDERR "evaluate: unknown scenario 'meadow' \\(known: stubble, bare")
+undergrowth_cli_test(evaluate_rejects_a_scenario_listed_twice 1
+  ARGS evaluate --scenarios lawn,stubble,lawn --seeds 1
+  STDERR "evaluate: scenario 'lawn' is listed more than once in --scenarios")
 
 catch_discover_tests(evaluate_test
   TEST_SPEC "~[quick_json]"
