@@ -204,9 +204,7 @@ void add_demo_command(CLI::App& app) {
   cmd->add_option("--seed", o->seed, "Simulation and sampler seed")
       ->transform(seed_flag())
       ->capture_default_str();
-  cmd->add_option(
-         "--scenario", o->scenario,
-         "Simulated scenario (stubble, bare, grass, tussock, pasture, mixed, slope, rough, lawn)")
+  cmd->add_option("--scenario", o->scenario, "Simulated scenario (" + sim::scenario_list() + ")")
       ->capture_default_str();
   cmd->add_flag("--keep-dataset", o->keep_dataset, "Keep the simulated dataset in OUT/dataset");
   cmd->add_flag("--detrend", o->detrend,

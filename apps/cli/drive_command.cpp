@@ -340,9 +340,7 @@ void add_drive_command(CLI::App& app) {
       "Closed-loop speed control on the simulated traverse (paper 4.2, Figure 6): constant speed, "
       "control on the proposed map, on the median map and on the true ground");
   cmd->add_option("--out,-o", o->out, "Output folder (created if absent)")->required();
-  cmd->add_option(
-         "--scenario", o->scenario,
-         "Simulated scenario (stubble, bare, grass, tussock, pasture, mixed, slope, rough, lawn)")
+  cmd->add_option("--scenario", o->scenario, "Simulated scenario (" + sim::scenario_list() + ")")
       ->capture_default_str();
   cmd->add_option("--seed", o->seed, "Field, sensor and sampler seed")
       ->transform(seed_flag())

@@ -141,8 +141,7 @@ void add_simulate_command(CLI::App& app) {
   cmd->add_option("out", o->out, "Output folder (absent or empty); with --bag, the bag file")
       ->required();
   cmd->add_option("--scenario", o->scenario,
-                  "stubble (default), bare, grass, tussock, pasture, mixed, slope, rough or lawn "
-                  "(docs/evaluate.md)");
+                  "One of " + sim::scenario_list() + " (default stubble; docs/evaluate.md)");
   cmd->add_option("--seed", o->seed, "Random seed: the same seed writes identical files")
       ->transform(seed_flag());
   cmd->add_option("--route", o->route, "survey (default: passes over the 10 m region) or traverse")

@@ -223,6 +223,12 @@ std::vector<std::string> scenario_names() {
   return {"stubble", "bare", "grass", "tussock", "pasture", "mixed", "slope", "rough", "lawn"};
 }
 
+std::string scenario_list() {
+  std::string names;
+  for (const std::string& n : scenario_names()) names += (names.empty() ? "" : ", ") + n;
+  return names;
+}
+
 ScenarioParams scenario(const std::string& name) {
   ScenarioParams p;
   p.name = name;
@@ -381,9 +387,7 @@ ScenarioParams scenario(const std::string& name) {
     p.terrain.step.height = 0.10;
     p.terrain.step.width = 0.15;
   } else {
-    std::string names;
-    for (const std::string& n : scenario_names()) names += (names.empty() ? "" : ", ") + n;
-    throw std::invalid_argument("unknown scenario '" + name + "' (known: " + names + ")");
+    throw std::invalid_argument("unknown scenario '" + name + "' (known: " + scenario_list() + ")");
   }
   return p;
 }

@@ -207,6 +207,8 @@ struct ScenarioParams {
 [[nodiscard]] ScenarioParams scenario(const std::string& name);
 /// Names accepted by scenario().
 [[nodiscard]] std::vector<std::string> scenario_names();
+/// scenario_names() as text, "stubble, bare, ...", for help and error messages.
+[[nodiscard]] std::string scenario_list();
 
 /// The survey route as a path (base origin), and its poses (x, y, yaw) at the camera rate.
 [[nodiscard]] Path survey_path(const ScenarioParams& params);
