@@ -288,6 +288,51 @@ TEST_CASE("Scrolling keeps each world cell's state and resets entered cells", "[
   CHECK(grid.resample(model) == 5);
 }
 
+TEST_CASE("Cells bridged from data that scrolls out of the window freeze", "[ground_grid]") {
+  // A band of data in the window's first three columns bridges the four columns beside it
+  // (one-sided: bridge_between_data off). The window then moves three columns on, so that the
+  // band leaves it whole: the bridged cells lose their data and must freeze, keeping their
+  // estimate. The first, empty frame makes the band's refresh a regional one, so only the band
+  // and what it reached mark where anything can change (CellStates' live box).
+  std::mt19937_64 rng(12);
+  const HeightModel<> model = ground_model(0.01, 6);
+  GroundGridParams p = small_params(20, 5);
+  p.bridge_radius = 4;
+  p.bridge_between_data = false;
+  GroundGrid<> grid(p);
+  grid.add_frame(Points{});
+  Points band;
+  for (int r = 0; r < p.rows; ++r) {
+    for (int c = 0; c < 3; ++c) {
+      add_cell_points(band, c, r, p.resolution, 0.2, 10, [&] { return 0.01 * normal(rng); });
+    }
+  }
+  grid.add_frame(band);
+  run(grid, model, 5);
+  for (int r = 0; r < p.rows; ++r) {
+    for (int c = 3; c < 7; ++c) REQUIRE(grid.cell_state(slot(grid, c, r)) == CellState::kBridged);
+  }
+  const undergrowth::Grid<float> before = grid.height();
+  const undergrowth::GridGeometry g = grid.geometry();
+  grid.center_on(g.cell_center({p.cols / 2 + 3, p.rows / 2}));
+  REQUIRE(grid.geometry().origin.x() == Approx(g.origin.x() + 3 * p.resolution));
+  grid.add_frame(Points{});
+  const undergrowth::Grid<float> after = grid.height();
+  for (int r = 0; r < p.rows; ++r) {
+    for (int c = 0; c < p.cols; ++c) {
+      INFO("cell " << c << "," << r);
+      const CellState st = grid.cell_state(slot(grid, c, r));
+      if (c < 4) {  // formerly bridged: frozen, the estimate kept
+        CHECK(st == CellState::kFrozen);
+        CHECK(std::isfinite(after(r, c)));
+        CHECK(after(r, c) == Approx(before(r, c + 3)).margin(1e-6));
+      } else {
+        CHECK(st == CellState::kUnknown);
+      }
+    }
+  }
+}
+
 TEST_CASE("Robust bounds ignore outliers far below the ground, the minimum does not",
           "[ground_grid][outliers]") {
   // A flat 10 x 10 patch at 0.2 m, 40 points per cell; one cell also holds a point 10 m down,

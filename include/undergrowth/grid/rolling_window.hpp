@@ -41,6 +41,22 @@ struct GlobalCell {
 struct GlobalRect {
   std::int64_t c0 = 0, c1 = 0, r0 = 0, r1 = 0;
   [[nodiscard]] bool empty() const noexcept { return c0 >= c1 || r0 >= r1; }
+  /// The cells within Chebyshev distance d >= 0 of this rectangle's (empty stays empty).
+  [[nodiscard]] GlobalRect dilated(std::int64_t d) const noexcept {
+    return empty() ? GlobalRect{} : GlobalRect{c0 - d, c1 + d, r0 - d, r1 + d};
+  }
+  /// The cells of both (empty when they do not overlap).
+  [[nodiscard]] GlobalRect intersected(const GlobalRect& o) const noexcept {
+    const GlobalRect x{std::max(c0, o.c0), std::min(c1, o.c1), std::max(r0, o.r0),
+                       std::min(r1, o.r1)};
+    return x.empty() ? GlobalRect{} : x;
+  }
+  /// The smallest rectangle holding the cells of both.
+  [[nodiscard]] GlobalRect united(const GlobalRect& o) const noexcept {
+    if (empty()) return o;
+    if (o.empty()) return *this;
+    return {std::min(c0, o.c0), std::max(c1, o.c1), std::min(r0, o.r0), std::max(r1, o.r1)};
+  }
 };
 
 class RollingWindow {

@@ -33,6 +33,7 @@
 #include "undergrowth/detail/floor_to_int.hpp"
 #include "undergrowth/detail/histogram_shift.hpp"
 #include "undergrowth/detail/low_quantile.hpp"
+#include "undergrowth/detail/lowest_set_bit.hpp"
 #include "undergrowth/detail/workers.hpp"
 #include "undergrowth/grid/rolling_window.hpp"
 #include "undergrowth/ground_conditional.hpp"
@@ -177,10 +178,12 @@ class CellHistograms {
   };
 
   /// Per-participant scratch: the slots it changed, and the bins of a cell being summarised.
-  struct Scratch {
+  /// Each on cache lines of its own: the participants grow their vectors at the same time.
+  struct alignas(64) Scratch {
     std::vector<std::uint32_t> dirty;
     std::vector<detail::BinCount> bins;
-    std::vector<SlotRun> runs;  ///< add_frame(): the runs of the participant's slot range.
+    std::vector<SlotRun> runs;           ///< add_frame(): the runs of the participant's slot range.
+    std::vector<std::uint32_t> touched;  ///< add_frame(): its slots with new points, in order.
   };
   static constexpr std::uint32_t kNone = 0xFFFFFFFFU;
   /// A cell's entry index: position of the entry of bin base + j at pos[j] (kNoEntry when
@@ -297,10 +300,14 @@ class CellHistograms {
   Frame expired_;  ///< add_frame(): the frame leaving the horizon (swapped out of the ring).
   Frame unkept_;   ///< add_frame() with horizon_frames 0: the new frame (not kept).
 
-  // add_frame() scratch: per point slot / bin and weight, and the counting sort by slot.
+  // add_frame() scratch: per point slot / bin and weight, and the counting sort by slot: per
+  // slot its count of new points and its start (read only for touched slots), and a bitmap of
+  // the touched slots. slot_count_ and touched_bits_ are all zero outside add_frame().
   std::vector<std::uint32_t> point_slot_;
   std::vector<BinnedPoint> point_data_;
+  std::vector<std::uint32_t> slot_count_;
   std::vector<std::uint32_t> slot_start_;
+  std::vector<std::uint64_t> touched_bits_;
   std::vector<std::uint32_t> range_total_;  ///< Points per participant's slot range (prefix).
 };
 
@@ -501,25 +508,61 @@ std::size_t CellHistograms::add_frame(const Source& world_points,
                                    window.col_slot_offset(static_cast<std::size_t>(lc)));
     point_data_[i] = {static_cast<std::int32_t>(zbin), static_cast<float>(w)};
   });
-  // 2. Stable counting sort by slot: cells are then filled in storage order (cache friendly)
-  // and each participant owns a contiguous slot range. Each participant counts and scatters
-  // only the points of its own slot range (reading every point's slot), so the sort runs in
-  // parallel without merging and its output does not depend on the thread count.
+  // 2. Stable counting sort by slot, over the slots the frame touches (for a frame of few
+  // points O(points + touched slots + cells / 64): a large window costs in proportion to the
+  // area seen). Cells are then filled in storage order. Each participant owns a contiguous slot
+  // range (whole cache lines of the touched-slot bitmap, so that none shares one) and counts
+  // and scatters only the points of that range (reading every point's slot), so the sort runs
+  // in parallel without merging and its output does not depend on the thread count.
   const std::size_t cells = hist_.size();
-  slot_start_.resize(cells + 1);
+  if (slot_count_.size() != cells) {
+    slot_count_.assign(cells, 0U);
+    slot_start_.resize(cells);
+    touched_bits_.assign((cells + 63) / 64, 0U);
+  }
   const auto parts = static_cast<std::size_t>(workers.size());
+  constexpr std::size_t kLineSlots = 512;  // slots per cache line of the bitmap (8 words)
+  const auto slot_range = [&](int t) {
+    const detail::Range lines =
+        detail::split_range((cells + kLineSlots - 1) / kLineSlots, workers.size(), t);
+    return detail::Range{std::min(kLineSlots * lines.begin, cells),
+                         std::min(kLineSlots * lines.end, cells)};
+  };
   range_total_.assign(parts + 1, 0U);
-  workers.for_ranges(cells, [&](std::size_t s0, std::size_t s1, int t) {
-    for (std::size_t s = s0; s < s1; ++s) slot_start_[s + 1] = 0U;
-    for (std::size_t i = 0; i < n; ++i) {
-      const std::uint32_t s = point_slot_[i];
-      if (s >= s0 && s < s1) ++slot_start_[s + 1];
+  // Few points for the window (fewer than one per 8 slots): the touched slots are read off a
+  // bitmap (one word per 64 slots); else off the counts themselves. The same list either way.
+  const bool sparse = 8 * n < cells;
+  workers.run([&](int t) {
+    const detail::Range range = slot_range(t);
+    Scratch& sc = scratch_[static_cast<std::size_t>(t)];
+    sc.touched.clear();
+    if (sparse) {
+      for (std::size_t i = 0; i < n; ++i) {
+        const std::uint32_t s = point_slot_[i];
+        if (s >= range.begin && s < range.end && slot_count_[s]++ == 0U) {  // never kNoSlot
+          touched_bits_[s / 64] |= std::uint64_t{1} << (s % 64);
+        }
+      }
+      for (std::size_t w = range.begin / 64; w < (range.end + 63) / 64; ++w) {
+        for (std::uint64_t bits = touched_bits_[w]; bits != 0U; bits &= bits - 1U) {
+          sc.touched.push_back(static_cast<std::uint32_t>(64 * w + detail::lowest_set_bit(bits)));
+        }
+        touched_bits_[w] = 0U;
+      }
+    } else {
+      for (std::size_t i = 0; i < n; ++i) {
+        const std::uint32_t s = point_slot_[i];
+        if (s >= range.begin && s < range.end) ++slot_count_[s];
+      }
+      for (std::size_t s = range.begin; s < range.end; ++s) {
+        if (slot_count_[s] != 0U) sc.touched.push_back(static_cast<std::uint32_t>(s));
+      }
     }
-    std::uint32_t total = 0;  // exclusive prefix within the range, relative to its start
-    for (std::size_t s = s0; s < s1; ++s) {
-      const std::uint32_t k = slot_start_[s + 1];
-      slot_start_[s + 1] = total;
-      total += k;
+    // Each touched slot's start, relative to the range's first point.
+    std::uint32_t total = 0;
+    for (const std::uint32_t s : sc.touched) {
+      slot_start_[s] = total;
+      total += slot_count_[s];
     }
     range_total_[static_cast<std::size_t>(t) + 1] = total;
   });
@@ -540,22 +583,23 @@ std::size_t CellHistograms::add_frame(const Source& world_points,
     ++ring_count_;
   }
   frame->points.resize(binned);
-  workers.for_ranges(cells, [&](std::size_t s0, std::size_t s1, int t) {
+  workers.run([&](int t) {
+    const detail::Range range = slot_range(t);
     const std::uint32_t offset = range_total_[static_cast<std::size_t>(t)];
-    // slot_start_[s + 1] holds the relative start of slot s: used as its cursor, it ends as the
-    // relative end of s = the start of s + 1; then the range's starts are made absolute.
-    BinnedPoint* sorted = frame->points.data();
+    // slot_start_[s], the relative start of slot s, used as its cursor, ends as its relative end.
+    BinnedPoint* sorted = frame->points.data() + offset;
     for (std::size_t i = 0; i < n; ++i) {
       const std::uint32_t s = point_slot_[i];
-      if (s >= s0 && s < s1) sorted[offset + slot_start_[s + 1]++] = point_data_[i];
+      if (s >= range.begin && s < range.end) sorted[slot_start_[s]++] = point_data_[i];
     }
-    for (std::size_t s = s0 + 1; s <= s1; ++s) slot_start_[s] += offset;
-    if (t == 0) slot_start_[0] = 0U;
   });
-  // 3. Expire the oldest frame, then add the new points; each participant handles a contiguous
-  // range of slots, so every cell sees the same sequence of operations for any thread count.
-  // Each participant lists the runs of its slots; they are joined in slot order after.
-  workers.for_ranges(cells, [&](std::size_t s0, std::size_t s1, int t) {
+  // 3. Expire the oldest frame, then add the new points; each participant handles its slot
+  // range, the slots that lose or gain points in slot order (the expired frame's runs merged
+  // with the touched slots), so every cell sees the same sequence of operations for any thread
+  // count. Each participant lists the runs of its slots; they are joined in slot order after.
+  workers.run([&](int t) {
+    const detail::Range range = slot_range(t);
+    const std::uint32_t offset = range_total_[static_cast<std::size_t>(t)];
     Scratch& sc = scratch_[static_cast<std::size_t>(t)];
     sc.dirty.clear();
     sc.runs.clear();
@@ -565,36 +609,47 @@ std::size_t CellHistograms::add_frame(const Source& world_points,
       const auto by_slot = [](const SlotRun& r, std::size_t s) {
         return r.slot < s;
       };
-      const auto b = std::lower_bound(expired_.runs.begin(), expired_.runs.end(), s0, by_slot);
-      const auto e = std::lower_bound(b, expired_.runs.end(), s1, by_slot);
+      const auto b =
+          std::lower_bound(expired_.runs.begin(), expired_.runs.end(), range.begin, by_slot);
+      const auto e = std::lower_bound(b, expired_.runs.end(), range.end, by_slot);
       out = expired_.runs.data() + (b - expired_.runs.begin());
       out_end = expired_.runs.data() + (e - expired_.runs.begin());
     }
-    constexpr std::size_t kAhead = 4;  // cells whose blocks are prefetched ahead of use
-    for (std::size_t s = s0; s < s1; ++s) {
-      if (s + kAhead < s1) prefetch_blocks(s + kAhead);
-      const bool has_out = out != out_end && out->slot == s;
-      const std::uint32_t k0 = slot_start_[s];
-      const std::uint32_t k1 = slot_start_[s + 1];
-      if (!has_out && k0 == k1) continue;
+    const std::uint32_t* in = sc.touched.data();
+    const std::uint32_t* in_end = in + sc.touched.size();
+    constexpr std::ptrdiff_t kAhead = 4;  // slots of each list whose blocks are prefetched ahead
+    while (in != in_end || out != out_end) {
+      const std::uint32_t s_in = in != in_end ? *in : kNoSlot;
+      const std::uint32_t s_out = out != out_end ? out->slot : kNoSlot;
+      const std::uint32_t s = std::min(s_in, s_out);
       const BinnedPoint* out_points = nullptr;
       std::size_t n_out = 0;
       std::uint32_t out_generation = 0U;
-      if (has_out) {
+      if (s == s_out) {
+        if (out_end - out > kAhead) prefetch_blocks(out[kAhead].slot);
         const auto run = static_cast<std::size_t>(out - expired_.runs.data());
         out_points = expired_.points.data() + out->begin;
         n_out = expired_.run_end(run) - out->begin;
         out_generation = out->generation;
         ++out;
       }
+      std::uint32_t k0 = 0;
+      std::uint32_t n_in = 0;
+      if (s == s_in) {
+        if (in_end - in > kAhead) prefetch_blocks(in[kAhead]);
+        n_in = slot_count_[s];
+        slot_count_[s] = 0U;  // all zero again once the frame is added
+        k0 = offset + slot_start_[s] - n_in;
+        ++in;
+      }
       const BinnedPoint* in_points = frame->points.data() + k0;
       constexpr std::size_t kFew = 16;  // points in and out below which bins change unpredictably
-      if (n_out + (k1 - k0) < kFew) {
-        update_cell<true>(s, out_points, n_out, out_generation, in_points, k1 - k0, sc);
+      if (n_out + n_in < kFew) {
+        update_cell<true>(s, out_points, n_out, out_generation, in_points, n_in, sc);
       } else {
-        update_cell<false>(s, out_points, n_out, out_generation, in_points, k1 - k0, sc);
+        update_cell<false>(s, out_points, n_out, out_generation, in_points, n_in, sc);
       }
-      if (k1 > k0) sc.runs.push_back({static_cast<std::uint32_t>(s), generation_[s], k0});
+      if (n_in > 0) sc.runs.push_back({s, generation_[s], k0});
     }
   });
   frame->runs.clear();
@@ -724,10 +779,13 @@ inline std::size_t CellHistograms::memory_bytes() const noexcept {
   std::size_t total = bytes(hist_) + bytes(entry_count_) + bytes(weight_) + bytes(factor_) +
                       bytes(min_bin_) + bytes(max_bin_) + bytes(generation_) + bytes(dirty_flag_) +
                       bytes(dirty_) + bytes(changed_) + bytes(scratch_) + bytes(ring_) +
-                      bytes(point_slot_) + bytes(point_data_) + bytes(slot_start_) +
-                      bytes(range_total_) + bytes(total_) + bytes(points_) + bytes(run_min_) +
-                      bytes(run_max_) + bytes(exactness_) + bytes(low_bin_);
-  for (const Scratch& sc : scratch_) total += bytes(sc.dirty) + bytes(sc.bins) + bytes(sc.runs);
+                      bytes(point_slot_) + bytes(point_data_) + bytes(slot_count_) +
+                      bytes(slot_start_) + bytes(touched_bits_) + bytes(range_total_) +
+                      bytes(total_) + bytes(points_) + bytes(run_min_) + bytes(run_max_) +
+                      bytes(exactness_) + bytes(low_bin_);
+  for (const Scratch& sc : scratch_) {
+    total += bytes(sc.dirty) + bytes(sc.bins) + bytes(sc.runs) + bytes(sc.touched);
+  }
   total += bytes(index_);
   for (const BinIndex& x : index_) total += bytes(x.pos);
   for (const auto& e : hist_) total += bytes(e);

@@ -17,7 +17,9 @@
 /// (CellHistograms::low_bins()). A cell's bounds and state depend only on the own data of the
 /// cells within R = max(bound_radius, bridge_radius, or 2 bridge_radius with bridge_between_data),
 /// so refresh() recomputes only the changed
-/// cells' rectangles dilated by R (the same result as recomputing all).
+/// cells' rectangles dilated by R (the same result as recomputing all), and of those only the
+/// part within R of the live box (cells with data or a state, see live_): elsewhere nothing can
+/// change, which keeps a scroll of a large window in proportion to the area that has data.
 ///
 /// State transitions (refresh() applies them to the chains: a frozen cell keeps its estimate,
 /// a pending or unknown one loses its state, a sampled one is clamped into its bounds):
@@ -117,7 +119,7 @@ class CellStates {
     bridge_var_[s] = 0.0F;
   }
 
-  /// Records that the own data of the cells in `g` changed (or that they entered / left).
+  /// Records that the own data of the cells in `g` changed.
   void mark_changed(const GlobalRect& g);
   /// Records the cells that entered and left when the window moved from `before` to `after`
   /// (its first cells): the symmetric difference of the two windows.
@@ -190,6 +192,12 @@ class CellStates {
                     bool list,
                     std::vector<std::uint32_t>& pending);
 
+  /// Records a rectangle to recompute (mark_changed(), and the edges of a move).
+  void add_changed(const GlobalRect& g);
+  /// The bounding rectangle (global) of the window's cells with data or a state other than
+  /// unknown (see live_).
+  [[nodiscard]] GlobalRect live_cells(const CellHistograms& hist,
+                                      const RollingWindow& window) const;
   /// R of the file comment: how far a cell's own data reaches other cells' bounds and states.
   [[nodiscard]] std::int64_t influence_radius() const noexcept {
     const std::int64_t bridge = (params_.bridge_between_data ? 2 : 1) * params_.bridge_radius;
@@ -264,6 +272,13 @@ class CellStates {
   /// Cells whose own data changed since the last refresh() (global rectangles).
   std::vector<GlobalRect> changed_;
   bool changed_all_ = true;  ///< Recompute every cell (first refresh, big jumps, many changes).
+  /// Holds every cell that had data or a state other than unknown when it was last taken
+  /// (live_cells()), and every cell whose own data changed since (global; kept within R of the
+  /// window). Beyond R of it a cell has no data near and is unknown or frozen with nothing to
+  /// change, so refresh() skips it. Stale after a full refresh: taken anew (O(cells)) by the
+  /// next regional one only, so a window refreshed whole every time never pays for it.
+  GlobalRect live_;
+  bool live_stale_ = true;
 
   // refresh() scratch (local order, rows x cols) and per-participant buffers.
   std::vector<LocalRect> regions_;
@@ -278,6 +293,11 @@ class CellStates {
 // ---- definitions ------------------------------------------------------------------------
 
 inline void CellStates::mark_changed(const GlobalRect& g) {
+  live_ = live_.united(g);
+  add_changed(g);
+}
+
+inline void CellStates::add_changed(const GlobalRect& g) {
   dirty_ = true;
   if (changed_all_ || g.empty()) return;
   constexpr std::size_t kMaxRects = 16;  // beyond: one full refresh is simpler and as fast
@@ -305,14 +325,18 @@ inline void CellStates::mark_moved(const GlobalCell& before, const GlobalCell& a
     if (dx != 0) {                                  // f's columns outside o
       const std::int64_t c0 = f.col < o.col ? f.col : o.col + cols;
       const std::int64_t c1 = f.col < o.col ? o.col : f.col + cols;
-      mark_changed({c0, c1, f.row, f.row + rows});
+      add_changed({c0, c1, f.row, f.row + rows});
     }
     if (dy != 0) {  // f's rows outside o
       const std::int64_t r0 = f.row < o.row ? f.row : o.row + rows;
       const std::int64_t r1 = f.row < o.row ? o.row : f.row + rows;
-      mark_changed({f.col, f.col + cols, r0, r1});
+      add_changed({f.col, f.col + cols, r0, r1});
     }
   }
+  // Cells further than R outside the window can no longer reach one inside.
+  live_ = live_.intersected(
+      GlobalRect{after.col, after.col + cols, after.row, after.row + rows}.dilated(
+          influence_radius()));
 }
 
 inline void CellStates::refresh(const CellHistograms& hist,
@@ -344,22 +368,24 @@ inline void CellStates::refresh(const CellHistograms& hist,
   const std::int64_t ref_radius = params_.bridge_radius;
   std::size_t area = 0;
   if (!changed_all_) {
+    if (live_stale_) {
+      live_ = live_cells(hist, window);
+      live_stale_ = false;
+    }
     const GlobalCell f = window.first_cell();
+    const GlobalRect in_window{f.col, f.col + params_.cols, f.row, f.row + params_.rows};
+    const GlobalRect reach = live_.dilated(radius).intersected(in_window);
+    const auto local = [&](const GlobalRect& g) {  // g within the window, or empty
+      if (g.empty()) return LocalRect{};
+      return LocalRect{
+          static_cast<std::size_t>(g.c0 - f.col), static_cast<std::size_t>(g.c1 - f.col),
+          static_cast<std::size_t>(g.r0 - f.row), static_cast<std::size_t>(g.r1 - f.row)};
+    };
     for (const GlobalRect& g : changed_) {
-      const std::int64_t c0 = std::max<std::int64_t>(g.c0 - radius - f.col, 0);
-      const std::int64_t c1 = std::min<std::int64_t>(g.c1 + radius - f.col, params_.cols);
-      const std::int64_t r0 = std::max<std::int64_t>(g.r0 - radius - f.row, 0);
-      const std::int64_t r1 = std::min<std::int64_t>(g.r1 + radius - f.row, params_.rows);
-      if (c0 >= c1 || r0 >= r1) continue;
-      cores.push_back(
-          {static_cast<std::size_t>(std::max<std::int64_t>(g.c0 - ref_radius - f.col, 0)),
-           static_cast<std::size_t>(
-               std::min<std::int64_t>(g.c1 + ref_radius - f.col, params_.cols)),
-           static_cast<std::size_t>(std::max<std::int64_t>(g.r0 - ref_radius - f.row, 0)),
-           static_cast<std::size_t>(
-               std::min<std::int64_t>(g.r1 + ref_radius - f.row, params_.rows))});
-      regions.push_back({static_cast<std::size_t>(c0), static_cast<std::size_t>(c1),
-                         static_cast<std::size_t>(r0), static_cast<std::size_t>(r1)});
+      const GlobalRect region = g.dilated(radius).intersected(reach);
+      if (region.empty()) continue;
+      cores.push_back(local(g.dilated(ref_radius).intersected(region)));
+      regions.push_back(local(region));
       area += regions.back().size();
     }
   }
@@ -380,6 +406,7 @@ inline void CellStates::refresh(const CellHistograms& hist,
   for (std::size_t k = 0; k < regions.size(); ++k) {
     refresh_region(regions[k], cores[k], hist, window, chains, workers, !all, pending);
   }
+  if (all) live_stale_ = true;
   // A cell in several regions is listed once; the order does not matter (initialisation is a
   // Jacobi pass per stage), so the slot order is used.
   if (all) {  // every cell was classified, none listed: list the pending ones in slot order
@@ -398,6 +425,30 @@ inline void CellStates::refresh(const CellHistograms& hist,
   changed_.clear();
   changed_all_ = false;
   dirty_ = false;
+}
+
+inline GlobalRect CellStates::live_cells(const CellHistograms& hist,
+                                         const RollingWindow& window) const {
+  const auto cols = static_cast<std::size_t>(params_.cols);
+  const auto rows = static_cast<std::size_t>(params_.rows);
+  const GlobalCell f = window.first_cell();
+  GlobalRect box;
+  for (std::size_t r = 0; r < rows; ++r) {
+    const std::size_t base = window.row_slot_base(r);
+    const auto live = [&](std::size_t c) {
+      const std::size_t s = base + window.col_slot_offset(c);
+      return state_[s] != CellState::kUnknown || !hist.empty(s);
+    };
+    std::size_t first = 0;
+    while (first < cols && !live(first)) ++first;
+    if (first == cols) continue;
+    std::size_t last = cols - 1;
+    while (!live(last)) --last;
+    const auto row = static_cast<std::int64_t>(r);
+    box = box.united({f.col + static_cast<std::int64_t>(first),
+                      f.col + static_cast<std::int64_t>(last) + 1, f.row + row, f.row + row + 1});
+  }
+  return box;
 }
 
 inline void CellStates::refresh_region(const LocalRect& q,
@@ -476,7 +527,7 @@ inline void CellStates::refresh_region(const LocalRect& q,
   filter(local_min_, rb, kMax, min_op, min_b_);  // also tells which cells have data nearby
   filter(local_max_, ra, kMin, max_op, max_a_);
   filter(local_max_, rb, kMin, max_op, max_b_);
-  if (params_.canopy_rise > 0.0) reference_lows(reference, window, workers);
+  if (params_.canopy_rise > 0.0 && reference.size() > 0) reference_lows(reference, window, workers);
   if (robust_) {
     robust_lows(q, workers);
   } else {
