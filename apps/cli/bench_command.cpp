@@ -143,19 +143,22 @@ void print_large_map(const BenchReport& r) {
   print_header(
       "Large map: 1000 x 1000 cells at 0.1 m, driving at 1.5 m/s, 30k points/frame in a 7 m x 10 m "
       "stereo footprint");
-  fmt::print("{:<24}{:>8}{:>10}{:>10}{:>10}{:>11}{:>10}{:>9}{:>10}{:>11}\n", "horizon", "threads",
-             "hist", "init", "resample", "total", "upd/s", "speedup", "B/cell", "identical");
+  fmt::print("{:<24}{:>8}{:>10}{:>10}{:>10}{:>10}{:>11}{:>10}{:>9}{:>10}{:>11}\n", "horizon",
+             "threads", "hist", "ns/pt", "init", "resample", "total", "upd/s", "speedup", "B/cell",
+             "identical");
   for (const ScalingRow& row : r.large_map) {
-    fmt::print("{:<24}{:>8}{:>10.2f}{:>10.2f}{:>10.2f}{:>11.2f}{:>10.1f}{:>9}{:>10.0f}{:>11}\n",
-               row.horizon == 0 ? std::string("0 (keep all), last 1/4")
-                                : fmt::format("{} frames", row.horizon),
-               row.threads, row.hist, row.init, row.resample, row.total, 1000.0 / row.total,
-               speedup(row), row.bytes_per_cell, identical(row));
+    fmt::print(
+        "{:<24}{:>8}{:>10.2f}{:>10.1f}{:>10.2f}{:>10.2f}{:>11.2f}{:>10.1f}{:>9}{:>10.0f}{:>11}\n",
+        row.horizon == 0 ? std::string("0 (keep all), last 1/4")
+                         : fmt::format("{} frames", row.horizon),
+        row.threads, row.hist, 1e6 * row.hist / static_cast<double>(row.points), row.init,
+        row.resample, row.total, 1000.0 / row.total, speedup(row), row.bytes_per_cell,
+        identical(row));
   }
   fmt::print(
       "(only the cells with data in the horizon are sampled and only bounds around changed cells "
       "are recomputed: the update costs in proportion to the observed area, plus O(cells) map "
-      "output and a 1-byte-per-cell scan)\n");
+      "output and a 1-byte-per-cell scan; ns/pt: the histogram stage per point of the frame)\n");
 }
 
 void print_points(const BenchReport& r) {
