@@ -709,11 +709,14 @@ TEST_CASE("Images whose header declares more than they can hold are rejected bef
   write_text(ppm, std::string("P3\n2255\xb7\n444444 2P"));
   check_error([&] { (void)ua::read_image(ppm, cv::IMREAD_GRAYSCALE); },
               {ppm.string() + ": cannot read PNM image (its header declares 2255 x 444444 pixels"});
-  // A '#' right after the height starts a comment that hides the maxval; OpenCV decodes the
-  // pixels anyway (fuzz_image, 24 bytes, 3 GB allocated).
+  // OpenCV consumes the byte that ends a number, so a '#' there starts no comment (fuzz_image:
+  // 24 and 18 bytes, 3 GB allocated each).
   write_text(ppm, std::string("P3\n2255\n444444# 2P"));
   check_error([&] { (void)ua::read_image(ppm, cv::IMREAD_GRAYSCALE); },
               {ppm.string() + ": cannot read PNM image (its header declares 2255 x 444444 pixels"});
+  write_text(ppm, std::string("P3\n22555#44444[ 2P"));
+  check_error([&] { (void)ua::read_image(ppm, cv::IMREAD_GRAYSCALE); },
+              {ppm.string() + ": cannot read PNM image (its header declares 22555 x 44444 pixels"});
   write_text(pgm, "P5\n# a comment\n60000 60000\n255\n" + std::string(64, 'x'));
   check_error([&] { (void)ua::read_image(pgm, cv::IMREAD_GRAYSCALE); },
               {pgm.string() + ": cannot read PNM image (its header declares 60000 x 60000 "
