@@ -269,9 +269,6 @@ std::string pnm_size_problem(const std::vector<char>& b) {
       if (digits == 9) return "its header holds a number of 10 or more digits";
       v = 10 * v + static_cast<std::uint64_t>(b[i] - '0');  // < 1e9: products stay below 2^63
     }
-    // OpenCV's reader consumes the byte that ends a number, whatever it is: a '#' there starts
-    // no comment.
-    if (digits > 0 && i < b.size()) ++i;
     if (digits == 0) {
       // No width or height: not a header the decoder reads either. No maxval (cut off, or inside
       // a comment): OpenCV still decodes the pixels, so check with one byte per sample.
@@ -279,6 +276,9 @@ std::string pnm_size_problem(const std::vector<char>& b) {
       break;
     }
     values[k] = v;
+    // OpenCV's reader consumes the byte that ends a number, whatever it is: a '#' there starts
+    // no comment.
+    if (i < b.size()) ++i;
   }
   const std::uint64_t width = values[0];
   const std::uint64_t height = values[1];
